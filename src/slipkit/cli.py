@@ -1,0 +1,141 @@
+"""The ``slipkit`` command. Thin: parse, call one function, print and plot."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from slipkit.config import ConfigError
+
+__all__ = ["main"]
+
+
+def _world_config(args):
+    from slipkit.config import from_dict, load_mapping
+    from slipkit.worlds.objects import load_object
+    from slipkit.worlds.pivot import PivotWorldConfig
+
+    cfg = PivotWorldConfig()
+    if getattr(args, "config", None):
+        cfg = from_dict(PivotWorldConfig, load_mapping(args.config))
+    if getattr(args, "object", None):
+        import dataclasses
+
+        cfg = dataclasses.replace(cfg, object=load_object(args.object))
+    return cfg
+
+
+def _cmd_slip(args, name: str = "slip") -> int:
+    from slipkit.config import to_dict
+    from slipkit.experiments.runs import make_run_dir, write_json
+    from slipkit.experiments.scripted_slip import ScriptedSlipConfig, run_scripted_slip
+    from slipkit.plots import plot_slip_trace
+    from slipkit.worlds.pivot import PivotWorld
+
+    world_cfg = _world_config(args)
+    slip_cfg = ScriptedSlipConfig(
+        target_deg=args.target_deg, open_force_n=args.open_force_n, seed=args.seed
+    )
+    run = make_run_dir(args.out, name)
+    write_json(run / "config.json", {"world": to_dict(world_cfg), "protocol": to_dict(slip_cfg)})
+    t0 = time.perf_counter()
+    print(
+        f"[slipkit] scripted slip: hold, open to {slip_cfg.open_force_n:g} N, "
+        f"re-close at {slip_cfg.target_deg:g} deg (from touch) ...",
+        flush=True,
+    )
+    trace = run_scripted_slip(PivotWorld(world_cfg), slip_cfg)
+    summary = trace.summary()
+    summary["wall_time_s"] = time.perf_counter() - t0
+    write_json(run / "summary.json", summary)
+    png = plot_slip_trace(
+        trace, run / "slip_trace.png", title=f"scripted slip to {slip_cfg.target_deg:g} deg"
+    )
+    print(
+        f"  opened at {summary['open_time_s']:.2f} s, re-close commanded at "
+        f"{summary['close_command_time_s']:.2f} s at {summary['angle_at_close_command_deg']:.1f} deg"
+    )
+    print(
+        f"  final angle {summary['final_angle_deg']:.1f} deg (turned "
+        f"{summary['turn_after_close_command_deg']:.1f} deg after the command, at rest after "
+        f"{summary['time_to_rest_after_close_s'] * 1e3:.0f} ms); linear slip "
+        f"{summary['max_linear_slip_mm']:.1f} mm; dropped: {summary['dropped']}"
+    )
+    print(
+        f"  touch estimate at the end is off by {summary['tactile_angle_error_final_deg']:+.1f} deg"
+    )
+    print(f"  plot: {png}")
+    print(f"run folder: {run}")
+    return 0
+
+
+def _cmd_demo(args) -> int:
+    return _cmd_slip(args, name="demo")
+
+
+def _cmd_check_objects(args) -> int:
+    from slipkit.worlds.objects import load_object_set
+
+    specs = load_object_set(args.file)
+    for s in specs:
+        print(
+            f"{s.name}: {s.shape} {s.length_mm:g}x{s.width_mm:g}x{s.thickness_mm:g} mm, "
+            f"{s.mass_kg:g} kg, grasp offset {s.grasp_offset_mm:g} mm, friction {s.friction:g}"
+        )
+    print(f"{len(specs)} object(s) OK")
+    return 0
+
+
+def _cmd_config(args) -> int:
+    from slipkit.config import describe
+    from slipkit.worlds.pivot import PivotWorldConfig
+
+    for name, default, allowed, doc in describe(PivotWorldConfig):
+        print(f"{name:42s} {default:>12s}  {allowed:28s} {doc}")
+    return 0
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="slipkit", description="Controlling slip with touch.")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    def slip_args(sp):
+        sp.add_argument("--target-deg", type=float, default=120.0, help="re-close angle (deg)")
+        sp.add_argument(
+            "--open-force-n", type=float, default=1.5, help="grip force while slipping (N)"
+        )
+        sp.add_argument("--seed", type=int, default=0)
+        sp.add_argument("--object", help="object file (YAML/JSON, see slipkit.worlds.objects)")
+        sp.add_argument("--config", help="world config file (YAML/JSON of PivotWorldConfig)")
+        sp.add_argument("--out", default="runs", help="folder for run folders")
+
+    d = sub.add_parser("demo", help="the main job: one scripted slip, summary and plot")
+    d.add_argument("--quick", action="store_true", help="(same as the default for now)")
+    slip_args(d)
+    d.set_defaults(func=_cmd_demo)
+    s = sub.add_parser("slip", help="hold, open slightly, re-close at a chosen angle")
+    slip_args(s)
+    s.set_defaults(func=_cmd_slip)
+    c = sub.add_parser("check-objects", help="validate an object (set) file")
+    c.add_argument("file")
+    c.set_defaults(func=_cmd_check_objects)
+    k = sub.add_parser("config", help="list every world config field, default and range")
+    k.set_defaults(func=_cmd_config)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except ConfigError as err:
+        print(f"slipkit: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("slipkit: interrupted; finished results are kept in the run folder", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

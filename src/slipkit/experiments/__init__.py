@@ -1,0 +1,1 @@
+"""Protocols, metrics and reports: the papers' experiments, run on a world."""

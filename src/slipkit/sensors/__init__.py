@@ -1,0 +1,1 @@
+"""Sensor models (numpy only): taxel arrays, dynamic sensors, accelerometers."""
