@@ -96,6 +96,25 @@ def _cmd_config(args) -> int:
     return 0
 
 
+def _cmd_evaluate(args) -> int:
+    from slipkit.experiments.tasks import run_task
+
+    return run_task(args.task, args)
+
+
+def add_executor_args(sp: argparse.ArgumentParser) -> None:
+    """--executor / --workers / --ray-address, shared by every parallel command."""
+    sp.add_argument("--executor", default="local", help="local (process pool), serial or ray")
+    sp.add_argument("--workers", type=int, default=0, help="worker processes (0 = CPU cores)")
+    sp.add_argument("--ray-address", default="", help="Ray cluster address (with --executor ray)")
+
+
+def executor_config(args):
+    from slipkit.executor import ExecutorConfig
+
+    return ExecutorConfig(kind=args.executor, workers=args.workers, ray_address=args.ray_address)
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="slipkit", description="Controlling slip with touch.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -120,6 +139,15 @@ def _parser() -> argparse.ArgumentParser:
     c = sub.add_parser("check-objects", help="validate an object (set) file")
     c.add_argument("file")
     c.set_defaults(func=_cmd_check_objects)
+    e = sub.add_parser("evaluate", help="run an evaluation task (see slipkit.experiments.tasks)")
+    e.add_argument("--task", required=True, help="which evaluation to run")
+    e.add_argument("--trials", type=int, default=None, help="trials per condition (task default)")
+    e.add_argument("--objects", default=None, help="object set file (YAML/JSON)")
+    e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--out", default="runs", help="folder for run folders")
+    e.add_argument("--quick", action="store_true", help="a small, fast version of the task")
+    add_executor_args(e)
+    e.set_defaults(func=_cmd_evaluate)
     k = sub.add_parser("config", help="list every world config field, default and range")
     k.set_defaults(func=_cmd_config)
     return p
