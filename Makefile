@@ -12,6 +12,8 @@ export MUJOCO_GL ?= egl
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
+	# torch first, pinned: the CPU build on this disk (an unpinned torch pulls CUDA, GBs).
+	$(PY) -m pip install -q torch==2.13.0
 	$(PY) -m pip install -q -e '.[dev]'
 	@touch $(STAMP)
 
@@ -23,6 +25,7 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_pivot_world.py
+	$(PY) benchmarks/bench_dpm_runtime.py
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks

@@ -96,6 +96,67 @@ def _cmd_config(args) -> int:
     return 0
 
 
+DEFAULT_DATASET = "data/pivot-demos"
+
+
+def _cmd_collect(args) -> int:
+    from slipkit.experiments.demonstrations import DemoConfig, collect
+
+    demo_cfg = DemoConfig(episodes=args.episodes, seed=args.seed)
+    collect(_world_config(args), demo_cfg, args.out, executor_config(args))
+    print(f"dataset: {args.out}")
+    return 0
+
+
+def _model_and_train_configs(args):
+    from slipkit.experiments.predictive import load_model_config
+    from slipkit.models.dpm import ModelConfig, TrainConfig
+
+    if args.model_config:
+        model_cfg = load_model_config(args.model_config)
+    else:
+        model_cfg = ModelConfig(hidden=tuple(args.hidden), activation=args.activation)
+    return model_cfg, TrainConfig(max_epochs=args.max_epochs, seed=args.seed)
+
+
+def _cmd_train(args) -> int:
+    from slipkit.data.dataset import DatasetConfig
+    from slipkit.experiments.predictive import train_pipeline
+    from slipkit.experiments.runs import make_run_dir
+
+    dataset_cfg = DatasetConfig(label=args.label, split=args.split, seed=args.seed)
+    model_cfg, train_cfg = _model_and_train_configs(args)
+    run = make_run_dir(args.out, "train")
+    train_pipeline(
+        args.data, run, dataset_cfg, model_cfg, train_cfg, compare_splits=not args.no_compare_splits
+    )
+    print(f"run folder: {run}")
+    return 0
+
+
+def _cmd_search(args) -> int:
+    from slipkit.data.dataset import DatasetConfig
+    from slipkit.experiments.predictive import SearchConfig, search_pipeline
+    from slipkit.experiments.runs import make_run_dir
+
+    search_cfg = SearchConfig(
+        depths=tuple(args.depths),
+        widths=tuple(args.widths),
+        activations=tuple(args.activations),
+        max_epochs=args.max_epochs,
+    )
+    run = make_run_dir(args.out, "search")
+    search_pipeline(
+        args.data,
+        run,
+        search_cfg,
+        DatasetConfig(label=args.label, seed=args.seed),
+        executor_cfg=executor_config(args),
+    )
+    print(f"run folder: {run}")
+    return 0
+
+
 def _cmd_evaluate(args) -> int:
     from slipkit.experiments.tasks import run_task
 
@@ -139,6 +200,44 @@ def _parser() -> argparse.ArgumentParser:
     c = sub.add_parser("check-objects", help="validate an object (set) file")
     c.add_argument("file")
     c.set_defaults(func=_cmd_check_objects)
+    co = sub.add_parser(
+        "collect", help="record demonstrations into a LeRobot v3 dataset (resumable)"
+    )
+    co.add_argument("--out", default=DEFAULT_DATASET, help="dataset folder")
+    co.add_argument("--episodes", type=int, default=100, help="demonstrations (the paper: 100)")
+    co.add_argument("--seed", type=int, default=0)
+    co.add_argument("--object", help="base object file (YAML/JSON)")
+    co.add_argument("--config", help="world config file (YAML/JSON)")
+    add_executor_args(co)
+    co.set_defaults(func=_cmd_collect)
+
+    def model_args(sp):
+        sp.add_argument("--data", default=DEFAULT_DATASET, help="dataset folder (slipkit collect)")
+        sp.add_argument("--out", default="runs", help="folder for run folders")
+        sp.add_argument("--label", default="accel_angle", help="accel_angle (paper) or true_angle")
+        sp.add_argument("--seed", type=int, default=0)
+
+    tr = sub.add_parser("train", help="train the deep predictive model, export it, evaluate it")
+    model_args(tr)
+    tr.add_argument(
+        "--split", default="episodes", help="episodes (held-out demos) or samples (paper)"
+    )
+    tr.add_argument("--hidden", type=int, nargs="+", default=[128] * 5, help="hidden layer widths")
+    tr.add_argument("--activation", default="relu")
+    tr.add_argument("--model-config", help="a best_model_config.json from slipkit search")
+    tr.add_argument("--max-epochs", type=int, default=300)
+    tr.add_argument(
+        "--no-compare-splits", action="store_true", help="skip the leaky-split comparison"
+    )
+    tr.set_defaults(func=_cmd_train)
+    se = sub.add_parser("search", help="grid search over the network structure")
+    model_args(se)
+    se.add_argument("--depths", type=int, nargs="+", default=[3, 5, 7])
+    se.add_argument("--widths", type=int, nargs="+", default=[64, 128, 256])
+    se.add_argument("--activations", nargs="+", default=["relu", "tanh", "elu"])
+    se.add_argument("--max-epochs", type=int, default=150)
+    add_executor_args(se)
+    se.set_defaults(func=_cmd_search)
     e = sub.add_parser("evaluate", help="run an evaluation task (see slipkit.experiments.tasks)")
     e.add_argument("--task", required=True, help="which evaluation to run")
     e.add_argument("--trials", type=int, default=None, help="trials per condition (task default)")

@@ -195,11 +195,12 @@ class PivotWorldConfig:
         "of mass. At the pivot (0) the centripetal error of the label is smallest.",
     )
     drop_distance_mm: float = param(
-        30.0,
+        40.0,
         unit="mm",
         gt=1.0,
         le=200.0,
-        doc="Grasped point further than this from the pads = dropped.",
+        doc="Grasped point slid further than this = dropped (the default bar reaches 50 mm "
+        "beyond the grasp, the pad's half-width is 10 mm).",
     )
 
     def __post_init__(self) -> None:

@@ -1,0 +1,1 @@
+"""Episodes on disk: the LeRobot v3 dataset layout (pyarrow only), targets, splits, normalisation."""

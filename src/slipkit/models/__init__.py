@@ -1,0 +1,1 @@
+"""Learned models: the deep predictive model (torch, for training) and its torch-free runtime."""

@@ -1,0 +1,190 @@
+"""Demonstrations on disk: LeRobot v3 layout, episode boundaries, resume after Ctrl-C."""
+
+import json
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+
+from slipkit.config import ConfigError
+from slipkit.data.dataset import DatasetConfig, Normalizer, build_samples, split_samples
+from slipkit.data.lerobot import FEATURES, STAT_NAMES, DatasetEpisode, read_dataset
+from slipkit.executor import ExecutorConfig
+from slipkit.experiments.demonstrations import DemoConfig, collect
+from slipkit.worlds.pivot import PivotWorldConfig
+
+SERIAL = ExecutorConfig(kind="serial")
+
+
+@pytest.fixture(scope="module")
+def small_dataset(tmp_path_factory):
+    root = tmp_path_factory.mktemp("ds") / "demos"
+    collect(
+        PivotWorldConfig(), DemoConfig(episodes=6, seed=3), root, SERIAL, progress=lambda m: None
+    )
+    return root
+
+
+def test_layout_and_schema_are_lerobot_v3(small_dataset):
+    root = small_dataset
+    info = json.loads((root / "meta/info.json").read_text())
+    assert info["codebase_version"] == "v3.0" and info["fps"] == 100
+    assert info["total_episodes"] == 6 and info["slipkit"]["complete"]
+    assert info["data_path"] == "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
+    for name in ("timestamp", "frame_index", "episode_index", "index", "task_index"):
+        assert name in info["features"]
+    assert info["features"]["observation.tactile.static"]["shape"] == [56]
+    assert info["features"]["observation.tactile.static"]["dtype"] == "float32"
+    data = pq.read_table(root / "data/chunk-000/file-000.parquet")
+    assert data.num_rows == info["total_frames"]
+    static_type = data.schema.field("observation.tactile.static").type
+    assert pa.types.is_fixed_size_list(static_type) and static_type.list_size == 56
+    assert static_type.value_type == pa.float32()
+    assert data.schema.field("index").type == pa.int64()
+    stats = json.loads((root / "meta/stats.json").read_text())
+    assert set(stats["observation.tactile.dynamic"]) == set(STAT_NAMES)
+    assert len(stats["observation.tactile.static"]["q99"]) == 56
+    tasks = pq.read_table(root / "meta/tasks.parquet").to_pylist()
+    assert tasks == [{"task_index": 0, "task": info["slipkit"]["task_description"]}]
+    assert not (root / "staging").exists()
+
+
+def test_episode_boundaries_and_implicit_columns(small_dataset):
+    eps = pq.read_table(small_dataset / "meta/episodes/chunk-000/file-000.parquet").to_pylist()
+    data = pq.read_table(small_dataset / "data/chunk-000/file-000.parquet")
+    index = np.asarray(data.column("index"))
+    assert np.array_equal(index, np.arange(len(index)))
+    end = 0
+    for k, ep in enumerate(eps):
+        assert ep["episode_index"] == k and ep["dataset_from_index"] == end
+        end = ep["dataset_to_index"]
+        assert ep["length"] == ep["dataset_to_index"] - ep["dataset_from_index"]
+        rows = data.slice(ep["dataset_from_index"], ep["length"])
+        assert set(np.asarray(rows.column("episode_index")).tolist()) == {k}
+        assert np.array_equal(np.asarray(rows.column("frame_index")), np.arange(ep["length"]))
+        ts = np.asarray(rows.column("timestamp"))
+        assert np.allclose(np.diff(ts), 0.01, atol=1e-5)
+        assert len(ep["stats/label.true_angle/mean"]) == 1
+    assert end == data.num_rows
+
+
+def test_demonstrations_follow_the_papers_protocol(small_dataset):
+    _, episodes = read_dataset(small_dataset)
+    for ep in episodes:
+        true = ep.arrays["label.true_angle"].ravel()
+        assert abs(true[0] - 10.0) < 1.0, "the gripper starts rotated by 10 degrees"
+        assert true[-1] > 180.0 and (true[:-1] <= 180.0).all(), "recording ends right past 180"
+        assert ep.meta["outcome"] == "done"
+        a = ep.arrays["observation.ee_angle"].ravel()
+        assert np.allclose(a, 10.0)
+        # the slight opening: the closing value drops from the hold to the opening
+        cmd = ep.arrays["action"].ravel()
+        assert cmd[0] == ep.meta["hold_closing"] and cmd[-1] == ep.meta["open_closing"]
+        assert ep.meta["open_closing"] < ep.meta["hold_closing"]
+        # labels come from the accelerometer: close to the true angle, not equal
+        lab = ep.arrays["label.accel_angle"].ravel()
+        assert np.median(np.abs(lab - true)) < 5.0 and not np.allclose(lab, true)
+
+
+def test_interrupted_collection_keeps_episodes_and_resumes_identically(tmp_path, small_dataset):
+    root = tmp_path / "demos"
+    calls = []
+
+    def interrupt_after_three(message):
+        calls.append(message)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        collect(
+            PivotWorldConfig(),
+            DemoConfig(episodes=6, seed=3),
+            root,
+            SERIAL,
+            progress=interrupt_after_three,
+        )
+    info, partial = read_dataset(root)  # readable after the interruption
+    assert info["total_episodes"] == 3 and not info["slipkit"]["complete"]
+    messages = []
+    collect(
+        PivotWorldConfig(), DemoConfig(episodes=6, seed=3), root, SERIAL, progress=messages.append
+    )
+    assert any("resuming: 3 episodes already recorded, 3 to go" in m for m in messages)
+    _, resumed = read_dataset(root)
+    _, reference = read_dataset(small_dataset)
+    for a, b in zip(resumed, reference, strict=True):
+        for key in a.arrays:
+            assert np.array_equal(a.arrays[key], b.arrays[key]), key
+
+
+def test_resume_with_other_configs_is_refused(tmp_path):
+    root = tmp_path / "demos"
+    (root / "staging").mkdir(parents=True)
+    (root / "staging" / "configs.json").write_text("{}")
+    with pytest.raises(ConfigError, match="other configs"):
+        collect(PivotWorldConfig(), DemoConfig(episodes=2), root, SERIAL, progress=lambda m: None)
+
+
+def test_local_pool_and_ray_record_the_same_dataset(tmp_path, small_dataset):
+    _, reference = read_dataset(small_dataset)
+    for kind in ("local", "ray"):
+        root = tmp_path / kind
+        collect(
+            PivotWorldConfig(),
+            DemoConfig(episodes=6, seed=3),
+            root,
+            ExecutorConfig(kind=kind, workers=2),
+            progress=lambda m: None,
+        )
+        _, eps = read_dataset(root)
+        for a, b in zip(eps, reference, strict=True):
+            assert np.array_equal(
+                a.arrays["observation.tactile.static"], b.arrays["observation.tactile.static"]
+            )
+
+
+def _fake_episode(index, labels):
+    n = len(labels)
+    arrays = {
+        name: np.zeros((n, *shape), np.float32) for name, (_, _, shape, _, _) in FEATURES.items()
+    }
+    arrays["label.accel_angle"] = np.asarray(labels, np.float32).reshape(n, 1)
+    arrays["label.true_angle"] = np.asarray(labels, np.float32).reshape(n, 1) + 0.5
+    arrays["observation.tactile.static"][:] = np.arange(n)[:, None]
+    arrays["timestamp"] = np.arange(n) * 0.01
+    return DatasetEpisode(index, arrays, {})
+
+
+def test_targets_are_the_next_20_labels_with_the_end_rule():
+    labels = [-5.0] + list(np.linspace(10, 175, 30)) + [181.0]
+    s = build_samples([_fake_episode(0, labels)], DatasetConfig(horizon=20))
+    # the first (-5) and last (181) samples are removed; the rest keep their frame index
+    assert s.frame[0] == 1 and s.frame[-1] == 30 and len(s) == 30
+    lab = np.asarray(labels, np.float32)
+    assert np.array_equal(s.y[0], lab[2:22])
+    # near the end the last recorded label (181) is repeated
+    assert np.array_equal(s.y[-1], np.full(20, 181.0, np.float32))
+    assert np.array_equal(s.y[-5][:4], lab[27:31]) and (s.y[-5][4:] == 181.0).all()
+    assert np.allclose(s.y_true, s.y + 0.5)
+
+
+def test_episode_split_holds_out_whole_demonstrations_sample_split_leaks():
+    eps = [_fake_episode(i, np.linspace(10, 170, 40)) for i in range(20)]
+    s = build_samples(eps, DatasetConfig())
+    by_ep = split_samples(s, DatasetConfig(split="episodes"))
+    sets = {k: set(v.episode.tolist()) for k, v in by_ep.items()}
+    assert not (sets["train"] & sets["test"]) and not (sets["train"] & sets["val"])
+    assert [len(sets[k]) for k in ("train", "val", "test")] == [14, 4, 2]
+    by_sample = split_samples(s, DatasetConfig(split="samples"))
+    assert set(by_sample["train"].episode.tolist()) & set(by_sample["test"].episode.tolist())
+    assert abs(len(by_sample["train"]) / len(s) - 0.7) < 0.01
+
+
+def test_normalisation_uses_the_training_split_only():
+    eps = [_fake_episode(i, np.linspace(10, 170, 40)) for i in range(10)]
+    s = build_samples(eps, DatasetConfig())
+    parts = split_samples(s, DatasetConfig())
+    norm = Normalizer.fit(parts["train"])
+    assert np.allclose(norm.x_mean, parts["train"].x.mean(0))
+    assert np.all(norm.x_std > 0)  # constant features get std 1, not 0
