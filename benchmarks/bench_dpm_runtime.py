@@ -62,7 +62,7 @@ def main() -> None:
 
     def torch_eager(v):
         with torch.no_grad():
-            z = torch.from_numpy((v - norm.x_mean) / norm.x_std)
+            z = torch.from_numpy(norm.inputs(v))
             return net(z).numpy() * norm.y_std + norm.y_mean
 
     timings = {

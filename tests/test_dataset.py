@@ -187,4 +187,6 @@ def test_normalisation_uses_the_training_split_only():
     parts = split_samples(s, DatasetConfig())
     norm = Normalizer.fit(parts["train"])
     assert np.allclose(norm.x_mean, parts["train"].x.mean(0))
-    assert np.all(norm.x_std > 0)  # constant features get std 1, not 0
+    # the fake taxels vary; every other feature is constant and gets scale 0 (ignored)
+    assert np.all(norm.x_scale[:56] > 0) and np.all(norm.x_scale[56:] == 0)
+    assert np.allclose(norm.x_scale[:56], 1.0 / parts["train"].x[:, :56].std(0), rtol=1e-5)

@@ -74,6 +74,8 @@ def test_artifact_carries_schema_normalisation_horizon_and_metadata(trained):
     assert model.horizon == 20 and meta["n_inputs"] == 60
     assert [i["feature"] for i in meta["inputs"]] == [p[0] for p in PAPER_INPUTS]
     assert len(meta["normalization"]["x_mean"]) == 60 and len(meta["normalization"]["y_std"]) == 20
+    # the protocol holds a at 10 deg: the model must ignore a (scale 0), not amplify it
+    assert meta["normalization"]["x_scale"][58] == 0.0
     assert meta["training"]["learning_rate"] == 0.001 and meta["model"]["activation"] == "relu"
     assert len(meta["model"]["hidden"]) == 5
     assert meta["training"]["dataset_config"]["split"] == "episodes"

@@ -151,20 +151,29 @@ def split_samples(s: Samples, cfg: DatasetConfig) -> dict[str, Samples]:
 
 @dataclass
 class Normalizer:
-    """Per-feature standardisation, fitted on the training split only."""
+    """Per-feature standardisation, fitted on the training split only.
+
+    ``x_scale`` is ``1 / std``; a feature that is constant in the training split (for
+    example the end-effector angle, which the paper's protocol holds at 10 degrees) gets
+    scale 0, so the model ignores it instead of amplifying any departure from the
+    training value into a huge input.
+    """
 
     x_mean: np.ndarray
-    x_std: np.ndarray
+    x_scale: np.ndarray
     y_mean: np.ndarray
     y_std: np.ndarray
 
     @classmethod
     def fit(cls, train: Samples) -> Normalizer:
-        x_std = train.x.std(0)
+        x_std = train.x.std(0).astype(np.float64)
         y_std = train.y.std(0)
         return cls(
             train.x.mean(0).astype(np.float32),
-            np.where(x_std > 1e-6, x_std, 1.0).astype(np.float32),
+            np.where(x_std > 1e-6, 1.0 / np.maximum(x_std, 1e-6), 0.0).astype(np.float32),
             train.y.mean(0).astype(np.float32),
             np.where(y_std > 1e-6, y_std, 1.0).astype(np.float32),
         )
+
+    def inputs(self, x: np.ndarray) -> np.ndarray:
+        return ((x - self.x_mean) * self.x_scale).astype(np.float32)

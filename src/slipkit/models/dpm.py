@@ -78,7 +78,7 @@ class TrainResult:
 
         n = self.normalizer
         with torch.no_grad():
-            z = torch.from_numpy(((x - n.x_mean) / n.x_std).astype(np.float32))
+            z = torch.from_numpy(n.inputs(x))
             out = self.net(z).numpy()
         return out * n.y_std + n.y_mean
 
@@ -110,9 +110,9 @@ def train_model(
     torch.set_num_threads(train_cfg.threads)
     torch.manual_seed(train_cfg.seed)
     norm = Normalizer.fit(train)
-    xt = torch.from_numpy((train.x - norm.x_mean) / norm.x_std)
+    xt = torch.from_numpy(norm.inputs(train.x))
     yt = torch.from_numpy((train.y - norm.y_mean) / norm.y_std)
-    xv = torch.from_numpy((val.x - norm.x_mean) / norm.x_std)
+    xv = torch.from_numpy(norm.inputs(val.x))
     yv = val.y
     net = _build(model_cfg, train.x.shape[1], train.y.shape[1])
     opt = torch.optim.Adam(net.parameters(), lr=train_cfg.learning_rate)
@@ -161,15 +161,13 @@ def _onnx_graph(result: TrainResult):
     norm = result.normalizer
     inits = [
         numpy_helper.from_array(norm.x_mean, "x_mean"),
-        numpy_helper.from_array(
-            (1.0 / norm.x_std.astype(np.float64)).astype(np.float32), "x_inv_std"
-        ),
+        numpy_helper.from_array(norm.x_scale, "x_scale"),
         numpy_helper.from_array(norm.y_mean, "y_mean"),
         numpy_helper.from_array(norm.y_std, "y_std"),
     ]
     nodes = [
         helper.make_node("Sub", ["x", "x_mean"], ["x_centred"]),
-        helper.make_node("Mul", ["x_centred", "x_inv_std"], ["h0"]),
+        helper.make_node("Mul", ["x_centred", "x_scale"], ["h0"]),
     ]
     linears = [m for m in result.net if hasattr(m, "weight")]
     act = result.model_cfg.activation
@@ -247,7 +245,7 @@ def export_onnx(result: TrainResult, path: str | Path, metadata: dict) -> Path:
         "output_unit": "deg",
         "model": to_dict(result.model_cfg),
         "normalization": {
-            k: getattr(norm, k).tolist() for k in ("x_mean", "x_std", "y_mean", "y_std")
+            k: getattr(norm, k).tolist() for k in ("x_mean", "x_scale", "y_mean", "y_std")
         },
         "training": {
             **to_dict(result.train_cfg),

@@ -104,7 +104,7 @@ class PredictiveModel:
 
         init = {t.name: numpy_helper.to_array(t) for t in proto.graph.initializer}
         self._x_mean = init["x_mean"]
-        self._x_inv_std = init["x_inv_std"]
+        self._x_scale = init["x_scale"]
         self._y_mean = init["y_mean"]
         self._y_std = init["y_std"]
         n_layers = len(self.metadata["model"]["hidden"]) + 1
@@ -127,7 +127,7 @@ class PredictiveModel:
         if self.backend == "onnxruntime":
             out = self._run(None, {"x": batch})[0]
         else:
-            z = (batch - self._x_mean) * self._x_inv_std
+            z = (batch - self._x_mean) * self._x_scale
             for w, b in self._layers[:-1]:
                 z = self._act(z @ w + b)
             w, b = self._layers[-1]
