@@ -71,7 +71,13 @@ def _cmd_slip(args, name: str = "slip") -> int:
 
 
 def _cmd_demo(args) -> int:
-    return _cmd_slip(args, name="demo")
+    from slipkit.experiments.main_job import MainJobConfig, run_main_job
+
+    job = MainJobConfig.quick() if args.quick else MainJobConfig()
+    job = MainJobConfig(**{**job.__dict__, "seed": args.seed})
+    run = run_main_job(args.out, job, executor_config(args))
+    print(f"run folder: {run}")
+    return 0
 
 
 def _cmd_check_objects(args) -> int:
@@ -190,9 +196,11 @@ def _parser() -> argparse.ArgumentParser:
         sp.add_argument("--config", help="world config file (YAML/JSON of PivotWorldConfig)")
         sp.add_argument("--out", default="runs", help="folder for run folders")
 
-    d = sub.add_parser("demo", help="the main job: one scripted slip, summary and plot")
-    d.add_argument("--quick", action="store_true", help="(same as the default for now)")
-    slip_args(d)
+    d = sub.add_parser("demo", help="the main job: collect, train, evaluate, transport, report")
+    d.add_argument("--quick", action="store_true", help="a one-minute version")
+    d.add_argument("--seed", type=int, default=0)
+    d.add_argument("--out", default="runs", help="folder for run folders")
+    add_executor_args(d)
     d.set_defaults(func=_cmd_demo)
     s = sub.add_parser("slip", help="hold, open slightly, re-close at a chosen angle")
     slip_args(s)
@@ -245,6 +253,10 @@ def _parser() -> argparse.ArgumentParser:
     e.add_argument("--seed", type=int, default=0)
     e.add_argument("--out", default="runs", help="folder for run folders")
     e.add_argument("--quick", action="store_true", help="a small, fast version of the task")
+    e.add_argument("--model", help="model.onnx (pivot, transport)")
+    e.add_argument(
+        "--data", default=DEFAULT_DATASET, help="demonstrations dataset (pivot: open-loop baseline)"
+    )
     add_executor_args(e)
     e.set_defaults(func=_cmd_evaluate)
     k = sub.add_parser("config", help="list every world config field, default and range")

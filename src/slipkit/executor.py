@@ -16,6 +16,7 @@ import abc
 import concurrent.futures as cf
 import multiprocessing as mp
 import os
+import sys
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from typing import Any
@@ -48,12 +49,9 @@ class ExecutorConfig:
 def _worker_init() -> None:
     for var in _THREAD_VARS:
         os.environ[var] = "1"
-    try:  # torch may already be imported in a forked child
-        import torch
-
+    torch = sys.modules.get("torch")  # only if already loaded: importing it costs ~2 s
+    if torch is not None:
         torch.set_num_threads(1)
-    except ImportError:
-        pass
 
 
 class Executor(abc.ABC):

@@ -9,7 +9,10 @@ from __future__ import annotations
 
 import importlib
 
-TASKS: dict[str, str] = {}
+TASKS: dict[str, str] = {
+    "pivot": "slipkit.experiments.pivot_eval:run_pivot_cli",
+    "transport": "slipkit.experiments.pivot_eval:run_transport_cli",
+}
 
 
 def run_task(name: str, args) -> int:

@@ -1,0 +1,315 @@
+"""Pivot-to-angle controllers (paper 000), touch-only and hardware-ready.
+
+Every controller runs the same protocol: hold, open the gripper slightly so the object
+slips under gravity (opening one more count if it has not started to turn), and re-close
+at the moment its rule says the object will come to rest at the target. They differ only
+in that rule:
+
+* :class:`OpenLoopTiming`: close a fixed time after the opening, learned from the
+  demonstrations (the median time the labels took to reach the target);
+* :class:`ReactiveClose`: close when the current touch estimate of the angle reaches the
+  target (no look-ahead);
+* :class:`FixedLookahead`: the paper's controller: close when the model's prediction
+  ``lookahead_steps`` ahead reaches the target;
+* :class:`AdaptiveLookahead`: the paper's future work: the look-ahead that compensates
+  the latencies (sensing, command, finger travel, stopping) is not fixed but a function of
+  the predicted angular speed, calibrated from trials (:func:`fit_lookahead`).
+
+The controllers import neither MuJoCo nor torch: observations are
+:class:`~slipkit.worlds.pivot_interface.PivotObservation`-like objects (taxels_kpa,
+dynamic, ee_angle_deg, grip_closing, time_s) and the model is anything with
+``predict(x60) -> v20`` (e.g. :class:`slipkit.models.runtime.PredictiveModel`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from slipkit.config import param, validate
+from slipkit.control.estimation import StripeTemplateMatcher, TactileAngleTracker
+
+__all__ = [
+    "PivotProtocol",
+    "PivotController",
+    "OpenLoopTiming",
+    "ReactiveClose",
+    "FixedLookahead",
+    "AdaptiveLookahead",
+    "LookaheadFit",
+    "fit_lookahead",
+    "predicted_crossing_step",
+]
+
+_DT = 0.01
+_MATCHER: StripeTemplateMatcher | None = None
+
+
+def _matcher() -> StripeTemplateMatcher:
+    global _MATCHER
+    if _MATCHER is None:
+        _MATCHER = StripeTemplateMatcher()
+    return _MATCHER
+
+
+@dataclass(frozen=True)
+class PivotProtocol:
+    """What every pivot controller does around its re-close rule."""
+
+    hold_s: float = param(0.2, unit="s", ge=0.0, le=10.0, doc="Firm hold before the opening.")
+    start_check_s: float = param(
+        0.6,
+        unit="s",
+        gt=0.0,
+        le=10.0,
+        doc="If touch sees less than start_min_deg of turn by then, open one count more.",
+    )
+    start_min_deg: float = param(
+        3.0, unit="deg", gt=0.0, le=45.0, doc="Turn that counts as a started slip."
+    )
+    max_extra_counts: int = param(3, ge=0, le=20, doc="Extra opening counts at most.")
+    max_slip_s: float = param(
+        4.0, unit="s", gt=0.1, le=30.0, doc="Re-close anyway after this long."
+    )
+    close_position: int = param(
+        255, ge=0, le=255, doc="Closing value of the re-close (255: as hard as possible)."
+    )
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+class PivotController:
+    """Base: the protocol; subclasses implement :meth:`should_close`."""
+
+    name = "base"
+
+    def __init__(self, protocol: PivotProtocol | None = None) -> None:
+        self.protocol = protocol or PivotProtocol()
+
+    def reset(self, target_deg: float, initial_deg: float, open_position: int) -> None:
+        """Start a trial: target angle, the known start angle, the slight opening's g."""
+        self.target_deg = float(target_deg)
+        self.tracker = TactileAngleTracker(initial_deg, estimator=_matcher())
+        self.open_position = int(open_position)
+        self.phase = "hold"
+        self.t_open = math.nan
+        self.t_close = math.nan
+        self.angle_at_close = math.nan
+        self.extra_counts = 0
+        self._last_check = 0.0
+        self._angle_at_check = initial_deg
+        self.estimate_deg = initial_deg
+        self._hold_pressure = math.nan
+        self.response_delay_s = math.nan
+
+    def step(self, obs) -> int | None:
+        """One 100 Hz observation in, a gripper closing value (or None: unchanged) out."""
+        self.estimate_deg = self.tracker.update(obs.taxels_kpa, obs.ee_angle_deg)
+        p = self.protocol
+        t = obs.time_s
+        pressure = float(np.sum(obs.taxels_kpa))
+        if (
+            self.phase == "slip"
+            and math.isnan(self.response_delay_s)
+            and pressure < 0.9 * self._hold_pressure
+        ):
+            # the loop's own latency, measured online: from the opening command to the
+            # first frame whose total pressure shows the grip loosening
+            self.response_delay_s = t - self.t_open
+        if self.phase == "hold":
+            self._hold_pressure = pressure
+            if t >= p.hold_s:
+                self.phase, self.t_open = "slip", t
+                self._last_check, self._angle_at_check = t, self.estimate_deg
+                return self.open_position
+            return None
+        if self.phase != "slip":
+            return None
+        if self.should_close(obs, t - self.t_open) or t - self.t_open >= p.max_slip_s:
+            self.phase, self.t_close, self.angle_at_close = "closed", t, self.estimate_deg
+            return p.close_position
+        if t - self._last_check >= p.start_check_s:
+            turned = self.estimate_deg - self._angle_at_check
+            self._last_check, self._angle_at_check = t, self.estimate_deg
+            if turned < p.start_min_deg and self.extra_counts < p.max_extra_counts:
+                self.extra_counts += 1
+                self.open_position -= 1
+                return self.open_position
+        return None
+
+    def should_close(self, obs, t_since_open: float) -> bool:
+        raise NotImplementedError
+
+
+class OpenLoopTiming(PivotController):
+    """Close a fixed time after the opening: ``close_time_s(target)`` from demonstrations."""
+
+    name = "open_loop_timing"
+
+    def __init__(self, targets_deg, close_times_s, protocol: PivotProtocol | None = None) -> None:
+        super().__init__(protocol)
+        order = np.argsort(targets_deg)
+        self._targets = np.asarray(targets_deg, float)[order]
+        self._times = np.asarray(close_times_s, float)[order]
+
+    def close_time_s(self, target_deg: float) -> float:
+        return float(np.interp(target_deg, self._targets, self._times))
+
+    def should_close(self, obs, t_since_open: float) -> bool:
+        return t_since_open >= self.close_time_s(self.target_deg)
+
+
+class ReactiveClose(PivotController):
+    """Close when the touch estimate reaches the target (no look-ahead)."""
+
+    name = "reactive"
+
+    def should_close(self, obs, t_since_open: float) -> bool:
+        return self.estimate_deg >= self.target_deg
+
+
+def predicted_crossing_step(v: np.ndarray, target_deg: float) -> float:
+    """Fractional step (1-based) at which the prediction first reaches the target; inf if never."""
+    above = np.nonzero(v >= target_deg)[0]
+    if len(above) == 0:
+        return math.inf
+    k = int(above[0])
+    if k == 0:
+        return 1.0
+    frac = (target_deg - v[k - 1]) / max(v[k] - v[k - 1], 1e-9)
+    return k + float(frac)
+
+
+class _ModelController(PivotController):
+    def __init__(self, model, protocol: PivotProtocol | None = None) -> None:
+        super().__init__(protocol)
+        self.model = model
+        self.last_prediction: np.ndarray | None = None
+
+    def predict(self, obs) -> np.ndarray:
+        x = np.concatenate(
+            [obs.taxels_kpa.ravel(), obs.dynamic, [obs.ee_angle_deg, obs.grip_closing]]
+        ).astype(np.float32)
+        self.last_prediction = self.model.predict(x)
+        return self.last_prediction
+
+
+class FixedLookahead(_ModelController):
+    """The paper's controller: close when the prediction ``lookahead_steps`` ahead reaches the target."""
+
+    name = "model_fixed_lookahead"
+
+    def __init__(
+        self, model, lookahead_steps: float, protocol: PivotProtocol | None = None
+    ) -> None:
+        super().__init__(model, protocol)
+        self.lookahead_steps = float(lookahead_steps)
+
+    def should_close(self, obs, t_since_open: float) -> bool:
+        v = self.predict(obs)
+        return predicted_crossing_step(v, self.target_deg) <= self.lookahead_steps
+
+
+@dataclass(frozen=True)
+class LookaheadFit:
+    """Look-ahead (steps) from the predicted speed and the measured loop delay:
+    ``a + b * speed + c * (delay - mean delay of the calibration)``."""
+
+    intercept_steps: float
+    slope_steps_per_deg_s: float
+    fixed_steps: float
+    n_trials: int
+    delay_steps_per_s: float = 0.0
+    mean_delay_s: float = 0.0
+
+    def steps(self, speed_deg_s: float, delay_s: float = math.nan) -> float:
+        k = self.intercept_steps + self.slope_steps_per_deg_s * speed_deg_s
+        if math.isfinite(delay_s):
+            k += self.delay_steps_per_s * (delay_s - self.mean_delay_s)
+        return float(np.clip(k, 0.0, 40.0))
+
+
+def predicted_speed_deg_s(v: np.ndarray) -> float:
+    """Angular speed over the first steps of a prediction."""
+    return float((v[4] - v[0]) / (4 * _DT))
+
+
+def _extend(v: np.ndarray, steps: float) -> np.ndarray:
+    """The prediction, extended linearly beyond its horizon (for long latencies)."""
+    n = int(math.ceil(steps)) - len(v)
+    if n <= 0:
+        return v
+    slope = v[-1] - v[-2]
+    return np.concatenate([v, v[-1] + slope * np.arange(1, n + 1)])
+
+
+class AdaptiveLookahead(_ModelController):
+    """Close when the prediction, ``fit.steps(predicted speed)`` ahead, reaches the target."""
+
+    name = "model_adaptive_lookahead"
+
+    def __init__(self, model, fit: LookaheadFit, protocol: PivotProtocol | None = None) -> None:
+        super().__init__(model, protocol)
+        self.fit = fit
+
+    def should_close(self, obs, t_since_open: float) -> bool:
+        v = self.predict(obs)
+        k = self.fit.steps(predicted_speed_deg_s(v), self.response_delay_s)
+        return predicted_crossing_step(_extend(v, k), self.target_deg) <= k
+
+
+def effective_lookahead(v_at_close: np.ndarray, final_deg: float) -> float:
+    """The fractional step of the prediction made at the re-close command that equals the
+    angle where the object came to rest: the latency the controller should have used."""
+    ext = _extend(v_at_close, 60)
+    return predicted_crossing_step(ext, final_deg)
+
+
+def fit_lookahead(records: list[tuple]) -> LookaheadFit:
+    """Fit the look-ahead against the predicted speed and the measured loop delay.
+
+    Args:
+        records: (prediction at the re-close command, angle at rest, measured loop delay
+            in s or nan) per calibration trial; the rest angle is what the robot measures
+            once stopped (its accelerometer at rest or its touch estimate), never
+            simulator truth.
+    """
+    ks, speeds, delays = [], [], []
+    for rec in records:
+        v, final = np.asarray(rec[0], float), rec[1]
+        delay = rec[2] if len(rec) > 2 else math.nan
+        k = effective_lookahead(v, final)
+        if math.isfinite(k) and k > 0:
+            ks.append(k)
+            speeds.append(predicted_speed_deg_s(v))
+            delays.append(delay)
+    if len(ks) < 4:
+        raise ValueError("too few usable calibration trials to fit the look-ahead")
+    ks_a, sp, dl = np.asarray(ks), np.asarray(speeds), np.asarray(delays)
+    have_delay = np.isfinite(dl)
+    mean_delay = float(np.mean(dl[have_delay])) if have_delay.sum() >= 4 else 0.0
+    use_delay = have_delay.sum() >= 4 and np.std(dl[have_delay]) > 1e-6
+    if use_delay:
+        keep0 = have_delay
+        design = np.column_stack([np.ones(keep0.sum()), sp[keep0], dl[keep0] - mean_delay])
+        target = ks_a[keep0]
+    else:
+        design = np.column_stack([np.ones(len(ks_a)), sp])
+        target = ks_a
+    coef = np.linalg.lstsq(design, target, rcond=None)[0]
+    # robust: refit without the worst 10 % of the residuals
+    resid = np.abs(target - design @ coef)
+    keep = resid <= np.quantile(resid, 0.9)
+    if keep.sum() >= design.shape[1] + 1:
+        coef = np.linalg.lstsq(design[keep], target[keep], rcond=None)[0]
+    return LookaheadFit(
+        intercept_steps=float(coef[0]),
+        slope_steps_per_deg_s=float(coef[1]),
+        fixed_steps=float(np.median(ks_a)),
+        n_trials=len(ks),
+        delay_steps_per_s=float(coef[2]) if use_delay else 0.0,
+        mean_delay_s=mean_delay,
+    )

@@ -1,0 +1,71 @@
+"""The main job end to end (quick size): collect, train, evaluate, transport, report."""
+
+import json
+
+import pytest
+
+from slipkit.cli import main
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs")
+    assert main(["demo", "--quick", "--out", str(out)]) == 0
+    (run,) = list(out.iterdir())
+    return run
+
+
+def test_run_folder_holds_config_report_and_plots(quick_run):
+    cfg = json.loads((quick_run / "config.json").read_text())
+    for key in (
+        "job",
+        "world",
+        "demonstrations",
+        "dataset",
+        "model",
+        "train",
+        "evaluation",
+        "transport",
+        "object_sets",
+    ):
+        assert key in cfg, key
+    report = (quick_run / "report.md").read_text()
+    assert "| within +-5 deg | 50% |" in report and "transport task success | 70%" in report
+    for png in (
+        "model/horizon_errors.png",
+        "model/predictions.png",
+        "evaluation/final_error_histograms.png",
+        "evaluation/angle_traces.png",
+        "evaluation/error_vs_target.png",
+    ):
+        assert (quick_run / png).stat().st_size > 5_000, png
+        assert png in report
+    assert (quick_run / "dataset" / "meta" / "info.json").is_file()
+
+
+def test_every_method_ran_on_the_same_trials(quick_run):
+    rows = [
+        json.loads(line)
+        for line in (quick_run / "evaluation" / "trials.jsonl").read_text().splitlines()
+    ]
+    by_method = {}
+    for r in rows:
+        by_method.setdefault(r["method"], []).append((r["object_set"], r["seed"], r["target_deg"]))
+    methods = sorted(by_method)
+    assert methods == sorted(
+        ["open_loop_timing", "reactive", "model_fixed_lookahead", "model_adaptive_lookahead"]
+    )
+    trials = [sorted(v) for v in by_method.values()]
+    assert all(t == trials[0] for t in trials)
+    assert {r["object_set"] for r in rows} == {"in_range", "out_of_range"}
+
+
+def test_the_model_controllers_beat_the_baselines_even_at_quick_size(quick_run):
+    summary = json.loads((quick_run / "evaluation" / "pivot_summary.json").read_text())
+    inr = summary["sets"]["in_range"]
+    err = {m: v["overall"]["mean_abs_error_deg"] for m, v in inr.items()}
+    assert err["model_adaptive_lookahead"] < err["reactive"] < 40.0
+    assert err["model_adaptive_lookahead"] < err["open_loop_timing"]
+    assert inr["model_adaptive_lookahead"]["overall"]["within_10_deg"] >= 0.6
+    transport = json.loads((quick_run / "transport" / "transport_summary.json").read_text())
+    assert transport["trials"] == 8 and transport["success_rate"] >= 0.5
