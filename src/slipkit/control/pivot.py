@@ -41,6 +41,7 @@ __all__ = [
     "LookaheadFit",
     "fit_lookahead",
     "predicted_crossing_step",
+    "target_basis",
 ]
 
 _DT = 0.01
@@ -213,10 +214,20 @@ class FixedLookahead(_ModelController):
         return predicted_crossing_step(v, self.target_deg) <= self.lookahead_steps
 
 
+def target_basis(target_deg: float) -> np.ndarray:
+    """Smooth functions of the target angle for the look-ahead's target-dependent part."""
+    t = math.radians(target_deg)
+    return np.array([math.cos(t), math.sin(t), math.cos(2 * t), math.sin(2 * t)])
+
+
 @dataclass(frozen=True)
 class LookaheadFit:
-    """Look-ahead (steps) from the predicted speed and the measured loop delay:
-    ``a + b * speed + c * (delay - mean delay of the calibration)``."""
+    """Look-ahead (steps) from the predicted speed, the measured loop delay and the target:
+    ``a + b * speed + c * (delay - mean delay of the calibration) + d . basis(target)``.
+
+    The target term absorbs what the first two cannot: how braking depends on where the bar
+    is (the gravity torque it has to overcome) and where the model's predictions are biased.
+    """
 
     intercept_steps: float
     slope_steps_per_deg_s: float
@@ -224,11 +235,20 @@ class LookaheadFit:
     n_trials: int
     delay_steps_per_s: float = 0.0
     mean_delay_s: float = 0.0
+    target_coefs: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
 
-    def steps(self, speed_deg_s: float, delay_s: float = math.nan) -> float:
+    @classmethod
+    def from_dict(cls, d: dict) -> LookaheadFit:
+        return cls(**{**d, "target_coefs": tuple(d.get("target_coefs", (0.0, 0.0, 0.0, 0.0)))})
+
+    def steps(
+        self, speed_deg_s: float, delay_s: float = math.nan, target_deg: float | None = None
+    ) -> float:
         k = self.intercept_steps + self.slope_steps_per_deg_s * speed_deg_s
         if math.isfinite(delay_s):
             k += self.delay_steps_per_s * (delay_s - self.mean_delay_s)
+        if target_deg is not None:
+            k += float(np.dot(self.target_coefs, target_basis(target_deg)))
         return float(np.clip(k, 0.0, 40.0))
 
 
@@ -257,7 +277,7 @@ class AdaptiveLookahead(_ModelController):
 
     def should_close(self, obs, t_since_open: float) -> bool:
         v = self.predict(obs)
-        k = self.fit.steps(predicted_speed_deg_s(v), self.response_delay_s)
+        k = self.fit.steps(predicted_speed_deg_s(v), self.response_delay_s, self.target_deg)
         return predicted_crossing_step(_extend(v, k), self.target_deg) <= k
 
 
@@ -268,7 +288,7 @@ def effective_lookahead(v_at_close: np.ndarray, final_deg: float) -> float:
     return predicted_crossing_step(ext, final_deg)
 
 
-def fit_lookahead(records: list[tuple]) -> LookaheadFit:
+def fit_lookahead(records: list[tuple], min_regression_trials: int = 40) -> LookaheadFit:
     """Fit the look-ahead against the predicted speed and the measured loop delay.
 
     Args:
@@ -291,6 +311,17 @@ def fit_lookahead(records: list[tuple]) -> LookaheadFit:
     ks_a, sp, dl = np.asarray(ks), np.asarray(speeds), np.asarray(delays)
     have_delay = np.isfinite(dl)
     mean_delay = float(np.mean(dl[have_delay])) if have_delay.sum() >= 4 else 0.0
+    if len(ks) < min_regression_trials:
+        # too few trials to regress: the physical prior, one more step of look-ahead for
+        # every control period of extra loop delay, around the median look-ahead
+        return LookaheadFit(
+            intercept_steps=float(np.median(ks_a)),
+            slope_steps_per_deg_s=0.0,
+            fixed_steps=float(np.median(ks_a)),
+            n_trials=len(ks),
+            delay_steps_per_s=1.0 / _DT if have_delay.sum() >= 4 else 0.0,
+            mean_delay_s=mean_delay,
+        )
     use_delay = have_delay.sum() >= 4 and np.std(dl[have_delay]) > 1e-6
     if use_delay:
         keep0 = have_delay

@@ -22,7 +22,9 @@ class MainJobConfig:
     trials_per_target: int = param(
         20, ge=1, le=10000, doc="Evaluation trials per target and object set."
     )
-    calibration_trials: int = param(60, ge=4, le=10000, doc="Look-ahead calibration trials.")
+    calibration_trials: int = param(
+        100, ge=4, le=10000, doc="Look-ahead calibration trials (each pass)."
+    )
     transport_trials: int = param(30, ge=1, le=10000, doc="Transport trials.")
     label: str = param("accel_angle", choices=("accel_angle", "true_angle"), doc="Training labels.")
     seed: int = param(0, ge=0, doc="Seed of everything.")
@@ -115,7 +117,7 @@ def run_main_job(out_root, job: MainJobConfig, executor_cfg=None, progress=print
     t = time.perf_counter()
     from slipkit.control.pivot import LookaheadFit
 
-    fit = LookaheadFit(**pivot["lookahead_fit"])
+    fit = LookaheadFit.from_dict(pivot["lookahead_fit"])
     transport = evaluate_transport(
         world_cfg,
         transport_cfg,

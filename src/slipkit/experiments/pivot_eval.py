@@ -47,7 +47,7 @@ class PivotEvalConfig:
     )
     trials_per_target: int = param(20, ge=1, le=10000, doc="Trials per target and object set.")
     calibration_trials: int = param(
-        40, ge=3, le=10000, doc="Trials that calibrate the adaptive look-ahead."
+        100, ge=3, le=10000, doc="Trials per pass that calibrate the look-ahead."
     )
     open_force_n: tuple[float, ...] = param(
         (0.9, 2.2), unit="N", gt=0.0, le=20.0, doc="Range of the slight opening."
@@ -57,6 +57,13 @@ class PivotEvalConfig:
     )
     sensing_delay_steps: tuple[int, ...] = param(
         (1, 2), ge=0, le=20, doc="Range of the sensing delay (10 ms steps)."
+    )
+    compute_latency_s: float = param(
+        0.001,
+        unit="s",
+        ge=0.0,
+        le=0.1,
+        doc="Controller compute time (touch estimate + model), added to the command latency.",
     )
     initial_jitter_deg: float = param(
         2.0, unit="deg", ge=0.0, le=10.0, doc="Initial angle 10 +- this."
@@ -86,10 +93,11 @@ class TrialSpec:
     initial_deg: float
 
 
-def open_loop_times(dataset_dir, targets=np.arange(15.0, 180.0, 5.0)) -> tuple[list, list]:
+def open_loop_times(dataset_dir, targets=None) -> tuple[list, list]:
     """Median time (s) from the opening to the label reaching each target, over demonstrations."""
     from slipkit.data.lerobot import read_dataset
 
+    targets = np.arange(15.0, 180.0, 5.0) if targets is None else np.asarray(targets, float)
     _, episodes = read_dataset(dataset_dir)
     out = []
     for target in targets:
@@ -131,7 +139,7 @@ def _controller(method: dict, model_path: str | None):
     if kind == "model_fixed_lookahead":
         return pc.FixedLookahead(_model(model_path), method["steps"])
     if kind == "model_adaptive_lookahead":
-        return pc.AdaptiveLookahead(_model(model_path), pc.LookaheadFit(**method["fit"]))
+        return pc.AdaptiveLookahead(_model(model_path), pc.LookaheadFit.from_dict(method["fit"]))
     raise ValueError(kind)
 
 
@@ -261,7 +269,8 @@ def _specs(
                     object_set=object_set,
                     target_deg=float(t if t is not None else rng.uniform(30.0, 170.0)),
                     open_force_n=float(rng.uniform(*cfg.open_force_n)),
-                    command_latency_s=float(rng.uniform(*cfg.command_latency_s)),
+                    command_latency_s=float(rng.uniform(*cfg.command_latency_s))
+                    + cfg.compute_latency_s,
                     sensing_delay_steps=int(
                         rng.integers(cfg.sensing_delay_steps[0], cfg.sensing_delay_steps[1] + 1)
                     ),
@@ -283,7 +292,7 @@ def calibrate(world_cfg, cfg: PivotEvalConfig, objects, model_path, executor, pr
     new calibration trials and remove their median bias (error / predicted speed, in steps).
     Returns ``(fit, fixed_steps)``.
     """
-    from slipkit.control.pivot import fit_lookahead, predicted_speed_deg_s
+    from slipkit.control.pivot import fit_lookahead, predicted_speed_deg_s, target_basis
 
     specs = _specs(cfg, objects, "calibration", cfg.calibration_trials, [None], salt=1)
     rng = np.random.default_rng([cfg.seed, 2])
@@ -307,10 +316,10 @@ def calibrate(world_cfg, cfg: PivotEvalConfig, objects, model_path, executor, pr
             )
     fit = fit_lookahead(records)
     fixed = fit.fixed_steps
-    # pass 2: bias of each controller, measured by the robot (accelerometer at rest)
-    specs2 = _specs(
-        cfg, objects, "calibration", max(4, cfg.calibration_trials // 2), [None], salt=3
-    )
+    # pass 2: the remaining error of each controller, measured by the robot (accelerometer at
+    # rest) and converted to steps of look-ahead; the fixed controller gets its median (it
+    # stays one number, as in the paper), the adaptive one a smooth function of the target
+    specs2 = _specs(cfg, objects, "calibration", cfg.calibration_trials, [None], salt=3)
     methods = [
         {"kind": "model_fixed_lookahead", "steps": fixed},
         {"kind": "model_adaptive_lookahead", "fit": dataclasses.asdict(fit)},
@@ -322,14 +331,23 @@ def calibrate(world_cfg, cfg: PivotEvalConfig, objects, model_path, executor, pr
             if r["v_at_close"] is None or r["dropped"]:
                 continue
             speed = max(predicted_speed_deg_s(np.asarray(r["v_at_close"])), 20.0)
-            shifts[r["method"]].append(-(r["rest_accel_deg"] - r["target_deg"]) / (speed * 0.01))
+            # overshoot (rest past the target) -> look further ahead, i.e. close earlier
+            shift = (r["rest_accel_deg"] - r["target_deg"]) / (speed * 0.01)
+            shifts[r["method"]].append((r["target_deg"], float(np.clip(shift, -10.0, 10.0))))
     if shifts["model_fixed_lookahead"]:
-        fixed = float(max(fixed + np.median(shifts["model_fixed_lookahead"]), 0.0))
-    if shifts["model_adaptive_lookahead"]:
+        fixed = float(max(fixed + np.median([s for _, s in shifts["model_fixed_lookahead"]]), 0.0))
+    adaptive = shifts["model_adaptive_lookahead"]
+    if len(adaptive) >= 40:  # enough trials for the target-dependent part (5 parameters)
+        design = np.array([np.concatenate([[1.0], target_basis(t)]) for t, _ in adaptive])
+        coef = np.linalg.lstsq(design, np.array([s for _, s in adaptive]), rcond=None)[0]
         fit = dataclasses.replace(
             fit,
-            intercept_steps=fit.intercept_steps
-            + float(np.median(shifts["model_adaptive_lookahead"])),
+            intercept_steps=fit.intercept_steps + float(coef[0]),
+            target_coefs=tuple(float(c) for c in coef[1:]),
+        )
+    elif adaptive:
+        fit = dataclasses.replace(
+            fit, intercept_steps=fit.intercept_steps + float(np.median([s for _, s in adaptive]))
         )
     fit = dataclasses.replace(fit, fixed_steps=fixed)
     progress(
@@ -424,6 +442,10 @@ def evaluate_pivot(
     return summary
 
 
+def _deg(x: float) -> str:
+    return "drop" if x >= 1e8 else f"{x:.1f}"
+
+
 def format_pivot_table(summary: dict) -> str:
     lines = []
     for set_name, per in summary["sets"].items():
@@ -439,7 +461,7 @@ def format_pivot_table(summary: dict) -> str:
             o = d["overall"]
             lines.append(
                 f"| {m} | {o['within_5_deg']:.0%} | {o['within_10_deg']:.0%} | {o['mean_abs_error_deg']:.1f} / "
-                f"{o['median_abs_error_deg']:.1f} / {o['p90_abs_error_deg']:.1f} | {o['drops']}/{o['trials']} | "
+                f"{_deg(o['median_abs_error_deg'])} / {_deg(o['p90_abs_error_deg'])} | {o['drops']}/{o['trials']} | "
                 f"{o['median_time_to_rest_s']:.2f} |"
             )
         lines.append("")
@@ -673,7 +695,7 @@ def run_transport_cli(args) -> int:
     from slipkit.experiments.runs import make_run_dir
 
     world_cfg, sets, ex_cfg = _cli_common(args)
-    eval_cfg = PivotEvalConfig(seed=args.seed, calibration_trials=16 if args.quick else 60)
+    eval_cfg = PivotEvalConfig(seed=args.seed, calibration_trials=16 if args.quick else 100)
     cfg = TransportConfig(seed=args.seed, trials=args.trials or (8 if args.quick else 30))
     run = make_run_dir(args.out, "evaluate-transport")
     write_json(
