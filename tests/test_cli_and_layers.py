@@ -7,8 +7,8 @@ import sys
 from slipkit.cli import main
 
 
-def test_demo_writes_config_summary_and_plot(tmp_path, capsys):
-    assert main(["demo", "--out", str(tmp_path)]) == 0
+def test_scripted_slip_writes_config_summary_and_plot(tmp_path, capsys):
+    assert main(["slip", "--out", str(tmp_path)]) == 0
     runs = list(tmp_path.iterdir())
     assert len(runs) == 1
     run = runs[0]

@@ -1,7 +1,8 @@
 """A scripted pivot: hold, open slightly, let the object turn, re-close at a chosen angle.
 
 The re-close moment is decided from touch alone (the stripe-template angle estimate of
-the two 4x7 images, plus the end-effector angle), never from the simulator's truth.
+the two 4x7 images, plus the end-effector angle), never from the simulator's truth: it is
+the reactive controller of :mod:`slipkit.control.pivot`.
 This is the first main job of slipkit and the simplest form of the paper's controller,
 with no look-ahead: the object overshoots by what turns during the latency.
 """
@@ -13,7 +14,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from slipkit.config import param, validate
-from slipkit.control.estimation import StripeTemplateMatcher, TactileAngleTracker
 
 __all__ = ["ScriptedSlipConfig", "SlipTrace", "run_scripted_slip"]
 
@@ -92,30 +92,39 @@ class SlipTrace:
 
 
 def run_scripted_slip(world, cfg: ScriptedSlipConfig, on_frame=None) -> SlipTrace:
-    """Run the protocol on a :class:`~slipkit.worlds.pivot.PivotWorld`-like world."""
+    """Run the protocol on a :class:`~slipkit.worlds.pivot.PivotWorld`-like world.
+
+    The decisions are :class:`~slipkit.control.pivot.ReactiveClose`'s (the shared pivot
+    protocol with the no-look-ahead rule); this function only records the frames.
+    """
+    from slipkit.control.pivot import PivotProtocol, ReactiveClose
     from slipkit.worlds.pivot import PivotCommand
 
     obs = world.reset(seed=cfg.seed, ee_angle_deg=cfg.initial_angle_deg)
-    tactile_cfg = world.config.tactile
-    matcher = StripeTemplateMatcher(tactile_cfg.rows, tactile_cfg.cols, tactile_cfg.pitch_mm)
-    tracker = TactileAngleTracker(cfg.initial_angle_deg, estimator=matcher)
     hold = world.closing_for_force(world.config.hold_force_n)
-    rows: dict[str, list] = {
-        k: []
+    controller = ReactiveClose(
+        PivotProtocol(
+            hold_s=cfg.hold_s, max_slip_s=cfg.max_slip_s, max_extra_counts=0, close_position=hold
+        )
+    )
+    controller.reset(
+        cfg.target_deg, cfg.initial_angle_deg, world.closing_for_force(cfg.open_force_n)
+    )
+    keys = [
+        k
         for k in SlipTrace.__dataclass_fields__
         if k not in ("open_time_s", "close_time_s", "dropped")
-    }
-    open_time = close_time = float("nan")
-    phase = "hold"
+    ]
+    rows: dict[str, list] = {k: [] for k in keys}
     end_time = None
-    while True:
+    while end_time is None or obs.time_s < end_time:
         truth = world.ground_truth()
-        est = tracker.update(obs.taxels_kpa, obs.ee_angle_deg)
+        command = controller.step(obs)
         for key, value in (
             ("time_s", obs.time_s),
             ("angle_deg", truth.angle_deg),
             ("accel_angle_deg", truth.accel_angle_deg),
-            ("tactile_angle_deg", est),
+            ("tactile_angle_deg", controller.estimate_deg),
             ("ee_angle_deg", obs.ee_angle_deg),
             ("grip_closing", obs.grip_closing),
             ("grip_force_n", truth.normal_force_n.mean()),
@@ -126,23 +135,13 @@ def run_scripted_slip(world, cfg: ScriptedSlipConfig, on_frame=None) -> SlipTrac
             rows[key].append(value)
         if on_frame is not None:
             on_frame(obs, truth)
-        command = None
-        if phase == "hold" and obs.time_s >= cfg.hold_s:
-            command = PivotCommand(grip_position=world.closing_for_force(cfg.open_force_n))
-            open_time, phase = obs.time_s, "slip"
-        elif phase == "slip" and (
-            est >= cfg.target_deg or obs.time_s - open_time >= cfg.max_slip_s
-        ):
-            command = PivotCommand(grip_position=hold)
-            close_time, phase = obs.time_s, "after"
+        if controller.phase == "closed" and end_time is None:
             end_time = obs.time_s + cfg.after_s
-        elif phase == "after" and obs.time_s >= end_time:
-            break
-        obs = world.step(command)
+        obs = world.step(None if command is None else PivotCommand(grip_position=command))
     arrays = {k: np.asarray(v) for k, v in rows.items()}
     return SlipTrace(
         **arrays,
-        open_time_s=open_time,
-        close_time_s=close_time,
+        open_time_s=controller.t_open,
+        close_time_s=controller.t_close,
         dropped=world.ground_truth().dropped,
     )
