@@ -41,7 +41,6 @@ __all__ = [
     "LookaheadFit",
     "fit_lookahead",
     "predicted_crossing_step",
-    "target_basis",
 ]
 
 _DT = 0.01
@@ -214,19 +213,14 @@ class FixedLookahead(_ModelController):
         return predicted_crossing_step(v, self.target_deg) <= self.lookahead_steps
 
 
-def target_basis(target_deg: float) -> np.ndarray:
-    """Smooth functions of the target angle for the look-ahead's target-dependent part."""
-    t = math.radians(target_deg)
-    return np.array([math.cos(t), math.sin(t), math.cos(2 * t), math.sin(2 * t)])
-
-
 @dataclass(frozen=True)
 class LookaheadFit:
     """Look-ahead (steps) from the predicted speed, the measured loop delay and the target:
-    ``a + b * speed + c * (delay - mean delay of the calibration) + d . basis(target)``.
+    ``a + b * speed + c * (delay - mean delay of the calibration) + shift(target)``.
 
-    The target term absorbs what the first two cannot: how braking depends on where the bar
-    is (the gravity torque it has to overcome) and where the model's predictions are biased.
+    ``shift(target)`` is interpolated in a table of calibrated corrections (median per
+    target bin); it absorbs what the first terms cannot: how braking depends on where the
+    bar is (the gravity torque it must overcome) and where the predictions are biased.
     """
 
     intercept_steps: float
@@ -235,11 +229,18 @@ class LookaheadFit:
     n_trials: int
     delay_steps_per_s: float = 0.0
     mean_delay_s: float = 0.0
-    target_coefs: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
+    shift_targets_deg: tuple[float, ...] = ()
+    shift_steps: tuple[float, ...] = ()
 
     @classmethod
     def from_dict(cls, d: dict) -> LookaheadFit:
-        return cls(**{**d, "target_coefs": tuple(d.get("target_coefs", (0.0, 0.0, 0.0, 0.0)))})
+        return cls(
+            **{
+                **d,
+                "shift_targets_deg": tuple(d.get("shift_targets_deg", ())),
+                "shift_steps": tuple(d.get("shift_steps", ())),
+            }
+        )
 
     def steps(
         self, speed_deg_s: float, delay_s: float = math.nan, target_deg: float | None = None
@@ -247,8 +248,8 @@ class LookaheadFit:
         k = self.intercept_steps + self.slope_steps_per_deg_s * speed_deg_s
         if math.isfinite(delay_s):
             k += self.delay_steps_per_s * (delay_s - self.mean_delay_s)
-        if target_deg is not None:
-            k += float(np.dot(self.target_coefs, target_basis(target_deg)))
+        if target_deg is not None and self.shift_targets_deg:
+            k += float(np.interp(target_deg, self.shift_targets_deg, self.shift_steps))
         return float(np.clip(k, 0.0, 40.0))
 
 

@@ -181,8 +181,8 @@ against the two touch-only baselines:
 Look-ahead calibrated from trials: adaptive = {fit["intercept_steps"]:.2f} steps
 + {fit["slope_steps_per_deg_s"] * 100:.2f} steps per 100 deg/s of predicted speed
 + {fit["delay_steps_per_s"] * 0.01:.2f} steps per 10 ms of the loop delay the controller
-measures online (opening command -> pressure drop) + a smooth function of the target
-(cos t, sin t, cos 2t, sin 2t coefficients {", ".join(f"{c:.2f}" for c in fit["target_coefs"])});
+measures online (opening command -> pressure drop) + a correction per target interpolated in
+{", ".join(f"{t:.0f} deg: {k:+.1f}" for t, k in zip(fit["shift_targets_deg"], fit["shift_steps"], strict=True))} steps;
 fixed = {fit["fixed_steps"]:.2f} steps.
 {format_pivot_table(pivot)}
 

@@ -292,7 +292,7 @@ def calibrate(world_cfg, cfg: PivotEvalConfig, objects, model_path, executor, pr
     new calibration trials and remove their median bias (error / predicted speed, in steps).
     Returns ``(fit, fixed_steps)``.
     """
-    from slipkit.control.pivot import fit_lookahead, predicted_speed_deg_s, target_basis
+    from slipkit.control.pivot import fit_lookahead, predicted_speed_deg_s
 
     specs = _specs(cfg, objects, "calibration", cfg.calibration_trials, [None], salt=1)
     rng = np.random.default_rng([cfg.seed, 2])
@@ -337,14 +337,16 @@ def calibrate(world_cfg, cfg: PivotEvalConfig, objects, model_path, executor, pr
     if shifts["model_fixed_lookahead"]:
         fixed = float(max(fixed + np.median([s for _, s in shifts["model_fixed_lookahead"]]), 0.0))
     adaptive = shifts["model_adaptive_lookahead"]
-    if len(adaptive) >= 40:  # enough trials for the target-dependent part (5 parameters)
-        design = np.array([np.concatenate([[1.0], target_basis(t)]) for t, _ in adaptive])
-        coef = np.linalg.lstsq(design, np.array([s for _, s in adaptive]), rcond=None)[0]
-        fit = dataclasses.replace(
-            fit,
-            intercept_steps=fit.intercept_steps + float(coef[0]),
-            target_coefs=tuple(float(c) for c in coef[1:]),
-        )
+    if len(adaptive) >= 40:  # enough trials for a correction per target bin
+        targets = np.array([t for t, _ in adaptive])
+        values = np.array([v for _, v in adaptive])
+        edges = np.quantile(targets, np.linspace(0.0, 1.0, 6))
+        centres, medians = [], []
+        for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+            m = (targets >= lo) & (targets <= hi)
+            centres.append(float(np.median(targets[m])))
+            medians.append(float(np.median(values[m])))
+        fit = dataclasses.replace(fit, shift_targets_deg=tuple(centres), shift_steps=tuple(medians))
     elif adaptive:
         fit = dataclasses.replace(
             fit, intercept_steps=fit.intercept_steps + float(np.median([s for _, s in adaptive]))
