@@ -190,3 +190,23 @@ def test_normalisation_uses_the_training_split_only():
     # the fake taxels vary; every other feature is constant and gets scale 0 (ignored)
     assert np.all(norm.x_scale[:56] > 0) and np.all(norm.x_scale[56:] == 0)
     assert np.allclose(norm.x_scale[:56], 1.0 / parts["train"].x[:, :56].std(0), rtol=1e-5)
+
+
+def test_a_complete_dataset_is_not_mixed_with_other_configs(small_dataset):
+    messages = []
+    info = collect(
+        PivotWorldConfig(),
+        DemoConfig(episodes=6, seed=3),
+        small_dataset,
+        SERIAL,
+        progress=messages.append,
+    )
+    assert info["total_episodes"] == 6 and "already a complete dataset" in messages[0]
+    with pytest.raises(ConfigError, match="recorded with other configs"):
+        collect(
+            PivotWorldConfig(),
+            DemoConfig(episodes=6, seed=4),
+            small_dataset,
+            SERIAL,
+            progress=lambda m: None,
+        )

@@ -135,7 +135,7 @@ def finalize(
     episodes = sorted(stager.done())
     if not episodes:
         raise ConfigError(f"no episodes staged under {stager.dir}")
-    tables, metas, rows = [], [], []
+    tables, rows = [], []
     offset = 0
     file_index, rows_in_file = 0, 0
     data_files: dict[int, list[pa.Table]] = {}
@@ -170,7 +170,6 @@ def finalize(
                 row[f"stats/{name}/{stat}"] = value
         rows.append(row)
         tables.append(table)
-        metas.append(meta)
         offset += n
         rows_in_file += n
     for file_index, parts in data_files.items():

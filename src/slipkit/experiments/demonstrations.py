@@ -203,7 +203,11 @@ def collect(world_cfg, demo_cfg: DemoConfig, out, executor_cfg=None, progress=pr
             )
     elif (out / "meta" / "info.json").is_file():
         info = json.loads((out / "meta" / "info.json").read_text())
-        if info.get("slipkit", {}).get("complete"):
+        if info.get("slipkit", {}).get("configs") != json.loads(json.dumps(configs)):
+            raise ConfigError(
+                f"{out} holds a dataset recorded with other configs; use another --out or delete it"
+            )
+        if info["slipkit"].get("complete"):
             progress(
                 f"[collect] {out} is already a complete dataset of {info['total_episodes']} episodes"
             )

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import itertools
-import json
 import math
 import time
 from dataclasses import dataclass
@@ -292,12 +291,8 @@ def search_pipeline(
 
 
 def load_model_config(path):
-    """A ``best_model_config.json`` (or any ModelConfig mapping) as a ModelConfig."""
+    """A ``best_model_config.json`` (or any ModelConfig mapping, JSON or YAML) as a ModelConfig."""
+    from slipkit.config import load_mapping
     from slipkit.models.dpm import ModelConfig
 
-    data = json.loads(Path(path).read_text()) if str(path).endswith(".json") else None
-    if data is None:
-        from slipkit.config import load_mapping
-
-        data = load_mapping(path)
-    return from_dict(ModelConfig, data)
+    return from_dict(ModelConfig, load_mapping(path))

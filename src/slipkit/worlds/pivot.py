@@ -743,15 +743,15 @@ class PivotWorld(World[PivotObservation, PivotCommand, PivotGroundTruth]):
         vel = np.zeros(6)
         mujoco.mj_objectVelocity(self._model, d, mujoco.mjtObj.mjOBJ_BODY, self._obj_body, vel, 0)
         self._ang_vel = math.degrees(vel[1])
-        if hasattr(self, "_slip_ref"):
-            slip = self._grasp_in_tool() - self._slip_ref
-            self._slip_speed = float(np.linalg.norm(slip - self._slip_prev)) / _CONTROL_DT_S
-            self._slip_prev = slip
+        grasp = self._grasp_in_tool()  # the grasped point in the pad plane (mm)
+        slip = grasp - self._slip_ref
+        self._slip_speed = float(np.linalg.norm(slip - self._slip_prev)) / _CONTROL_DT_S
+        self._slip_prev = slip
         if force.max() < 0.01:
             self._no_contact_s += _CONTROL_DT_S
         else:
             self._no_contact_s = 0.0
-        far = float(np.linalg.norm(self._grasp_in_tool())) > self.config.drop_distance_mm
+        far = float(np.linalg.norm(slip)) > self.config.drop_distance_mm
         if self._no_contact_s >= 0.1 or far:
             self._dropped = True
 
@@ -762,7 +762,7 @@ class PivotWorld(World[PivotObservation, PivotCommand, PivotGroundTruth]):
             angle_deg=self._angle_prev,
             angular_velocity_deg_s=self._ang_vel,
             accel_angle_deg=self._accel_prev,
-            slip_mm=self._slip_prev.copy() if hasattr(self, "_slip_prev") else np.zeros(2),
+            slip_mm=self._slip_prev.copy(),
             slip_speed_mm_s=self._slip_speed,
             normal_force_n=self._frame_force.copy(),
             dropped=self._dropped,
