@@ -1,0 +1,162 @@
+"""Objects for the hand world (paper 001): the foundation's object-file schema, extended.
+
+The paper grasped cylindrical, spherical, rectangular and complex (toy brick) objects. An
+object file is one object or a set, YAML or JSON, exactly like the pivot world's files::
+
+    objects:
+      - name: can
+        shape: cylinder
+        diameter_mm: 60
+        length_mm: 110
+        mass_kg: 0.25
+        friction: 0.8
+      - name: brick
+        shape: brick          # a 2x4 toy brick: a box with studs on the face a finger grips
+        length_mm: 64
+        width_mm: 32
+        height_mm: 38
+        mass_kg: 0.2
+
+Geometry in the hand frame (see :mod:`slipkit.worlds.hand`): the fingers close along the
+grasp axis y, the object's ``height_mm`` (box/brick) or diameter (cylinder, sphere) lies
+along it; ``length_mm`` runs along z (the finger width direction, the cylinder's axis) and
+``width_mm`` along x (the approach direction). Fields not given take the defaults of
+:class:`HandObjectSpec`; unknown fields and values out of range are refused with the
+field's name and its allowed range.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+
+from slipkit.config import ConfigError, from_dict, load_mapping, param, validate
+
+__all__ = [
+    "HandObjectSpec",
+    "load_hand_object",
+    "load_hand_object_set",
+    "DEFAULT_HAND_OBJECTS",
+]
+
+SHAPES = ("cylinder", "sphere", "box", "brick")
+
+
+@dataclass(frozen=True)
+class HandObjectSpec:
+    """A rigid object grasped between two opposing fingers of the hand."""
+
+    name: str = param("cylinder", doc="Free label used in reports.")
+    shape: str = param(
+        "cylinder",
+        choices=SHAPES,
+        doc="cylinder (axis along the finger width), sphere, box, or brick (a box with "
+        "2x4 studs on the face gripped by finger 1: a complex, sharp-edged shape).",
+    )
+    diameter_mm: float = param(
+        50.0, unit="mm", ge=20.0, le=110.0, doc="Cylinder and sphere diameter (grasp axis)."
+    )
+    length_mm: float = param(
+        100.0, unit="mm", ge=20.0, le=250.0, doc="Cylinder length, box/brick size along z."
+    )
+    width_mm: float = param(
+        40.0, unit="mm", ge=10.0, le=120.0, doc="Box/brick size along the approach axis x."
+    )
+    height_mm: float = param(
+        50.0, unit="mm", ge=10.0, le=110.0, doc="Box/brick size along the grasp axis y."
+    )
+    stud_mm: float = param(
+        4.0, unit="mm", ge=1.0, le=10.0, doc="Brick stud height (stud diameter: 2.4 x this)."
+    )
+    mass_kg: float = param(0.2, unit="kg", ge=0.01, le=2.0, doc="Total mass.")
+    friction: float = param(
+        0.8, ge=0.1, le=2.0, doc="Sliding friction coefficient against the finger rubber."
+    )
+    grasp_depth_mm: float = param(
+        38.0,
+        unit="mm",
+        ge=10.0,
+        le=120.0,
+        doc="Distance from the palm to the object's centre along the approach axis.",
+    )
+    contact_timeconst_s: float = param(
+        0.004, unit="s", ge=0.001, le=0.05, doc="Contact softness (MuJoCo solref time constant)."
+    )
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+    def with_(self, **changes) -> HandObjectSpec:
+        """A copy with some fields changed (validated)."""
+        return dataclasses.replace(self, **changes)
+
+    @property
+    def grasp_size_mm(self) -> float:
+        """Size along the grasp axis (what the fingers close on)."""
+        if self.shape in ("cylinder", "sphere"):
+            return self.diameter_mm
+        if self.shape == "brick":
+            return self.height_mm + self.stud_mm
+        return self.height_mm
+
+
+#: The paper's four kinds of object, sized for the Reflex-class hand.
+DEFAULT_HAND_OBJECTS: tuple[HandObjectSpec, ...] = (
+    HandObjectSpec(name="cylinder", shape="cylinder", diameter_mm=50, length_mm=100, mass_kg=0.2),
+    HandObjectSpec(name="sphere", shape="sphere", diameter_mm=56, mass_kg=0.15, grasp_depth_mm=40),
+    HandObjectSpec(
+        name="box",
+        shape="box",
+        width_mm=40,
+        length_mm=80,
+        height_mm=50,
+        mass_kg=0.2,
+        grasp_depth_mm=32,
+    ),
+    HandObjectSpec(
+        name="brick",
+        shape="brick",
+        width_mm=32,
+        length_mm=64,
+        height_mm=44,
+        stud_mm=4.0,
+        mass_kg=0.15,
+        grasp_depth_mm=28,
+    ),
+)
+
+
+def load_hand_object(path: str | Path) -> HandObjectSpec:
+    """Load one hand object from a YAML/JSON file (a mapping of :class:`HandObjectSpec`)."""
+    data = load_mapping(path)
+    if "objects" in data:
+        raise ConfigError(f"file {Path(path).name!r} holds an object set: use load_hand_object_set")
+    return _spec_from(data, Path(path).name)
+
+
+def load_hand_object_set(path: str | Path) -> list[HandObjectSpec]:
+    """Load a set (``objects: [...]``) or a single hand object from a YAML/JSON file."""
+    data = load_mapping(path)
+    name = Path(path).name
+    if "objects" not in data:
+        return [_spec_from(data, name)]
+    extra = sorted(set(data) - {"objects"})
+    if extra:
+        raise ConfigError(f"file {name!r}: unknown top-level field {extra[0]!r}; allowed: objects")
+    items = data["objects"]
+    if not isinstance(items, list) or not items:
+        raise ConfigError(f"file {name!r}: objects must be a non-empty list")
+    specs = [_spec_from(item, name, f"objects[{i}]") for i, item in enumerate(items)]
+    names = [s.name for s in specs]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise ConfigError(f"file {name!r}: object name {dup[0]!r} appears more than once")
+    return specs
+
+
+def _spec_from(data: dict, file_name: str, where: str = "") -> HandObjectSpec:
+    try:
+        return from_dict(HandObjectSpec, data, where)
+    except ConfigError as err:
+        raise ConfigError(f"file {file_name!r}: {err}") from None
