@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import importlib
 
-TASKS: dict[str, str] = {}
+TASKS: dict[str, str] = {
+    "hold": "slipkit.experiments.hold:run_cli",
+}
 
 
 def run_task(name: str, args) -> int:

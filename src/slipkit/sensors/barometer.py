@@ -16,6 +16,7 @@ spreads a point load over a few millimetres). The model:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -96,6 +97,18 @@ class FaultConfig:
         validate(self)
 
 
+def _erf(x: np.ndarray) -> np.ndarray:
+    """Error function (Abramowitz & Stegun 7.1.26, |error| < 1.5e-7), numpy only."""
+    x = np.asarray(x, dtype=float)
+    sign = np.sign(x)
+    a = np.abs(x)
+    t = 1.0 / (1.0 + 0.3275911 * a)
+    poly = t * (
+        0.254829592 + t * (-0.284496736 + t * (1.421413741 + t * (-1.453152027 + t * 1.061405429)))
+    )
+    return sign * (1.0 - poly * np.exp(-a * a))
+
+
 class BarometerRow:
     """The 9 barometers of one finger (5 proximal, 4 distal) with their fixed imperfections.
 
@@ -129,18 +142,39 @@ class BarometerRow:
 
     def ideal(self, contacts: list[tuple[int, float, float, float]]) -> np.ndarray:
         """Noise-free values (counts, float) for ``(link, along_mm, across_mm, force_n)``
-        contacts; link 0 = proximal, 1 = distal."""
+        contacts; link 0 = proximal, 1 = distal.
+
+        A physics engine reports a flat face pressed on the rubber as a few points at the
+        corners of the contact patch. When one link's contacts span more than
+        ``2 * spread_mm`` along it, their force is spread as a uniform line load between
+        the outermost points (what the rubber carries); otherwise each point is a point load.
+        """
         out = np.zeros(N_PROXIMAL + N_DISTAL)
-        s2 = 2.0 * self.config.spread_mm**2
-        c2 = 2.0 * self.config.across_spread_mm**2
-        for link, along, across, force in contacts:
+        cfg = self.config
+        c2 = 2.0 * cfg.across_spread_mm**2
+        for link in (0, 1):
+            pts = [(a, c, f) for (lk, a, c, f) in contacts if lk == link]
+            if not pts:
+                continue
             xs = self.x_mm[link]
-            w = np.exp(-((xs - along) ** 2) / s2 - across**2 / c2)
-            if link == 0:
-                out[:N_PROXIMAL] += force * w
+            arr = np.asarray(pts, dtype=float)
+            along, across, force = arr[:, 0], arr[:, 1], arr[:, 2]
+            lo, hi = float(along.min()), float(along.max())
+            if hi - lo > 2.0 * cfg.spread_mm:
+                total = float(force.sum())
+                w_across = float(np.sum(force * np.exp(-(across**2) / c2))) / max(total, 1e-12)
+                k = math.sqrt(2.0) * cfg.spread_mm
+                frac = 0.5 * (_erf((hi - xs) / k) - _erf((lo - xs) / k))  # share of the load
+                w = frac * (math.sqrt(2.0 * math.pi) * cfg.spread_mm / (hi - lo))
+                values = total * w_across * w
             else:
-                out[N_PROXIMAL:] += force * w
-        return out * self.config.counts_per_n
+                w = np.exp(-((xs[:, None] - along[None, :]) ** 2) / (2.0 * cfg.spread_mm**2))
+                values = (w * (force * np.exp(-(across**2) / c2))[None, :]).sum(axis=1)
+            if link == 0:
+                out[:N_PROXIMAL] += values
+            else:
+                out[N_PROXIMAL:] += values
+        return out * cfg.counts_per_n
 
     def read(self, ideal: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Integer readings (int64, shape (9,)) for ideal values."""

@@ -338,8 +338,10 @@ class HandCommand:
     motor_position_rad: target motor positions of fingers 0, 1, 2 (0 = open); the motors
         move towards them at their speed limit.
     preshape_rad: target of the pre-shape joint (fingers 0 and 1 about x), 0..1.57.
-    play_movement: start replaying the movement file; the object's support is released
-        at that moment (the grasp must hold it from then on).
+    play_movement: start replaying the movement file. Until then the object is held in
+        place (the grasp forms on it); from then on it is free and rests on a table below
+        it (which touches only the object), so a weak grasp leaves it behind on the table
+        while the hand lifts, as on a real robot.
     """
 
     motor_position_rad: tuple[float, float, float] | None = None
@@ -397,6 +399,8 @@ class HandGroundTruth:
     pull_n: float
     in_contact: bool
     dropped: bool
+    contact_along_mm: np.ndarray
+    contact_to_sensor_mm: np.ndarray
 
 
 # ---------------------------------------------------------------------- model
@@ -419,27 +423,27 @@ def _object_geoms(obj: HandObjectSpec, contact: str) -> str:
     rgba = 'rgba=".2 .5 .9 1"'
     if obj.shape == "cylinder":
         r, h = obj.diameter_mm * 5e-4, obj.length_mm * 5e-4
-        return f'<geom name="object" type="cylinder" size="{r:.6g} {h:.6g}" mass="{mass:.6g}" contype="5" conaffinity="6" {contact} {rgba}/>'
+        return f'<geom name="object" type="cylinder" size="{r:.6g} {h:.6g}" mass="{mass:.6g}" contype="13" conaffinity="14" {contact} {rgba}/>'
     if obj.shape == "sphere":
         r = obj.diameter_mm * 5e-4
-        return f'<geom name="object" type="sphere" size="{r:.6g}" mass="{mass:.6g}" contype="5" conaffinity="6" {contact} {rgba}/>'
+        return f'<geom name="object" type="sphere" size="{r:.6g}" mass="{mass:.6g}" contype="13" conaffinity="14" {contact} {rgba}/>'
     hx, hy, hz = obj.width_mm * 5e-4, obj.height_mm * 5e-4, obj.length_mm * 5e-4
     if obj.shape == "box":
-        return f'<geom name="object" type="box" size="{_fmt([hx, hy, hz])}" mass="{mass:.6g}" contype="5" conaffinity="6" {contact} {rgba}/>'
-    # brick: main box plus 2 x 4 studs on the +y face (the face finger 0 grips)
+        return f'<geom name="object" type="box" size="{_fmt([hx, hy, hz])}" mass="{mass:.6g}" contype="13" conaffinity="14" {contact} {rgba}/>'
+    # brick: main box plus 2 x 4 (square) studs on the +y face (the face finger 0 grips)
     stud_h = obj.stud_mm * 1e-3
     stud_r = 1.2 * stud_h
     body_mass = mass * 0.9
     stud_mass = mass * 0.1 / 8
     geoms = [
-        f'<geom name="object" type="box" size="{_fmt([hx, hy, hz])}" mass="{body_mass:.6g}" contype="5" conaffinity="6" {contact} {rgba}/>'
+        f'<geom name="object" type="box" size="{_fmt([hx, hy, hz])}" mass="{body_mass:.6g}" contype="13" conaffinity="14" {contact} {rgba}/>'
     ]
     for i, sx in enumerate((-0.5, 0.5)):
         for j, sz in enumerate((-0.75, -0.25, 0.25, 0.75)):
             pos = (sx * hx, hy + stud_h / 2, sz * hz)
             geoms.append(
-                f'<geom name="stud{i}{j}" type="cylinder" size="{stud_r:.6g} {stud_h / 2:.6g}" '
-                f'pos="{_fmt(pos)}" quat="0.70710678 -0.70710678 0 0" mass="{stud_mass:.6g}" contype="5" conaffinity="6" '
+                f'<geom name="stud{i}{j}" type="box" size="{_fmt([stud_r, stud_h / 2, stud_r])}" '
+                f'pos="{_fmt(pos)}" mass="{stud_mass:.6g}" contype="13" conaffinity="14" '
                 f'{contact} rgba=".9 .2 .2 1"/>'
             )
     return "\n        ".join(geoms)
@@ -524,6 +528,10 @@ def build_hand_mjcf(config: HandWorldConfig, obj: HandObjectSpec) -> str:
         <site name="hand" size="0.003"/>{"".join(fingers)}
       </body>
     </body>
+    <body name="table" pos="0 0 -1">
+      <geom name="table" type="box" size="0.3 0.3 0.01" pos="0 0 -0.01" contype="8" conaffinity="8"
+            friction="0.5 0.003 0.0001" rgba=".6 .5 .4 1"/>
+    </body>
     <body name="object" pos="0 0 0.5">
       <freejoint name="object"/>
         {_object_geoms(obj, contact)}
@@ -579,6 +587,7 @@ class HandWorld(World[HandObservation, HandCommand, HandGroundTruth]):
         self._n_sub = int(round(self.config.physics.control_dt_s / m.opt.timestep))
         self._palm = m.body("palm").id
         self._obj_body = m.body("object").id
+        self._table = m.body("table").id
         self._obj_geoms = {i for i in range(m.ngeom) if int(m.geom_bodyid[i]) == self._obj_body}
         self._link_geoms: dict[int, tuple[int, int]] = {}
         for k in range(N_FINGERS):
@@ -617,7 +626,7 @@ class HandWorld(World[HandObservation, HandCommand, HandGroundTruth]):
         pull: bool = False,
         **conditions: Any,
     ) -> HandObservation:
-        """Open hand, object held on its support between the fingers; first observation.
+        """Open hand, object held in place between the fingers; first observation.
 
         Args:
             seed: seeds the sensors' gains, faults and noise of this episode.
@@ -657,6 +666,8 @@ class HandWorld(World[HandObservation, HandCommand, HandGroundTruth]):
         d.qpos[self._q_obj : self._q_obj + 3] = centre
         d.qpos[self._q_obj + 3 : self._q_obj + 7] = d.xquat[self._palm]
         self._pinned = d.qpos[self._q_obj : self._q_obj + 7].copy()
+        mujoco.mj_kinematics(m, d)
+        m.body_pos[self._table] = (0.0, 0.0, self._object_lowest_z() - 0.0002)
         mujoco.mj_forward(m, d)
         self._time0 = d.time
         self._ref_in_hand = self._object_in_hand()
@@ -772,6 +783,21 @@ class HandWorld(World[HandObservation, HandCommand, HandGroundTruth]):
                 self._last_contacts[finger].append((link, along, across, f))
 
     # ------------------------------------------------------------------ reading
+    def _object_lowest_z(self) -> float:
+        """World height of the object's lowest point (corners of its geoms' boxes; exact
+        for every shape here, since the hand only turns about one horizontal axis)."""
+        m, d = self._model, self._data
+        low = math.inf
+        signs = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], float)
+        for g in self._obj_geoms:
+            centre, half = m.geom_aabb[g, :3], m.geom_aabb[g, 3:]
+            corners = centre + signs * half
+            world = d.geom_xpos[g] + corners @ d.geom_xmat[g].reshape(3, 3).T
+            if int(m.geom_type[g]) == int(mujoco.mjtGeom.mjGEOM_SPHERE):
+                world = d.geom_xpos[g][None, :] - np.array([[0.0, 0.0, m.geom_size[g, 0]]])
+            low = min(low, float(world[:, 2].min()))
+        return low
+
     def _object_in_hand(self) -> np.ndarray:
         d = self._data
         r = d.xmat[self._palm].reshape(3, 3)
@@ -834,9 +860,23 @@ class HandWorld(World[HandObservation, HandCommand, HandGroundTruth]):
         tangential = load - (load @ grasp_axis) * grasp_axis
         return float(np.linalg.norm(tangential))
 
+    def _contact_location(self) -> tuple[np.ndarray, np.ndarray]:
+        """Force-weighted position of each finger's proximal contact along the link (mm)
+        and its distance to the nearest proximal sensor (NaN without contact)."""
+        along = np.full(N_FINGERS, np.nan)
+        for k, contacts in enumerate(self._frame_contacts):
+            prox = [(a, f) for (link, a, _c, f) in contacts if link == 0]
+            total = sum(f for _a, f in prox)
+            if total > 0.0:
+                along[k] = sum(a * f for a, f in prox) / total
+        xs = proximal_sensor_x_mm(self.config.finger, self.config.sensors.pitch_mm)
+        dist = np.array([np.nan if np.isnan(a) else float(np.min(np.abs(xs - a))) for a in along])
+        return along, dist
+
     def ground_truth(self) -> HandGroundTruth:
         p = self._prev_in_hand
         slip = float(np.linalg.norm(p - self._ref_in_hand))
+        along, to_sensor = self._contact_location()
         return HandGroundTruth(
             time_s=round(self._data.time - self._time0, 9),
             object_in_hand_mm=p.copy(),
@@ -848,6 +888,8 @@ class HandWorld(World[HandObservation, HandCommand, HandGroundTruth]):
             pull_n=self._pull_n,
             in_contact=bool(self._grip[list(GRASP_FINGERS)].min() > 0.01),
             dropped=self._dropped,
+            contact_along_mm=along,
+            contact_to_sensor_mm=to_sensor,
         )
 
     @property

@@ -103,15 +103,15 @@ class HandObjectSpec:
 
 #: The paper's four kinds of object, sized for the Reflex-class hand.
 DEFAULT_HAND_OBJECTS: tuple[HandObjectSpec, ...] = (
-    HandObjectSpec(name="cylinder", shape="cylinder", diameter_mm=50, length_mm=100, mass_kg=0.2),
-    HandObjectSpec(name="sphere", shape="sphere", diameter_mm=56, mass_kg=0.15, grasp_depth_mm=40),
+    HandObjectSpec(name="cylinder", shape="cylinder", diameter_mm=50, length_mm=100, mass_kg=0.3),
+    HandObjectSpec(name="sphere", shape="sphere", diameter_mm=56, mass_kg=0.25, grasp_depth_mm=40),
     HandObjectSpec(
         name="box",
         shape="box",
         width_mm=40,
         length_mm=80,
-        height_mm=50,
-        mass_kg=0.2,
+        height_mm=64,
+        mass_kg=0.3,
         grasp_depth_mm=32,
     ),
     HandObjectSpec(
@@ -121,7 +121,7 @@ DEFAULT_HAND_OBJECTS: tuple[HandObjectSpec, ...] = (
         length_mm=64,
         height_mm=44,
         stud_mm=4.0,
-        mass_kg=0.15,
+        mass_kg=0.25,
         grasp_depth_mm=28,
     ),
 )

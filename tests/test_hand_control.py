@@ -1,0 +1,121 @@
+"""Touch, slip detection and grip control of paper 001 (numpy only, plus one closed loop)."""
+
+import numpy as np
+import pytest
+
+from slipkit.config import ConfigError
+from slipkit.control.grip import MinimalForceStabiliser, PaperGrip, StabiliserConfig
+from slipkit.control.slip_detection import (
+    FFTDetector,
+    LogisticModel,
+    PatternDetector,
+    ThresholdConfig,
+    ThresholdDetector,
+    make_detector,
+    train_logistic,
+)
+from slipkit.control.touch import TouchCloser
+from slipkit.experiments.hold import roc_curve
+from slipkit.worlds.hand import HandCommand, HandWorld
+from slipkit.worlds.hand_objects import DEFAULT_HAND_OBJECTS
+
+
+def _frames(proximal_0, proximal_2):
+    p = np.zeros((3, 9))
+    p[0, :5], p[2, :5] = proximal_0, proximal_2
+    return p
+
+
+def test_touch_stops_each_finger_at_first_contact():
+    world = HandWorld()
+    obs = world.reset(seed=0, object=DEFAULT_HAND_OBJECTS[0])
+    closer = TouchCloser()
+    for _ in range(400):
+        obs = world.step(HandCommand(motor_position_rad=tuple(closer.update(obs.pressure, 0.004))))
+        if closer.done:
+            break
+    assert all(closer.touched.values()) and not closer.failed
+    for _ in range(25):
+        obs = world.step()
+    grip = world.ground_truth().grip_force_n
+    # touching, not squeezing: about 1 N per finger (the paper's point of touch detection)
+    assert 0.2 < grip[0] < 2.0 and 0.2 < grip[2] < 2.0
+    assert closer.targets[1] == 0.0  # the third finger stays open
+
+
+def test_threshold_detector_is_the_papers_rule():
+    det = ThresholdDetector(ThresholdConfig(threshold_counts=3))
+    rng = np.random.default_rng(0)
+    base = np.array([0, 4, 20, 6, 0], float)
+    alarms = [det.update(_frames(base + rng.integers(-1, 2, 5), base)) for _ in range(200)]
+    assert not any(alarms)  # +-1 count of noise never exceeds T = 3
+    shifted = np.array([0, 1, 12, 14, 1], float)  # the contact moved half a sensor pitch
+    assert det.update(_frames(shifted, base))
+    assert not det.update(_frames(shifted, base))  # compared with the previous value only
+
+
+def test_pattern_detector_ignores_a_uniform_tightening_but_not_a_shift():
+    det = PatternDetector()
+    base = np.array([0, 4, 20, 6, 0], float)
+    tight = [det.update(_frames(base * (1 + 0.05 * k), base * (1 + 0.05 * k))) for k in range(30)]
+    assert not any(tight)  # the grip itself scales the pattern: no slip
+    det.reset()
+    for _ in range(5):
+        det.update(_frames(base, base))
+    moved = [det.update(_frames(np.roll(base, 1), base)) for _ in range(2)]
+    assert moved[-1]  # a moved contact, confirmed on the second sample (8 ms)
+
+
+def test_fft_detector_sees_a_vibration_band():
+    det = FFTDetector()
+    t = np.arange(64) * 0.004
+    quiet = det.scores(np.stack([_frames(np.full(5, 20.0), np.full(5, 20.0)) for _ in t]))
+    shaking = 20 + np.round(3 * np.sin(2 * np.pi * 40 * t))
+    loud = det.scores(np.stack([_frames(np.full(5, v), np.full(5, v)) for v in shaking]))
+    assert quiet.max() == 0.0 and loud[-1] > 100 * (quiet.max() + 1e-3)
+
+
+def test_learned_detector_trains_round_trips_and_refuses_a_wrong_file(tmp_path):
+    rng = np.random.default_rng(0)
+    x = rng.standard_normal((2000, 15))
+    y = (x[:, 0] + 0.5 * x[:, 3] + 0.3 * rng.standard_normal(2000)) > 0.8
+    model = train_logistic(x, y, history=4)
+    _, _, auc = roc_curve(model.probability(x), y)
+    assert auc > 0.95
+    back = LogisticModel.from_json(model.to_json(tmp_path / "m.json"))
+    assert np.allclose(back.probability(x[:50]), model.probability(x[:50]))
+    bad = tmp_path / "bad.json"
+    bad.write_text(
+        '{"kind": "slipkit.logistic_slip_detector", "mean": [0], "std": [1], "weights": [1],'
+        ' "bias": 0, "threshold": 0.5, "history": 4}'
+    )
+    with pytest.raises(ConfigError, match="history"):
+        LogisticModel.from_json(bad)
+    with pytest.raises(ConfigError, match="trained model"):
+        make_detector("learned")
+
+
+def test_paper_grip_tightens_while_slipping_and_never_loosens():
+    grip = PaperGrip()
+    grip.reset(np.array([0.3, 0.0, 0.3]))
+    for slip in [True] * 5 + [False] * 5:
+        targets = grip.update(slip, 0.004)
+    assert targets[0] == pytest.approx(0.3 + 5 * 0.02) and targets[1] == 0.0
+
+
+def test_stabiliser_gives_back_half_of_the_overshoot_then_locks():
+    stab = MinimalForceStabiliser(StabiliserConfig(max_relaxations=1))
+    stab.reset(np.array([0.3, 0.0, 0.3]))
+    for _ in range(25):  # 100 ms of slip at 6 rad/s: +0.6 rad
+        stab.update(True, 0.004)
+    peak = stab.targets[0]
+    for _ in range(300):
+        stab.update(False, 0.004)
+    assert peak == pytest.approx(0.9)
+    assert stab.targets[0] == pytest.approx(0.6)  # half of the 0.6 rad added is given back
+    for _ in range(5):  # slip again while holding: tighten, and never relax again
+        stab.update(True, 0.004)
+    locked = stab.targets[0]
+    for _ in range(300):
+        stab.update(False, 0.004)
+    assert stab.targets[0] == pytest.approx(locked)

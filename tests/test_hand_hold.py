@@ -1,0 +1,81 @@
+"""The hold evaluation: metrics, ROC, one closed loop, and a miniature run."""
+
+import json
+
+import numpy as np
+import pytest
+
+from slipkit.config import to_dict
+from slipkit.executor import ExecutorConfig
+from slipkit.experiments.hold import HoldConfig, roc_curve, run_hold, run_trial, trial_metrics
+from slipkit.worlds.hand_objects import DEFAULT_HAND_OBJECTS
+
+DT = 0.004
+
+
+def _rec(n=500):
+    z = np.zeros(n)
+    return {
+        k: z.copy()
+        for k in ("det", "score", "label", "slip_mm", "speed", "grip", "moving", "pull", "tight")
+    }
+
+
+def test_metrics_latency_and_false_alarms():
+    rec = _rec()
+    rec["label"][200:230] = 1
+    rec["speed"][200:230] = 50.0
+    rec["slip_mm"][200:] = 3.0
+    rec["det"][205:210] = 1  # 5 samples = 20 ms after the onset
+    rec["det"][400] = 1  # far from any slip, arm at rest: a false alarm in a steady hold
+    m = trial_metrics(rec, DT, dropped=False)
+    assert m["n_events"] == 1 and m["latencies_ms"] == [pytest.approx(20.0)]
+    assert m["false_alarms_steady"] == 1 and m["false_alarms_motion"] == 0
+
+
+def test_roc_auc_perfect_and_chance():
+    y = np.r_[np.ones(100), np.zeros(100)].astype(bool)
+    assert roc_curve(np.r_[np.ones(100), np.zeros(100)], y)[2] == pytest.approx(1.0)
+    rng = np.random.default_rng(0)
+    assert abs(roc_curve(rng.random(200), y)[2] - 0.5) < 0.1
+
+
+def _cylinder_trial(threshold):
+    obj = DEFAULT_HAND_OBJECTS[0]
+    task = {
+        "kind": "closed",
+        "object": to_dict(obj),
+        "object_name": obj.name,
+        "roll": 90.0,
+        "disturbance": "gravity",
+        "seed": 100000,
+        "detector": "threshold",
+        "grip": "paper",
+        "method": "threshold+paper",
+        "threshold": threshold,
+    }
+    return run_trial(task)
+
+
+def test_slip_prevention_holds_the_cylinder_that_a_touch_grip_loses():
+    lost = _cylinder_trial(1e9)  # never detects: the touch grip alone
+    held = _cylinder_trial(5.0)
+    assert not lost["held"] and lost["max_slip_mm"] > 20.0
+    assert held["held"] and held["max_slip_mm"] < 15.0
+    assert held["latencies_ms"][0] <= 40.0
+    assert held["peak_grip_n"] > 2 * lost["touch_grip_n"]
+
+
+def test_miniature_hold_run_writes_trials_report_and_plots(tmp_path):
+    cfg = HoldConfig(
+        rolls_deg=(90.0,), disturbances=("gravity",), trials=1, levels_rad=(0.0, 0.3, 0.7)
+    )
+    run = run_hold(cfg, [DEFAULT_HAND_OBJECTS[1]], tmp_path, ExecutorConfig(kind="serial"))
+    lines = (run / "trials.jsonl").read_text().splitlines()
+    assert len(lines) == 4 + 5  # 3 levels + 1 tightening recording; 5 methods
+    summary = json.loads((run / "summary.json").read_text())
+    assert set(summary["methods"]) >= {"threshold+paper", "fft+paper", "pattern+paper"}
+    report = (run / "report.md").read_text()
+    assert "Side by side" in report and "Done-when" in report
+    for png in ("roc.png", "slip_per_object.png"):
+        assert (run / png).stat().st_size > 5000
