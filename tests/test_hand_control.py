@@ -77,7 +77,7 @@ def test_fft_detector_sees_a_vibration_band():
 
 def test_learned_detector_trains_round_trips_and_refuses_a_wrong_file(tmp_path):
     rng = np.random.default_rng(0)
-    x = rng.standard_normal((2000, 15))
+    x = rng.standard_normal((2000, 43))
     y = (x[:, 0] + 0.5 * x[:, 3] + 0.3 * rng.standard_normal(2000)) > 0.8
     model = train_logistic(x, y, history=4)
     _, _, auc = roc_curve(model.probability(x), y)

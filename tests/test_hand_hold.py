@@ -68,14 +68,19 @@ def test_slip_prevention_holds_the_cylinder_that_a_touch_grip_loses():
 
 def test_miniature_hold_run_writes_trials_report_and_plots(tmp_path):
     cfg = HoldConfig(
-        rolls_deg=(90.0,), disturbances=("gravity",), trials=1, levels_rad=(0.0, 0.3, 0.7)
+        rolls_deg=(90.0,),
+        disturbances=("gravity",),
+        trials=1,
+        levels_rad=(0.0, 0.3, 0.7),
+        squeeze_levels_rad=(0.3, 1.5),
     )
     run = run_hold(cfg, [DEFAULT_HAND_OBJECTS[1]], tmp_path, ExecutorConfig(kind="serial"))
     lines = (run / "trials.jsonl").read_text().splitlines()
-    assert len(lines) == 4 + 5  # 3 levels + 1 tightening recording; 5 methods
+    # 3 levels + 1 tightening recording, 2 squeeze-out recordings, 6 methods (with the oracle)
+    assert len(lines) == 4 + 2 + 6
     summary = json.loads((run / "summary.json").read_text())
     assert set(summary["methods"]) >= {"threshold+paper", "fft+paper", "pattern+paper"}
     report = (run / "report.md").read_text()
-    assert "Side by side" in report and "Done-when" in report
+    assert "Side by side" in report and "Done-when" in report and "Squeeze-out study" in report
     for png in ("roc.png", "slip_per_object.png"):
         assert (run / png).stat().st_size > 5000

@@ -15,8 +15,9 @@ behind the decision (``score > threshold``), which is what ROC curves sweep.
   normalised by the load so it works at light and firm grips and in any orientation:
   changes of the pressure *shape* (a uniform scaling, as the grip itself causes, is
   removed), fast fluctuations (stick-slip vibration) and unloading.
-* :class:`LearnedDetector`: logistic regression on a window of the same features, trained
-  on simulated grasps labelled by the true slip (:func:`train_logistic`).
+* :class:`LearnedDetector`: logistic regression on a window of per-finger features (shape
+  change, fluctuation, signed load change, centroid shift), trained on simulated grasps
+  labelled by the true slip (:func:`train_logistic`); its score is the log-odds of slip.
 
 Pure numpy: nothing here imports MuJoCo or torch.
 """
@@ -298,13 +299,16 @@ class LogisticModel:
     std: np.ndarray
     weights: np.ndarray
     bias: float
-    threshold: float = 0.5
+    threshold: float = 0.0
     history: int = 4
     feature_names: tuple[str, ...] = ()
 
+    def logit(self, x: np.ndarray) -> np.ndarray:
+        """The linear score (log-odds of slip); the detector thresholds this."""
+        return ((x - self.mean) / self.std) @ self.weights + self.bias
+
     def probability(self, x: np.ndarray) -> np.ndarray:
-        z = ((x - self.mean) / self.std) @ self.weights + self.bias
-        return 1.0 / (1.0 + np.exp(-np.clip(z, -50, 50)))
+        return 1.0 / (1.0 + np.exp(-np.clip(self.logit(x), -50, 50)))
 
     def to_json(self, path: str | Path) -> Path:
         path = Path(path)
@@ -346,36 +350,61 @@ class LogisticModel:
         )
 
 
+_PER_FINGER = ("shape", "jerk", "load_rate_1", "load_rate_3", "centroid_shift")
+
+
 def _n_learned_features(history: int) -> int:
-    return 3 * history + 3
+    return 2 * len(_PER_FINGER) * history + 3
 
 
 def learned_feature_names(history: int) -> tuple[str, ...]:
-    names = [f"{n}[t-{k}]" for k in range(history) for n in PatternFeatures.NAMES]
+    names = [f"{n}.f{f}[t-{k}]" for k in range(history) for f in (0, 1) for n in _PER_FINGER]
     return (*names, "log_load", "max_abs_diff", "tightening")
 
 
 class LearnedFeatures:
-    """The learned detector's input vector: a window of pattern features and context."""
+    """The learned detector's input: for each of the two grasping fingers and each of the
+    last ``history`` samples, the pattern's shape change and fluctuation (as in
+    :class:`PatternFeatures`, per finger), the relative load change over 1 and 3 samples
+    (signed) and the shift of the pressure centroid along the row (in sensor pitches);
+    plus the log of the total load, the largest single-sensor change and the controller's
+    tightening flag."""
 
     def __init__(self, history: int = 4, fingers=(0, 2), use_distal: bool = False) -> None:
         self.history = history
-        self._base = PatternFeatures(fingers, use_distal, 3, 4.0)
         self.fingers, self.sensors = list(fingers), _sensor_slice(use_distal)
+        self.floor = 4.0
         self.reset()
 
     def reset(self) -> None:
-        self._base.reset()
+        n = 2 * len(_PER_FINGER)
         self._win: collections.deque = collections.deque(
-            [np.zeros(3)] * self.history, maxlen=self.history
+            [np.zeros(n)] * self.history, maxlen=self.history
         )
-        self._prev: np.ndarray | None = None
+        self._hist: collections.deque = collections.deque(maxlen=4)
 
     def update(self, pressure: np.ndarray, tightening: bool) -> np.ndarray:
-        self._win.appendleft(self._base.update(pressure))
-        p = pressure[self.fingers, self.sensors]
-        diff = 0.0 if self._prev is None else float(np.abs(p - self._prev).max())
-        self._prev = p
+        p = np.asarray(pressure, float)[self.fingers, self.sensors]
+        self._hist.append(p)
+        h = self._hist
+        base = np.zeros((2, len(_PER_FINGER)))
+        diff = 0.0
+        if len(h) >= 3:
+            p1, p2 = h[-2], h[-3]
+            s0, s1 = p.sum(axis=1), p1.sum(axis=1)
+            scale = np.where(s1 > 0, s0 / np.maximum(s1, 1e-9), 1.0)
+            norm = np.sqrt(s0 + self.floor)
+            base[:, 0] = np.abs(p - scale[:, None] * p1).sum(axis=1) / norm
+            base[:, 1] = np.abs(p - 2 * p1 + p2).sum(axis=1) / norm
+            base[:, 2] = (s0 - s1) / (s1 + self.floor)
+            s3 = h[0].sum(axis=1)
+            base[:, 3] = (s0 - s3) / (s3 + self.floor)
+            idx = np.arange(p.shape[1])
+            c0 = (p @ idx) / (s0 + self.floor)
+            c1 = (p1 @ idx) / (s1 + self.floor)
+            base[:, 4] = c0 - c1
+            diff = float(np.abs(p - p1).max())
+        self._win.appendleft(base.ravel())
         ctx = [math.log1p(float(p.sum())), diff, 1.0 if tightening else 0.0]
         return np.concatenate([np.concatenate(list(self._win)), ctx])
 
@@ -398,7 +427,7 @@ class LearnedDetector(SlipDetector):
 
     def _score(self, pressure, motor_load_n, tightening) -> float:
         x = self._features.update(pressure, tightening)
-        return float(self.model.probability(x[None, :])[0])
+        return float(self.model.logit(x[None, :])[0])
 
 
 def learned_features_of_trace(
@@ -420,7 +449,7 @@ def train_logistic(
     l2: float = 1e-3,
     epochs: int = 400,
     learning_rate: float = 0.5,
-    threshold: float = 0.5,
+    threshold: float = 0.0,
 ) -> LogisticModel:
     """Fit a class-balanced logistic regression by full-batch gradient descent."""
     x = np.asarray(x, float)

@@ -13,8 +13,9 @@ Protocol, per condition (object x hand orientation x disturbance):
 2. **Thresholds** of every detector are calibrated on the training recordings: the lowest
    value that raises no alarm on any quiet (non-slip) sample there.
 3. **Closed loop**: every detector with the paper's grip rule (tighten while slip is
-   detected), and the best detector (by ROC AUC on the test recordings) with the
-   minimal-force stabiliser; N trials per condition, each with its own seed (sensor gains,
+   detected), the best detector (by ROC AUC on the test recordings) with the minimal-force
+   stabiliser, and an *oracle* (the true slip label, no delay) with the paper's rule: what
+   the hand's motors can reach at all when reacting from a touch grip; N trials per condition, each with its own seed (sensor gains,
    noise, faults), object mass (+-15%) and grasp depth (+-5.5 mm, half a sensor pitch, so
    contacts fall on and between sensors).
 
@@ -83,6 +84,17 @@ class HoldConfig:
         3.0, unit="mm", gt=0.0, le=50.0, doc="A fixed grip 'holds' if the slip stays below this."
     )
     seed: int = param(0, ge=0, le=2**31 - 1, doc="Base seed.")
+    squeeze_depth_mm: float = param(
+        60.0,
+        unit="mm",
+        ge=10.0,
+        le=120.0,
+        doc="Squeeze-out study: the sphere held this far from the palm (near the proximal "
+        "links' ends, its contacts beyond its equator), fingers horizontal.",
+    )
+    squeeze_levels_rad: tuple[float, ...] = param(
+        (0.1, 0.3, 0.7, 1.0, 1.5), unit="rad", ge=0.0, le=3.0, doc="Squeeze-out study levels."
+    )
 
     def __post_init__(self) -> None:
         validate(self)
@@ -127,17 +139,22 @@ def run_trial(task: dict[str, Any]) -> dict[str, Any]:
         obs = world.step(HandCommand(motor_position_rad=tuple(targets)))
     truth = world.ground_truth()
     base["touch_grip_n"] = float(truth.grip_force_n[list(_GRASP)].mean())
-    base["contact_to_sensor_mm"] = float(np.nanmean(truth.contact_to_sensor_mm[list(_GRASP)]))
+    to_sensor = truth.contact_to_sensor_mm[list(_GRASP)]
+    base["contact_to_sensor_mm"] = (
+        float(np.nanmean(to_sensor)) if np.isfinite(to_sensor).any() else math.nan
+    )
     closed = task["kind"] == "closed"
     if not closed:
         targets[list(_GRASP)] += task["level"]
         for _ in range(40):
             obs = world.step(HandCommand(motor_position_rad=tuple(targets)))
     detector = grip = None
+    oracle = closed and task["detector"] == "oracle"
     if closed:
-        model = LogisticModel(**_model_from(task["model"])) if task.get("model") else None
-        detector = make_detector(task["detector"], model=model)
-        detector.threshold = float(task["threshold"])
+        if not oracle:
+            model = LogisticModel(**_model_from(task["model"])) if task.get("model") else None
+            detector = make_detector(task["detector"], model=model)
+            detector.threshold = float(task["threshold"])
         grip = make_grip(task["grip"])
         grip.reset(targets)
     obs = world.step(HandCommand(motor_position_rad=tuple(targets), play_movement=True))
@@ -153,9 +170,12 @@ def run_trial(task: dict[str, Any]) -> dict[str, Any]:
     for t in range(n):
         pressures[t] = obs.pressure
         tightening = False
-        if closed:
+        if oracle:  # the physics bound: the true slip label, without delay
+            rec["det"][t] = rec["score"][t] = float(truth.slipping)
+        elif closed:
             rec["det"][t] = detector.update(obs.pressure, obs.motor_load_n, grip.tightening)
             rec["score"][t] = detector.score
+        if closed:
             targets = grip.update(bool(rec["det"][t]), dt)
             tightening = grip.tightening
         elif ramp and 1.2 <= t * dt < 1.5:
@@ -421,6 +441,27 @@ def run_hold(
             tasks = _tasks_recordings(cfg, objects, cfg.levels_rad)
             print(f"[slipkit] hold: {len(tasks)} recordings (fixed grips) ...", flush=True)
             recordings = _run_tasks(ex, tasks, sink, "recordings")
+            sphere = next((o for o in objects if o.shape == "sphere"), None)
+            if sphere is not None and cfg.squeeze_levels_rad:
+                far = sphere.with_(grasp_depth_mm=cfg.squeeze_depth_mm)
+                squeeze_tasks = [
+                    {
+                        "kind": "fixed",
+                        "object": to_dict(far),
+                        "object_name": f"{sphere.name}@{cfg.squeeze_depth_mm:g}mm",
+                        "roll": 90.0,
+                        "disturbance": "gravity",
+                        "seed": cfg.seed + 17,
+                        "level": lv,
+                        "ramp": False,
+                        "split": "squeeze",
+                    }
+                    for lv in cfg.squeeze_levels_rad
+                ]
+                extra["squeeze"] = sorted(
+                    _run_tasks(ex, squeeze_tasks, sink, "squeeze-out study"),
+                    key=lambda r: r["level"],
+                )
             recs = [r for r in recordings if not r.get("touch_failed")]
             minimum = _minimum_table(recs, cfg)
             extra["minimum"] = minimum
@@ -454,7 +495,7 @@ def run_hold(
                 flush=True,
             )
             methods = [(d, "paper") for d in ("threshold", "fft", "pattern", "learned")]
-            methods.append((best, "minforce"))
+            methods += [(best, "minforce"), ("oracle", "paper")]
             tasks = []
             for obj in objects:
                 for roll in cfg.rolls_deg:
@@ -472,7 +513,7 @@ def run_hold(
                                         "detector": det,
                                         "grip": grip,
                                         "method": f"{det}+{grip}",
-                                        "threshold": thresholds[det],
+                                        "threshold": thresholds.get(det, 0.5),
                                         "model": extra["model"] if det == "learned" else None,
                                         "mass_spread": cfg.mass_spread,
                                         "depth_jitter_mm": cfg.depth_jitter_mm,

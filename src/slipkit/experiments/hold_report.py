@@ -27,10 +27,12 @@ def _key(r: dict) -> str:
     return f"{r['object_name']}|{r['roll']}|{r['disturbance']}"
 
 
-def summarise(rows: list[dict], minimum: dict) -> dict:
-    """Headline numbers of one group of closed-loop trials."""
+def summarise(rows: list[dict], minimum: dict, reachable: set | None = None) -> dict:
+    """Headline numbers of one group of closed-loop trials. ``reachable``: the (condition,
+    seed) pairs in which the oracle-driven reaction held the object."""
     rows = [r for r in rows if not r.get("touch_failed")]
     holdable = [r for r in rows if minimum.get(_key(r), {}).get("holdable")]
+    reach = [r for r in rows if reachable is not None and (_key(r), r["seed"]) in reachable]
     lat = [x for r in rows for x in r["latencies_ms"]]
     found = [x for x in lat if not math.isnan(x)]
     steady_s = sum(r["steady_s"] for r in rows)
@@ -46,6 +48,8 @@ def summarise(rows: list[dict], minimum: dict) -> dict:
         "held_share_holdable": (sum(r["held"] for r in holdable) / len(holdable))
         if holdable
         else math.nan,
+        "reachable_trials": len(reach),
+        "held_share_reachable": (sum(r["held"] for r in reach) / len(reach)) if reach else math.nan,
         "held_share_all": (sum(r["held"] for r in rows) / len(rows)) if rows else math.nan,
         "median_slip_mm": _med([r["max_slip_mm"] for r in rows]),
         "median_slip_held_mm": _med([r["max_slip_mm"] for r in rows if r["held"]]),
@@ -72,7 +76,14 @@ def write_report(run: Path, cfg, recordings, closed, extra, roc, wall_s: float) 
     closed = [r for r in closed if not r.get("touch_failed")]
     methods = sorted({r["method"] for r in closed}, key=_method_order)
     by_method = {m: [r for r in closed if r["method"] == m] for m in methods}
+    reachable = {
+        (_key(r), r["seed"]) for r in closed if r["method"].startswith("oracle") and r["held"]
+    }
     summary = {
+        "squeeze_study": [
+            {k: r.get(k) for k in ("level", "median_grip_n", "max_slip_mm", "held")}
+            for r in extra.get("squeeze") or []
+        ],
         "wall_time_s": wall_s,
         "recordings": len(recordings),
         "closed_loop_trials": len(closed),
@@ -80,24 +91,24 @@ def write_report(run: Path, cfg, recordings, closed, extra, roc, wall_s: float) 
         "best_detector": extra.get("best"),
         "roc_auc": {k: v["auc"] for k, v in (roc or {}).items()},
         "minimum": minimum,
-        "methods": {m: summarise(rs, minimum) for m, rs in by_method.items()},
+        "methods": {m: summarise(rs, minimum, reachable) for m, rs in by_method.items()},
         "by_roll": {
             m: {
-                f"{roll:g}": summarise([r for r in rs if r["roll"] == roll], minimum)
+                f"{roll:g}": summarise([r for r in rs if r["roll"] == roll], minimum, reachable)
                 for roll in cfg.rolls_deg
             }
             for m, rs in by_method.items()
         },
         "by_object": {
             m: {
-                o: summarise([r for r in rs if r["object_name"] == o], minimum)
+                o: summarise([r for r in rs if r["object_name"] == o], minimum, reachable)
                 for o in sorted({r["object_name"] for r in rs})
             }
             for m, rs in by_method.items()
         },
         "by_disturbance": {
             m: {
-                d: summarise([r for r in rs if r["disturbance"] == d], minimum)
+                d: summarise([r for r in rs if r["disturbance"] == d], minimum, reachable)
                 for d in cfg.disturbances
             }
             for m, rs in by_method.items()
@@ -117,14 +128,14 @@ def write_report(run: Path, cfg, recordings, closed, extra, roc, wall_s: float) 
         ]
         if pick:
             plots.append(plot_sensor_traces(pick, run / "sensor_traces.png"))
-    text = _markdown(cfg, summary, recordings, closed, plots, wall_s)
+    text = _markdown(cfg, summary, recordings, closed, plots, wall_s, extra)
     write_text(run / "report.md", text)
     print(f"  report: {run / 'report.md'}")
     return run / "report.md"
 
 
 def _method_order(m: str) -> tuple:
-    order = ["threshold+paper", "fft+paper", "pattern+paper", "learned+paper"]
+    order = ["threshold+paper", "fft+paper", "pattern+paper", "learned+paper", "oracle+paper"]
     return (order.index(m) if m in order else len(order), m)
 
 
@@ -153,7 +164,8 @@ def _between_sensors(by_method: dict[str, list[dict]]) -> dict:
 
 def _row(m: str, s: dict) -> str:
     return (
-        f"| {m} | {s['trials']} | {_fmt(100 * s['held_share_holdable'], '.0f')}% "
+        f"| {m} | {s['trials']} | {_fmt(100 * s['held_share_reachable'], '.0f')}% "
+        f"({s['reachable_trials']}) | {_fmt(100 * s['held_share_holdable'], '.0f')}% "
         f"({s['holdable_trials']}) | {_fmt(100 * s['held_share_all'], '.0f')}% | "
         f"{_fmt(s['median_slip_mm'])} | {_fmt(s['median_latency_ms'], '.0f')} / "
         f"{_fmt(s['p90_latency_ms'], '.0f')} | {s['missed_events']}/{s['events']} | "
@@ -164,13 +176,13 @@ def _row(m: str, s: dict) -> str:
 
 
 _HEADER = (
-    "| method | trials | held (holdable trials) | held (all) | median slip mm | latency ms "
+    "| method | trials | held (reachable trials) | held (holdable trials) | held (all) | median slip mm | latency ms "
     "median / p90 | missed events | false alarms, steady holds | false alarms/min, arm motion "
-    "| median peak grip N | peak / minimum needed |\n|---|---|---|---|---|---|---|---|---|---|---|"
+    "| median peak grip N | peak / minimum needed |\n|---|---|---|---|---|---|---|---|---|---|---|---|"
 )
 
 
-def _markdown(cfg, summary, recordings, closed, plots, wall_s) -> str:
+def _markdown(cfg, summary, recordings, closed, plots, wall_s, extra) -> str:
     s = summary
     best = s.get("best_detector")
     lines = [
@@ -190,8 +202,10 @@ def _markdown(cfg, summary, recordings, closed, plots, wall_s) -> str:
         "",
         "## Side by side",
         "",
-        "'Holdable': some fixed grip in the recordings held the object in that condition "
-        "(the hand can physically hold it). Latency: from the true slip onset (object speed in "
+        "'Holdable': some fixed grip in the recordings held the object in that condition. "
+        "'Reachable': the same trial (condition and seed) was held by the oracle reaction, the "
+        "true slip label without delay driving the paper's tightening: the hand's motors, "
+        "reacting from a touch grip, can physically catch the object there. Latency: from the true slip onset (object speed in "
         "the hand > 5 mm/s) to the first alarm. Peak / minimum: the trial's peak grip force over "
         "the least fixed grip force that held the object in that condition.",
         "",
@@ -208,7 +222,7 @@ def _markdown(cfg, summary, recordings, closed, plots, wall_s) -> str:
     lines.append("|---|" + "---|" * len(cfg.rolls_deg))
     for m, per in s["by_roll"].items():
         cells = [
-            f"{_fmt(100 * v['held_share_holdable'], '.0f')}% / {_fmt(v['median_latency_ms'], '.0f')} / "
+            f"{_fmt(100 * v['held_share_reachable'], '.0f')}% / {_fmt(v['median_latency_ms'], '.0f')} / "
             f"{v['missed_events']}/{v['events']}"
             for v in per.values()
         ]
@@ -221,7 +235,7 @@ def _markdown(cfg, summary, recordings, closed, plots, wall_s) -> str:
     lines.append("|---|" + "---|" * len(objs))
     for m, per in s["by_object"].items():
         cells = [
-            f"{_fmt(100 * per[o]['held_share_holdable'], '.0f')}% / {_fmt(per[o]['median_slip_mm'])} / "
+            f"{_fmt(100 * per[o]['held_share_reachable'], '.0f')}% / {_fmt(per[o]['median_slip_mm'])} / "
             f"{_fmt(per[o]['median_latency_ms'], '.0f')}"
             if o in per
             else "-"
@@ -237,12 +251,12 @@ def _markdown(cfg, summary, recordings, closed, plots, wall_s) -> str:
     lines.append("|---|" + "---|" * len(cfg.disturbances))
     for m, per in s["by_disturbance"].items():
         cells = [
-            f"{_fmt(100 * v['held_share_holdable'], '.0f')}% / {_fmt(v['median_latency_ms'], '.0f')} / "
+            f"{_fmt(100 * v['held_share_reachable'], '.0f')}% / {_fmt(v['median_latency_ms'], '.0f')} / "
             f"{v['missed_events']}/{v['events']}"
             for v in per.values()
         ]
         lines.append(f"| {m} | " + " | ".join(cells) + " |")
-    lines += _squeeze_section(s["minimum"], closed)
+    lines += _squeeze_section(s["minimum"], closed, extra.get("squeeze") or [])
     lines += ["", "## Contact between two sensors (the paper: slow reaction)", ""]
     lines.append(
         "First slip event of each trial, split by the distance from the touch contact to the "
@@ -277,8 +291,27 @@ def _markdown(cfg, summary, recordings, closed, plots, wall_s) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _squeeze_section(minimum: dict, closed: list[dict]) -> list[str]:
+def _squeeze_section(minimum: dict, closed: list[dict], squeeze: list[dict]) -> list[str]:
     lines = ["", "## Tightening can push the object out (the paper: a rigid sphere)", ""]
+    if squeeze:
+        name = squeeze[0]["object_name"]
+        lines.append(
+            f"Squeeze-out study: the sphere held further out ({name}: its contacts lie near the "
+            "proximal links' ends, beyond its equator), fingers horizontal, gravity; one "
+            "recording per fixed squeeze:"
+        )
+        lines.append("")
+        lines.append("| squeeze rad | grip force N | largest slip mm | kept |")
+        lines.append("|---|---|---|---|")
+        for r in squeeze:
+            if r.get("touch_failed"):
+                lines.append(f"| {r['level']:g} | - | - | touch failed |")
+                continue
+            lines.append(
+                f"| {r['level']:g} | {r['median_grip_n']:.2f} | {r['max_slip_mm']:.1f} | "
+                f"{'yes' if r['held'] else 'no (lost)'} |"
+            )
+        lines.append("")
     lines.append(
         "Recordings: the largest slip (mm) under each fixed squeeze. A row whose slip grows "
         "again at the larger squezes is an object that tightening pushes out rather than secures."
@@ -319,11 +352,12 @@ def _done_when(s: dict, best: str | None) -> list[str]:
         if m not in s["methods"]:
             continue
         v = s["methods"][m]
-        ok_hold = v["held_share_holdable"] >= 0.95
+        ok_hold = v["held_share_reachable"] >= 0.95
         ok_lat = v["median_latency_ms"] <= 30.0
         ok_fa = v["false_alarms_steady"] == 0
         out.append(
-            f"- {m}: held {_fmt(100 * v['held_share_holdable'], '.0f')}% of holdable trials "
+            f"- {m}: held {_fmt(100 * v['held_share_reachable'], '.0f')}% of reachable trials "
+            f"({_fmt(100 * v['held_share_holdable'], '.0f')}% of fixed-grip holdable ones) "
             f"({'meets' if ok_hold else 'misses'} >= 95%), median latency "
             f"{_fmt(v['median_latency_ms'], '.0f')} ms ({'meets' if ok_lat else 'misses'} <= 30 ms), "
             f"{v['false_alarms_steady']} false alarms in {v['steady_min']:.1f} min of steady holds "

@@ -64,6 +64,14 @@ class BarometerConfig:
         0.3, unit="counts", ge=0.0, le=20.0, doc="Gaussian read noise before rounding (std)."
     )
     full_scale_counts: int = param(1000, unit="counts", ge=10, le=65535, doc="ADC maximum.")
+    time_constant_s: float = param(
+        0.0,
+        unit="s",
+        ge=0.0,
+        le=0.1,
+        doc="First-order lag of the rubber and the barometer's filter (0 = none). Measured: "
+        "6 ms smooths MuJoCo's contact flicker but doubles every detector's latency.",
+    )
 
     def __post_init__(self) -> None:
         validate(self)
@@ -134,6 +142,7 @@ class BarometerRow:
         self.x_mm = (np.asarray(proximal_x_mm, float), np.asarray(distal_x_mm, float))
         n = N_PROXIMAL + N_DISTAL
         self.gains = np.clip(1.0 + config.gain_spread * rng.standard_normal(n), 0.2, None)
+        self._state: np.ndarray | None = None
         self.stuck = np.full(n, -1)
         if faults.unreliable_distal:
             for i in range(N_PROXIMAL, n):
@@ -147,7 +156,8 @@ class BarometerRow:
         A physics engine reports a flat face pressed on the rubber as a few points at the
         corners of the contact patch. When one link's contacts span more than
         ``2 * spread_mm`` along it, their force is spread as a uniform line load between
-        the outermost points (what the rubber carries); otherwise each point is a point load.
+        the outermost points carrying at least 20% of the largest point force (what the
+        rubber carries); otherwise each point is a point load.
         """
         out = np.zeros(N_PROXIMAL + N_DISTAL)
         cfg = self.config
@@ -159,7 +169,8 @@ class BarometerRow:
             xs = self.x_mm[link]
             arr = np.asarray(pts, dtype=float)
             along, across, force = arr[:, 0], arr[:, 1], arr[:, 2]
-            lo, hi = float(along.min()), float(along.max())
+            strong = along[force >= 0.2 * float(force.max())]  # ignore grazing points
+            lo, hi = float(strong.min()), float(strong.max())
             if hi - lo > 2.0 * cfg.spread_mm:
                 total = float(force.sum())
                 w_across = float(np.sum(force * np.exp(-(across**2) / c2))) / max(total, 1e-12)
@@ -176,10 +187,17 @@ class BarometerRow:
                 out[N_PROXIMAL:] += values
         return out * cfg.counts_per_n
 
-    def read(self, ideal: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """Integer readings (int64, shape (9,)) for ideal values."""
+    def read(self, ideal: np.ndarray, rng: np.random.Generator, dt_s: float = 0.0) -> np.ndarray:
+        """Integer readings (int64, shape (9,)) for ideal values; ``dt_s`` since the last
+        reading drives the sensor's lag (0: no lag)."""
         cfg, f = self.config, self.faults
         n = N_PROXIMAL + N_DISTAL
+        if cfg.time_constant_s > 0.0 and dt_s > 0.0:
+            if self._state is None:
+                self._state = np.asarray(ideal, float).copy()
+            else:
+                self._state += dt_s / (cfg.time_constant_s + dt_s) * (ideal - self._state)
+            ideal = self._state
         noise = rng.standard_normal(n) * cfg.noise_counts
         value = ideal * self.gains + noise
         if f.unreliable_distal:

@@ -814,12 +814,10 @@ class HandWorld(World[HandObservation, HandCommand, HandGroundTruth]):
         for k, row in enumerate(self._rows):
             ideal = row.ideal(self._frame_contacts[k])
             if vib > 0.0 and self._last_contacts[k]:
-                shaken = [
-                    (link, a, c, f * vib * float(rng.standard_normal()))
-                    for (link, a, c, f) in self._last_contacts[k]
-                ]
-                ideal = np.clip(ideal + row.ideal(shaken), 0.0, None)
-            pressure[k] = row.read(ideal, rng)
+                # stick-slip of sliding rubber: each sensor's load fluctuates in proportion
+                local = row.ideal(self._last_contacts[k])
+                ideal = np.clip(ideal + local * vib * rng.standard_normal(local.shape), 0.0, None)
+            pressure[k] = row.read(ideal, rng, dt)
         spool = cfg.finger.spool_radius_mm * 1e-3
         load = np.array([max(0.0, float(d.actuator_force[a])) for a in self._act])
         motor_pos = np.array([float(d.ten_length[t]) for t in self._tendon]) / spool

@@ -1,0 +1,80 @@
+"""Speed of the hand world (paper 001): real-time factor, physics and observation costs.
+
+Runs full hold episodes (close until touch, squeeze 0.3 rad, replay the 4.2 s lift-hold-
+carry movement) of the default cylinder on one core, at 1 ms physics steps and a 250 Hz
+control rate (4 physics steps per control step). Prints a table and writes
+benchmarks/results/hand_world.json. Usage: python benchmarks/bench_hand_world.py
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import resource
+import statistics
+import time
+import timeit
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+
+from slipkit.control.touch import TouchCloser  # noqa: E402
+from slipkit.worlds.hand import HandCommand, HandWorld, lift_hold_carry  # noqa: E402
+
+
+def episode(world: HandWorld, seed: int) -> tuple[float, int]:
+    obs = world.reset(seed=seed, movement=lift_hold_carry(45.0))
+    closer = TouchCloser()
+    t0 = time.perf_counter()
+    steps = 0
+    while not closer.done:
+        obs = world.step(HandCommand(motor_position_rad=tuple(closer.update(obs.pressure, 0.004))))
+        steps += 1
+    targets = closer.targets.copy()
+    targets[[0, 2]] += 0.3
+    world.step(HandCommand(motor_position_rad=tuple(targets), play_movement=True))
+    steps += 1
+    for _ in range(int(4.2 / world.control_dt_s)):
+        world.step()
+        steps += 1
+    return time.perf_counter() - t0, steps
+
+
+def main() -> None:
+    world = HandWorld()
+    episode(world, 0)  # warm-up
+    runs = [episode(world, s) for s in range(1, 9)]
+    frame_s = statistics.median(w / n for w, n in runs)
+    n_sub = round(world.control_dt_s / world.model.opt.timestep)
+    n = 2000
+    obs_s = timeit.timeit(world._observe, number=n) / n
+    m, d = world.model, world.data
+    step_s = timeit.timeit(lambda: mujoco.mj_step(m, d), number=n) / n
+    result = {
+        "date": time.strftime("%Y-%m-%d"),
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.python_implementation()} "
+        f"{platform.python_version()}, mujoco {mujoco.__version__}",
+        "episode_wall_s_median": statistics.median(w for w, _ in runs),
+        "real_time_factor": world.control_dt_s / frame_s,
+        "control_step_us": frame_s * 1e6,
+        "physics_steps_per_s": n_sub / frame_s,
+        "mj_step_us": step_s * 1e6,
+        "observation_us": obs_s * 1e6,
+        "python_overhead_per_physics_step_us": (frame_s - obs_s) / n_sub * 1e6 - step_s * 1e6,
+        "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        "n_contacts_last": int(d.ncon),
+    }
+    assert np.isfinite(result["real_time_factor"])
+    out = Path(__file__).parent / "results"
+    out.mkdir(exist_ok=True)
+    (out / "hand_world.json").write_text(json.dumps(result, indent=2) + "\n")
+    for k, v in result.items():
+        print(f"{k:36s} {v:.1f}" if isinstance(v, float) else f"{k:36s} {v}")
+
+
+if __name__ == "__main__":
+    main()
