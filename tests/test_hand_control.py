@@ -119,3 +119,18 @@ def test_stabiliser_gives_back_half_of_the_overshoot_then_locks():
     for _ in range(300):
         stab.update(False, 0.004)
     assert stab.targets[0] == pytest.approx(locked)
+
+
+def test_mlp_detector_learns_what_a_linear_model_cannot_and_round_trips(tmp_path):
+    from slipkit.control.slip_detection import train_mlp
+
+    rng = np.random.default_rng(1)
+    x = rng.standard_normal((3000, 43))
+    y = (x[:, 0] * x[:, 1]) > 0  # XOR-like: no linear boundary
+    _, _, auc_lin = roc_curve(train_logistic(x, y).logit(x), y)
+    mlp = train_mlp(x, y, hidden=16, epochs=300)
+    _, _, auc_mlp = roc_curve(mlp.logit(x), y)
+    assert auc_lin < 0.6 < 0.9 < auc_mlp
+    back = LogisticModel.from_json(mlp.to_json(tmp_path / "mlp.json"))
+    assert np.allclose(back.logit(x[:50]), mlp.logit(x[:50]))
+    assert make_detector("mlp", model=back).update(np.zeros((3, 9))) in (True, False)

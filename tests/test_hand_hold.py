@@ -76,8 +76,8 @@ def test_miniature_hold_run_writes_trials_report_and_plots(tmp_path):
     )
     run = run_hold(cfg, [DEFAULT_HAND_OBJECTS[1]], tmp_path, ExecutorConfig(kind="serial"))
     lines = (run / "trials.jsonl").read_text().splitlines()
-    # 3 levels + 1 tightening recording, 2 squeeze-out recordings, 6 methods (with the oracle)
-    assert len(lines) == 4 + 2 + 6
+    # 3 levels + 1 tightening recording, 2 squeeze-out recordings, 7 methods (with the oracle)
+    assert len(lines) == 4 + 2 + 7
     summary = json.loads((run / "summary.json").read_text())
     assert set(summary["methods"]) >= {"threshold+paper", "fft+paper", "pattern+paper"}
     report = (run / "report.md").read_text()

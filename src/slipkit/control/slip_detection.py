@@ -15,9 +15,10 @@ behind the decision (``score > threshold``), which is what ROC curves sweep.
   normalised by the load so it works at light and firm grips and in any orientation:
   changes of the pressure *shape* (a uniform scaling, as the grip itself causes, is
   removed), fast fluctuations (stick-slip vibration) and unloading.
-* :class:`LearnedDetector`: logistic regression on a window of per-finger features (shape
-  change, fluctuation, signed load change, centroid shift), trained on simulated grasps
-  labelled by the true slip (:func:`train_logistic`); its score is the log-odds of slip.
+* :class:`LearnedDetector`: logistic regression (``learned``) or a one-hidden-layer tanh
+  network (``mlp``) on a window of per-finger features (shape change, fluctuation, signed
+  load change, centroid shift), trained on simulated grasps labelled by the true slip
+  (:func:`train_logistic`, :func:`train_mlp`); its score is the log-odds of slip.
 
 Pure numpy: nothing here imports MuJoCo or torch.
 """
@@ -47,6 +48,7 @@ __all__ = [
     "LogisticModel",
     "PatternFeatures",
     "train_logistic",
+    "train_mlp",
     "make_detector",
     "DETECTORS",
 ]
@@ -293,7 +295,8 @@ class PatternDetector(SlipDetector):
 # ---------------------------------------------------------------------- learned
 @dataclass
 class LogisticModel:
-    """A logistic-regression slip classifier (numpy runtime, JSON artefact)."""
+    """A logistic slip classifier, optionally on one tanh hidden layer (a small MLP);
+    numpy runtime, JSON artefact."""
 
     mean: np.ndarray
     std: np.ndarray
@@ -302,10 +305,15 @@ class LogisticModel:
     threshold: float = 0.0
     history: int = 4
     feature_names: tuple[str, ...] = ()
+    hidden_weights: np.ndarray | None = None
+    hidden_bias: np.ndarray | None = None
 
     def logit(self, x: np.ndarray) -> np.ndarray:
-        """The linear score (log-odds of slip); the detector thresholds this."""
-        return ((x - self.mean) / self.std) @ self.weights + self.bias
+        """The score (log-odds of slip); the detector thresholds this."""
+        z = (x - self.mean) / self.std
+        if self.hidden_weights is not None:
+            z = np.tanh(z @ self.hidden_weights + self.hidden_bias)
+        return z @ self.weights + self.bias
 
     def probability(self, x: np.ndarray) -> np.ndarray:
         return 1.0 / (1.0 + np.exp(-np.clip(self.logit(x), -50, 50)))
@@ -322,6 +330,9 @@ class LogisticModel:
             "history": self.history,
             "feature_names": list(self.feature_names),
         }
+        if self.hidden_weights is not None:
+            data["hidden_weights"] = self.hidden_weights.tolist()
+            data["hidden_bias"] = self.hidden_bias.tolist()
         path.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
         return path
 
@@ -330,14 +341,18 @@ class LogisticModel:
         data = json.loads(Path(path).read_text(encoding="utf-8"))
         if data.get("kind") != "slipkit.logistic_slip_detector":
             raise ConfigError(f"file {Path(path).name!r} is not a slipkit logistic slip detector")
-        n = len(data["weights"])
+        n = len(data["mean"])
+        hidden = data.get("hidden_weights")
+        n_out = len(hidden[0]) if hidden else n
         if (
-            len(data["mean"]) != n
-            or len(data["std"]) != n
+            len(data["std"]) != n
             or n != _n_learned_features(data["history"])
+            or len(data["weights"]) != n_out
+            or (hidden is not None and (len(hidden) != n or len(data["hidden_bias"]) != n_out))
         ):
             raise ConfigError(
-                f"file {Path(path).name!r}: {n} weights do not match history = {data['history']}"
+                f"file {Path(path).name!r}: the weights do not match history = {data['history']} "
+                f"({_n_learned_features(data['history'])} inputs)"
             )
         return cls(
             np.asarray(data["mean"]),
@@ -347,6 +362,8 @@ class LogisticModel:
             float(data["threshold"]),
             int(data["history"]),
             tuple(data["feature_names"]),
+            None if hidden is None else np.asarray(hidden),
+            None if hidden is None else np.asarray(data["hidden_bias"]),
         )
 
 
@@ -470,7 +487,65 @@ def train_logistic(
     return LogisticModel(mean, std, w, b, threshold, history, learned_feature_names(history))
 
 
-DETECTORS = ("threshold", "fft", "pattern", "learned")
+def train_mlp(
+    x: np.ndarray,
+    y: np.ndarray,
+    history: int = 4,
+    hidden: int = 24,
+    epochs: int = 300,
+    learning_rate: float = 0.01,
+    l2: float = 1e-4,
+    seed: int = 0,
+    threshold: float = 0.0,
+) -> LogisticModel:
+    """Fit a class-balanced one-hidden-layer (tanh) classifier with Adam, full batch."""
+    x = np.asarray(x, float)
+    y = np.asarray(y, float)
+    if x.ndim != 2 or len(x) != len(y) or len(np.unique(y)) < 2:
+        raise ConfigError("train_mlp needs (n, d) features and labels of both classes")
+    rng = np.random.default_rng(seed)
+    mean, std = x.mean(axis=0), x.std(axis=0) + 1e-6
+    z = (x - mean) / std
+    pos = y.mean()
+    w_sample = np.where(y > 0.5, 0.5 / pos, 0.5 / (1 - pos)) / len(y)
+    params = [
+        rng.standard_normal((z.shape[1], hidden)) / math.sqrt(z.shape[1]),
+        np.zeros(hidden),
+        rng.standard_normal(hidden) / math.sqrt(hidden),
+        np.zeros(1),
+    ]
+    m1 = [np.zeros_like(p) for p in params]
+    m2 = [np.zeros_like(p) for p in params]
+    for ep in range(1, epochs + 1):
+        h = np.tanh(z @ params[0] + params[1])
+        out = h @ params[2] + params[3][0]
+        g = (1.0 / (1.0 + np.exp(-np.clip(out, -50, 50))) - y) * w_sample
+        gh = np.outer(g, params[2]) * (1 - h * h)
+        grads = [
+            z.T @ gh + l2 * params[0],
+            gh.sum(axis=0),
+            h.T @ g + l2 * params[2],
+            np.array([g.sum()]),
+        ]
+        for i, gr in enumerate(grads):
+            m1[i] = 0.9 * m1[i] + 0.1 * gr
+            m2[i] = 0.999 * m2[i] + 0.001 * gr * gr
+            step = (m1[i] / (1 - 0.9**ep)) / (np.sqrt(m2[i] / (1 - 0.999**ep)) + 1e-8)
+            params[i] = params[i] - learning_rate * step
+    return LogisticModel(
+        mean,
+        std,
+        params[2],
+        float(params[3][0]),
+        threshold,
+        history,
+        learned_feature_names(history),
+        params[0],
+        params[1],
+    )
+
+
+DETECTORS = ("threshold", "fft", "pattern", "learned", "mlp")
 
 
 def make_detector(name: str, config=None, model: LogisticModel | None = None) -> SlipDetector:
@@ -481,8 +556,12 @@ def make_detector(name: str, config=None, model: LogisticModel | None = None) ->
         return FFTDetector(config)
     if name == "pattern":
         return PatternDetector(config)
-    if name == "learned":
+    if name in ("learned", "mlp"):
         if model is None:
-            raise ConfigError("detector 'learned' needs a trained model (train_logistic)")
-        return LearnedDetector(model)
+            raise ConfigError(
+                f"detector {name!r} needs a trained model (train_logistic, train_mlp)"
+            )
+        det = LearnedDetector(model)
+        det.name = name
+        return det
     raise ConfigError(f"detector {name!r} is not known; allowed: {', '.join(DETECTORS)}")

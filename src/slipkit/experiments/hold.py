@@ -43,6 +43,7 @@ from slipkit.control.slip_detection import (
     learned_features_of_trace,
     make_detector,
     train_logistic,
+    train_mlp,
 )
 from slipkit.control.touch import TouchCloser, TouchConfig
 from slipkit.experiments.runs import make_run_dir, write_json
@@ -204,7 +205,10 @@ def run_trial(task: dict[str, Any]) -> dict[str, Any]:
 
 
 def _model_from(d: dict) -> dict:
+    hidden = d.get("hidden_weights")
     return {
+        "hidden_weights": None if hidden is None else np.asarray(hidden),
+        "hidden_bias": None if hidden is None else np.asarray(d["hidden_bias"]),
         "mean": np.asarray(d["mean"]),
         "std": np.asarray(d["std"]),
         "weights": np.asarray(d["weights"]),
@@ -216,7 +220,10 @@ def _model_from(d: dict) -> dict:
 
 
 def _model_to(m: LogisticModel) -> dict:
-    return {
+    out = {}
+    if m.hidden_weights is not None:
+        out = {"hidden_weights": m.hidden_weights.tolist(), "hidden_bias": m.hidden_bias.tolist()}
+    return out | {
         "mean": m.mean.tolist(),
         "std": m.std.tolist(),
         "weights": m.weights.tolist(),
@@ -468,20 +475,24 @@ def run_hold(
             train = [r["trace"] for r in recs if r["split"] == "train"]
             test = [r["trace"] for r in recs if r["split"] == "test"]
             model = _train(train)
+            mlp = _train(train, mlp=True, epochs=150 if quick else 300)
+            models = {"learned": model, "mlp": mlp}
             extra["model"] = _model_to(model)
+            extra["mlp"] = _model_to(mlp)
             model.to_json(run / "learned_detector.json")
+            mlp.to_json(run / "mlp_detector.json")
             thresholds, roc = {}, {}
-            for name in ("threshold", "fft", "pattern", "learned"):
-                thr, _ = _calibrate(name, train, model, dt)
+            for name in ("threshold", "fft", "pattern", "learned", "mlp"):
+                thr, _ = _calibrate(name, train, models.get(name), dt)
                 thresholds[name] = thr
-                _, test_scores = _calibrate(name, test, model, dt)
+                _, test_scores = _calibrate(name, test, models.get(name), dt)
                 pos = np.concatenate([t["label"] > 0.5 for t in test])
                 quiet = np.concatenate([quiet_mask(t["label"], t["speed"], dt) for t in test])
                 scores = np.concatenate(test_scores)
                 keep = pos | quiet
                 fpr, tpr, auc = roc_curve(scores[keep], pos[keep])
                 roc[name] = {"fpr": fpr, "tpr": tpr, "auc": auc}
-            best = max(("pattern", "learned"), key=lambda n: roc[n]["auc"])
+            best = max(("pattern", "learned", "mlp"), key=lambda n: roc[n]["auc"])
             extra.update({"thresholds": thresholds, "best": best})
             print(
                 "  calibrated thresholds: "
@@ -494,7 +505,7 @@ def run_hold(
                 + f"; best: {best}",
                 flush=True,
             )
-            methods = [(d, "paper") for d in ("threshold", "fft", "pattern", "learned")]
+            methods = [(d, "paper") for d in ("threshold", "fft", "pattern", "learned", "mlp")]
             methods += [(best, "minforce"), ("oracle", "paper")]
             tasks = []
             for obj in objects:
@@ -514,7 +525,9 @@ def run_hold(
                                         "grip": grip,
                                         "method": f"{det}+{grip}",
                                         "threshold": thresholds.get(det, 0.5),
-                                        "model": extra["model"] if det == "learned" else None,
+                                        "model": extra.get(
+                                            {"learned": "model", "mlp": "mlp"}.get(det, "")
+                                        ),
                                         "mass_spread": cfg.mass_spread,
                                         "depth_jitter_mm": cfg.depth_jitter_mm,
                                         "record": roll == cfg.rolls_deg[-1]
@@ -548,7 +561,7 @@ def _json_default(obj):
     raise TypeError(type(obj).__name__)
 
 
-def _train(traces: list[dict]) -> LogisticModel:
+def _train(traces: list[dict], mlp: bool = False, epochs: int = 300) -> LogisticModel:
     xs, ys = [], []
     for tr in traces:
         x = learned_features_of_trace(tr["pressure"].astype(float), tr["tight"])
@@ -560,7 +573,7 @@ def _train(traces: list[dict]) -> LogisticModel:
     x, y = np.concatenate(xs), np.concatenate(ys)
     if len(np.unique(y)) < 2:
         raise ConfigError("the recordings hold no slip (or no quiet) samples to train on")
-    return train_logistic(x, y)
+    return train_mlp(x, y, epochs=epochs) if mlp else train_logistic(x, y)
 
 
 def _condition(r: dict) -> tuple:
@@ -616,7 +629,8 @@ def run_cli(args) -> int:
             rolls_deg=(0.0, 90.0),
             disturbances=("gravity",),
             trials=1,
-            levels_rad=(0.0, 0.1, 0.3, 0.7),
+            levels_rad=(0.0, 0.3, 0.7),
+            squeeze_levels_rad=(0.3, 1.5),
         )
     if args.trials is not None:
         kw["trials"] = args.trials

@@ -135,7 +135,14 @@ def write_report(run: Path, cfg, recordings, closed, extra, roc, wall_s: float) 
 
 
 def _method_order(m: str) -> tuple:
-    order = ["threshold+paper", "fft+paper", "pattern+paper", "learned+paper", "oracle+paper"]
+    order = [
+        "threshold+paper",
+        "fft+paper",
+        "pattern+paper",
+        "learned+paper",
+        "mlp+paper",
+        "oracle+paper",
+    ]
     return (order.index(m) if m in order else len(order), m)
 
 
@@ -198,7 +205,7 @@ def _markdown(cfg, summary, recordings, closed, plots, wall_s, extra) -> str:
         + ", ".join(f"{k} {v:.3g}" for k, v in (s["thresholds"] or {}).items())
         + ". ROC AUC on the held-out recordings: "
         + ", ".join(f"{k} {v:.3f}" for k, v in s["roc_auc"].items())
-        + f". Best (pattern vs learned, by AUC): **{best}**.",
+        + f". Best (pattern, learned or mlp, by AUC): **{best}**.",
         "",
         "## Side by side",
         "",
