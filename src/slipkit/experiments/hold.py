@@ -625,8 +625,8 @@ def run_cli(args) -> int:
         objects = load_hand_object_set(args.objects)
     kw: dict[str, Any] = {"seed": args.seed}
     if quick:
-        kw.update(
-            rolls_deg=(0.0, 90.0),
+        kw.update(  # every shape, fingers horizontal, gravity: a smoke run of the whole pipeline
+            rolls_deg=(90.0,),
             disturbances=("gravity",),
             trials=1,
             levels_rad=(0.0, 0.3, 0.7),

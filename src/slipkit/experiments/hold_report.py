@@ -9,7 +9,7 @@ import numpy as np
 
 from slipkit.experiments.runs import write_json, write_text
 
-__all__ = ["write_report", "summarise"]
+__all__ = ["write_report", "report_from_run", "summarise"]
 
 
 def _med(xs) -> float:
@@ -37,11 +37,13 @@ def summarise(rows: list[dict], minimum: dict, reachable: set | None = None) -> 
     found = [x for x in lat if not math.isnan(x)]
     steady_s = sum(r["steady_s"] for r in rows)
     motion_s = sum(r["motion_s"] for r in rows)
-    ratios = []
+    ratios, final_ratios = [], []
     for r in holdable:
         need = minimum[_key(r)]["min_grip_n"]
         if need:
             ratios.append(r["peak_grip_n"] / need)
+            if r["held"]:
+                final_ratios.append(r["final_grip_n"] / need)
     return {
         "trials": len(rows),
         "holdable_trials": len(holdable),
@@ -66,7 +68,33 @@ def summarise(rows: list[dict], minimum: dict, reachable: set | None = None) -> 
         "motion_min": motion_s / 60,
         "median_peak_grip_n": _med([r["peak_grip_n"] for r in rows]),
         "median_peak_over_min": _med(ratios),
+        "median_final_over_min_held": _med(final_ratios),
     }
+
+
+def report_from_run(run: str | Path) -> Path:
+    """Write report.md and summary.json again from a run folder's trials.jsonl (e.g. after
+    Ctrl-C, or after the report's tables changed); plots that need traces are kept."""
+    import json
+
+    from slipkit.config import from_dict
+    from slipkit.experiments.hold import HoldConfig
+
+    run = Path(run)
+    cfg = from_dict(HoldConfig, json.loads((run / "config.json").read_text())["hold"])
+    rows = [json.loads(line) for line in (run / "trials.jsonl").read_text().splitlines() if line]
+    old = json.loads((run / "summary.json").read_text()) if (run / "summary.json").exists() else {}
+    squeeze = sorted((r for r in rows if r.get("split") == "squeeze"), key=lambda r: r["level"])
+    recordings = [r for r in rows if r["kind"] == "fixed" and r.get("split") != "squeeze"]
+    closed = [r for r in rows if r["kind"] == "closed"]
+    extra = {
+        "minimum": old.get("minimum", {}),
+        "thresholds": old.get("thresholds"),
+        "best": old.get("best_detector"),
+        "squeeze": squeeze,
+    }
+    roc = {k: {"auc": v} for k, v in old.get("roc_auc", {}).items()}
+    return write_report(run, cfg, recordings, closed, extra, roc, old.get("wall_time_s", 0.0))
 
 
 def write_report(run: Path, cfg, recordings, closed, extra, roc, wall_s: float) -> Path:
@@ -117,8 +145,10 @@ def write_report(run: Path, cfg, recordings, closed, extra, roc, wall_s: float) 
     }
     write_json(run / "summary.json", summary)
     plots = []
-    if roc:
+    if roc and all("fpr" in v for v in roc.values()):
         plots.append(plot_roc(roc, run / "roc.png"))
+    elif (run / "roc.png").exists():
+        plots.append(run / "roc.png")
     if closed:
         plots.append(plot_slip_per_object(closed, run / "slip_per_object.png"))
         traced = [r for r in closed if "trace" in r]
@@ -128,6 +158,8 @@ def write_report(run: Path, cfg, recordings, closed, extra, roc, wall_s: float) 
         ]
         if pick:
             plots.append(plot_sensor_traces(pick, run / "sensor_traces.png"))
+        elif (run / "sensor_traces.png").exists():
+            plots.append(run / "sensor_traces.png")
     text = _markdown(cfg, summary, recordings, closed, plots, wall_s, extra)
     write_text(run / "report.md", text)
     print(f"  report: {run / 'report.md'}")
@@ -178,14 +210,15 @@ def _row(m: str, s: dict) -> str:
         f"{_fmt(s['p90_latency_ms'], '.0f')} | {s['missed_events']}/{s['events']} | "
         f"{s['false_alarms_steady']} ({_fmt(s['false_alarms_steady_per_min'], '.2f')}/min) | "
         f"{_fmt(s['false_alarms_motion_per_min'], '.2f')} | {_fmt(s['median_peak_grip_n'], '.2f')} | "
-        f"{_fmt(s['median_peak_over_min'], '.2f')} |"
+        f"{_fmt(s['median_peak_over_min'], '.2f')} | {_fmt(s['median_final_over_min_held'], '.2f')} |"
     )
 
 
 _HEADER = (
     "| method | trials | held (reachable trials) | held (holdable trials) | held (all) | median slip mm | latency ms "
     "median / p90 | missed events | false alarms, steady holds | false alarms/min, arm motion "
-    "| median peak grip N | peak / minimum needed |\n|---|---|---|---|---|---|---|---|---|---|---|---|"
+    "| median peak grip N | peak / minimum needed | final / minimum (held) |\n"
+    "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 )
 
 
@@ -214,7 +247,8 @@ def _markdown(cfg, summary, recordings, closed, plots, wall_s, extra) -> str:
         "true slip label without delay driving the paper's tightening: the hand's motors, "
         "reacting from a touch grip, can physically catch the object there. Latency: from the true slip onset (object speed in "
         "the hand > 5 mm/s) to the first alarm. Peak / minimum: the trial's peak grip force over "
-        "the least fixed grip force that held the object in that condition.",
+        "the least fixed grip force that held the object in that condition; final: the grip "
+        "force at the end of a held trial over the same minimum.",
         "",
         _HEADER,
     ]
