@@ -8,6 +8,7 @@ import pytest
 from slipkit.config import to_dict
 from slipkit.executor import ExecutorConfig
 from slipkit.experiments.hold import HoldConfig, roc_curve, run_hold, run_trial, trial_metrics
+from slipkit.experiments.hold_report import report_from_run
 from slipkit.worlds.hand_objects import DEFAULT_HAND_OBJECTS
 
 DT = 0.004
@@ -76,11 +77,15 @@ def test_miniature_hold_run_writes_trials_report_and_plots(tmp_path):
     )
     run = run_hold(cfg, [DEFAULT_HAND_OBJECTS[1]], tmp_path, ExecutorConfig(kind="serial"))
     lines = (run / "trials.jsonl").read_text().splitlines()
-    # 3 levels + 1 tightening recording, 2 squeeze-out recordings, 7 methods (with the oracle)
-    assert len(lines) == 4 + 2 + 7
+    # 3 levels + 1 tightening recording, 2 squeeze-out recordings, 8 methods (oracle, low T)
+    assert len(lines) == 4 + 2 + 8
     summary = json.loads((run / "summary.json").read_text())
     assert set(summary["methods"]) >= {"threshold+paper", "fft+paper", "pattern+paper"}
     report = (run / "report.md").read_text()
     assert "Side by side" in report and "Done-when" in report and "Squeeze-out study" in report
     for png in ("roc.png", "slip_per_object.png"):
         assert (run / png).stat().st_size > 5000
+    # the report can be rendered again from the finished trials alone (e.g. after Ctrl-C)
+    (run / "report.md").unlink()
+    report_from_run(run)
+    assert (run / "report.md").read_text() == report

@@ -85,6 +85,14 @@ class HoldConfig:
         3.0, unit="mm", gt=0.0, le=50.0, doc="A fixed grip 'holds' if the slip stays below this."
     )
     seed: int = param(0, ge=0, le=2**31 - 1, doc="Base seed.")
+    paper_threshold_counts: float = param(
+        3.0,
+        unit="counts",
+        ge=0.0,
+        le=1000.0,
+        doc="An uncalibrated low T for the paper's detector, run beside the calibrated one "
+        "(the paper: lower T responds faster).",
+    )
     squeeze_depth_mm: float = param(
         60.0,
         unit="mm",
@@ -507,6 +515,9 @@ def run_hold(
             )
             methods = [(d, "paper") for d in ("threshold", "fft", "pattern", "learned", "mlp")]
             methods += [(best, "minforce"), ("oracle", "paper")]
+            low_t = f"threshold(T={cfg.paper_threshold_counts:g})"
+            methods.append((low_t, "paper"))
+            thresholds[low_t] = cfg.paper_threshold_counts
             tasks = []
             for obj in objects:
                 for roll in cfg.rolls_deg:
@@ -521,7 +532,7 @@ def run_hold(
                                         "roll": roll,
                                         "disturbance": dist,
                                         "seed": cfg.seed + 100_000 + trial,
-                                        "detector": det,
+                                        "detector": det.split("(")[0],
                                         "grip": grip,
                                         "method": f"{det}+{grip}",
                                         "threshold": thresholds.get(det, 0.5),

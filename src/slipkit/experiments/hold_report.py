@@ -169,6 +169,7 @@ def write_report(run: Path, cfg, recordings, closed, extra, roc, wall_s: float) 
 def _method_order(m: str) -> tuple:
     order = [
         "threshold+paper",
+        "threshold(T=3)+paper",
         "fft+paper",
         "pattern+paper",
         "learned+paper",
@@ -234,7 +235,8 @@ def _markdown(cfg, summary, recordings, closed, plots, wall_s, extra) -> str:
         f"{cfg.trials} trial(s) per condition and method.",
         "",
         "Detector thresholds were calibrated on the training recordings (lowest value with no "
-        "false alarm in a steady hold): "
+        "false alarm in a steady hold; 'threshold(T=...)' is the paper's detector at a fixed, "
+        "uncalibrated low T): "
         + ", ".join(f"{k} {v:.3g}" for k, v in (s["thresholds"] or {}).items())
         + ". ROC AUC on the held-out recordings: "
         + ", ".join(f"{k} {v:.3f}" for k, v in s["roc_auc"].items())
@@ -389,7 +391,7 @@ def _squeeze_section(minimum: dict, closed: list[dict], squeeze: list[dict]) -> 
 def _done_when(s: dict, best: str | None) -> list[str]:
     out = []
     cand = [m for m in s["methods"] if best and m.startswith(best)]
-    for m in ["threshold+paper", *cand]:
+    for m in ["threshold+paper", *[k for k in s["methods"] if k.startswith("threshold(")], *cand]:
         if m not in s["methods"]:
             continue
         v = s["methods"][m]
