@@ -370,8 +370,9 @@ def _tasks_recordings(cfg: HoldConfig, objects, levels) -> list[dict]:
     return tasks
 
 
-def _run_tasks(executor, tasks, sink, label: str) -> list[dict]:
-    out: list[dict] = []
+def _run_tasks(executor, tasks, sink, label: str, out: list[dict] | None = None) -> list[dict]:
+    """Run tasks, appending each result to ``out`` as it arrives (kept on Ctrl-C)."""
+    out = [] if out is None else out
     t0 = time.perf_counter()
     n = len(tasks)
     for done, (_i, result) in enumerate(executor.imap_unordered(run_trial, tasks), start=1):
@@ -455,7 +456,7 @@ def run_hold(
         with make_executor(executor_config) as ex:
             tasks = _tasks_recordings(cfg, objects, cfg.levels_rad)
             print(f"[slipkit] hold: {len(tasks)} recordings (fixed grips) ...", flush=True)
-            recordings = _run_tasks(ex, tasks, sink, "recordings")
+            _run_tasks(ex, tasks, sink, "recordings", recordings)
             sphere = next((o for o in objects if o.shape == "sphere"), None)
             if sphere is not None and cfg.squeeze_levels_rad:
                 far = sphere.with_(grasp_depth_mm=cfg.squeeze_depth_mm)
@@ -547,7 +548,7 @@ def run_hold(
                                     }
                                 )
             print(f"[slipkit] hold: {len(tasks)} closed-loop trials ...", flush=True)
-            closed = _run_tasks(ex, tasks, sink, "closed loop")
+            _run_tasks(ex, tasks, sink, "closed loop", closed)
     finally:
         fh.close()
         if recordings:
