@@ -85,6 +85,13 @@ class HoldConfig:
         3.0, unit="mm", gt=0.0, le=50.0, doc="A fixed grip 'holds' if the slip stays below this."
     )
     seed: int = param(0, ge=0, le=2**31 - 1, doc="Base seed.")
+    slip_vibration: float = param(
+        0.08,
+        ge=0.0,
+        le=1.0,
+        doc="The world's modelled stick-slip vibration (HandWorldConfig.slip_vibration); "
+        "0 removes it, to see what the detectors owe to it.",
+    )
     paper_threshold_counts: float = param(
         3.0,
         unit="counts",
@@ -126,7 +133,9 @@ def run_trial(task: dict[str, Any]) -> dict[str, Any]:
         mass_kg=float(np.clip(obj.mass_kg * rng.uniform(1 - ms, 1 + ms), 0.01, 2.0)),
         grasp_depth_mm=float(np.clip(obj.grasp_depth_mm + rng.uniform(-jit, jit), 10.0, 120.0)),
     )
-    world = HandWorld()
+    from slipkit.worlds.hand import HandWorldConfig
+
+    world = HandWorld(HandWorldConfig(slip_vibration=task.get("slip_vibration", 0.08)))
     movement = lift_hold_carry(task["roll"])
     pull = task["disturbance"] == "pull"
     obs = world.reset(seed=task["seed"], object=obj, movement=movement, pull=pull)
@@ -365,6 +374,7 @@ def _tasks_recordings(cfg: HoldConfig, objects, levels) -> list[dict]:
                             "ramp": ramp,
                             "record": True,
                             "split": "train" if (i % 2 == 0) else "test",
+                            "slip_vibration": cfg.slip_vibration,
                         }
                     )
     return tasks
@@ -471,6 +481,7 @@ def run_hold(
                         "level": lv,
                         "ramp": False,
                         "split": "squeeze",
+                        "slip_vibration": cfg.slip_vibration,
                     }
                     for lv in cfg.squeeze_levels_rad
                 ]
@@ -541,6 +552,7 @@ def run_hold(
                                             {"learned": "model", "mlp": "mlp"}.get(det, "")
                                         ),
                                         "mass_spread": cfg.mass_spread,
+                                        "slip_vibration": cfg.slip_vibration,
                                         "depth_jitter_mm": cfg.depth_jitter_mm,
                                         "record": roll == cfg.rolls_deg[-1]
                                         and trial == 0
