@@ -12,6 +12,7 @@ import importlib
 TASKS: dict[str, str] = {
     "pivot": "slipkit.experiments.pivot_eval:run_pivot_cli",
     "transport": "slipkit.experiments.pivot_eval:run_transport_cli",
+    "hold": "slipkit.experiments.hold:run_cli",
 }
 
 
