@@ -26,6 +26,7 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(PY) benchmarks/bench_pivot_world.py
 	$(PY) benchmarks/bench_dpm_runtime.py
+	$(PY) benchmarks/bench_hand_world.py
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks
