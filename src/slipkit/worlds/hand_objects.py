@@ -31,7 +31,8 @@ import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
-from slipkit.config import ConfigError, from_dict, load_mapping, param, validate
+from slipkit.config import param, validate
+from slipkit.worlds.objects import load_spec, load_spec_set
 
 __all__ = [
     "HandObjectSpec",
@@ -129,34 +130,9 @@ DEFAULT_HAND_OBJECTS: tuple[HandObjectSpec, ...] = (
 
 def load_hand_object(path: str | Path) -> HandObjectSpec:
     """Load one hand object from a YAML/JSON file (a mapping of :class:`HandObjectSpec`)."""
-    data = load_mapping(path)
-    if "objects" in data:
-        raise ConfigError(f"file {Path(path).name!r} holds an object set: use load_hand_object_set")
-    return _spec_from(data, Path(path).name)
+    return load_spec(HandObjectSpec, path, set_loader="load_hand_object_set")
 
 
 def load_hand_object_set(path: str | Path) -> list[HandObjectSpec]:
     """Load a set (``objects: [...]``) or a single hand object from a YAML/JSON file."""
-    data = load_mapping(path)
-    name = Path(path).name
-    if "objects" not in data:
-        return [_spec_from(data, name)]
-    extra = sorted(set(data) - {"objects"})
-    if extra:
-        raise ConfigError(f"file {name!r}: unknown top-level field {extra[0]!r}; allowed: objects")
-    items = data["objects"]
-    if not isinstance(items, list) or not items:
-        raise ConfigError(f"file {name!r}: objects must be a non-empty list")
-    specs = [_spec_from(item, name, f"objects[{i}]") for i, item in enumerate(items)]
-    names = [s.name for s in specs]
-    dup = sorted({n for n in names if names.count(n) > 1})
-    if dup:
-        raise ConfigError(f"file {name!r}: object name {dup[0]!r} appears more than once")
-    return specs
-
-
-def _spec_from(data: dict, file_name: str, where: str = "") -> HandObjectSpec:
-    try:
-        return from_dict(HandObjectSpec, data, where)
-    except ConfigError as err:
-        raise ConfigError(f"file {file_name!r}: {err}") from None
+    return load_spec_set(HandObjectSpec, path)

@@ -21,10 +21,20 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TypeVar
 
 from slipkit.config import ConfigError, from_dict, load_mapping, param, validate
 
-__all__ = ["ObjectSpec", "load_object", "load_object_set", "DEFAULT_BAR"]
+__all__ = [
+    "ObjectSpec",
+    "load_object",
+    "load_object_set",
+    "load_spec",
+    "load_spec_set",
+    "DEFAULT_BAR",
+]
+
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -93,27 +103,27 @@ class ObjectSpec:
 DEFAULT_BAR = ObjectSpec()
 
 
-def load_object(path: str | Path) -> ObjectSpec:
-    """Load one object from a YAML/JSON file (a mapping of :class:`ObjectSpec` fields)."""
+def load_spec(cls: type[T], path: str | Path, set_loader: str = "load_object_set") -> T:
+    """Load one spec of dataclass ``cls`` from a YAML/JSON file (a mapping of its fields)."""
     data = load_mapping(path)
     if "objects" in data:
-        raise ConfigError(f"file {Path(path).name!r} holds an object set: use load_object_set")
-    return _spec_from(data, Path(path).name)
+        raise ConfigError(f"file {Path(path).name!r} holds an object set: use {set_loader}")
+    return _spec_from(cls, data, Path(path).name)
 
 
-def load_object_set(path: str | Path) -> list[ObjectSpec]:
-    """Load an object set (``objects: [...]``) or a single object from a YAML/JSON file."""
+def load_spec_set(cls: type[T], path: str | Path) -> list[T]:
+    """Load a set (``objects: [...]``) or a single spec of dataclass ``cls`` from a file."""
     data = load_mapping(path)
     name = Path(path).name
     if "objects" not in data:
-        return [_spec_from(data, name)]
+        return [_spec_from(cls, data, name)]
     extra = sorted(set(data) - {"objects"})
     if extra:
         raise ConfigError(f"file {name!r}: unknown top-level field {extra[0]!r}; allowed: objects")
     items = data["objects"]
     if not isinstance(items, list) or not items:
         raise ConfigError(f"file {name!r}: objects must be a non-empty list")
-    specs = [_spec_from(item, name, f"objects[{i}]") for i, item in enumerate(items)]
+    specs = [_spec_from(cls, item, name, f"objects[{i}]") for i, item in enumerate(items)]
     names = [s.name for s in specs]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
@@ -121,8 +131,18 @@ def load_object_set(path: str | Path) -> list[ObjectSpec]:
     return specs
 
 
-def _spec_from(data: dict, file_name: str, where: str = "") -> ObjectSpec:
+def load_object(path: str | Path) -> ObjectSpec:
+    """Load one object from a YAML/JSON file (a mapping of :class:`ObjectSpec` fields)."""
+    return load_spec(ObjectSpec, path)
+
+
+def load_object_set(path: str | Path) -> list[ObjectSpec]:
+    """Load an object set (``objects: [...]``) or a single object from a YAML/JSON file."""
+    return load_spec_set(ObjectSpec, path)
+
+
+def _spec_from(cls: type[T], data: dict, file_name: str, where: str = "") -> T:
     try:
-        return from_dict(ObjectSpec, data, where)
+        return from_dict(cls, data, where)
     except ConfigError as err:
         raise ConfigError(f"file {file_name!r}: {err}") from None
