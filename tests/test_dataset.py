@@ -210,3 +210,20 @@ def test_a_complete_dataset_is_not_mixed_with_other_configs(small_dataset):
             SERIAL,
             progress=lambda m: None,
         )
+
+
+def test_label_median_filter_removes_spikes_without_lag():
+    from slipkit.data.dataset import median_filter
+
+    ramp = np.linspace(10.0, 180.0, 100).astype(np.float32)
+    spiky = ramp.copy()
+    spiky[[20, 21, 50, 77]] += np.array([40.0, -35.0, 60.0, -50.0], np.float32)
+    clean = median_filter(spiky, 9)
+    step = float(ramp[1] - ramp[0])
+    # spikes of 35-60 deg are gone; the ramp comes through without lag, to within one sample
+    assert np.max(np.abs(clean - ramp)[5:-5]) <= step + 1e-4
+    assert np.median(np.abs(clean - ramp)) < 1e-4
+    assert np.array_equal(median_filter(spiky, 0), spiky)
+    eps = [_fake_episode(0, list(spiky))]
+    s = build_samples(eps, DatasetConfig(label_median_frames=9))
+    assert np.max(np.abs(s.label - ramp[s.frame])[5:-5]) <= step + 1e-4

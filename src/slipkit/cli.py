@@ -130,7 +130,12 @@ def _cmd_train(args) -> int:
     from slipkit.experiments.predictive import train_pipeline
     from slipkit.experiments.runs import make_run_dir
 
-    dataset_cfg = DatasetConfig(label=args.label, split=args.split, seed=args.seed)
+    dataset_cfg = DatasetConfig(
+        label=args.label,
+        split=args.split,
+        seed=args.seed,
+        label_median_frames=args.label_median_frames,
+    )
     model_cfg, train_cfg = _model_and_train_configs(args)
     run = make_run_dir(args.out, "train")
     train_pipeline(
@@ -229,6 +234,12 @@ def _parser() -> argparse.ArgumentParser:
     model_args(tr)
     tr.add_argument(
         "--split", default="episodes", help="episodes (held-out demos) or samples (paper)"
+    )
+    tr.add_argument(
+        "--label-median-frames",
+        type=int,
+        default=0,
+        help="centred running median over N frames of the labels (0 = raw, as the paper)",
     )
     tr.add_argument("--hidden", type=int, nargs="+", default=[128] * 5, help="hidden layer widths")
     tr.add_argument("--activation", default="relu")

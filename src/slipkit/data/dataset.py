@@ -62,6 +62,13 @@ class DatasetConfig:
     max_label_deg: float = param(
         180.0, unit="deg", ge=90.0, le=360.0, doc="Samples above are removed."
     )
+    label_median_frames: int = param(
+        0,
+        ge=0,
+        le=51,
+        doc="Offline label clean-up: centred running median over this many frames (odd; 0 = "
+        "raw labels, as the paper). Removes the accelerometer's contact-bounce spikes without lag.",
+    )
     seed: int = param(0, ge=0, doc="Split seed.")
 
     def __post_init__(self) -> None:
@@ -104,10 +111,22 @@ def episode_inputs(ep: DatasetEpisode) -> np.ndarray:
     ).astype(np.float32)
 
 
+def median_filter(values: np.ndarray, frames: int) -> np.ndarray:
+    """Centred running median (edges padded with the end values); ``frames`` <= 1: unchanged."""
+    values = np.asarray(values, np.float32)
+    if frames <= 1:
+        return values
+    half = frames // 2
+    padded = np.concatenate([np.full(half, values[0]), values, np.full(half, values[-1])])
+    return np.median(np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1), axis=1).astype(
+        np.float32
+    )
+
+
 def build_samples(episodes: list[DatasetEpisode], cfg: DatasetConfig) -> Samples:
     parts = []
     for ep in episodes:
-        lab = ep.arrays[f"label.{cfg.label}"].reshape(-1).astype(np.float32)
+        lab = median_filter(ep.arrays[f"label.{cfg.label}"].reshape(-1), cfg.label_median_frames)
         true = ep.arrays["label.true_angle"].reshape(-1).astype(np.float32)
         keep = (lab >= cfg.min_label_deg) & (lab <= cfg.max_label_deg)
         n = len(ep)
