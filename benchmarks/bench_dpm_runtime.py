@@ -8,9 +8,7 @@ Prints median and p99 per call; writes benchmarks/results/dpm_runtime.json.
 
 from __future__ import annotations
 
-import json
 import os
-import platform
 import tempfile
 import time
 from pathlib import Path
@@ -18,6 +16,8 @@ from pathlib import Path
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
+
+from _common import machine, write_result  # noqa: E402
 
 
 def _time(fn, x, n=20000, warmup=2000) -> np.ndarray:
@@ -77,16 +77,16 @@ def main() -> None:
     base = rows["torch eager (same normalisation)"]["median_us"]
     result_json = {
         "date": time.strftime("%Y-%m-%d"),
-        "machine": f"{platform.machine()}, {os.cpu_count()} cores, CPython {platform.python_version()}, "
-        f"torch {torch.__version__}, onnxruntime {onnxruntime.__version__}, numpy {np.__version__}",
+        "machine": machine(
+            f"torch {torch.__version__}",
+            f"onnxruntime {onnxruntime.__version__}",
+            f"numpy {np.__version__}",
+        ),
         "model": "60 -> 5 x 128 relu -> 20, batch 1, one thread",
         "latency": rows,
         "speedup_vs_torch_eager": {k: base / v["median_us"] for k, v in rows.items()},
     }
-    out = Path(__file__).parent / "results"
-    out.mkdir(exist_ok=True)
-    (out / "dpm_runtime.json").write_text(json.dumps(result_json, indent=2) + "\n")
-    print(result_json["machine"])
+    write_result("dpm_runtime", result_json, width=10)
     for k, v in rows.items():
         print(
             f"{k:34s} median {v['median_us']:7.1f} us   p99 {v['p99_us']:7.1f} us   "

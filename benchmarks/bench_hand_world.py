@@ -8,20 +8,18 @@ benchmarks/results/hand_world.json. Usage: python benchmarks/bench_hand_world.py
 
 from __future__ import annotations
 
-import json
 import os
-import platform
 import resource
 import statistics
 import time
 import timeit
-from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
+from _common import machine, write_result  # noqa: E402
 from slipkit.control.touch import TouchCloser  # noqa: E402
 from slipkit.worlds.hand import HandCommand, HandWorld, lift_hold_carry  # noqa: E402
 
@@ -56,8 +54,7 @@ def main() -> None:
     step_s = timeit.timeit(lambda: mujoco.mj_step(m, d), number=n) / n
     result = {
         "date": time.strftime("%Y-%m-%d"),
-        "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.python_implementation()} "
-        f"{platform.python_version()}, mujoco {mujoco.__version__}",
+        "machine": machine(f"mujoco {mujoco.__version__}"),
         "episode_wall_s_median": statistics.median(w for w, _ in runs),
         "real_time_factor": world.control_dt_s / frame_s,
         "control_step_us": frame_s * 1e6,
@@ -69,11 +66,7 @@ def main() -> None:
         "n_contacts_last": int(d.ncon),
     }
     assert np.isfinite(result["real_time_factor"])
-    out = Path(__file__).parent / "results"
-    out.mkdir(exist_ok=True)
-    (out / "hand_world.json").write_text(json.dumps(result, indent=2) + "\n")
-    for k, v in result.items():
-        print(f"{k:36s} {v:.1f}" if isinstance(v, float) else f"{k:36s} {v}")
+    write_result("hand_world", result, width=36)
 
 
 if __name__ == "__main__":

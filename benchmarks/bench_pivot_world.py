@@ -7,19 +7,17 @@ benchmarks/results/pivot_world.json. Usage: python benchmarks/bench_pivot_world.
 
 from __future__ import annotations
 
-import json
 import os
-import platform
 import resource
 import statistics
 import time
 import timeit
-from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import mujoco  # noqa: E402
 
+from _common import machine, write_result  # noqa: E402
 from slipkit.worlds.pivot import PivotCommand, PivotWorld  # noqa: E402
 
 
@@ -51,8 +49,7 @@ def main() -> None:
     step_s = timeit.timeit(lambda: mujoco.mj_step(m, d), number=n) / n
     result = {
         "date": time.strftime("%Y-%m-%d"),
-        "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.python_implementation()} "
-        f"{platform.python_version()}, mujoco {mujoco.__version__}",
+        "machine": machine(f"mujoco {mujoco.__version__}"),
         "episode_s_simulated": 3.0,
         "episode_wall_s_median": statistics.median(walls),
         "real_time_factor": 0.01 / frame_s,
@@ -62,11 +59,7 @@ def main() -> None:
         "observation_us": obs_s * 1e6,
         "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
     }
-    out = Path(__file__).parent / "results"
-    out.mkdir(exist_ok=True)
-    (out / "pivot_world.json").write_text(json.dumps(result, indent=2) + "\n")
-    for k, v in result.items():
-        print(f"{k:28s} {v:.1f}" if isinstance(v, float) else f"{k:28s} {v}")
+    write_result("pivot_world", result, width=28)
 
 
 if __name__ == "__main__":

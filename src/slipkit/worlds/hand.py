@@ -49,6 +49,7 @@ from slipkit.sensors.barometer import (
 )
 from slipkit.worlds.base import World
 from slipkit.worlds.hand_objects import HandObjectSpec
+from slipkit.worlds.mjcf import compile_once, fmt
 
 __all__ = [
     "FingerConfig",
@@ -404,8 +405,6 @@ class HandGroundTruth:
 
 
 # ---------------------------------------------------------------------- model
-def _fmt(values) -> str:
-    return " ".join(f"{v:.6g}" for v in values)
 
 
 def proximal_sensor_x_mm(cfg: FingerConfig, pitch_mm: float) -> np.ndarray:
@@ -429,21 +428,21 @@ def _object_geoms(obj: HandObjectSpec, contact: str) -> str:
         return f'<geom name="object" type="sphere" size="{r:.6g}" mass="{mass:.6g}" contype="13" conaffinity="14" {contact} {rgba}/>'
     hx, hy, hz = obj.width_mm * 5e-4, obj.height_mm * 5e-4, obj.length_mm * 5e-4
     if obj.shape == "box":
-        return f'<geom name="object" type="box" size="{_fmt([hx, hy, hz])}" mass="{mass:.6g}" contype="13" conaffinity="14" {contact} {rgba}/>'
+        return f'<geom name="object" type="box" size="{fmt([hx, hy, hz])}" mass="{mass:.6g}" contype="13" conaffinity="14" {contact} {rgba}/>'
     # brick: main box plus 2 x 4 (square) studs on the +y face (the face finger 0 grips)
     stud_h = obj.stud_mm * 1e-3
     stud_r = 1.2 * stud_h
     body_mass = mass * 0.9
     stud_mass = mass * 0.1 / 8
     geoms = [
-        f'<geom name="object" type="box" size="{_fmt([hx, hy, hz])}" mass="{body_mass:.6g}" contype="13" conaffinity="14" {contact} {rgba}/>'
+        f'<geom name="object" type="box" size="{fmt([hx, hy, hz])}" mass="{body_mass:.6g}" contype="13" conaffinity="14" {contact} {rgba}/>'
     ]
     for i, sx in enumerate((-0.5, 0.5)):
         for j, sz in enumerate((-0.75, -0.25, 0.25, 0.75)):
             pos = (sx * hx, hy + stud_h / 2, sz * hz)
             geoms.append(
-                f'<geom name="stud{i}{j}" type="box" size="{_fmt([stud_r, stud_h / 2, stud_r])}" '
-                f'pos="{_fmt(pos)}" mass="{stud_mass:.6g}" contype="13" conaffinity="14" '
+                f'<geom name="stud{i}{j}" type="box" size="{fmt([stud_r, stud_h / 2, stud_r])}" '
+                f'pos="{fmt(pos)}" mass="{stud_mass:.6g}" contype="13" conaffinity="14" '
                 f'{contact} rgba=".9 .2 .2 1"/>'
             )
     return "\n        ".join(geoms)
@@ -478,12 +477,12 @@ def build_hand_mjcf(config: HandWorldConfig, obj: HandObjectSpec) -> str:
         <body name="prox{k}">
           <joint name="prox{k}" type="hinge" axis="{axis}" range="-0.05 1.9" stiffness="{f.proximal_spring_nm_rad:.6g}"
                  springref="0" damping="0.004" armature="0.0002"/>
-          <geom name="prox{k}" type="box" size="{_fmt([lp / 2, ht, hw])}" pos="{lp / 2:.6g} 0 0"
+          <geom name="prox{k}" type="box" size="{fmt([lp / 2, ht, hw])}" pos="{lp / 2:.6g} 0 0"
                 mass="0.03" contype="2" conaffinity="1" {contact} rgba=".15 .15 .15 1"/>
           <body name="dist{k}" pos="{lp:.6g} 0 0">
             <joint name="dist{k}" type="hinge" axis="{axis}" range="0 1.6" stiffness="{f.distal_spring_nm_rad:.6g}"
                    springref="{-f.distal_preload_rad:.6g}" damping="0.003" armature="0.0002"/>
-            <geom name="dist{k}" type="box" size="{_fmt([ld / 2, ht, hw])}" pos="{ld / 2:.6g} 0 0"
+            <geom name="dist{k}" type="box" size="{fmt([ld / 2, ht, hw])}" pos="{ld / 2:.6g} 0 0"
                   mass="0.02" contype="2" conaffinity="1" {contact} rgba=".25 .25 .25 1"/>
           </body>
         </body>
@@ -578,12 +577,9 @@ class HandWorld(World[HandObservation, HandCommand, HandGroundTruth]):
 
     # ------------------------------------------------------------------ building
     def _compile(self, obj: HandObjectSpec) -> None:
-        if self._model is not None and self._model_key == obj:
-            mujoco.mj_resetData(self._model, self._data)
+        if not compile_once(self, obj, lambda: build_hand_mjcf(self.config, obj)):
             return
-        m = mujoco.MjModel.from_xml_string(build_hand_mjcf(self.config, obj))
-        self._model, self._model_key = m, obj
-        self._data = mujoco.MjData(m)
+        m = self._model
         self._n_sub = int(round(self.config.physics.control_dt_s / m.opt.timestep))
         self._palm = m.body("palm").id
         self._obj_body = m.body("object").id

@@ -32,6 +32,7 @@ from slipkit.config import ConfigError, param, validate
 from slipkit.sensors.accelerometer import accel_angle_deg, unwrap_deg
 from slipkit.sensors.tactile import DynamicSensor, DynamicSensorConfig, TaxelArray, TaxelArrayConfig
 from slipkit.worlds.base import World
+from slipkit.worlds.mjcf import compile_once, fmt
 from slipkit.worlds.objects import ObjectSpec
 from slipkit.worlds.pivot_interface import (
     FEATURE_NAMES,
@@ -213,10 +214,6 @@ class PivotWorldConfig:
         validate(self)
 
 
-def _fmt(values) -> str:
-    return " ".join(f"{v:.6g}" for v in values)
-
-
 def build_mjcf(config: PivotWorldConfig, obj: ObjectSpec) -> str:
     """MJCF text for one pivot world with object ``obj`` (generated from parameters)."""
     g, tac, ph = config.gripper, config.tactile, config.physics
@@ -229,9 +226,9 @@ def build_mjcf(config: PivotWorldConfig, obj: ObjectSpec) -> str:
     )
     length, width, thick = obj.length_mm * 1e-3, obj.width_mm * 1e-3, obj.thickness_mm * 1e-3
     if obj.shape == "box":
-        obj_geom = f'type="box" size="{_fmt([length / 2, thick / 2, width / 2])}"'
+        obj_geom = f'type="box" size="{fmt([length / 2, thick / 2, width / 2])}"'
     else:
-        obj_geom = f'type="cylinder" size="{_fmt([thick / 2, length / 2])}" quat="0.70710678 0 0.70710678 0"'
+        obj_geom = f'type="cylinder" size="{fmt([thick / 2, length / 2])}" quat="0.70710678 0 0.70710678 0"'
     nx, ny = tac.rows * tac.oversample, tac.cols * tac.oversample
     fingers = []
     for side, sign in (("left", 1.0), ("right", -1.0)):
@@ -241,9 +238,9 @@ def build_mjcf(config: PivotWorldConfig, obj: ObjectSpec) -> str:
       <body name="finger_{side}" pos="0 {sign * (half_stroke + _PAD_THICKNESS_M / 2):.6g} 0">
         <joint name="finger_{side}" type="slide" axis="0 {-sign:g} 0" range="0 {half_stroke:.6g}"
                damping="2" armature="0.01"/>
-        <geom name="pad_{side}" type="box" size="{_fmt([pad_len / 2, _PAD_THICKNESS_M / 2, pad_h / 2])}"
+        <geom name="pad_{side}" type="box" size="{fmt([pad_len / 2, _PAD_THICKNESS_M / 2, pad_h / 2])}"
               mass="{_FINGER_MASS_KG}" contype="1" conaffinity="1" {contact} rgba=".15 .15 .15 1"/>
-        <geom name="link_{side}" type="box" size="{_fmt([0.03, 0.004, pad_h / 2])}"
+        <geom name="link_{side}" type="box" size="{fmt([0.03, 0.004, pad_h / 2])}"
               pos="{-(0.03 + pad_len / 2):.6g} {sign * 0.002:.6g} 0" contype="0" conaffinity="0"
               mass="0.02" rgba=".5 .5 .5 1"/>
         <geom name="skin_{side}" type="mesh" mesh="skin" pos="0 {-sign * _PAD_THICKNESS_M / 2:.6g} 0"
@@ -257,11 +254,11 @@ def build_mjcf(config: PivotWorldConfig, obj: ObjectSpec) -> str:
   <option timestep="{ph.timestep_s:.6g}" cone="{ph.cone}" impratio="{ph.impratio:.6g}"
           iterations="{ph.iterations}" integrator="implicitfast" solver="Newton"/>
   <asset>
-    <mesh name="skin" builtin="plate" params="{nx} {ny}" scale="{_fmt([pad_len / 2, pad_h / 2, 0.001])}"/>
+    <mesh name="skin" builtin="plate" params="{nx} {ny}" scale="{fmt([pad_len / 2, pad_h / 2, 0.001])}"/>
   </asset>
   <worldbody>
     <light pos="0 -1 2" dir="0 1 -1"/>
-    <body name="tool" pos="{_fmt(home)}">
+    <body name="tool" pos="{fmt(home)}">
       <joint name="arm_x" type="slide" axis="1 0 0" armature="10000"/>
       <joint name="arm_y" type="slide" axis="0 1 0" armature="10000"/>
       <joint name="arm_z" type="slide" axis="0 0 1" armature="10000"/>
@@ -335,12 +332,9 @@ class PivotWorld(World[PivotObservation, PivotCommand, PivotGroundTruth]):
 
     # ------------------------------------------------------------------ building
     def _compile(self, obj: ObjectSpec) -> None:
-        if self._model is not None and self._model_key == obj:
-            mujoco.mj_resetData(self._model, self._data)
+        if not compile_once(self, obj, lambda: build_mjcf(self.config, obj)):
             return
-        m = mujoco.MjModel.from_xml_string(build_mjcf(self.config, obj))
-        self._model, self._model_key = m, obj
-        self._data = mujoco.MjData(m)
+        m = self._model
         sensor = m.sensor
         self._adr = {
             name: (int(sensor(name).adr[0]), int(sensor(name).dim[0]))
