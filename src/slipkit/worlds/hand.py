@@ -48,6 +48,14 @@ from slipkit.sensors.barometer import (
     FaultConfig,
 )
 from slipkit.worlds.base import World
+from slipkit.worlds.deformable import (
+    MINUS_BIT,
+    PLUS_BIT,
+    SKIN_MASS_SHARE,
+    SKIN_NAMES,
+    patch_half_length_mm,
+    skin_bodies_xml,
+)
 from slipkit.worlds.hand_objects import HandObjectSpec
 from slipkit.worlds.mjcf import compile_once, fmt
 
@@ -207,6 +215,14 @@ class HandWorldConfig:
         gt=0.0,
         le=100.0,
         doc="True slip label: object speed in the hand above this.",
+    )
+    encoder_noise_rad: float = param(
+        0.002,
+        unit="rad",
+        ge=0.0,
+        le=0.1,
+        doc="Read noise (std) of the proximal joint encoders (the Reflex hand has one per "
+        "finger; 0.002 rad is about a 12-bit magnetic encoder).",
     )
     drop_distance_mm: float = param(
         25.0,
@@ -371,6 +387,7 @@ class HandObservation:
         then distal 5..8 (joint to tip).
     motor_load_n: (3,) tendon tension per finger (the motor's load).
     motor_position_rad: (3,) measured motor positions.
+    proximal_angle_rad: (3,) proximal joint encoders (0 = open, positive = closing).
     arm_position_m / arm_roll_deg: the arm's (replayed) hand pose; arm_moving: the arm is
         between two different waypoints.
     """
@@ -384,6 +401,7 @@ class HandObservation:
     arm_roll_deg: float
     arm_moving: bool
     playing: bool
+    proximal_angle_rad: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -402,6 +420,8 @@ class HandGroundTruth:
     dropped: bool
     contact_along_mm: np.ndarray
     contact_to_sensor_mm: np.ndarray
+    #: compression of a deformable object (+y skin, -y skin), mm; zeros when rigid
+    compression_mm: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(2))
 
 
 # ---------------------------------------------------------------------- model
@@ -420,15 +440,22 @@ def distal_sensor_x_mm(cfg: FingerConfig, pitch_mm: float) -> np.ndarray:
 def _object_geoms(obj: HandObjectSpec, contact: str) -> str:
     mass = obj.mass_kg
     rgba = 'rgba=".2 .5 .9 1"'
-    if obj.shape == "cylinder":
-        r, h = obj.diameter_mm * 5e-4, obj.length_mm * 5e-4
-        return f'<geom name="object" type="cylinder" size="{r:.6g} {h:.6g}" mass="{mass:.6g}" contype="13" conaffinity="14" {contact} {rgba}/>'
-    if obj.shape == "sphere":
-        r = obj.diameter_mm * 5e-4
-        return f'<geom name="object" type="sphere" size="{r:.6g}" mass="{mass:.6g}" contype="13" conaffinity="14" {contact} {rgba}/>'
     hx, hy, hz = obj.width_mm * 5e-4, obj.height_mm * 5e-4, obj.length_mm * 5e-4
-    if obj.shape == "box":
-        return f'<geom name="object" type="box" size="{fmt([hx, hy, hz])}" mass="{mass:.6g}" contype="13" conaffinity="14" {contact} {rgba}/>'
+    if obj.shape in ("cylinder", "sphere", "box"):
+        size = {
+            "cylinder": [obj.diameter_mm * 5e-4, obj.length_mm * 5e-4],
+            "sphere": [obj.diameter_mm * 5e-4],
+            "box": [hx, hy, hz],
+        }[obj.shape]
+        if not obj.deformable:
+            return f'<geom name="object" type="{obj.shape}" size="{fmt(size)}" mass="{mass:.6g}" contype="13" conaffinity="14" {contact} {rgba}/>'
+        # reduced deformable model: a rigid core (palm, table) and two sprung skins (fingers)
+        skins_mass = 2 * SKIN_MASS_SHARE * mass
+        core = f'<geom name="object" type="{obj.shape}" size="{fmt(size)}" mass="{mass - skins_mass:.6g}" contype="13" conaffinity="14" {contact} {rgba}/>'
+        skins = skin_bodies_xml(
+            obj.shape, size, obj.grasp_size_mm * 5e-4, obj.youngs_modulus_kpa * 1e3, mass, contact
+        )
+        return core + "\n        " + skins
     # brick: main box plus 2 x 4 (square) studs on the +y face (the face finger 0 grips)
     stud_h = obj.stud_mm * 1e-3
     stud_r = 1.2 * stud_h
@@ -458,6 +485,12 @@ def build_hand_mjcf(config: HandWorldConfig, obj: HandObjectSpec) -> str:
         f'condim="4" friction="{mu:.6g} 0.003 0.0001" solref="{obj.contact_timeconst_s:.6g} 1"'
     )
     ht, hw = _LINK_HALF_THICK_M, _LINK_HALF_WIDTH_M
+    # a deformable object: each side's fingers touch only that side's skin
+    link_bits = (
+        [f'contype="{b}" conaffinity="0"' for b in (PLUS_BIT, PLUS_BIT, MINUS_BIT)]
+        if obj.deformable
+        else ['contype="2" conaffinity="1"'] * N_FINGERS
+    )
     fingers = []
     # finger 0 at +y (curls towards -y), finger 1 beside it at -z, thumb (2) at -y.
     for k, (y, z, sign) in enumerate(
@@ -478,12 +511,12 @@ def build_hand_mjcf(config: HandWorldConfig, obj: HandObjectSpec) -> str:
           <joint name="prox{k}" type="hinge" axis="{axis}" range="-0.05 1.9" stiffness="{f.proximal_spring_nm_rad:.6g}"
                  springref="0" damping="0.004" armature="0.0002"/>
           <geom name="prox{k}" type="box" size="{fmt([lp / 2, ht, hw])}" pos="{lp / 2:.6g} 0 0"
-                mass="0.03" contype="2" conaffinity="1" {contact} rgba=".15 .15 .15 1"/>
+                mass="0.03" {link_bits[k]} {contact} rgba=".15 .15 .15 1"/>
           <body name="dist{k}" pos="{lp:.6g} 0 0">
             <joint name="dist{k}" type="hinge" axis="{axis}" range="0 1.6" stiffness="{f.distal_spring_nm_rad:.6g}"
                    springref="{-f.distal_preload_rad:.6g}" damping="0.003" armature="0.0002"/>
             <geom name="dist{k}" type="box" size="{fmt([ld / 2, ht, hw])}" pos="{ld / 2:.6g} 0 0"
-                  mass="0.02" contype="2" conaffinity="1" {contact} rgba=".25 .25 .25 1"/>
+                  mass="0.02" {link_bits[k]} {contact} rgba=".25 .25 .25 1"/>
           </body>
         </body>
       </body>"""
@@ -584,7 +617,17 @@ class HandWorld(World[HandObservation, HandCommand, HandGroundTruth]):
         self._palm = m.body("palm").id
         self._obj_body = m.body("object").id
         self._table = m.body("table").id
-        self._obj_geoms = {i for i in range(m.ngeom) if int(m.geom_bodyid[i]) == self._obj_body}
+        obj_bodies = {self._obj_body}
+        self._skin_q: list[int] = []
+        self._skin_geoms: dict[int, int] = {}  # geom id -> skin index (0: +y, 1: -y)
+        if obj.deformable:
+            for j, name in enumerate(SKIN_NAMES):
+                obj_bodies.add(m.body(name).id)
+                self._skin_q.append(int(m.joint(name).qposadr[0]))
+                self._skin_geoms[m.geom(name).id] = j
+        self._obj_geoms = {i for i in range(m.ngeom) if int(m.geom_bodyid[i]) in obj_bodies}
+        self._radius_mm = obj.diameter_mm / 2
+        self._q_prox = [int(m.joint(f"prox{k}").qposadr[0]) for k in range(N_FINGERS)]
         self._link_geoms: dict[int, tuple[int, int]] = {}
         for k in range(N_FINGERS):
             self._link_geoms[m.geom(f"prox{k}").id] = (k, 0)
@@ -635,6 +678,8 @@ class HandWorld(World[HandObservation, HandCommand, HandGroundTruth]):
             raise ConfigError(f"reset() got unknown condition {unknown[0]!r}; allowed: object")
         cfg = self.config
         self._rng = rng = np.random.default_rng(seed)
+        # own stream for the encoders (spawning does not advance the sensors' stream)
+        self._enc_rng = rng.spawn(1)[0]
         obj = conditions.get("object", cfg.object)
         self.object = obj
         self.movement = movement or lift_hold_carry(0.0)
@@ -774,9 +819,27 @@ class HandWorld(World[HandObservation, HandCommand, HandGroundTruth]):
                 continue  # on the back of the link: no sensor there
             along = float(local[j, 0]) + self._link_half_len_mm[link]
             across = float(local[j, 2])
-            contacts[finger].append((link, along, across, f * weight))
+            obj_geom = int(geoms[sel[j], 0] if obj1[sel[j]] else geoms[sel[j], 1])
+            points = self._patch(obj_geom, along, across, f)
+            for a, c, fp in points:
+                contacts[finger].append((link, a, c, fp * weight))
             if last:
-                self._last_contacts[finger].append((link, along, across, f))
+                self._last_contacts[finger].extend((link, a, c, fp) for a, c, fp in points)
+
+    def _patch(self, geom: int, along: float, across: float, f: float):
+        """A contact as the rubber sees it: a point, or for a compressed soft curved skin
+        the patch it is pressed flat over (elliptic load along the link)."""
+        skin = self._skin_geoms.get(geom)
+        if skin is None:
+            return ((along, across, f),)
+        comp = float(self._data.qpos[self._skin_q[skin]]) * 1e3
+        a = patch_half_length_mm(self.object.shape, self._radius_mm, comp)
+        if a < 0.5:
+            return ((along, across, f),)
+        s = np.linspace(-1.0, 1.0, 9)[1:-1]
+        w = np.sqrt(1.0 - s * s)
+        w *= f / w.sum()
+        return tuple((along + a * si, across, float(wi)) for si, wi in zip(s, w, strict=True))
 
     # ------------------------------------------------------------------ reading
     def _object_lowest_z(self) -> float:
@@ -817,6 +880,9 @@ class HandWorld(World[HandObservation, HandCommand, HandGroundTruth]):
         spool = cfg.finger.spool_radius_mm * 1e-3
         load = np.array([max(0.0, float(d.actuator_force[a])) for a in self._act])
         motor_pos = np.array([float(d.ten_length[t]) for t in self._tendon]) / spool
+        prox = d.qpos[self._q_prox] + cfg.encoder_noise_rad * self._enc_rng.standard_normal(
+            N_FINGERS
+        )
         t_play = d.time - self._play_t0 if self._playing else 0.0
         pos, roll, vel, rate = self.movement.pose(t_play)
         self._update_truth(p)
@@ -830,6 +896,7 @@ class HandWorld(World[HandObservation, HandCommand, HandGroundTruth]):
             arm_roll_deg=math.degrees(roll),
             arm_moving=bool(np.any(vel != 0.0) or rate != 0.0),
             playing=self._playing,
+            proximal_angle_rad=np.asarray(prox, float),
         )
 
     def _update_truth(self, p: np.ndarray) -> None:
@@ -884,6 +951,9 @@ class HandWorld(World[HandObservation, HandCommand, HandGroundTruth]):
             dropped=self._dropped,
             contact_along_mm=along,
             contact_to_sensor_mm=to_sensor,
+            compression_mm=np.array([float(self._data.qpos[q]) * 1e3 for q in self._skin_q])
+            if self._skin_q
+            else np.zeros(2),
         )
 
     @property

@@ -28,10 +28,11 @@ field's name and its allowed range.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from slipkit.config import param, validate
+from slipkit.config import ConfigError, param, validate
 from slipkit.worlds.objects import load_spec, load_spec_set
 
 __all__ = [
@@ -84,9 +85,36 @@ class HandObjectSpec:
     contact_timeconst_s: float = param(
         0.004, unit="s", ge=0.001, le=0.05, doc="Contact softness (MuJoCo solref time constant)."
     )
+    youngs_modulus_kpa: float = param(
+        0.0,
+        unit="kPa",
+        ge=0.0,
+        le=5000.0,
+        doc="Young's modulus of a deformable object (foam ~10-100, soft rubber ~1000); "
+        "0 = rigid. Deformable cylinders, spheres and boxes use the reduced model of "
+        "slipkit.worlds.deformable.",
+    )
 
     def __post_init__(self) -> None:
         validate(self)
+        if self.youngs_modulus_kpa > 0.0 and self.shape == "brick":
+            raise ConfigError(
+                f"object {self.name!r}: youngs_modulus_kpa = {self.youngs_modulus_kpa:g} "
+                "needs shape cylinder, sphere or box (the brick is rigid; 0 = rigid)"
+            )
+
+    @property
+    def deformable(self) -> bool:
+        return self.youngs_modulus_kpa > 0.0
+
+    @property
+    def squeeze_stiffness_n_mm(self) -> float:
+        """Stiffness of the object squeezed between two finger links (inf when rigid)."""
+        if not self.deformable:
+            return math.inf
+        from slipkit.worlds.deformable import squeeze_stiffness_n_m
+
+        return squeeze_stiffness_n_m(self.shape, self.youngs_modulus_kpa * 1e3) * 1e-3
 
     def with_(self, **changes) -> HandObjectSpec:
         """A copy with some fields changed (validated)."""
