@@ -29,6 +29,9 @@ __all__ = [
     "StabiliserConfig",
     "MinimalForceStabiliser",
     "make_grip",
+    "LoadGripConfig",
+    "LoadGrip",
+    "RigidityAwareGrip",
 ]
 
 
@@ -151,3 +154,74 @@ def make_grip(name: str, config=None):
     if name == "minforce":
         return MinimalForceStabiliser(config)
     raise ConfigError(f"grip controller {name!r} is not known; allowed: paper, minforce")
+
+
+@dataclass(frozen=True)
+class LoadGripConfig:
+    """Hold the grasping fingers at a motor load (tendon tension): a force-controlled grip
+    on a position-servoed tendon hand."""
+
+    load_per_rad: float = param(
+        50.0,
+        unit="N/rad",
+        gt=0.0,
+        le=10000.0,
+        doc="Load change per motor radian against a blocked finger (servo stiffness x spool "
+        "radius; a hardware calibration constant).",
+    )
+    gain: float = param(0.3, gt=0.0, le=1.0, doc="Share of the load error corrected per period.")
+    max_rate_rad_s: float = param(3.0, unit="rad/s", gt=0.0, le=50.0, doc="Motor rate limit.")
+    max_motor_rad: float = param(6.0, unit="rad", gt=0.0, le=10.0, doc="Motor position limit.")
+    fingers: tuple[int, ...] = param((0, 2), ge=0, le=2, doc="The grasping fingers.")
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+class LoadGrip:
+    """Integral control of each grasping finger's motor target towards ``target_load_n``."""
+
+    name = "load"
+
+    def __init__(self, target_load_n: float, config: LoadGripConfig | None = None) -> None:
+        from slipkit.config import ConfigError
+
+        if not (np.isfinite(target_load_n) and 0.0 < target_load_n <= 1000.0):
+            raise ConfigError(f"target_load_n = {target_load_n!r} is out of range: (0, 1000] N")
+        self.config = config or LoadGripConfig()
+        self.target_load_n = float(target_load_n)
+        self.targets = np.zeros(3)
+        self.tightening = False
+
+    def reset(self, targets: np.ndarray) -> None:
+        self.targets = np.asarray(targets, float).copy()
+
+    def update(self, load_n: np.ndarray, dt_s: float) -> np.ndarray:
+        cfg = self.config
+        step = cfg.max_rate_rad_s * dt_s
+        for k in cfg.fingers:
+            err = (self.target_load_n - float(load_n[k])) / cfg.load_per_rad
+            self.targets[k] = float(
+                np.clip(
+                    self.targets[k] + np.clip(cfg.gain * err, -step, step), 0.0, cfg.max_motor_rad
+                )
+            )
+        return self.targets.copy()
+
+
+class RigidityAwareGrip(LoadGrip):
+    """The paper's future work: the grip force follows the object's class. A deformable
+    object is held at ``deformable_load_n`` (less squeeze, less deformation), a rigid one at
+    ``rigid_load_n``."""
+
+    name = "class-aware"
+
+    def __init__(
+        self,
+        deformable: bool,
+        rigid_load_n: float,
+        deformable_load_n: float,
+        config: LoadGripConfig | None = None,
+    ) -> None:
+        super().__init__(deformable_load_n if deformable else rigid_load_n, config)
+        self.deformable = bool(deformable)

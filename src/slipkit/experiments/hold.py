@@ -46,7 +46,7 @@ from slipkit.control.slip_detection import (
     train_mlp,
 )
 from slipkit.control.touch import TouchCloser, TouchConfig
-from slipkit.experiments.runs import make_run_dir, write_json
+from slipkit.experiments.runs import make_run_dir, run_logged, write_json
 from slipkit.worlds.hand_objects import DEFAULT_HAND_OBJECTS, HandObjectSpec, load_hand_object_set
 
 __all__ = ["HoldConfig", "run_trial", "run_hold", "run_cli", "trial_metrics", "roc_curve"]
@@ -381,16 +381,8 @@ def _tasks_recordings(cfg: HoldConfig, objects, levels) -> list[dict]:
 
 
 def _run_tasks(executor, tasks, sink, label: str, out: list[dict] | None = None) -> list[dict]:
-    """Run tasks, appending each result to ``out`` as it arrives (kept on Ctrl-C)."""
-    out = [] if out is None else out
-    t0 = time.perf_counter()
-    n = len(tasks)
-    for done, (_i, result) in enumerate(executor.imap_unordered(run_trial, tasks), start=1):
-        out.append(result)
-        sink(result)
-        if done == n or done % max(1, n // 10) == 0:
-            print(f"  {label}: {done}/{n} trials ({time.perf_counter() - t0:.0f} s)", flush=True)
-    return out
+    """Run trials, appending each result to ``out`` as it arrives (kept on Ctrl-C)."""
+    return run_logged(executor, run_trial, tasks, sink, label, out)
 
 
 def _false_alarm_counts(scores, traces, thresholds, dt):

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["make_run_dir", "write_json", "write_text"]
+__all__ = ["make_run_dir", "write_json", "write_text", "run_logged"]
 
 
 def make_run_dir(root: str | Path, name: str) -> Path:
@@ -49,3 +49,19 @@ def write_text(path: str | Path, text: str) -> Path:
 
 def write_json(path: str | Path, data: Any) -> Path:
     return write_text(path, json.dumps(data, indent=2, default=_default) + "\n")
+
+
+def run_logged(executor, fn, tasks: list, sink, label: str, out: list | None = None) -> list:
+    """Run ``fn`` over ``tasks`` on an executor; each result goes to ``sink`` (a results
+    log) and ``out`` as it arrives, so Ctrl-C keeps what finished; progress every 10%."""
+    import time
+
+    out = [] if out is None else out
+    t0 = time.perf_counter()
+    n = len(tasks)
+    for done, (_i, result) in enumerate(executor.imap_unordered(fn, tasks), start=1):
+        out.append(result)
+        sink(result)
+        if done == n or done % max(1, n // 10) == 0:
+            print(f"  {label}: {done}/{n} trials ({time.perf_counter() - t0:.0f} s)", flush=True)
+    return out

@@ -1,0 +1,11 @@
+# Labelled calibration objects of `slipkit calibrate-rigidity` / `evaluate --task rigidity`:
+# the paper's shapes on which its motor-load classifier works (cylinders and spheres), rigid
+# and deformable. youngs_modulus_kpa: 0 = rigid; deformable objects use the reduced model
+# of slipkit.worlds.deformable (squeeze stiffness in the report).
+objects:
+  - {name: can, shape: cylinder, diameter_mm: 50, length_mm: 100, mass_kg: 0.3}
+  - {name: ball, shape: sphere, diameter_mm: 56, mass_kg: 0.25, grasp_depth_mm: 40}
+  - {name: foam-can, shape: cylinder, diameter_mm: 50, length_mm: 100, mass_kg: 0.1, youngs_modulus_kpa: 40}
+  - {name: foam-ball, shape: sphere, diameter_mm: 56, mass_kg: 0.08, grasp_depth_mm: 40, youngs_modulus_kpa: 40}
+  - {name: rubber-can, shape: cylinder, diameter_mm: 50, length_mm: 100, mass_kg: 0.25, youngs_modulus_kpa: 200}
+  - {name: rubber-ball, shape: sphere, diameter_mm: 56, mass_kg: 0.2, grasp_depth_mm: 40, youngs_modulus_kpa: 200}

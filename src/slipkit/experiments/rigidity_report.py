@@ -1,0 +1,316 @@
+"""Summary, report and plots of ``slipkit evaluate --task rigidity``."""
+
+from __future__ import annotations
+
+import datetime as _dt
+import math
+import platform
+from pathlib import Path
+
+import numpy as np
+
+from slipkit.experiments.rigidity import _classify, confusion
+from slipkit.experiments.runs import write_json, write_text
+
+__all__ = ["summarise", "write_report"]
+
+_CLASSIFIERS = (("paper", "paper_deformable"), ("stiffness", "stiffness_deformable"))
+_SHAPES = ("cylinder", "sphere", "box", "brick")
+
+
+def _best_threshold_accuracy(rows: list[dict], key: str) -> tuple[float, float]:
+    """The paper's rule with the threshold chosen on these very grasps (an upper bound)."""
+    from slipkit.control.rigidity import calibrate_threshold
+
+    return calibrate_threshold([r[key] for r in rows], [r["deformable"] for r in rows])
+
+
+def summarise(cal: dict, test_rows: list[dict], grip_rows: list[dict]) -> dict:
+    rows = [r for r in test_rows if not r.get("probe_failed")]
+    _classify(rows, cal)
+    out: dict = {
+        "grasps": len(test_rows),
+        "probe_failed": len(test_rows) - len(rows),
+        "calibration": {k: v for k, v in cal.items() if k != "calibration_objects"},
+    }
+    for name, key in _CLASSIFIERS:
+        per_shape = {
+            s: confusion([r for r in rows if r["shape"] == s], key)
+            for s in _SHAPES
+            if any(r["shape"] == s for r in rows)
+        }
+        per_object = {}
+        for r in rows:
+            per_object.setdefault(r["object_name"], []).append(r[key] == r["deformable"])
+        out[name] = {
+            "overall": confusion(rows, key),
+            "per_shape": per_shape,
+            "sharp_edged_rigid": confusion(
+                [r for r in rows if r["shape"] in ("box", "brick") and not r["deformable"]], key
+            ),
+            "per_object_accuracy": {k: float(np.mean(v)) for k, v in per_object.items()},
+        }
+    if rows:
+        thr, acc = _best_threshold_accuracy(rows, "paper_score_n")
+        out["paper_best_threshold"] = {"threshold_n": thr, "accuracy": acc}
+    soft = [r for r in rows if r["deformable"] and r["compliance_mm_n"]]
+    if soft:
+        est = np.array([1.0 / r["compliance_mm_n"] if r["compliance_mm_n"] > 0 else math.inf for r in soft])
+        true = np.array([r["true_stiffness_n_mm"] for r in soft])
+        rel = (est - true) / true
+        finite = np.isfinite(rel)
+        out["stiffness_estimate"] = {
+            "grasps": len(soft),
+            "median_abs_rel_error": float(np.median(np.abs(rel[finite]))) if finite.any() else None,
+            "p90_abs_rel_error": float(np.quantile(np.abs(rel[finite]), 0.9)) if finite.any() else None,
+            "median_rel_error": float(np.median(rel[finite])) if finite.any() else None,
+            "per_object": {
+                name: {
+                    "true_n_mm": float(np.mean([r["true_stiffness_n_mm"] for r in soft if r["object_name"] == name])),
+                    "estimate_median_n_mm": float(
+                        np.median([1.0 / r["compliance_mm_n"] for r in soft if r["object_name"] == name])
+                    ),
+                }
+                for name in sorted({r["object_name"] for r in soft})
+            },
+        }
+    rigid = [r for r in rows if not r["deformable"]]
+    if rigid:
+        c = np.array([r["compliance_mm_n"] if r["compliance_mm_n"] is not None else 0.0 for r in rigid])
+        out["rigid_compliance_mm_n"] = {
+            "median": float(np.median(c)),
+            "p95_abs": float(np.quantile(np.abs(c), 0.95)),
+        }
+    grips: dict = {}
+    for r in grip_rows:
+        if r.get("probe_failed"):
+            continue
+        cls = "deformable" if r["deformable"] else "rigid"
+        g = grips.setdefault(f"{cls}|{r['method']}", {"n": 0, "held": 0, "comp": [], "grip": [], "load": []})
+        g["n"] += 1
+        g["held"] += int(r["held"])
+        g["comp"].append(r["hold_compression_mm"])
+        g["grip"].append(r["hold_grip_n"])
+        g["load"].append(r["load_n"])
+    out["grip_study"] = {
+        k: {
+            "trials": v["n"],
+            "held": v["held"] / v["n"],
+            "mean_compression_mm": float(np.mean(v["comp"])),
+            "median_grip_n": float(np.median(v["grip"])),
+            "mean_load_n": float(np.mean(v["load"])),
+        }
+        for k, v in sorted(grips.items())
+    }
+    return out
+
+
+def _matrix_md(c: dict) -> str:
+    (tn, fp), (fn, tp) = c["matrix"]
+    return (
+        "| true \\ called | rigid | deformable |\n|---|---|---|\n"
+        f"| rigid | {tn} | {fp} |\n| deformable | {fn} | {tp} |\n"
+    )
+
+
+def write_report(run: Path, cfg, cal: dict, test_rows, grip_rows, wall_s: float) -> Path:
+    import mujoco
+
+    s = summarise(cal, test_rows, grip_rows)
+    s["wall_time_s"] = wall_s
+    write_json(run / "summary.json", s)
+    plots = _plots(run, cal, [r for r in test_rows if not r.get("probe_failed")], grip_rows)
+    L = [
+        f"<!-- slipkit evaluate --task rigidity, {_dt.date.today()}, {platform.machine()}, "
+        f"mujoco {mujoco.__version__}, {wall_s:.0f} s -->",
+        "# Rigid or deformable (paper 001, III.B / IV.C)",
+        "",
+        f"{s['grasps']} test grasps ({s['probe_failed']} without touch), "
+        f"{cal.get('calibration_grasps', '?')} calibration grasps; {cfg.grasps} grasps per object, "
+        "each with its own seed (sensor gains, noise), mass (+-15%) and grasp depth (+-5.5 mm).",
+        "",
+        "The paper's grasp: close until a proximal sensor > 1.0, record the motor loads, "
+        "close until 50.0, record them again. Paper's rule: deformable when the mean load "
+        f"change of the two fingers exceeds **{cal['paper_threshold_n']:.1f} N** (chosen on the "
+        "labelled calibration grasps, the paper's 'trial-and-error'). Stiffness classifier: "
+        "the object's compliance between the fingers from motor load against proximal "
+        f"closing; deformable above **{cal['compliance_threshold_mm_n']:.3f} mm/N**.",
+        "",
+        "## Accuracy on the held-out objects",
+        "",
+        "| classifier | all | " + " | ".join(_SHAPES) + " | sharp-edged rigid (box, brick) |",
+        "|---|---|" + "---|" * len(_SHAPES) + "---|",
+    ]
+    for name, _ in _CLASSIFIERS:
+        c = s[name]
+        cells = [
+            f"{c['per_shape'][sh]['accuracy']:.0%} ({c['per_shape'][sh]['n']})" if sh in c["per_shape"] else "-"
+            for sh in _SHAPES
+        ]
+        sharp = c["sharp_edged_rigid"]
+        L.append(
+            f"| {name} | **{c['overall']['accuracy']:.0%}** ({c['overall']['n']}) | "
+            + " | ".join(cells)
+            + f" | {sharp['accuracy']:.0%} ({sharp['n']}) |"
+        )
+    if "paper_best_threshold" in s:
+        b = s["paper_best_threshold"]
+        L += [
+            "",
+            f"The paper's rule with its threshold chosen on the test grasps themselves "
+            f"({b['threshold_n']:.1f} N) reaches {b['accuracy']:.0%}: no threshold fixes it.",
+        ]
+    L += ["", "Paper (IV.C): accurate on spherical and cylindrical objects; a rigid, "
+          "rectangular, sharp-edged toy brick classified as deformable.", ""]
+    for name, _ in _CLASSIFIERS:
+        L += [f"### Confusion matrices: {name}", ""]
+        for sh, c in s[name]["per_shape"].items():
+            L += [f"**{sh}** ({c['accuracy']:.0%})", "", _matrix_md(c)]
+    L += ["### Per object (share classified correctly)", "", "| object | paper | stiffness |", "|---|---|---|"]
+    for obj in s["paper"]["per_object_accuracy"]:
+        L.append(
+            f"| {obj} | {s['paper']['per_object_accuracy'][obj]:.0%} | "
+            f"{s['stiffness']['per_object_accuracy'][obj]:.0%} |"
+        )
+    if "stiffness_estimate" in s:
+        e = s["stiffness_estimate"]
+        L += [
+            "",
+            "## Continuous stiffness estimate",
+            "",
+            f"Deformable test grasps: {e['grasps']}; |relative error| median "
+            f"{e['median_abs_rel_error']:.0%}, p90 {e['p90_abs_rel_error']:.0%} (signed median "
+            f"{e['median_rel_error']:+.0%}). Rigid objects: compliance median "
+            f"{s['rigid_compliance_mm_n']['median']:.4f} mm/N, p95 |c| "
+            f"{s['rigid_compliance_mm_n']['p95_abs']:.4f} mm/N (the contacts' own softness and the "
+            "encoders' noise).",
+            "",
+            "| object | true squeeze stiffness N/mm | estimate (median) N/mm |",
+            "|---|---|---|",
+        ]
+        for obj, v in e["per_object"].items():
+            L.append(f"| {obj} | {v['true_n_mm']:.2f} | {v['estimate_median_n_mm']:.2f} |")
+    if s["grip_study"]:
+        L += [
+            "",
+            "## Grip study: the class in the grip controller",
+            "",
+            f"Fixed grip: every object held at motor load {cal['fixed_load_n']:.1f} N (the least "
+            "load that held every calibration object, x margin). Class-aware: objects the "
+            f"stiffness classifier calls deformable are held at {cal['deformable_load_n']:.1f} N "
+            "(the same rule over the deformable calibration objects). Movement: lift, hold, carry.",
+            "",
+            "| objects | grip | trials | held | mean compression mm | median grip N | mean load N |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for k, v in s["grip_study"].items():
+            cls, method = k.split("|")
+            L.append(
+                f"| {cls} | {method} | {v['trials']} | {v['held']:.0%} | "
+                f"{v['mean_compression_mm']:.2f} | {v['median_grip_n']:.2f} | {v['mean_load_n']:.1f} |"
+            )
+    L += ["", "## Plots", ""] + [f"![{p.stem}]({p.name})" for p in plots]
+    path = write_text(run / "report.md", "\n".join(L) + "\n")
+    print(
+        f"  accuracy on held-out objects: paper {s['paper']['overall']['accuracy']:.0%}, "
+        f"stiffness {s['stiffness']['overall']['accuracy']:.0%}; sharp-edged rigid: paper "
+        f"{s['paper']['sharp_edged_rigid']['accuracy']:.0%}, stiffness "
+        f"{s['stiffness']['sharp_edged_rigid']['accuracy']:.0%}"
+    )
+    return path
+
+
+def _plots(run: Path, cal: dict, rows: list[dict], grip_rows: list[dict]) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    paths = []
+    shapes = [sh for sh in _SHAPES if any(r["shape"] == sh for r in rows)]
+    # scores per shape, both classifiers, with the thresholds
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for ax, (key, thr, label) in zip(
+        axes,
+        (
+            ("paper_score_n", cal["paper_threshold_n"], "motor load change N (paper)"),
+            ("compliance_mm_n", cal["compliance_threshold_mm_n"], "compliance mm/N (stiffness)"),
+        ),
+        strict=True,
+    ):
+        for i, sh in enumerate(shapes):
+            for deformable, color in ((False, "tab:blue"), (True, "tab:orange")):
+                v = [r[key] or 0.0 for r in rows if r["shape"] == sh and r["deformable"] == deformable]
+                x = i + (0.15 if deformable else -0.15) + np.random.default_rng(i).uniform(-0.06, 0.06, len(v))
+                ax.scatter(x, v, s=12, color=color, label=("deformable" if deformable else "rigid") if i == 0 else None)
+        ax.axhline(thr, color="k", ls="--", lw=1, label="calibrated threshold")
+        ax.set_xticks(range(len(shapes)), shapes)
+        ax.set_ylabel(label)
+        if key == "compliance_mm_n":
+            ax.set_yscale("symlog", linthresh=0.02)
+        ax.legend(fontsize=8)
+    fig.suptitle("Classification scores of the held-out grasps")
+    fig.tight_layout()
+    paths.append(run / "scores.png")
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+    # confusion matrices
+    fig, axes = plt.subplots(2, len(shapes), figsize=(2.6 * len(shapes), 5.2), squeeze=False)
+    for i, (name, key) in enumerate(_CLASSIFIERS):
+        for j, sh in enumerate(shapes):
+            c = confusion([r for r in rows if r["shape"] == sh], key)
+            m = np.asarray(c["matrix"])
+            ax = axes[i, j]
+            ax.imshow(m, cmap="Blues", vmin=0, vmax=max(1, m.max()))
+            for a in range(2):
+                for b in range(2):
+                    ax.text(b, a, str(m[a, b]), ha="center", va="center")
+            ax.set_xticks([0, 1], ["rigid", "deform."])
+            ax.set_yticks([0, 1], ["rigid", "deform."])
+            ax.set_title(f"{name}: {sh} ({c['accuracy']:.0%})", fontsize=9)
+            if j == 0:
+                ax.set_ylabel("true")
+            if i == 1:
+                ax.set_xlabel("called")
+    fig.tight_layout()
+    paths.append(run / "confusion.png")
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+    # stiffness estimate against the truth
+    soft = [r for r in rows if r["deformable"] and r["compliance_mm_n"] and r["compliance_mm_n"] > 0]
+    if soft:
+        fig, ax = plt.subplots(figsize=(5, 4.5))
+        for sh, mk in zip(("cylinder", "sphere", "box"), "os^", strict=True):
+            pts = [(r["true_stiffness_n_mm"], 1.0 / r["compliance_mm_n"]) for r in soft if r["shape"] == sh]
+            if pts:
+                t, e = zip(*pts, strict=True)
+                ax.scatter(t, e, marker=mk, s=16, label=sh)
+        lo = min(r["true_stiffness_n_mm"] for r in soft) / 2
+        hi = max(r["true_stiffness_n_mm"] for r in soft) * 2
+        ax.plot([lo, hi], [lo, hi], "k--", lw=1)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("true squeeze stiffness N/mm")
+        ax.set_ylabel("estimated N/mm")
+        ax.legend()
+        fig.tight_layout()
+        paths.append(run / "stiffness_estimate.png")
+        fig.savefig(paths[-1], dpi=110)
+        plt.close(fig)
+    # grip study: compression per object and grip
+    g = [r for r in grip_rows if not r.get("probe_failed") and r["deformable"]]
+    if g:
+        names = sorted({r["object_name"] for r in g})
+        fig, ax = plt.subplots(figsize=(1.2 * len(names) + 2, 4))
+        for k, (method, color) in enumerate((("fixed", "tab:red"), ("class-aware", "tab:green"))):
+            vals = [np.mean([r["hold_compression_mm"] for r in g if r["object_name"] == n and r["method"] == method] or [0]) for n in names]
+            ax.bar(np.arange(len(names)) + (k - 0.5) * 0.38, vals, 0.38, color=color, label=method)
+        ax.set_xticks(range(len(names)), names, rotation=30, ha="right")
+        ax.set_ylabel("mean compression while held, mm")
+        ax.set_title("Deformation of the deformable objects: fixed vs class-aware grip")
+        ax.legend()
+        fig.tight_layout()
+        paths.append(run / "grip_deformation.png")
+        fig.savefig(paths[-1], dpi=110)
+        plt.close(fig)
+    return paths
