@@ -192,9 +192,15 @@ def flex_object_xml(
 
 
 def object_size_along_y_mm(
-    shape: str, *, diameter_mm: float = 50.0, height_mm: float = 64.0
+    shape: str,
+    *,
+    diameter_mm: float = 50.0,
+    height_mm: float = 64.0,
+    length_mm: float | None = None,
+    width_mm: float | None = None,
 ) -> float:
-    """Size of an object along the squeeze axis y (mm)."""
+    """Size of an object along the squeeze axis y (mm); the other sizes are ignored."""
+    del length_mm, width_mm
     return height_mm if shape == "box" else diameter_mm
 
 
@@ -326,6 +332,7 @@ def squeeze_curve(
     pad_mass_kg: float = 0.03,
     pad_damping: float = 20.0,
     settle_speed_mm_s: float = 0.2,
+    keep_model: bool = False,
 ) -> dict:
     """Squeeze an object between two pads through each force level in ``forces_n``.
 
@@ -349,7 +356,9 @@ def squeeze_curve(
     each pad (from ``efc_force``) are recorded. Returns a dict of lists, one entry per
     force: ``force_n, gap_mm, compression_mm, force_plus_n, force_minus_n,
     flex_force_plus_n, flex_force_minus_n, settle_s, settled, center_drift_mm``, plus
-    ``ms_per_step`` (wall time per physics step, whole run), ``steps`` and ``nv``.
+    ``ms_per_step`` (wall time per physics step, whole run), ``steps`` and ``nv``; with
+    ``keep_model`` also ``model``, ``data`` (the state after the last level) and
+    ``pad_geom_ids``.
     """
     half_gap = (size_along_y_mm + start_gap_mm) / 2e3
     xml = _world_xml(
@@ -423,6 +432,8 @@ def squeeze_curve(
     out["ms_per_step"] = wall / max(steps, 1) * 1e3
     out["steps"] = steps
     out["nv"] = int(model.nv)
+    if keep_model:
+        out["model"], out["data"], out["pad_geom_ids"] = model, data, pads
     return out
 
 
