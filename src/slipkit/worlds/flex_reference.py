@@ -11,11 +11,13 @@ its diameter along y and its axis (length) along z; a sphere has a diameter; a b
 its width along x, its height along y and its length along z.
 
 Chosen flex settings (measured, see ``docs/deformable/flex_reference.md``):
-``dof="trilinear"`` (8 interpolation nodes on the bounding box, 24 dofs), the flexcomp
-primitive of the shape (``type="cylinder" | "ellipsoid" | "box"``: a surface fan of
-tetrahedra around the centre), integrator Euler (flex elasticity is not integrated
-implicitly in MuJoCo 4.0.x, so ``implicit``/``implicitfast`` refuse to compile).
-``dof="full"`` and ``"quadratic"`` let the pads pass through at 10-20 N.
+``dof="trilinear"`` with ``cellcount="2 2 2"`` (27 interpolation nodes, 81 dofs), 13
+surface points along the longest axis, 1 mm collision radius, the flexcomp primitive of
+the shape (``type="cylinder" | "ellipsoid" | "box"``: a surface fan of tetrahedra around
+the centre), ``integrator="discrete"`` at 1 ms (``implicit``/``implicitfast`` refuse flex
+elasticity in MuJoCo 4.0.x; ``Euler`` is unstable at 1 ms for E >= 1e6 Pa). About
+0.25-0.9 ms per step. ``dof="full"`` lets the pads pass through a soft box at 20 N;
+trilinear ``cellcount=1`` is uniform strain only (about 2x too stiff under a narrow pad).
 
 Functions:
 
@@ -91,7 +93,7 @@ class FlexObjectSpec:
     )
     dof: str = param(
         "trilinear",
-        doc="flexcomp dof: trilinear (chosen), quadratic or full (pass-through at 10-20 N)",
+        doc="flexcomp dof: trilinear (chosen), quadratic, or full (passes through at 20 N)",
         choices=("trilinear", "quadratic", "full"),
     )
     cellcount: int = param(
@@ -174,7 +176,8 @@ def flex_object_xml(
 
     ``options`` are the other :class:`FlexObjectSpec` fields (``dof``,
     ``points_per_axis``, ``radius_mm``, ``contact``, ``contype``, ``conaffinity``).
-    Needs ``integrator="Euler"`` (or ``"discrete"``) in the world's ``<option>``.
+    Needs ``integrator="discrete"`` in the world's ``<option>`` (``Euler`` only with
+    small steps or soft material).
     """
     return FlexObjectSpec(
         shape=shape,
