@@ -35,6 +35,7 @@ def test_control_imports_neither_mujoco_nor_torch():
     code = (
         "import sys, slipkit.control.estimation, slipkit.worlds.base, slipkit.worlds.objects;"
         "import slipkit.control.touch, slipkit.control.slip_detection, slipkit.control.grip;"
+        "import slipkit.control.rigidity;"
         "bad = [m for m in ('mujoco', 'torch') if m in sys.modules]; print(bad); sys.exit(bool(bad))"
     )
     subprocess.run([sys.executable, "-c", code], check=True)

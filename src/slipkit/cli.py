@@ -168,6 +168,12 @@ def _cmd_search(args) -> int:
     return 0
 
 
+def _cmd_calibrate_rigidity(args) -> int:
+    from slipkit.experiments.rigidity import calibrate_cli
+
+    return calibrate_cli(args)
+
+
 def _cmd_evaluate(args) -> int:
     from slipkit.experiments.tasks import run_task
 
@@ -266,10 +272,31 @@ def _parser() -> argparse.ArgumentParser:
     e.add_argument("--quick", action="store_true", help="a small, fast version of the task")
     e.add_argument("--model", help="model.onnx (pivot, transport)")
     e.add_argument(
+        "--calibration", default=None, help="calibration.json of calibrate-rigidity (rigidity)"
+    )
+    e.add_argument(
+        "--calibration-objects",
+        default=None,
+        help="labelled calibration object set (rigidity; default: the bundled set)",
+    )
+    e.add_argument(
         "--data", default=DEFAULT_DATASET, help="demonstrations dataset (pivot: open-loop baseline)"
     )
     add_executor_args(e)
     e.set_defaults(func=_cmd_evaluate)
+    rc = sub.add_parser(
+        "calibrate-rigidity",
+        help="choose the rigidity classifiers' thresholds and grip loads from labelled grasps",
+    )
+    rc.add_argument(
+        "--objects", default=None, help="labelled object set (YAML/JSON; default: bundled)"
+    )
+    rc.add_argument("--trials", type=int, default=None, help="grasps per object")
+    rc.add_argument("--seed", type=int, default=0)
+    rc.add_argument("--out", default="runs", help="folder for run folders")
+    rc.add_argument("--quick", action="store_true", help="a small, fast calibration")
+    add_executor_args(rc)
+    rc.set_defaults(func=_cmd_calibrate_rigidity)
     k = sub.add_parser("config", help="list every world config field, default and range")
     k.set_defaults(func=_cmd_config)
     return p

@@ -158,19 +158,16 @@ def make_grip(name: str, config=None):
 
 @dataclass(frozen=True)
 class LoadGripConfig:
-    """Hold the grasping fingers at a motor load (tendon tension): a force-controlled grip
-    on a position-servoed tendon hand."""
+    """Grip at a motor load (tendon tension) with a position-servoed tendon hand: close
+    until the load reaches the target, then hold the motor there; close again if the load
+    falls below ``rearm_fraction`` of the target (the object settled or crept)."""
 
-    load_per_rad: float = param(
-        50.0,
-        unit="N/rad",
-        gt=0.0,
-        le=10000.0,
-        doc="Load change per motor radian against a blocked finger (servo stiffness x spool "
-        "radius; a hardware calibration constant).",
+    close_rate_rad_s: float = param(
+        1.0, unit="rad/s", gt=0.0, le=50.0, doc="Motor rate while closing to the load."
     )
-    gain: float = param(0.3, gt=0.0, le=1.0, doc="Share of the load error corrected per period.")
-    max_rate_rad_s: float = param(3.0, unit="rad/s", gt=0.0, le=50.0, doc="Motor rate limit.")
+    rearm_fraction: float = param(
+        0.7, gt=0.0, lt=1.0, doc="Close again below this share of the target load."
+    )
     max_motor_rad: float = param(6.0, unit="rad", gt=0.0, le=10.0, doc="Motor position limit.")
     fingers: tuple[int, ...] = param((0, 2), ge=0, le=2, doc="The grasping fingers.")
 
@@ -179,7 +176,8 @@ class LoadGripConfig:
 
 
 class LoadGrip:
-    """Integral control of each grasping finger's motor target towards ``target_load_n``."""
+    """Per grasping finger: close until ``target_load_n``, hold, re-close on a load drop.
+    No integrator: a soft object's slow load response cannot wind it up."""
 
     name = "load"
 
@@ -192,20 +190,25 @@ class LoadGrip:
         self.target_load_n = float(target_load_n)
         self.targets = np.zeros(3)
         self.tightening = False
+        self._closing = {k: True for k in self.config.fingers}
 
     def reset(self, targets: np.ndarray) -> None:
         self.targets = np.asarray(targets, float).copy()
+        self._closing = {k: True for k in self.config.fingers}
 
     def update(self, load_n: np.ndarray, dt_s: float) -> np.ndarray:
         cfg = self.config
-        step = cfg.max_rate_rad_s * dt_s
         for k in cfg.fingers:
-            err = (self.target_load_n - float(load_n[k])) / cfg.load_per_rad
-            self.targets[k] = float(
-                np.clip(
-                    self.targets[k] + np.clip(cfg.gain * err, -step, step), 0.0, cfg.max_motor_rad
+            load = float(load_n[k])
+            if self._closing[k] and load >= self.target_load_n:
+                self._closing[k] = False
+            elif not self._closing[k] and load < cfg.rearm_fraction * self.target_load_n:
+                self._closing[k] = True
+            if self._closing[k]:
+                self.targets[k] = min(
+                    cfg.max_motor_rad, self.targets[k] + cfg.close_rate_rad_s * dt_s
                 )
-            )
+        self.tightening = any(self._closing.values())
         return self.targets.copy()
 
 

@@ -96,6 +96,8 @@ class GraspRecord:
     final_load_n: np.ndarray | None = None
     initial_motor_rad: np.ndarray | None = None
     final_motor_rad: np.ndarray | None = None
+    #: motor targets at touch (where a grip controller can start from after the probe)
+    touch_targets_rad: np.ndarray | None = None
     touch_failed: bool = False
     firm_reached: dict[int, bool] = field(default_factory=dict)
     #: step 3 samples: (load (3,), proximal angle (3,), proximal pressures (3, 5))
@@ -183,6 +185,7 @@ class RigidityProbe:
                 motor = np.asarray(obs.motor_position_rad, float).copy()
                 if self.phase == "settle_touch":
                     self.record.initial_load_n, self.record.initial_motor_rad = load, motor
+                    self.record.touch_targets_rad = self.targets.copy()
                     if self.record.touch_failed:
                         self.phase = "done"
                     else:
@@ -196,16 +199,22 @@ class RigidityProbe:
         return self.targets.copy()
 
 
-def calibrate_threshold(values, deformable) -> tuple[float, float]:
+def calibrate_threshold(
+    values, deformable, log: bool = False, floor: float = 1e-3
+) -> tuple[float, float]:
     """The threshold on ``values`` (deformable above it) with the best accuracy on the
-    labelled grasps: midway between neighbouring sorted values; ties go to the widest
-    margin. Returns (threshold, accuracy on the given grasps)."""
+    labelled grasps: midway between neighbouring sorted values (on a log scale with
+    ``log``, values below ``floor`` taken as ``floor``: for quantities that span decades,
+    like a compliance); ties go to the widest margin. Returns (threshold, accuracy on
+    the given grasps)."""
     v = np.asarray(values, float)
     y = np.asarray(deformable, bool)
     if v.size == 0 or v.size != y.size:
         raise ConfigError("calibration needs labelled grasps (values and labels of equal length)")
     if not np.all(np.isfinite(v)):
         raise ConfigError("calibration values must be finite")
+    if log:
+        v = np.log(np.maximum(v, floor))
     order = np.sort(np.unique(v))
     cands = np.concatenate([[order[0] - 1.0], (order[:-1] + order[1:]) / 2, [order[-1] + 1.0]])
     best, best_acc, best_margin = cands[0], -1.0, -1.0
@@ -214,7 +223,7 @@ def calibrate_threshold(values, deformable) -> tuple[float, float]:
         margin = float(np.min(np.abs(v - c)))
         if acc > best_acc + 1e-12 or (abs(acc - best_acc) <= 1e-12 and margin > best_margin):
             best, best_acc, best_margin = float(c), acc, margin
-    return best, best_acc
+    return (float(np.exp(best)) if log else best), best_acc
 
 
 @dataclass

@@ -171,9 +171,13 @@ def rigidity_trial(task: dict[str, Any]) -> dict[str, Any]:
     else:
         load = task["load_n"]
     out["load_n"] = float(load)
+    # release the probe's squeeze back to the touch grip (the distal links uncurl), then
+    # close to the grip's load and let it settle before lifting
+    for _ in range(int(round(0.3 / dt))):
+        obs = world.step(HandCommand(motor_position_rad=tuple(rec.touch_targets_rad)))
     grip = LoadGrip(load, LoadGripConfig())
-    grip.reset(probe.targets)
-    for _ in range(int(round(0.4 / dt))):  # settle at the grip's load before lifting
+    grip.reset(rec.touch_targets_rad)
+    for _ in range(int(round(0.5 / dt))):
         obs = world.step(HandCommand(motor_position_rad=tuple(grip.update(obs.motor_load_n, dt))))
     obs = world.step(
         HandCommand(motor_position_rad=tuple(grip.update(obs.motor_load_n, dt)), play_movement=True)
@@ -263,7 +267,7 @@ def _calibrate(cfg: RigidityConfig, objects, ex, sink) -> dict:
     y = [r["deformable"] for r in rows]
     paper_thr, paper_acc = calibrate_threshold([r["paper_score_n"] for r in rows], y)
     comp = [r["compliance_mm_n"] if r["compliance_mm_n"] is not None else 0.0 for r in rows]
-    comp_thr, comp_acc = calibrate_threshold(comp, y)
+    comp_thr, comp_acc = calibrate_threshold(comp, y, log=True)
     cal: dict[str, Any] = {
         "paper_threshold_n": paper_thr,
         "paper_calibration_accuracy": paper_acc,

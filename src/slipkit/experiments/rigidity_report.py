@@ -55,20 +55,30 @@ def summarise(cal: dict, test_rows: list[dict], grip_rows: list[dict]) -> dict:
         out["paper_best_threshold"] = {"threshold_n": thr, "accuracy": acc}
     soft = [r for r in rows if r["deformable"] and r["compliance_mm_n"]]
     if soft:
-        est = np.array([1.0 / r["compliance_mm_n"] if r["compliance_mm_n"] > 0 else math.inf for r in soft])
+        est = np.array(
+            [1.0 / r["compliance_mm_n"] if r["compliance_mm_n"] > 0 else math.inf for r in soft]
+        )
         true = np.array([r["true_stiffness_n_mm"] for r in soft])
         rel = (est - true) / true
         finite = np.isfinite(rel)
         out["stiffness_estimate"] = {
             "grasps": len(soft),
             "median_abs_rel_error": float(np.median(np.abs(rel[finite]))) if finite.any() else None,
-            "p90_abs_rel_error": float(np.quantile(np.abs(rel[finite]), 0.9)) if finite.any() else None,
+            "p90_abs_rel_error": float(np.quantile(np.abs(rel[finite]), 0.9))
+            if finite.any()
+            else None,
             "median_rel_error": float(np.median(rel[finite])) if finite.any() else None,
             "per_object": {
                 name: {
-                    "true_n_mm": float(np.mean([r["true_stiffness_n_mm"] for r in soft if r["object_name"] == name])),
+                    "true_n_mm": float(
+                        np.mean(
+                            [r["true_stiffness_n_mm"] for r in soft if r["object_name"] == name]
+                        )
+                    ),
                     "estimate_median_n_mm": float(
-                        np.median([1.0 / r["compliance_mm_n"] for r in soft if r["object_name"] == name])
+                        np.median(
+                            [1.0 / r["compliance_mm_n"] for r in soft if r["object_name"] == name]
+                        )
                     ),
                 }
                 for name in sorted({r["object_name"] for r in soft})
@@ -76,7 +86,9 @@ def summarise(cal: dict, test_rows: list[dict], grip_rows: list[dict]) -> dict:
         }
     rigid = [r for r in rows if not r["deformable"]]
     if rigid:
-        c = np.array([r["compliance_mm_n"] if r["compliance_mm_n"] is not None else 0.0 for r in rigid])
+        c = np.array(
+            [r["compliance_mm_n"] if r["compliance_mm_n"] is not None else 0.0 for r in rigid]
+        )
         out["rigid_compliance_mm_n"] = {
             "median": float(np.median(c)),
             "p95_abs": float(np.quantile(np.abs(c), 0.95)),
@@ -86,7 +98,9 @@ def summarise(cal: dict, test_rows: list[dict], grip_rows: list[dict]) -> dict:
         if r.get("probe_failed"):
             continue
         cls = "deformable" if r["deformable"] else "rigid"
-        g = grips.setdefault(f"{cls}|{r['method']}", {"n": 0, "held": 0, "comp": [], "grip": [], "load": []})
+        g = grips.setdefault(
+            f"{cls}|{r['method']}", {"n": 0, "held": 0, "comp": [], "grip": [], "load": []}
+        )
         g["n"] += 1
         g["held"] += int(r["held"])
         g["comp"].append(r["hold_compression_mm"])
@@ -144,7 +158,9 @@ def write_report(run: Path, cfg, cal: dict, test_rows, grip_rows, wall_s: float)
     for name, _ in _CLASSIFIERS:
         c = s[name]
         cells = [
-            f"{c['per_shape'][sh]['accuracy']:.0%} ({c['per_shape'][sh]['n']})" if sh in c["per_shape"] else "-"
+            f"{c['per_shape'][sh]['accuracy']:.0%} ({c['per_shape'][sh]['n']})"
+            if sh in c["per_shape"]
+            else "-"
             for sh in _SHAPES
         ]
         sharp = c["sharp_edged_rigid"]
@@ -160,13 +176,22 @@ def write_report(run: Path, cfg, cal: dict, test_rows, grip_rows, wall_s: float)
             f"The paper's rule with its threshold chosen on the test grasps themselves "
             f"({b['threshold_n']:.1f} N) reaches {b['accuracy']:.0%}: no threshold fixes it.",
         ]
-    L += ["", "Paper (IV.C): accurate on spherical and cylindrical objects; a rigid, "
-          "rectangular, sharp-edged toy brick classified as deformable.", ""]
+    L += [
+        "",
+        "Paper (IV.C): accurate on spherical and cylindrical objects; a rigid, "
+        "rectangular, sharp-edged toy brick classified as deformable.",
+        "",
+    ]
     for name, _ in _CLASSIFIERS:
         L += [f"### Confusion matrices: {name}", ""]
         for sh, c in s[name]["per_shape"].items():
             L += [f"**{sh}** ({c['accuracy']:.0%})", "", _matrix_md(c)]
-    L += ["### Per object (share classified correctly)", "", "| object | paper | stiffness |", "|---|---|---|"]
+    L += [
+        "### Per object (share classified correctly)",
+        "",
+        "| object | paper | stiffness |",
+        "|---|---|---|",
+    ]
     for obj in s["paper"]["per_object_accuracy"]:
         L.append(
             f"| {obj} | {s['paper']['per_object_accuracy'][obj]:.0%} | "
@@ -240,9 +265,23 @@ def _plots(run: Path, cal: dict, rows: list[dict], grip_rows: list[dict]) -> lis
     ):
         for i, sh in enumerate(shapes):
             for deformable, color in ((False, "tab:blue"), (True, "tab:orange")):
-                v = [r[key] or 0.0 for r in rows if r["shape"] == sh and r["deformable"] == deformable]
-                x = i + (0.15 if deformable else -0.15) + np.random.default_rng(i).uniform(-0.06, 0.06, len(v))
-                ax.scatter(x, v, s=12, color=color, label=("deformable" if deformable else "rigid") if i == 0 else None)
+                v = [
+                    r[key] or 0.0
+                    for r in rows
+                    if r["shape"] == sh and r["deformable"] == deformable
+                ]
+                x = (
+                    i
+                    + (0.15 if deformable else -0.15)
+                    + np.random.default_rng(i).uniform(-0.06, 0.06, len(v))
+                )
+                ax.scatter(
+                    x,
+                    v,
+                    s=12,
+                    color=color,
+                    label=("deformable" if deformable else "rigid") if i == 0 else None,
+                )
         ax.axhline(thr, color="k", ls="--", lw=1, label="calibrated threshold")
         ax.set_xticks(range(len(shapes)), shapes)
         ax.set_ylabel(label)
@@ -277,11 +316,17 @@ def _plots(run: Path, cal: dict, rows: list[dict], grip_rows: list[dict]) -> lis
     fig.savefig(paths[-1], dpi=110)
     plt.close(fig)
     # stiffness estimate against the truth
-    soft = [r for r in rows if r["deformable"] and r["compliance_mm_n"] and r["compliance_mm_n"] > 0]
+    soft = [
+        r for r in rows if r["deformable"] and r["compliance_mm_n"] and r["compliance_mm_n"] > 0
+    ]
     if soft:
         fig, ax = plt.subplots(figsize=(5, 4.5))
         for sh, mk in zip(("cylinder", "sphere", "box"), "os^", strict=True):
-            pts = [(r["true_stiffness_n_mm"], 1.0 / r["compliance_mm_n"]) for r in soft if r["shape"] == sh]
+            pts = [
+                (r["true_stiffness_n_mm"], 1.0 / r["compliance_mm_n"])
+                for r in soft
+                if r["shape"] == sh
+            ]
             if pts:
                 t, e = zip(*pts, strict=True)
                 ax.scatter(t, e, marker=mk, s=16, label=sh)
@@ -303,7 +348,17 @@ def _plots(run: Path, cal: dict, rows: list[dict], grip_rows: list[dict]) -> lis
         names = sorted({r["object_name"] for r in g})
         fig, ax = plt.subplots(figsize=(1.2 * len(names) + 2, 4))
         for k, (method, color) in enumerate((("fixed", "tab:red"), ("class-aware", "tab:green"))):
-            vals = [np.mean([r["hold_compression_mm"] for r in g if r["object_name"] == n and r["method"] == method] or [0]) for n in names]
+            vals = [
+                np.mean(
+                    [
+                        r["hold_compression_mm"]
+                        for r in g
+                        if r["object_name"] == n and r["method"] == method
+                    ]
+                    or [0]
+                )
+                for n in names
+            ]
             ax.bar(np.arange(len(names)) + (k - 0.5) * 0.38, vals, 0.38, color=color, label=method)
         ax.set_xticks(range(len(names)), names, rotation=30, ha="right")
         ax.set_ylabel("mean compression while held, mm")

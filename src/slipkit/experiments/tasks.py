@@ -13,6 +13,7 @@ TASKS: dict[str, str] = {
     "pivot": "slipkit.experiments.pivot_eval:run_pivot_cli",
     "transport": "slipkit.experiments.pivot_eval:run_transport_cli",
     "hold": "slipkit.experiments.hold:run_cli",
+    "rigidity": "slipkit.experiments.rigidity:run_cli",
 }
 
 

@@ -1,9 +1,10 @@
 """Deformable hand objects: the reduced model used at evaluation scale.
 
-MuJoCo's flex bodies model a soft object properly but run at about 1.5x real time in the
-hand world's setting (see :mod:`slipkit.worlds.flex_reference` and
-``docs/deformable/flex_reference.md``), too slow for hundreds of grasps on 2 cores. The
-reduced model keeps the two things a grasp feels of a soft object:
+MuJoCo's flex bodies model a soft object properly but cost 0.25-0.9 ms per 1 ms physics
+step on their own, between two pads (:mod:`slipkit.worlds.flex_reference`,
+``docs/deformable/flex_reference.md``), against 0.01 ms for a rigid object, they need the
+``discrete`` integrator (the hand world uses ``implicitfast``) and their contacts are
+invisible to MuJoCo's tactile sensor. The reduced model keeps the two things a grasp feels of a soft object:
 
 1. **Compliance along the grasp axis.** The object is a rigid *core* (mass, free joint,
    touching the palm and the table) with two *skins*, copies of its shape on slide joints
@@ -11,8 +12,8 @@ reduced model keeps the two things a grasp feels of a soft object:
    finger 1 touch the +y skin, the thumb, finger 2, the -y skin). A finger pressing on its
    skin pushes it in against a linear spring; the object's total compression between two
    fingers is the sum of the two skins' travel. The spring is set from the object's
-   Young's modulus through a per-shape factor measured on the flex model
-   (:data:`SHAPE_FACTOR`, squeeze stiffness ``k = factor * E * REFERENCE_LENGTH_M``), and
+   Young's modulus through a per-shape power law fitted to the flex model
+   (:data:`SQUEEZE_LAW`), and
    ``tests/test_deformable.py`` measures the reduced model's force-compression curve against
    the flex curves in the same squeeze harness. A joint limit at 40% of the half size is the
    core: the object cannot be squeezed flat.
@@ -35,10 +36,9 @@ from slipkit.worlds.mjcf import fmt
 
 __all__ = [
     "DEFORMABLE_SHAPES",
-    "SHAPE_FACTOR",
-    "REFERENCE_LENGTH_M",
+    "SQUEEZE_LAW",
     "squeeze_stiffness_n_m",
-    "skin_bodies_xml",
+    "reduced_object_geoms",
     "patch_half_length_mm",
     "SKIN_NAMES",
 ]
@@ -49,11 +49,18 @@ DEFORMABLE_SHAPES = ("cylinder", "sphere", "box")
 SKIN_NAMES = ("skin_p", "skin_m")
 #: Collision bits of the deformable case: fingers 0 and 1 (+y) and finger 2 (-y).
 PLUS_BIT, MINUS_BIT = 16, 32
-#: Reference length of the stiffness law (the finger link's width).
-REFERENCE_LENGTH_M = 0.02
-#: Squeeze stiffness between two finger links per (E x reference length), per shape; from
-#: the flex reference (docs/deformable/flex_reference.md), secant at 5-10 N.
-SHAPE_FACTOR = {"cylinder": 1.0, "sphere": 1.0, "box": 1.0}
+#: Squeeze stiffness of the object's body between two finger links, per shape:
+#: ``k = K_1E5 * (E / 100 kPa) ** EXPONENT`` N/mm. Fitted (worst error 4-7%) to the flex
+#: reference (docs/deformable/flex_reference.md): secant stiffness at 5-10 N, geometric mean
+#: of the 2- and 3-cell trilinear flex meshes, less the contact's own compliance (the
+#: simulator adds that to the reduced model as it does to the flex). Not linear in E: a
+#: curved surface's contact patch grows as it is pressed (Hertz gives E^(2/3)).
+SQUEEZE_LAW = {"cylinder": (2.11, 0.752), "sphere": (1.26, 0.742), "box": (2.83, 0.88)}
+#: The skins' contacts: a hard impedance (solimp 0.99), dominating the finger's settings
+#: in the mix (solmix), so a skin contact adds little compliance of its own (0.011 mm/N,
+#: measured in the squeeze harness; the default impedance added 0.09 mm/N, more than a
+#: 1 MPa object's own compliance) and the skin's spring is what the fingers feel.
+SKIN_CONTACT = 'solimp="0.99 0.99 0.001" solmix="100"'
 #: Skin mass as a share of the object's mass (each).
 SKIN_MASS_SHARE = 0.05
 #: The skin's slide joint is given armature so its own frequency stays below this
@@ -64,30 +71,39 @@ MAX_COMPRESSION_SHARE = 0.4
 
 
 def squeeze_stiffness_n_m(shape: str, youngs_modulus_pa: float) -> float:
-    """Stiffness (N/m) of the object squeezed between two finger links (both sides)."""
-    return SHAPE_FACTOR[shape] * youngs_modulus_pa * REFERENCE_LENGTH_M
+    """Stiffness (N/m) of the object's body squeezed between two finger links."""
+    k_1e5, exponent = SQUEEZE_LAW[shape]
+    return k_1e5 * 1e3 * (youngs_modulus_pa / 1e5) ** exponent
 
 
-def skin_bodies_xml(
+def reduced_object_geoms(
     shape: str,
     size: list[float],
     half_along_grasp_m: float,
     youngs_modulus_pa: float,
     mass_kg: float,
     contact: str,
+    core_attrs: str = 'contype="13" conaffinity="14"',
 ) -> str:
-    """The two skin bodies (children of the object body) for one deformable object.
+    """The core geom and the two skin bodies of one deformable object (the contents of its
+    body; the object's collision bits go on the core, the skins touch only the fingers
+    with the bits :data:`PLUS_BIT` / :data:`MINUS_BIT`).
 
     ``size`` is the MJCF size of the shape's geom; the skins are copies of it. Each skin
     spring carries the full squeeze force, two in series give the squeeze stiffness, so a
     skin's stiffness is twice the object's.
     """
+    core_mass = (1.0 - 2.0 * SKIN_MASS_SHARE) * mass_kg
+    core = (
+        f'<geom name="object" type="{shape}" size="{fmt(size)}" mass="{core_mass:.6g}" '
+        f'{core_attrs} {contact} rgba=".2 .5 .9 1"/>'
+    )
     k_side = 2.0 * squeeze_stiffness_n_m(shape, youngs_modulus_pa)
     m_skin = SKIN_MASS_SHARE * mass_kg
     armature = max(0.0, k_side / MAX_SKIN_OMEGA_RAD_S**2 - m_skin)
     damping = 2.0 * math.sqrt(k_side * (m_skin + armature))  # critically damped
     travel = MAX_COMPRESSION_SHARE * half_along_grasp_m
-    out = []
+    out = [core]
     for name, axis, bit in (
         (SKIN_NAMES[0], "0 -1 0", PLUS_BIT),
         (SKIN_NAMES[1], "0 1 0", MINUS_BIT),
@@ -98,7 +114,7 @@ def skin_bodies_xml(
             f'stiffness="{k_side:.6g}" springref="0" damping="{damping:.6g}" '
             f'armature="{armature:.6g}" solreflimit="0.002 1"/>'
             f'<geom name="{name}" type="{shape}" size="{fmt(size)}" mass="{m_skin:.6g}" '
-            f'contype="0" conaffinity="{bit}" {contact} rgba=".4 .8 .5 .5"/>'
+            f'contype="0" conaffinity="{bit}" {contact} {SKIN_CONTACT} rgba=".4 .8 .5 .5"/>'
             "</body>"
         )
     return "\n        ".join(out)

@@ -51,10 +51,9 @@ from slipkit.worlds.base import World
 from slipkit.worlds.deformable import (
     MINUS_BIT,
     PLUS_BIT,
-    SKIN_MASS_SHARE,
     SKIN_NAMES,
     patch_half_length_mm,
-    skin_bodies_xml,
+    reduced_object_geoms,
 )
 from slipkit.worlds.hand_objects import HandObjectSpec
 from slipkit.worlds.mjcf import compile_once, fmt
@@ -450,12 +449,9 @@ def _object_geoms(obj: HandObjectSpec, contact: str) -> str:
         if not obj.deformable:
             return f'<geom name="object" type="{obj.shape}" size="{fmt(size)}" mass="{mass:.6g}" contype="13" conaffinity="14" {contact} {rgba}/>'
         # reduced deformable model: a rigid core (palm, table) and two sprung skins (fingers)
-        skins_mass = 2 * SKIN_MASS_SHARE * mass
-        core = f'<geom name="object" type="{obj.shape}" size="{fmt(size)}" mass="{mass - skins_mass:.6g}" contype="13" conaffinity="14" {contact} {rgba}/>'
-        skins = skin_bodies_xml(
+        return reduced_object_geoms(
             obj.shape, size, obj.grasp_size_mm * 5e-4, obj.youngs_modulus_kpa * 1e3, mass, contact
         )
-        return core + "\n        " + skins
     # brick: main box plus 2 x 4 (square) studs on the +y face (the face finger 0 grips)
     stud_h = obj.stud_mm * 1e-3
     stud_r = 1.2 * stud_h

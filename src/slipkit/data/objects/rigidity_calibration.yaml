@@ -5,7 +5,7 @@
 objects:
   - {name: can, shape: cylinder, diameter_mm: 50, length_mm: 100, mass_kg: 0.3}
   - {name: ball, shape: sphere, diameter_mm: 56, mass_kg: 0.25, grasp_depth_mm: 40}
-  - {name: foam-can, shape: cylinder, diameter_mm: 50, length_mm: 100, mass_kg: 0.1, youngs_modulus_kpa: 40}
-  - {name: foam-ball, shape: sphere, diameter_mm: 56, mass_kg: 0.08, grasp_depth_mm: 40, youngs_modulus_kpa: 40}
-  - {name: rubber-can, shape: cylinder, diameter_mm: 50, length_mm: 100, mass_kg: 0.25, youngs_modulus_kpa: 200}
-  - {name: rubber-ball, shape: sphere, diameter_mm: 56, mass_kg: 0.2, grasp_depth_mm: 40, youngs_modulus_kpa: 200}
+  - {name: foam-can, shape: cylinder, diameter_mm: 50, length_mm: 100, mass_kg: 0.06, youngs_modulus_kpa: 40}
+  - {name: foam-ball, shape: sphere, diameter_mm: 56, mass_kg: 0.05, grasp_depth_mm: 40, youngs_modulus_kpa: 40}
+  - {name: rubber-can, shape: cylinder, diameter_mm: 50, length_mm: 100, mass_kg: 0.12, youngs_modulus_kpa: 200}
+  - {name: rubber-ball, shape: sphere, diameter_mm: 56, mass_kg: 0.1, grasp_depth_mm: 40, youngs_modulus_kpa: 200}

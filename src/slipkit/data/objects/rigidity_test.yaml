@@ -12,12 +12,12 @@ objects:
   - {name: brick, shape: brick, width_mm: 32, length_mm: 64, height_mm: 44, stud_mm: 4, mass_kg: 0.25, grasp_depth_mm: 28}
   - {name: brick-52, shape: brick, width_mm: 32, length_mm: 96, height_mm: 52, stud_mm: 4, mass_kg: 0.3, grasp_depth_mm: 28}
   # deformable, stiffnesses not used for calibration
-  - {name: sponge-can, shape: cylinder, diameter_mm: 56, length_mm: 100, mass_kg: 0.08, youngs_modulus_kpa: 25}
-  - {name: soft-can, shape: cylinder, diameter_mm: 56, length_mm: 100, mass_kg: 0.15, youngs_modulus_kpa: 80}
-  - {name: firm-can, shape: cylinder, diameter_mm: 56, length_mm: 100, mass_kg: 0.25, youngs_modulus_kpa: 400}
-  - {name: sponge-ball, shape: sphere, diameter_mm: 60, mass_kg: 0.06, grasp_depth_mm: 40, youngs_modulus_kpa: 25}
-  - {name: soft-ball, shape: sphere, diameter_mm: 60, mass_kg: 0.12, grasp_depth_mm: 40, youngs_modulus_kpa: 80}
-  - {name: firm-ball, shape: sphere, diameter_mm: 60, mass_kg: 0.2, grasp_depth_mm: 40, youngs_modulus_kpa: 400}
-  - {name: sponge-box, shape: box, width_mm: 40, length_mm: 80, height_mm: 60, mass_kg: 0.06, grasp_depth_mm: 32, youngs_modulus_kpa: 25}
-  - {name: soft-box, shape: box, width_mm: 40, length_mm: 80, height_mm: 60, mass_kg: 0.12, grasp_depth_mm: 32, youngs_modulus_kpa: 80}
-  - {name: firm-box, shape: box, width_mm: 40, length_mm: 80, height_mm: 60, mass_kg: 0.2, grasp_depth_mm: 32, youngs_modulus_kpa: 400}
+  - {name: sponge-can, shape: cylinder, diameter_mm: 56, length_mm: 100, mass_kg: 0.05, youngs_modulus_kpa: 25}
+  - {name: soft-can, shape: cylinder, diameter_mm: 56, length_mm: 100, mass_kg: 0.09, youngs_modulus_kpa: 80}
+  - {name: firm-can, shape: cylinder, diameter_mm: 56, length_mm: 100, mass_kg: 0.15, youngs_modulus_kpa: 250}
+  - {name: sponge-ball, shape: sphere, diameter_mm: 60, mass_kg: 0.04, grasp_depth_mm: 40, youngs_modulus_kpa: 25}
+  - {name: soft-ball, shape: sphere, diameter_mm: 60, mass_kg: 0.08, grasp_depth_mm: 40, youngs_modulus_kpa: 80}
+  - {name: firm-ball, shape: sphere, diameter_mm: 60, mass_kg: 0.12, grasp_depth_mm: 40, youngs_modulus_kpa: 250}
+  - {name: sponge-box, shape: box, width_mm: 40, length_mm: 80, height_mm: 60, mass_kg: 0.05, grasp_depth_mm: 32, youngs_modulus_kpa: 25}
+  - {name: soft-box, shape: box, width_mm: 40, length_mm: 80, height_mm: 60, mass_kg: 0.09, grasp_depth_mm: 32, youngs_modulus_kpa: 80}
+  - {name: firm-box, shape: box, width_mm: 40, length_mm: 80, height_mm: 60, mass_kg: 0.14, grasp_depth_mm: 32, youngs_modulus_kpa: 250}

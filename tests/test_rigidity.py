@@ -1,0 +1,200 @@
+"""Rigid or deformable (paper 001 III.B): the probe, both classifiers, the compliance
+estimate, the class-aware grip, and a miniature evaluation through the CLI."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from slipkit.config import ConfigError, to_dict
+from slipkit.control.grip import LoadGrip, RigidityAwareGrip
+from slipkit.control.rigidity import (
+    GraspRecord,
+    PaperRigidityClassifier,
+    RigidityProbeConfig,
+    StiffnessEstimator,
+    calibrate_threshold,
+)
+from slipkit.experiments.rigidity import confusion, rigidity_trial
+from slipkit.worlds.hand_objects import HandObjectSpec
+
+CAN = HandObjectSpec(name="can", shape="cylinder", diameter_mm=50, length_mm=100, mass_kg=0.3)
+BALL = HandObjectSpec(name="ball", shape="sphere", diameter_mm=56, mass_kg=0.25, grasp_depth_mm=40)
+BRICK = HandObjectSpec(
+    name="brick",
+    shape="brick",
+    width_mm=32,
+    length_mm=64,
+    height_mm=44,
+    mass_kg=0.25,
+    grasp_depth_mm=28,
+)
+
+
+def _probe(obj: HandObjectSpec, seed: int = 0, **task) -> dict:
+    return rigidity_trial({"object": to_dict(obj), "object_name": obj.name, "seed": seed, **task})
+
+
+def test_threshold_calibration_separates_and_picks_the_widest_gap():
+    thr, acc = calibrate_threshold([1.0, 2.0, 10.0, 12.0], [False, False, True, True])
+    assert acc == 1.0 and thr == pytest.approx(6.0)
+    thr, acc = calibrate_threshold([0.01, 0.02, 0.5, 1.0], [0, 0, 1, 1], log=True)
+    assert acc == 1.0 and thr == pytest.approx(math.sqrt(0.02 * 0.5))
+    # overlapping classes: the best accuracy, not 100%
+    _, acc = calibrate_threshold([1, 5, 3, 7], [0, 0, 1, 1])
+    assert acc == pytest.approx(0.75)
+    with pytest.raises(ConfigError, match="labelled grasps"):
+        calibrate_threshold([], [])
+    with pytest.raises(ConfigError, match="firm_threshold"):
+        RigidityProbeConfig(firm_threshold=0.5)
+
+
+def test_paper_rule_is_the_mean_load_change_of_the_grasping_fingers():
+    rec = GraspRecord(
+        initial_load_n=np.array([5.0, 0.0, 7.0]), final_load_n=np.array([25.0, 99.0, 17.0])
+    )
+    clf = PaperRigidityClassifier(threshold_n=14.0)
+    assert clf.score(rec) == pytest.approx(15.0)  # finger 1 (not grasping) is ignored
+    assert clf.classify(rec)
+    assert not PaperRigidityClassifier(threshold_n=16.0).classify(rec)
+
+
+def test_compliance_estimate_recovers_a_synthetic_spring():
+    """Force balance of the proximal link: T r = k_p theta + F d; closing x = theta d."""
+    r, kp, d = 0.008, 0.05, 0.04
+    k_obj = 2.0  # N/mm, object squeezed between the two links
+    rng = np.random.default_rng(0)
+    squeeze = []
+    for f in np.linspace(0.5, 5.0, 60):
+        theta = 0.2 + (f / k_obj / 2.0) / (d * 1e3)  # each side takes half the compression
+        t = (kp * theta + f * d) / r
+        pres = np.zeros((3, 5))
+        pres[[0, 2], 3] = 20.0 * f  # contact on sensor 3 (x = 42 mm) ...
+        pres[[0, 2], 2] = 20.0 * f  # ... and 2 (31 mm): centroid 36.5 mm
+        angle = np.full(3, theta) + 0.002 * rng.standard_normal(3)
+        squeeze.append((np.full(3, t), angle, pres))
+    est = StiffnessEstimator().estimate(GraspRecord(squeeze=squeeze))
+    # the lever comes from the sensor centroid (36.5 vs 40 mm), hence the tolerance
+    assert est.stiffness_n_mm == pytest.approx(k_obj, rel=0.25)
+    assert est.samples == 60
+
+
+@pytest.fixture(scope="module")
+def probes():
+    soft = CAN.with_(name="foam", youngs_modulus_kpa=40, mass_kg=0.06)
+    return {
+        "can": _probe(CAN),
+        "foam": _probe(soft),
+        "ball": _probe(BALL),
+        "soft-ball": _probe(BALL.with_(name="soft", youngs_modulus_kpa=80, mass_kg=0.08)),
+        "brick": [_probe(BRICK, seed) for seed in range(3)],
+        "soft": soft,
+    }
+
+
+def test_probe_measures_the_objects_compliance(probes):
+    for rigid in ("can", "ball"):
+        assert abs(probes[rigid]["compliance_mm_n"]) < 0.05
+    for soft in ("foam", "soft-ball"):
+        r = probes[soft]
+        true = 1.0 / r["true_stiffness_n_mm"]
+        assert r["compliance_mm_n"] == pytest.approx(true, rel=0.35)
+        assert r["probe_compression_mm"] > 1.0
+    # a sharp-edged rigid brick: the fingers keep curling (big motor travel and load change,
+    # the paper's failure), yet the proximal links do not close: compliance stays rigid
+    for r in probes["brick"]:
+        assert abs(r["compliance_mm_n"]) < 0.05
+    assert max(max(r["motor_travel_rad"]) for r in probes["brick"]) > 1.0
+    assert max(r["paper_score_n"] for r in probes["brick"]) > probes["ball"]["paper_score_n"] + 10
+
+
+def test_load_grip_and_class_aware_loads():
+    grip = LoadGrip(20.0)
+    grip.reset(np.array([1.0, 0.0, 1.0]))
+    t = grip.update(np.array([10.0, 0.0, 30.0]), 0.004)
+    assert t[0] > 1.0 and t[2] == 1.0 and t[1] == 0.0  # finger 2 reached its load: holds
+    t = grip.update(np.array([25.0, 0.0, 30.0]), 0.004)
+    t = grip.update(np.array([25.0, 0.0, 10.0]), 0.004)  # finger 2's load dropped: re-close
+    assert t[0] == pytest.approx(1.004) and t[2] > 1.0
+    assert RigidityAwareGrip(True, 30.0, 10.0).target_load_n == 10.0
+    assert RigidityAwareGrip(False, 30.0, 10.0).target_load_n == 30.0
+    with pytest.raises(ConfigError, match="target_load_n"):
+        LoadGrip(0.0)
+
+
+def test_class_aware_grip_deforms_a_soft_object_less(probes):
+    soft = probes["soft"]
+    task = dict(
+        grip="class-aware",
+        rigid_load_n=40.0,
+        deformable_load_n=12.0,
+        stiffness_threshold=0.1,
+        held_slip_mm=5.0,
+    )
+    aware = _probe(soft, 3, **task)
+    fixed = _probe(soft, 3, grip="fixed", load_n=40.0, held_slip_mm=5.0)
+    assert aware["called_deformable"] and aware["load_n"] == 12.0
+    assert aware["held"] and fixed["held"]
+    assert aware["hold_compression_mm"] < 0.6 * fixed["hold_compression_mm"]
+
+
+def test_confusion_matrix_counts():
+    rows = [
+        {"deformable": False, "c": False},
+        {"deformable": False, "c": True},
+        {"deformable": True, "c": True},
+        {"deformable": True, "c": True},
+    ]
+    c = confusion(rows, "c")
+    assert c["matrix"] == [[1, 1], [0, 2]] and c["accuracy"] == 0.75
+    assert c["rigid_as_deformable"] == 1
+
+
+def test_quick_rigidity_evaluation_from_the_cli(tmp_path, capsys):
+    from slipkit.cli import main
+
+    rc = main(["calibrate-rigidity", "--quick", "--out", str(tmp_path), "--executor", "serial"])
+    assert rc == 0
+    cal_path = next(tmp_path.glob("*-rigidity-calibration")) / "calibration.json"
+    cal = json.loads(cal_path.read_text())
+    assert cal["compliance_threshold_mm_n"] > 0 and "fixed_load_n" in cal
+    objects = tmp_path / "objects.yaml"
+    objects.write_text(
+        "objects:\n"
+        "  - {name: brick, shape: brick, width_mm: 32, length_mm: 64, height_mm: 44, "
+        "mass_kg: 0.25, grasp_depth_mm: 28}\n"
+        "  - {name: soft-box, shape: box, width_mm: 40, length_mm: 80, height_mm: 60, "
+        "mass_kg: 0.09, grasp_depth_mm: 32, youngs_modulus_kpa: 80}\n"
+    )
+    rc = main(
+        [
+            "evaluate",
+            "--task",
+            "rigidity",
+            "--quick",
+            "--objects",
+            str(objects),
+            "--calibration",
+            str(cal_path),
+            "--out",
+            str(tmp_path),
+            "--executor",
+            "serial",
+        ]
+    )
+    assert rc == 0
+    run = next(tmp_path.glob("*-rigidity-quick"))
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["stiffness"]["overall"]["n"] == 4
+    report = (run / "report.md").read_text()
+    assert "Confusion matrices" in report and "Grip study" in report
+    for png in ("scores.png", "confusion.png"):
+        assert (run / png).stat().st_size > 5000
+    # bad input: a clear error naming the field, exit code 2
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"paper_threshold_n": "high"}')
+    rc = main(["evaluate", "--task", "rigidity", "--calibration", str(bad), "--out", str(tmp_path)])
+    assert rc == 2 and "paper_threshold_n" in capsys.readouterr().err
