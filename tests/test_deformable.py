@@ -59,10 +59,10 @@ def test_reduced_model_force_compression_matches_flex(shape):
         reduced = np.asarray(_reduced_curve(shape, e_pa, forces)["compression_mm"])
         flex = _flex_reference(shape, e_pa, forces)
         ratio = reduced / flex
-        # within 25% at 5-10 N, where the law was fitted (measured: 2-23%); the two flex meshes
+        # within 20% at 5-10 N, where the law was fitted (measured: 0-10%); the two flex meshes
         # differ by up to 60%, so a tighter bound would test the mesh, not the model; at 2 N
-        # the flex sphere is softer (Hertz: stiffness grows with force), measured up to 36%
-        assert np.all(np.abs(ratio[1:] - 1.0) < 0.25), (shape, e_pa, ratio)
+        # the flex sphere is softer (Hertz: stiffness grows with force), measured up to 28%
+        assert np.all(np.abs(ratio[1:] - 1.0) < 0.2), (shape, e_pa, ratio)
         assert np.all(np.abs(ratio[0] - 1.0) < 0.45), (shape, e_pa, ratio)
         assert np.all(np.diff(reduced) > 0.0)
 

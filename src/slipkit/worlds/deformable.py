@@ -13,7 +13,7 @@ invisible to MuJoCo's tactile sensor. The reduced model keeps the two things a g
    skin pushes it in against a linear spring; the object's total compression between two
    fingers is the sum of the two skins' travel. The spring is set from the object's
    Young's modulus through a per-shape power law fitted to the flex model
-   (:data:`SQUEEZE_LAW`), and
+   (:data:`SQUEEZE_LAW`, with the skin contact's compliance in series), and
    ``tests/test_deformable.py`` measures the reduced model's force-compression curve against
    the flex curves in the same squeeze harness. A joint limit at 40% of the half size is the
    core: the object cannot be squeezed flat.
@@ -49,18 +49,18 @@ DEFORMABLE_SHAPES = ("cylinder", "sphere", "box")
 SKIN_NAMES = ("skin_p", "skin_m")
 #: Collision bits of the deformable case: fingers 0 and 1 (+y) and finger 2 (-y).
 PLUS_BIT, MINUS_BIT = 16, 32
-#: Squeeze stiffness of the object's body between two finger links, per shape:
-#: ``k = K_1E5 * (E / 100 kPa) ** EXPONENT`` N/mm. Fitted (worst error 4-7%) to the flex
-#: reference (docs/deformable/flex_reference.md): secant stiffness at 5-10 N, geometric mean
-#: of the 2- and 3-cell trilinear flex meshes, less the contact's own compliance (the
-#: simulator adds that to the reduced model as it does to the flex). Not linear in E: a
-#: curved surface's contact patch grows as it is pressed (Hertz gives E^(2/3)).
-SQUEEZE_LAW = {"cylinder": (2.11, 0.752), "sphere": (1.26, 0.742), "box": (2.83, 0.88)}
-#: The skins' contacts: a hard impedance (solimp 0.99), dominating the finger's settings
-#: in the mix (solmix), so a skin contact adds little compliance of its own (0.011 mm/N,
-#: measured in the squeeze harness; the default impedance added 0.09 mm/N, more than a
-#: 1 MPa object's own compliance) and the skin's spring is what the fingers feel.
-SKIN_CONTACT = 'solimp="0.99 0.99 0.001" solmix="100"'
+#: The skins' contacts: a harder impedance than the fingers' default (solimp 0.97-0.99,
+#: weighted in by solmix), so a skin contact adds 0.035-0.11 mm/N of its own (box, cylinder,
+#: sphere; measured in the squeeze harness) instead of 0.09-0.2. A fully hard one (0.99,
+#: priority) let a soft can creep out of the V between the proximal links in the hand.
+SKIN_CONTACT = 'solimp="0.97 0.99 0.001" solmix="100"'
+#: Spring of the object's body between two finger links, per shape:
+#: ``k = K_1E5 * (E / 100 kPa) ** EXPONENT`` N/mm. Fitted to the flex reference
+#: (docs/deformable/flex_reference.md) at 3e4-1e6 Pa, worst error 3%: secant stiffness at
+#: 5-10 N, geometric mean of the 2- and 3-cell trilinear flex meshes, less the skin
+#: contact's own compliance (the simulator adds that back, as it does to the flex). Not
+#: linear in E: a curved surface's contact patch grows as it is pressed.
+SQUEEZE_LAW = {"cylinder": (2.361, 0.863), "sphere": (1.387, 0.836), "box": (3.118, 0.995)}
 #: Skin mass as a share of the object's mass (each).
 SKIN_MASS_SHARE = 0.05
 #: The skin's slide joint is given armature so its own frequency stays below this
@@ -71,7 +71,8 @@ MAX_COMPRESSION_SHARE = 0.4
 
 
 def squeeze_stiffness_n_m(shape: str, youngs_modulus_pa: float) -> float:
-    """Stiffness (N/m) of the object's body squeezed between two finger links."""
+    """Stiffness (N/m) of the object's body (the skin springs in series) between two
+    finger links; the contacts add their own compliance in the simulation."""
     k_1e5, exponent = SQUEEZE_LAW[shape]
     return k_1e5 * 1e3 * (youngs_modulus_pa / 1e5) ** exponent
 
