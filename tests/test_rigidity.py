@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from slipkit.config import ConfigError, to_dict
-from slipkit.control.grip import LoadGrip, RigidityAwareGrip
+from slipkit.control.grip import LoadGrip, LoadGripConfig, RigidityAwareGrip
 from slipkit.control.rigidity import (
     GraspRecord,
     PaperRigidityClassifier,
@@ -112,7 +112,7 @@ def test_probe_measures_the_objects_compliance(probes):
 
 
 def test_load_grip_and_class_aware_loads():
-    grip = LoadGrip(20.0)
+    grip = LoadGrip(20.0, LoadGripConfig(rearm_fraction=0.7, close_rate_rad_s=1.0))
     grip.reset(np.array([1.0, 0.0, 1.0]))
     t = grip.update(np.array([10.0, 0.0, 30.0]), 0.004)
     assert t[0] > 1.0 and t[2] == 1.0 and t[1] == 0.0  # finger 2 reached its load: holds

@@ -163,10 +163,14 @@ class LoadGripConfig:
     falls below ``rearm_fraction`` of the target (the object settled or crept)."""
 
     close_rate_rad_s: float = param(
-        1.0, unit="rad/s", gt=0.0, le=50.0, doc="Motor rate while closing to the load."
+        0.5, unit="rad/s", gt=0.0, le=50.0, doc="Motor rate while closing to the load."
     )
     rearm_fraction: float = param(
-        0.7, gt=0.0, lt=1.0, doc="Close again below this share of the target load."
+        0.0,
+        ge=0.0,
+        lt=1.0,
+        doc="Close again below this share of the target load (0 = never: the grip is set "
+        "once; re-closing on every load dip walks a soft object out of the fingers' V).",
     )
     max_motor_rad: float = param(6.0, unit="rad", gt=0.0, le=10.0, doc="Motor position limit.")
     fingers: tuple[int, ...] = param((0, 2), ge=0, le=2, doc="The grasping fingers.")

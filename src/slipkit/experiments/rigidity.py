@@ -74,11 +74,13 @@ class RigidityConfig:
     grasps: int = param(8, ge=1, le=1000, doc="Classification grasps per object.")
     hold_trials: int = param(2, ge=0, le=100, doc="Grip-study trials per test object and grip.")
     grip_loads_n: tuple[float, ...] = param(
-        (6.0, 10.0, 15.0, 20.0, 30.0, 40.0),
+        (6.0, 10.0, 15.0, 20.0, 25.0, 30.0),
         unit="N",
         gt=0.0,
         le=150.0,
-        doc="Motor loads tried when calibrating the grip study's loads.",
+        doc="Motor loads tried when calibrating the grip study's loads (below the 37.5 N "
+        "at which the distal links curl: a curled, uneven grip shoves the object sideways "
+        "when it is let go).",
     )
     grip_margin: float = param(
         1.25, ge=1.0, le=5.0, doc="Safety factor on the least load that held."
@@ -173,11 +175,17 @@ def rigidity_trial(task: dict[str, Any]) -> dict[str, Any]:
     out["load_n"] = float(load)
     # release the probe's squeeze back to the touch grip (the distal links uncurl), then
     # close to the grip's load and let it settle before lifting
-    for _ in range(int(round(0.3 / dt))):
+    for k in range(int(round(1.5 / dt))):  # until the squeeze has let go (>= 0.3 s)
         obs = world.step(HandCommand(motor_position_rad=tuple(rec.touch_targets_rad)))
+        if k * dt >= 0.3 and obs.motor_load_n[list(_GRASP)].max() < 0.5 * load:
+            break
     grip = LoadGrip(load, LoadGripConfig())
     grip.reset(rec.touch_targets_rad)
-    for _ in range(int(round(0.5 / dt))):
+    for _ in range(int(round(4.0 / dt))):  # until every finger has reached the load
+        obs = world.step(HandCommand(motor_position_rad=tuple(grip.update(obs.motor_load_n, dt))))
+        if not grip.tightening:
+            break
+    for _ in range(int(round(0.2 / dt))):
         obs = world.step(HandCommand(motor_position_rad=tuple(grip.update(obs.motor_load_n, dt))))
     obs = world.step(
         HandCommand(motor_position_rad=tuple(grip.update(obs.motor_load_n, dt)), play_movement=True)
@@ -454,7 +462,7 @@ def run_rigidity(
 def _config_from_args(args) -> RigidityConfig:
     kw: dict[str, Any] = {"seed": args.seed}
     if getattr(args, "quick", False):
-        kw.update(grasps=2, hold_trials=1, grip_loads_n=(6.0, 15.0, 30.0))
+        kw.update(grasps=2, hold_trials=1, grip_loads_n=(6.0, 15.0, 25.0))
     if getattr(args, "trials", None) is not None:
         kw["grasps"] = args.trials
     return dataclasses.replace(RigidityConfig(), **kw)

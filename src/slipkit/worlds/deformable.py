@@ -63,9 +63,11 @@ SKIN_CONTACT = 'solimp="0.97 0.99 0.001" solmix="100"'
 SQUEEZE_LAW = {"cylinder": (2.361, 0.863), "sphere": (1.387, 0.836), "box": (3.118, 0.995)}
 #: Skin mass as a share of the object's mass (each).
 SKIN_MASS_SHARE = 0.05
-#: The skin's slide joint is given armature so its own frequency stays below this
-#: (explicit springs need omega * dt well below 2 at the 1 ms step).
-MAX_SKIN_OMEGA_RAD_S = 600.0
+#: The skin's slide joint is given armature so its own frequency stays below this. At
+#: 600 rad/s the skin chattered against the hard skin contact and a soft can crept out of
+#: the fingers' V at 2.5 mm/s while held still; at 200 rad/s it holds (0.3 mm). The static
+#: force-compression curve does not depend on it.
+MAX_SKIN_OMEGA_RAD_S = 200.0
 #: Travel limit of a skin as a share of the object's half size along the grasp axis.
 MAX_COMPRESSION_SHARE = 0.4
 
