@@ -65,6 +65,20 @@ _GRASP = (0, 2)
 _DATA = Path(__file__).resolve().parent.parent / "data" / "objects"
 DEFAULT_CALIBRATION_OBJECTS = _DATA / "rigidity_calibration.yaml"
 DEFAULT_TEST_OBJECTS = _DATA / "rigidity_test.yaml"
+#: The detection-limit sweep's shapes (the calibration set's sizes; the box of the test set).
+_SWEEP_SHAPES = (
+    HandObjectSpec(name="can", shape="cylinder", diameter_mm=50, length_mm=100, mass_kg=0.15),
+    HandObjectSpec(name="ball", shape="sphere", diameter_mm=56, mass_kg=0.12, grasp_depth_mm=40),
+    HandObjectSpec(
+        name="box",
+        shape="box",
+        width_mm=40,
+        length_mm=80,
+        height_mm=60,
+        mass_kg=0.14,
+        grasp_depth_mm=32,
+    ),
+)
 
 
 @dataclass(frozen=True)
@@ -95,6 +109,14 @@ class RigidityConfig:
     depth_jitter_mm: float = param(
         5.5, unit="mm", ge=0.0, le=20.0, doc="Grasp depth + U(-j, j) per grasp."
     )
+    sweep_kpa: tuple[float, ...] = param(
+        (50.0, 200.0, 500.0, 1000.0, 2000.0, 5000.0),
+        unit="kPa",
+        gt=0.0,
+        le=5000.0,
+        doc="Detection-limit sweep: Young's moduli of a deformable cylinder, sphere and box.",
+    )
+    sweep_grasps: int = param(3, ge=0, le=100, doc="Grasps per shape and modulus in the sweep.")
     seed: int = param(0, ge=0, le=2**31 - 1, doc="Base seed.")
     probe: RigidityProbeConfig = param(RigidityProbeConfig())
 
@@ -154,6 +176,8 @@ def rigidity_trial(task: dict[str, Any]) -> dict[str, Any]:
     out.update(
         probe_failed=False,
         load_change_n=change.tolist(),
+        final_load_n=rec.final_load_n[list(_GRASP)].tolist(),
+        distal_curl_load_n=finger.distal_curl_torque_nm / (finger.pulley_radius_mm * 1e-3),
         paper_score_n=PaperRigidityClassifier(fingers=_GRASP).score(rec),
         motor_travel_rad=(rec.final_motor_rad - rec.initial_motor_rad)[list(_GRASP)].tolist(),
         firm_reached=all(rec.firm_reached.get(k, False) for k in _GRASP),
@@ -407,6 +431,7 @@ def run_rigidity(
     t0 = time.perf_counter()
     test_rows: list[dict] = []
     grip_rows: list[dict] = []
+    sweep_rows: list[dict] = []
     cal = calibration
     fh = (run / "trials.jsonl").open("a", encoding="utf-8")
     sink = _sink(fh)
@@ -419,6 +444,20 @@ def run_rigidity(
             tasks = _probe_tasks(cfg, test_objects, "test", cfg.seed + 10_000)
             print(f"[slipkit] rigidity: {len(tasks)} test grasps ...", flush=True)
             run_logged(ex, rigidity_trial, tasks, sink, "test", test_rows)
+            sweep_objects = [
+                o.with_(name=f"{o.shape}@{e:g}kPa", youngs_modulus_kpa=e)
+                for o in _SWEEP_SHAPES
+                for e in cfg.sweep_kpa
+            ]
+            if sweep_objects and cfg.sweep_grasps > 0:
+                sweep_tasks = _probe_tasks(
+                    dataclasses.replace(cfg, grasps=cfg.sweep_grasps),
+                    sweep_objects,
+                    "sweep",
+                    cfg.seed + 30_000,
+                )
+                print(f"[slipkit] rigidity: {len(sweep_tasks)} sweep grasps ...", flush=True)
+                run_logged(ex, rigidity_trial, sweep_tasks, sink, "sweep", sweep_rows)
             if cfg.hold_trials > 0 and "fixed_load_n" in cal:
                 grip_tasks = []
                 for o in test_objects:
@@ -451,7 +490,9 @@ def run_rigidity(
             try:
                 from slipkit.experiments.rigidity_report import write_report
 
-                write_report(run, cfg, cal, test_rows, grip_rows, time.perf_counter() - t0)
+                write_report(
+                    run, cfg, cal, test_rows, grip_rows, time.perf_counter() - t0, sweep_rows
+                )
             except Exception as err:  # a report must never lose the finished grasps
                 print(f"  report could not be written: {err}")
     print(f"run folder: {run}")
@@ -462,7 +503,13 @@ def run_rigidity(
 def _config_from_args(args) -> RigidityConfig:
     kw: dict[str, Any] = {"seed": args.seed}
     if getattr(args, "quick", False):
-        kw.update(grasps=2, hold_trials=1, grip_loads_n=(6.0, 15.0, 25.0))
+        kw.update(
+            grasps=2,
+            hold_trials=1,
+            grip_loads_n=(6.0, 15.0, 25.0),
+            sweep_kpa=(200.0, 2000.0),
+            sweep_grasps=1,
+        )
     if getattr(args, "trials", None) is not None:
         kw["grasps"] = args.trials
     return dataclasses.replace(RigidityConfig(), **kw)

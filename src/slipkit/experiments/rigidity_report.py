@@ -25,7 +25,54 @@ def _best_threshold_accuracy(rows: list[dict], key: str) -> tuple[float, float]:
     return calibrate_threshold([r[key] for r in rows], [r["deformable"] for r in rows])
 
 
-def summarise(cal: dict, test_rows: list[dict], grip_rows: list[dict]) -> dict:
+def _round_rigid_curl(rows: list[dict]) -> dict:
+    """Rigid cylinders and spheres: how often the raised threshold came only after the
+    distal links curled (final load above the curl load), and what that did."""
+    rr = [r for r in rows if r["shape"] in ("cylinder", "sphere") and not r["deformable"]]
+    if not rr:
+        return {}
+    curled = [r for r in rr if max(r["final_load_n"]) >= r["distal_curl_load_n"]]
+    flat = [r for r in rr if max(r["final_load_n"]) < r["distal_curl_load_n"]]
+    return {
+        "grasps": len(rr),
+        "curled_share": len(curled) / len(rr),
+        "median_load_change_curled_n": float(np.median([r["paper_score_n"] for r in curled]))
+        if curled
+        else None,
+        "median_load_change_not_curled_n": float(np.median([r["paper_score_n"] for r in flat]))
+        if flat
+        else None,
+        "firm_not_reached_share": float(np.mean([not r["firm_reached"] for r in rr])),
+    }
+
+
+def _sweep(cal: dict, sweep_rows: list[dict]) -> list[dict]:
+    rows = [r for r in sweep_rows if not r.get("probe_failed")]
+    _classify(rows, cal)
+    out = []
+    for key in sorted({(r["shape"], r["youngs_modulus_kpa"]) for r in rows}):
+        sel = [r for r in rows if (r["shape"], r["youngs_modulus_kpa"]) == key]
+        out.append(
+            {
+                "shape": key[0],
+                "youngs_modulus_kpa": key[1],
+                "true_stiffness_n_mm": sel[0]["true_stiffness_n_mm"],
+                "grasps": len(sel),
+                "paper_called_deformable": float(np.mean([r["paper_deformable"] for r in sel])),
+                "stiffness_called_deformable": float(
+                    np.mean([r["stiffness_deformable"] for r in sel])
+                ),
+                "median_compliance_mm_n": float(
+                    np.median([r["compliance_mm_n"] or 0.0 for r in sel])
+                ),
+            }
+        )
+    return out
+
+
+def summarise(
+    cal: dict, test_rows: list[dict], grip_rows: list[dict], sweep_rows: list[dict] | None = None
+) -> dict:
     rows = [r for r in test_rows if not r.get("probe_failed")]
     _classify(rows, cal)
     out: dict = {
@@ -53,6 +100,12 @@ def summarise(cal: dict, test_rows: list[dict], grip_rows: list[dict]) -> dict:
     if rows:
         thr, acc = _best_threshold_accuracy(rows, "paper_score_n")
         out["paper_best_threshold"] = {"threshold_n": thr, "accuracy": acc}
+        round_rows = [r for r in rows if r["shape"] in ("cylinder", "sphere")]
+        if round_rows:
+            thr, acc = _best_threshold_accuracy(round_rows, "paper_score_n")
+            out["paper_best_threshold_round"] = {"threshold_n": thr, "accuracy": acc}
+        out["round_rigid_curl"] = _round_rigid_curl(rows)
+    out["sweep"] = _sweep(cal, sweep_rows or [])
     soft = [r for r in rows if r["deformable"] and r["compliance_mm_n"]]
     if soft:
         est = np.array(
@@ -127,13 +180,17 @@ def _matrix_md(c: dict) -> str:
     )
 
 
-def write_report(run: Path, cfg, cal: dict, test_rows, grip_rows, wall_s: float) -> Path:
+def write_report(
+    run: Path, cfg, cal: dict, test_rows, grip_rows, wall_s: float, sweep_rows=None
+) -> Path:
     import mujoco
 
-    s = summarise(cal, test_rows, grip_rows)
+    s = summarise(cal, test_rows, grip_rows, sweep_rows)
     s["wall_time_s"] = wall_s
     write_json(run / "summary.json", s)
-    plots = _plots(run, cal, [r for r in test_rows if not r.get("probe_failed")], grip_rows)
+    plots = _plots(
+        run, cal, [r for r in test_rows if not r.get("probe_failed")], grip_rows, s["sweep"]
+    )
     L = [
         f"<!-- slipkit evaluate --task rigidity, {_dt.date.today()}, {platform.machine()}, "
         f"mujoco {mujoco.__version__}, {wall_s:.0f} s -->",
@@ -176,12 +233,43 @@ def write_report(run: Path, cfg, cal: dict, test_rows, grip_rows, wall_s: float)
             f"The paper's rule with its threshold chosen on the test grasps themselves "
             f"({b['threshold_n']:.1f} N) reaches {b['accuracy']:.0%}: no threshold fixes it.",
         ]
+    L += ["", "## The paper's result, side by side", ""]
+    ps = s["paper"]["per_shape"]
     L += [
-        "",
-        "Paper (IV.C): accurate on spherical and cylindrical objects; a rigid, "
-        "rectangular, sharp-edged toy brick classified as deformable.",
-        "",
+        "| finding (paper IV.C) | paper | slipkit (the paper's rule, calibrated threshold) |",
+        "|---|---|---|",
+        "| rigid sharp-edged toy brick called deformable | yes | "
+        + (f"{1 - ps['brick']['accuracy']:.0%} of brick grasps" if "brick" in ps else "-")
+        + " |",
+        "| accurate on spherical and cylindrical objects | yes | "
+        + " / ".join(f"{sh} {ps[sh]['accuracy']:.0%}" for sh in ("cylinder", "sphere") if sh in ps)
+        + " |",
     ]
+    curl = s.get("round_rigid_curl") or {}
+    if curl:
+        best = s.get("paper_best_threshold_round", {})
+        lc = curl["median_load_change_curled_n"]
+        lf = curl["median_load_change_not_curled_n"]
+        L += [
+            "",
+            "The brick failure is reproduced, with the paper's cause: the fingers stop at "
+            "first contact without wrapping the brick and keep curling when the threshold is "
+            "raised (the distal links take up the motor's travel), so the load rises as for a "
+            "soft object. Accuracy on round objects is **not** reproduced in this hand: in "
+            f"{curl['curled_share']:.0%} of the rigid cylinder and sphere grasps the 50.0 level "
+            "came only after the motor load passed the distal links' curl load (the contact "
+            "sat between two barometers, which need 2-3x the force for the same reading), so "
+            "the fingers curled around the rigid object as well (median load change "
+            + (f"{lc:.0f} N" if lc is not None else "-")
+            + " against "
+            + (f"{lf:.0f} N" if lf is not None else "-")
+            + f" without curling; 50.0 never reached in {curl['firm_not_reached_share']:.0%}). "
+            "Even with its threshold chosen on the round test grasps themselves the rule "
+            f"reaches {best.get('accuracy', math.nan):.0%} on them. It does separate the soft "
+            "objects (sponge, soft foam: the largest load changes) from rigid ones whose "
+            "contact lands on a sensor.",
+        ]
+    L.append("")
     for name, _ in _CLASSIFIERS:
         L += [f"### Confusion matrices: {name}", ""]
         for sh, c in s[name]["per_shape"].items():
@@ -215,6 +303,28 @@ def write_report(run: Path, cfg, cal: dict, test_rows, grip_rows, wall_s: float)
         ]
         for obj, v in e["per_object"].items():
             L.append(f"| {obj} | {v['true_n_mm']:.2f} | {v['estimate_median_n_mm']:.2f} |")
+    if s["sweep"]:
+        L += [
+            "",
+            "## Detection limit: share called deformable against stiffness",
+            "",
+            "| shape | E kPa | squeeze stiffness N/mm | grasps | paper | stiffness classifier | "
+            "median compliance mm/N |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for v in s["sweep"]:
+            L.append(
+                f"| {v['shape']} | {v['youngs_modulus_kpa']:g} | {v['true_stiffness_n_mm']:.1f} | "
+                f"{v['grasps']} | {v['paper_called_deformable']:.0%} | "
+                f"{v['stiffness_called_deformable']:.0%} | {v['median_compliance_mm_n']:.3f} |"
+            )
+        p95 = s.get("rigid_compliance_mm_n", {}).get("p95_abs", math.nan)
+        L += [
+            "",
+            f"Rigid objects read up to {p95:.3f} mm/N (p95): the contacts' own softness and "
+            "the encoders' noise. A deformable object much stiffer than 1 / threshold "
+            f"({1.0 / cal['compliance_threshold_mm_n']:.1f} N/mm) looks rigid to this hand.",
+        ]
     if s["grip_study"]:
         L += [
             "",
@@ -245,7 +355,9 @@ def write_report(run: Path, cfg, cal: dict, test_rows, grip_rows, wall_s: float)
     return path
 
 
-def _plots(run: Path, cal: dict, rows: list[dict], grip_rows: list[dict]) -> list[Path]:
+def _plots(
+    run: Path, cal: dict, rows: list[dict], grip_rows: list[dict], sweep: list[dict]
+) -> list[Path]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -340,6 +452,42 @@ def _plots(run: Path, cal: dict, rows: list[dict], grip_rows: list[dict]) -> lis
         ax.legend()
         fig.tight_layout()
         paths.append(run / "stiffness_estimate.png")
+        fig.savefig(paths[-1], dpi=110)
+        plt.close(fig)
+    # detection limit
+    if sweep:
+        fig, ax = plt.subplots(figsize=(6, 4))
+        for sh, mk in zip(("cylinder", "sphere", "box"), "os^", strict=True):
+            pts = sorted(
+                ((v["true_stiffness_n_mm"], v) for v in sweep if v["shape"] == sh),
+                key=lambda p: p[0],
+            )
+            if not pts:
+                continue
+            k = [p[0] for p in pts]
+            ax.plot(
+                k,
+                [p[1]["stiffness_called_deformable"] for p in pts],
+                marker=mk,
+                label=f"stiffness: {sh}",
+            )
+            ax.plot(
+                k,
+                [p[1]["paper_called_deformable"] for p in pts],
+                marker=mk,
+                ls=":",
+                alpha=0.6,
+                label=f"paper: {sh}",
+            )
+        ax.axvline(
+            1.0 / cal["compliance_threshold_mm_n"], color="k", ls="--", lw=1, label="1 / threshold"
+        )
+        ax.set_xscale("log")
+        ax.set_xlabel("true squeeze stiffness N/mm (deformable objects)")
+        ax.set_ylabel("share called deformable")
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        paths.append(run / "detection_limit.png")
         fig.savefig(paths[-1], dpi=110)
         plt.close(fig)
     # grip study: compression per object and grip
