@@ -1,7 +1,8 @@
 """Speed of the hand world (paper 001): real-time factor, physics and observation costs.
 
 Runs full hold episodes (close until touch, squeeze 0.3 rad, replay the 4.2 s lift-hold-
-carry movement) of the default cylinder on one core, at 1 ms physics steps and a 250 Hz
+carry movement) of the default cylinder, and of a deformable one (reduced model, 80 kPa),
+on one core, at 1 ms physics steps and a 250 Hz
 control rate (4 physics steps per control step). Prints a table and writes
 benchmarks/results/hand_world.json. Usage: python benchmarks/bench_hand_world.py
 """
@@ -22,10 +23,12 @@ import numpy as np  # noqa: E402
 from _common import machine, write_result  # noqa: E402
 from slipkit.control.touch import TouchCloser  # noqa: E402
 from slipkit.worlds.hand import HandCommand, HandWorld, lift_hold_carry  # noqa: E402
+from slipkit.worlds.hand_objects import HandObjectSpec  # noqa: E402
 
 
-def episode(world: HandWorld, seed: int) -> tuple[float, int]:
-    obs = world.reset(seed=seed, movement=lift_hold_carry(45.0))
+def episode(world: HandWorld, seed: int, obj=None) -> tuple[float, int]:
+    kw = {} if obj is None else {"object": obj}
+    obs = world.reset(seed=seed, movement=lift_hold_carry(45.0), **kw)
     closer = TouchCloser()
     t0 = time.perf_counter()
     steps = 0
@@ -52,11 +55,17 @@ def main() -> None:
     obs_s = timeit.timeit(world._observe, number=n) / n
     m, d = world.model, world.data
     step_s = timeit.timeit(lambda: mujoco.mj_step(m, d), number=n) / n
+    soft = HandObjectSpec(name="soft-can", youngs_modulus_kpa=80.0, mass_kg=0.1)
+    soft_world = HandWorld()
+    episode(soft_world, 0, soft)
+    soft_runs = [episode(soft_world, s, soft) for s in range(1, 9)]
+    soft_frame_s = statistics.median(w / n for w, n in soft_runs)
     result = {
         "date": time.strftime("%Y-%m-%d"),
         "machine": machine(f"mujoco {mujoco.__version__}"),
         "episode_wall_s_median": statistics.median(w for w, _ in runs),
         "real_time_factor": world.control_dt_s / frame_s,
+        "real_time_factor_deformable_cylinder": world.control_dt_s / soft_frame_s,
         "control_step_us": frame_s * 1e6,
         "physics_steps_per_s": n_sub / frame_s,
         "mj_step_us": step_s * 1e6,

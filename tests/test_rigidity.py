@@ -156,7 +156,25 @@ def test_confusion_matrix_counts():
 def test_quick_rigidity_evaluation_from_the_cli(tmp_path, capsys):
     from slipkit.cli import main
 
-    rc = main(["calibrate-rigidity", "--quick", "--out", str(tmp_path), "--executor", "serial"])
+    cal_objects = tmp_path / "calibration.yaml"
+    cal_objects.write_text(
+        "objects:\n"
+        "  - {name: can, shape: cylinder, diameter_mm: 50, length_mm: 100, mass_kg: 0.3}\n"
+        "  - {name: foam, shape: cylinder, diameter_mm: 50, length_mm: 100, mass_kg: 0.06, "
+        "youngs_modulus_kpa: 40}\n"
+    )
+    rc = main(
+        [
+            "calibrate-rigidity",
+            "--quick",
+            "--objects",
+            str(cal_objects),
+            "--out",
+            str(tmp_path),
+            "--executor",
+            "serial",
+        ]
+    )
     assert rc == 0
     cal_path = next(tmp_path.glob("*-rigidity-calibration")) / "calibration.json"
     cal = json.loads(cal_path.read_text())
