@@ -27,7 +27,6 @@ from what finished).
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import time
 from dataclasses import dataclass
@@ -46,7 +45,7 @@ from slipkit.control.slip_detection import (
     train_mlp,
 )
 from slipkit.control.touch import TouchCloser, TouchConfig
-from slipkit.experiments.runs import make_run_dir, run_logged, write_json
+from slipkit.experiments.runs import jsonl_sink, make_run_dir, run_logged, write_json
 from slipkit.worlds.hand_objects import DEFAULT_HAND_OBJECTS, HandObjectSpec, load_hand_object_set
 
 __all__ = ["HoldConfig", "run_trial", "run_hold", "run_cli", "trial_metrics", "roc_curve"]
@@ -443,11 +442,7 @@ def run_hold(
     )
     sink_path = run / "trials.jsonl"
     fh = sink_path.open("a", encoding="utf-8")
-
-    def sink(result: dict) -> None:
-        slim = {k: v for k, v in result.items() if k != "trace"}
-        fh.write(json.dumps(slim, default=_json_default) + "\n")
-        fh.flush()
+    sink = jsonl_sink(fh, drop=("trace",))
 
     dt = 0.004
     recordings: list[dict] = []
@@ -567,14 +562,6 @@ def run_hold(
             )
     print(f"run folder: {run}")
     return run
-
-
-def _json_default(obj):
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    raise TypeError(type(obj).__name__)
 
 
 def _train(traces: list[dict], mlp: bool = False, epochs: int = 300) -> LogisticModel:

@@ -46,7 +46,7 @@ from slipkit.control.rigidity import (
     StiffnessEstimator,
     calibrate_threshold,
 )
-from slipkit.experiments.runs import make_run_dir, run_logged, write_json
+from slipkit.experiments.runs import jsonl_sink, make_run_dir, run_logged, write_json
 from slipkit.worlds.hand_objects import HandObjectSpec, load_hand_object_set
 
 __all__ = [
@@ -367,7 +367,7 @@ def calibrate_rigidity(
         (run / "trials.jsonl").open("a", encoding="utf-8") as fh,
         make_executor(executor_config) as ex,
     ):
-        cal = _calibrate(cfg, objects, ex, _sink(fh))
+        cal = _calibrate(cfg, objects, ex, jsonl_sink(fh))
     write_json(run / "calibration.json", cal)
     _print_calibration(cal)
     print(f"run folder: {run}")
@@ -386,22 +386,6 @@ def _print_calibration(cal: dict) -> None:
             f"  grip loads: fixed {cal['fixed_load_n']:.1f} N, class-aware deformable "
             f"{cal['deformable_load_n']:.1f} N"
         )
-
-
-def _sink(fh):
-    def sink(result: dict) -> None:
-        fh.write(json.dumps(result, default=_json_default) + "\n")
-        fh.flush()
-
-    return sink
-
-
-def _json_default(obj):
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    raise TypeError(type(obj).__name__)
 
 
 def run_rigidity(
@@ -434,7 +418,7 @@ def run_rigidity(
     sweep_rows: list[dict] = []
     cal = calibration
     fh = (run / "trials.jsonl").open("a", encoding="utf-8")
-    sink = _sink(fh)
+    sink = jsonl_sink(fh)
     try:
         with make_executor(executor_config) as ex:
             if cal is None:

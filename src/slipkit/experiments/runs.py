@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["make_run_dir", "write_json", "write_text", "run_logged"]
+__all__ = ["make_run_dir", "write_json", "write_text", "run_logged", "json_default", "jsonl_sink"]
 
 
 def make_run_dir(root: str | Path, name: str) -> Path:
@@ -29,7 +29,8 @@ def make_run_dir(root: str | Path, name: str) -> Path:
     return path
 
 
-def _default(obj: Any) -> Any:
+def json_default(obj: Any) -> Any:
+    """``json.dumps(default=...)`` for numpy values and paths."""
     if isinstance(obj, np.ndarray):
         return obj.tolist()
     if isinstance(obj, np.generic):
@@ -48,7 +49,7 @@ def write_text(path: str | Path, text: str) -> Path:
 
 
 def write_json(path: str | Path, data: Any) -> Path:
-    return write_text(path, json.dumps(data, indent=2, default=_default) + "\n")
+    return write_text(path, json.dumps(data, indent=2, default=json_default) + "\n")
 
 
 def run_logged(executor, fn, tasks: list, sink, label: str, out: list | None = None) -> list:
@@ -65,3 +66,16 @@ def run_logged(executor, fn, tasks: list, sink, label: str, out: list | None = N
         if done == n or done % max(1, n // 10) == 0:
             print(f"  {label}: {done}/{n} trials ({time.perf_counter() - t0:.0f} s)", flush=True)
     return out
+
+
+def jsonl_sink(fh, drop: tuple[str, ...] = ()):
+    """A results log: each result one JSON line, flushed at once (Ctrl-C keeps it);
+    the keys in ``drop`` (bulky traces) are left out."""
+    import json
+
+    def sink(result: dict) -> None:
+        slim = {k: v for k, v in result.items() if k not in drop}
+        fh.write(json.dumps(slim, default=json_default) + "\n")
+        fh.flush()
+
+    return sink
