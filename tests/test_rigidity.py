@@ -80,6 +80,10 @@ def test_compliance_estimate_recovers_a_synthetic_spring():
     # the lever comes from the sensor centroid (36.5 vs 40 mm), hence the tolerance
     assert est.stiffness_n_mm == pytest.approx(k_obj, rel=0.25)
     assert est.samples == 60
+    # a hand without proximal encoders: a clear error, not a silent "rigid"
+    blind = [(t, np.full(3, np.nan), p) for t, _a, p in squeeze]
+    with pytest.raises(ConfigError, match="proximal_angle_rad"):
+        StiffnessEstimator().estimate(GraspRecord(squeeze=blind))
 
 
 @pytest.fixture(scope="module")

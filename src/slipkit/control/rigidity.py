@@ -304,6 +304,11 @@ class StiffnessEstimator:
         r = fm.pulley_radius_mm * 1e-3
         if len(load) < 3:
             return StiffnessEstimate(math.nan, math.nan, len(load), 0.0)
+        if np.isnan(angle).all():
+            raise ConfigError(
+                "StiffnessEstimator needs proximal_angle_rad in the observations (proximal "
+                "joint encoders); this grasp recorded none"
+            )
         # where each link is pressed: the pressure-weighted sensor position
         xs = np.asarray(fm.sensor_x_mm, float)
         total = pres.sum(axis=2)

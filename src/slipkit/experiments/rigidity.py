@@ -37,12 +37,13 @@ from typing import Any
 import numpy as np
 
 from slipkit.config import ConfigError, from_dict, param, to_dict, validate
-from slipkit.control.grip import LoadGrip, LoadGripConfig
+from slipkit.control.grip import LoadGrip, LoadGripConfig, RigidityAwareGrip
 from slipkit.control.rigidity import (
     FingerModel,
     PaperRigidityClassifier,
     RigidityProbe,
     RigidityProbeConfig,
+    StiffnessClassifier,
     StiffnessEstimator,
     calibrate_threshold,
 )
@@ -189,13 +190,16 @@ def rigidity_trial(task: dict[str, Any]) -> dict[str, Any]:
     if task.get("grip") is None:
         return out
     # ------------------------------------------------------------ hold at a motor load
-    if task["grip"] == "class-aware":
-        c = est.compliance_mm_n if math.isfinite(est.compliance_mm_n) else 0.0
-        called_deformable = c > task["stiffness_threshold"]
-        load = task["deformable_load_n"] if called_deformable else task["rigid_load_n"]
+    if task["grip"] == "class-aware":  # the class decides the grip controller's load
+        clf = StiffnessClassifier(task["stiffness_threshold"], StiffnessEstimator(finger))
+        called_deformable = clf.classify(rec)
+        grip = RigidityAwareGrip(
+            called_deformable, task["rigid_load_n"], task["deformable_load_n"], LoadGripConfig()
+        )
         out["called_deformable"] = bool(called_deformable)
     else:
-        load = task["load_n"]
+        grip = LoadGrip(task["load_n"], LoadGripConfig())
+    load = grip.target_load_n
     out["load_n"] = float(load)
     # release the probe's squeeze back to the touch grip (the distal links uncurl), then
     # close to the grip's load and let it settle before lifting
@@ -203,7 +207,6 @@ def rigidity_trial(task: dict[str, Any]) -> dict[str, Any]:
         obs = world.step(HandCommand(motor_position_rad=tuple(rec.touch_targets_rad)))
         if k * dt >= 0.3 and obs.motor_load_n[list(_GRASP)].max() < 0.5 * load:
             break
-    grip = LoadGrip(load, LoadGripConfig())
     grip.reset(rec.touch_targets_rad)
     for _ in range(int(round(4.0 / dt))):  # until every finger has reached the load
         obs = world.step(HandCommand(motor_position_rad=tuple(grip.update(obs.motor_load_n, dt))))
