@@ -27,6 +27,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_pivot_world.py
 	$(PY) benchmarks/bench_dpm_runtime.py
 	$(PY) benchmarks/bench_hand_world.py
+	$(PY) benchmarks/bench_flex_reference.py
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks
