@@ -4,6 +4,7 @@
 import math
 import subprocess
 import sys
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -152,3 +153,154 @@ def test_controllers_import_neither_mujoco_nor_torch():
         "sys.exit(bool({'mujoco', 'torch'} & set(sys.modules)))"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+# ----------------------------------------------------------------------------- corrective
+from slipkit.config import ConfigError  # noqa: E402
+from slipkit.control.estimation import StripeTemplateMatcher  # noqa: E402
+from slipkit.control.pivot import CorrectiveConfig, CorrectiveLookahead  # noqa: E402
+
+
+class _Obs:
+    """Only the observation's fields: the controller cannot reach anything else."""
+
+    __slots__ = ("time_s", "taxels_kpa", "dynamic", "ee_angle_deg", "grip_closing")
+
+    def __init__(self, time_s, taxels_kpa, grip_closing):
+        self.time_s = time_s
+        self.taxels_kpa = taxels_kpa
+        self.dynamic = np.zeros(2)
+        self.ee_angle_deg = 10.0
+        self.grip_closing = grip_closing
+
+
+def test_corrective_config_errors_name_the_field_and_range():
+    with pytest.raises(ConfigError, match=r"margin_deg = -1.*\[0, 60\] deg"):
+        CorrectiveConfig(margin_deg=-1.0)
+    with pytest.raises(ConfigError, match="max_corrections"):
+        CorrectiveConfig(max_corrections=11)
+    with pytest.raises(ConfigError, match="max_settle_s"):
+        CorrectiveConfig(min_settle_s=0.5, max_settle_s=0.4)
+
+
+class TouchModel:
+    """A touch-only predictor: angle of the image's stripe, extrapolated at the speed of
+    the last 5 frames (what a DPM learns, without its errors)."""
+
+    def __init__(self):
+        self.matcher = StripeTemplateMatcher()
+        self.hist = []
+
+    def predict(self, x):
+        rel, _ = self.matcher.match(x[:56].reshape(2, 7, 4))
+        a = rel + x[58]
+        if self.hist:
+            a = self.hist[-1] + ((a - self.hist[-1] + 90.0) % 180.0) - 90.0
+        self.hist.append(a)
+        h = self.hist[-6:]
+        speed = (h[-1] - h[0]) / max(len(h) - 1, 1)
+        return (a + speed * np.arange(1, 21)).astype(np.float32)
+
+
+class ToyPivot:
+    """A bar pivoting in a compliant grip, a few lines of physics (no MuJoCo):
+    grip force = servo stiffness x (commanded closing - contact) with the command acting
+    after a latency and the servo reference moving at finger speed; Coulomb friction
+    torque = mu_r x force against the gravity torque G sin(theta); the touch image is the
+    bar's stripe at the true angle plus a fixed touch bias, seen one frame late."""
+
+    def __init__(self, rng, bias_deg=0.0):
+        self.theta, self.omega = 10.0, 0.0
+        self.contact, self.ref = 200.0, 237.0  # counts; 37 counts = 25 N hold
+        self.k = 2000.0 * 85.0 / 255.0 * 1e-3  # N per count
+        self.speed = 150.0 / (85.0 / 255.0)  # counts per s (Robotiq full speed)
+        self.target = self.ref
+        self.latency = rng.uniform(0.005, 0.02)
+        self.mu_r, self.g_torque, self.inertia = 0.2, 1.0, 0.06  # N m / N, N m, kg m^2
+        self.bias = bias_deg
+        self.pending, self.t = [], 0.0
+        self.seen = [self._image()]
+
+    def _force(self):
+        return max(self.k * (self.ref - self.contact), 0.0)
+
+    def _image(self):
+        return stripe_image(self.theta + self.bias - 10.0, min(5.0 * self._force(), 200.0) + 5.0)
+
+    def obs(self):
+        return _Obs(round(self.t, 5), self.seen[0], self.contact)
+
+    def step(self, cmd):
+        if cmd is not None:
+            self.pending.append((self.t + self.latency, cmd))
+        for _ in range(10):  # 1 ms sub-steps
+            while self.pending and self.pending[0][0] <= self.t + 1e-12:
+                self.target = self.pending.pop(0)[1]
+            d = self.target - self.ref
+            self.ref += float(np.clip(d, -self.speed * 1e-3, self.speed * 1e-3))
+            grav = self.g_torque * math.sin(math.radians(self.theta))
+            fric = self.mu_r * self._force()
+            if self.omega > 1e-9:
+                acc = (grav - fric) / self.inertia
+                self.omega = max(self.omega + acc * 1e-3, 0.0)
+            elif grav > fric:
+                self.omega = (grav - fric) / self.inertia * 1e-3
+            self.theta += math.degrees(self.omega * 1e-3)
+            self.t += 1e-3
+        self.seen = [*self.seen, self._image()][-2:]
+
+
+def _toy_trial(controller, seed, target, bias_deg=0.0, steps=700):
+    plant = ToyPivot(np.random.default_rng(seed), bias_deg)
+    controller.reset(target, initial_deg=10.0, open_position=201)
+    for _ in range(steps):
+        plant.step(controller.step(plant.obs()))
+    return plant.theta, controller
+
+
+def _toy_fit():
+    # a look-ahead that covers the toy's latencies: one frame of sensing, the command
+    # latency, the fingers' travel and the braking
+    return LookaheadFit(intercept_steps=6.0, slope_steps_per_deg_s=0.0, fixed_steps=6.0, n_trials=0)
+
+
+def test_corrective_never_corrects_after_an_overshoot():
+    fit = dataclasses.replace(_toy_fit(), intercept_steps=14.0)  # stage 1 overshoots
+    c = CorrectiveLookahead(TouchModel(), fit, CorrectiveConfig(margin_deg=0.0))
+    final, c = _toy_trial(c, 0, 90.0)
+    assert final > 90.0 + 2.0 and c.rest_estimates_deg[0] > 90.0
+    assert c.corrections == 0 and c.phase == "done"
+
+
+def test_corrective_lands_closer_than_a_single_stage():
+    errs_one, errs_two, corrections = [], [], []
+    for seed in range(3):
+        for target in (60.0, 120.0):
+            one, _ = _toy_trial(AdaptiveLookahead(TouchModel(), _toy_fit()), seed, target)
+            two, c = _toy_trial(
+                CorrectiveLookahead(TouchModel(), _toy_fit(), CorrectiveConfig(margin_deg=8.0)),
+                seed,
+                target,
+            )
+            errs_one.append(abs(one - target))
+            errs_two.append(abs(two - target))
+            corrections.append(c.corrections)
+            # every correction was started short of the target, by more than the tolerance
+            for rest in c.rest_estimates_deg[:-1]:
+                assert target - rest > c.config.tolerance_deg
+    assert max(corrections) >= 1
+    assert np.mean(errs_two) < 0.5 * np.mean(errs_one)
+    assert max(errs_two) < 3.0
+
+
+def test_corrective_follows_touch_not_truth():
+    # the touch estimate reads 4 deg high: a controller that follows touch (as it must)
+    # stops about 4 deg short of the true target; truth is nowhere in its inputs
+    final, c = _toy_trial(
+        CorrectiveLookahead(TouchModel(), _toy_fit(), CorrectiveConfig(margin_deg=8.0)),
+        1,
+        100.0,
+        bias_deg=4.0,
+    )
+    assert abs(c.rest_estimates_deg[-1] - 100.0) < 2.5
+    assert final == pytest.approx(96.0, abs=2.5)

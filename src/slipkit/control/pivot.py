@@ -13,7 +13,12 @@ in that rule:
   ``lookahead_steps`` ahead reaches the target;
 * :class:`AdaptiveLookahead`: the paper's future work: the look-ahead that compensates
   the latencies (sensing, command, finger travel, stopping) is not fixed but a function of
-  the predicted angular speed, calibrated from trials (:func:`fit_lookahead`).
+  the predicted angular speed, calibrated from trials (:func:`fit_lookahead`);
+* :class:`CorrectiveLookahead` (beyond the paper): two stages. The adaptive rule aims
+  ``margin_deg`` short of the target; once the object rests, the touch estimate of the
+  resting angle decides whether to open again, gently (the slowest slip that starts), and
+  re-close with a small lead when touch says the target is reached; up to
+  ``max_corrections`` times, never after an overshoot (gravity turns one way only).
 
 The controllers import neither MuJoCo nor torch: observations are
 :class:`~slipkit.worlds.pivot_interface.PivotObservation`-like objects (taxels_kpa,
@@ -28,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from slipkit.config import param, validate
+from slipkit.config import ConfigError, param, validate
 from slipkit.control.estimation import StripeTemplateMatcher, TactileAngleTracker
 
 __all__ = [
@@ -38,6 +43,8 @@ __all__ = [
     "ReactiveClose",
     "FixedLookahead",
     "AdaptiveLookahead",
+    "CorrectiveConfig",
+    "CorrectiveLookahead",
     "LookaheadFit",
     "fit_lookahead",
     "predicted_crossing_step",
@@ -345,3 +352,223 @@ def fit_lookahead(records: list[tuple], min_regression_trials: int = 40) -> Look
         delay_steps_per_s=float(coef[2]) if use_delay else 0.0,
         mean_delay_s=mean_delay,
     )
+
+
+@dataclass(frozen=True)
+class CorrectiveConfig:
+    """The corrective (two-stage) controller: stage 1 short of the target, then gentle
+    touch-guided corrections. Everything it reads is touch and the finger encoder."""
+
+    margin_deg: float = param(
+        6.0, unit="deg", ge=0.0, le=60.0, doc="Stage 1 aims this far short of the target."
+    )
+    tolerance_deg: float = param(
+        2.0,
+        unit="deg",
+        gt=0.0,
+        le=30.0,
+        doc="Correct again only if target - touch estimate at rest exceeds this.",
+    )
+    max_corrections: int = param(3, ge=0, le=10, doc="Corrections at most.")
+    settle_window_s: float = param(
+        0.15,
+        unit="s",
+        gt=0.0,
+        le=2.0,
+        doc="At rest = the touch estimate stayed within rest_band_deg over this window.",
+    )
+    rest_band_deg: float = param(
+        1.0, unit="deg", gt=0.0, le=10.0, doc="Spread of the estimate that counts as rest."
+    )
+    min_settle_s: float = param(
+        0.25, unit="s", ge=0.0, le=5.0, doc="Wait at least this long after a re-close."
+    )
+    max_settle_s: float = param(
+        1.0, unit="s", gt=0.0, le=10.0, doc="Decide anyway after this long after a re-close."
+    )
+    tighter_counts: int = param(
+        2,
+        ge=0,
+        le=20,
+        doc="A correction first opens to the grip that started stage 1's slip, scaled by the "
+        "gravity torque (sin(rest) / sin(start), see scale_by_gravity), plus this many counts "
+        "tighter, then loosens one count per step_s until the slip restarts.",
+    )
+    scale_by_gravity: bool = param(
+        True,
+        doc="Scale the correction's opening force by sin(rest estimate) / sin(start angle): "
+        "the friction torque that holds the bar is proportional to the grip force, the "
+        "gravity torque to the sine of the angle.",
+    )
+    step_s: float = param(
+        0.1,
+        unit="s",
+        gt=0.0,
+        le=5.0,
+        doc="Loosen one count per this period until touch sees the slip restart.",
+    )
+    max_loosen_counts: int = param(
+        30, ge=0, le=100, doc="Counts of loosening at most in one correction."
+    )
+    restart_deg: float = param(
+        1.0, unit="deg", gt=0.0, le=20.0, doc="Turn (touch) that counts as a restarted slip."
+    )
+    lead_s: float = param(
+        0.08,
+        unit="s",
+        ge=0.0,
+        le=1.0,
+        doc="Re-close when estimate + speed * lead_s reaches the target: the loop and braking "
+        "delay at the slow speed of a correction.",
+    )
+    speed_window_s: float = param(
+        0.05, unit="s", gt=0.0, le=1.0, doc="Touch speed = estimate change over this window."
+    )
+    adapt_lead: bool = param(
+        True,
+        doc="Update lead_s after each correction from what touch saw: (rest - estimate at "
+        "the command) / speed at the command.",
+    )
+    max_correction_s: float = param(
+        2.0, unit="s", gt=0.1, le=30.0, doc="Re-close anyway after this long in a correction."
+    )
+
+    def __post_init__(self) -> None:
+        validate(self)
+        if self.max_settle_s < self.min_settle_s:
+            raise ConfigError("corrective.max_settle_s must be >= corrective.min_settle_s")
+
+
+class CorrectiveLookahead(AdaptiveLookahead):
+    """Two-stage pivot: the adaptive look-ahead aims ``margin_deg`` short, then corrections.
+
+    Phases: hold -> slip (stage 1, aim = target - margin) -> settle (wait for rest, by
+    touch) -> ``correct`` (gentle opening, loosened a count at a time while touch sees no
+    turn; re-close when estimate + speed * lead reaches the target) -> settle ... -> done. A correction starts only while the touch estimate at rest is
+    more than ``tolerance_deg`` short of the target: past the target it stops for good.
+    """
+
+    name = "model_corrective"
+
+    def __init__(
+        self,
+        model,
+        fit: LookaheadFit,
+        config: CorrectiveConfig | None = None,
+        protocol: PivotProtocol | None = None,
+    ) -> None:
+        super().__init__(model, fit, protocol)
+        self.config = config or CorrectiveConfig()
+
+    def reset(self, target_deg: float, initial_deg: float, open_position: int) -> None:
+        super().reset(target_deg, initial_deg, open_position)
+        self.final_target_deg = float(target_deg)
+        self.target_deg = float(target_deg) - self.config.margin_deg  # stage 1's aim
+        self.first_open_position = int(open_position)
+        self.corrections = 0
+        self.lead_s = self.config.lead_s
+        self.rest_estimates_deg: list[float] = []
+        self.correction_log: list[dict] = []
+        self._history: list[tuple[float, float]] = []
+        self._t_phase = math.nan
+        self._grip = open_position
+        self.t_last_close = math.nan
+        self.t_done = math.nan
+        self.initial_deg = float(initial_deg)
+        self._contact = math.nan
+
+    def _correction_grip(self, rest_deg: float) -> int:
+        """The first closing value of a correction: the grip force that let stage 1 slip
+        (counts beyond the contact position measured at the hold), scaled by the gravity
+        torque at the rest angle, plus ``tighter_counts``."""
+        c = self.config
+        offset = self.open_position - self._contact  # stage 1's slipping grip (last count)
+        if c.scale_by_gravity and math.isfinite(self._contact):
+            s0 = max(math.sin(math.radians(self.initial_deg)), 0.05)
+            s1 = max(math.sin(math.radians(rest_deg)), 0.05)
+            offset = offset * s1 / s0
+        if not math.isfinite(self._contact):
+            return int(np.clip(self.open_position + c.tighter_counts, 0, 254))
+        return int(np.clip(round(self._contact + offset) + c.tighter_counts, 0, 254))
+
+    @property
+    def busy(self) -> bool:
+        """True while the controller may still move the object (the trial must go on)."""
+        return self.phase not in ("closed", "done")
+
+    def _speed(self, t: float) -> float:
+        w = self.config.speed_window_s
+        past = [(tt, a) for tt, a in self._history if tt >= t - w - 1e-9]
+        if len(past) < 2 or past[-1][0] - past[0][0] <= 0:
+            return 0.0
+        return (past[-1][1] - past[0][1]) / (past[-1][0] - past[0][0])
+
+    def _at_rest(self, t: float) -> bool:
+        w = self.config.settle_window_s
+        past = [a for tt, a in self._history if tt >= t - w - 1e-9]
+        return bool(past) and self._history[0][0] <= t - w and max(past) - min(past) <= (
+            self.config.rest_band_deg
+        )
+
+    def step(self, obs) -> int | None:
+        if self.phase in ("hold", "slip"):
+            if self.phase == "hold":
+                self._contact = float(obs.grip_closing)  # the fingers' position at the hold
+            cmd = super().step(obs)
+            self._history.append((obs.time_s, self.estimate_deg))
+            if self.phase == "closed":  # stage 1 re-closed
+                self.phase, self._t_phase, self.t_last_close = "settle", obs.time_s, obs.time_s
+            return cmd
+        self.estimate_deg = self.tracker.update(obs.taxels_kpa, obs.ee_angle_deg)
+        t = obs.time_s
+        self._history.append((t, self.estimate_deg))
+        self._history = [(tt, a) for tt, a in self._history if tt >= t - 1.0]
+        c, p = self.config, self.protocol
+        target = self.final_target_deg
+        if self.phase == "settle":
+            waited = t - self._t_phase
+            if waited < c.min_settle_s or (waited < c.max_settle_s and not self._at_rest(t)):
+                return None
+            w = c.settle_window_s
+            rest = float(np.median([a for tt, a in self._history if tt >= t - w - 1e-9]))
+            self.rest_estimates_deg.append(rest)
+            if self.correction_log and c.adapt_lead:
+                last = self.correction_log[-1]
+                if last["speed_deg_s"] > 5.0:
+                    measured = (rest - last["estimate_deg"]) / last["speed_deg_s"]
+                    self.lead_s = float(np.clip(0.5 * (self.lead_s + measured), 0.0, 0.3))
+            if target - rest > c.tolerance_deg and self.corrections < c.max_corrections:
+                self.corrections += 1
+                self.phase, self._t_phase = "correct", t
+                self._loosened = 0
+                self._angle_at_open = rest
+                self._last_loosen = t
+                self._grip = self._correction_grip(rest)
+                return self._grip
+            self.phase, self.t_done = "done", t
+            return None
+        if self.phase == "correct":
+            speed = max(self._speed(t), 0.0)
+            reach = self.estimate_deg + speed * self.lead_s >= target
+            if reach or t - self._t_phase >= c.max_correction_s:
+                self.correction_log.append(
+                    {
+                        "t_s": t,
+                        "estimate_deg": self.estimate_deg,
+                        "speed_deg_s": speed,
+                        "lead_s": self.lead_s,
+                        "loosened_counts": self._loosened,
+                    }
+                )
+                self.phase, self._t_phase, self.t_last_close = "settle", t, t
+                return p.close_position
+            if t - self._last_loosen >= c.step_s:
+                # the protocol's start assist, finer: one count looser per step_s for as
+                # long as touch sees less than restart_deg of turn over the last step_s
+                turned = self.estimate_deg - self._angle_at_open
+                self._angle_at_open, self._last_loosen = self.estimate_deg, t
+                if turned < c.restart_deg and self._loosened < c.max_loosen_counts:
+                    self._loosened += 1
+                    self._grip -= 1
+                    return self._grip
+        return None

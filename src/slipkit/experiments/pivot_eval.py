@@ -18,7 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from slipkit.config import param, to_dict, validate
+from slipkit.config import from_dict, param, to_dict, validate
+from slipkit.control.pivot import CorrectiveConfig
 from slipkit.experiments.runs import write_json, write_text
 from slipkit.worlds.objects import ObjectSpec
 
@@ -31,7 +32,13 @@ __all__ = [
 ]
 
 PAPER = {"within_10_deg": 0.80, "within_5_deg": 0.50, "transport_success": 0.70}
-METHODS = ("open_loop_timing", "reactive", "model_fixed_lookahead", "model_adaptive_lookahead")
+METHODS = (
+    "open_loop_timing",
+    "reactive",
+    "model_fixed_lookahead",
+    "model_adaptive_lookahead",
+    "model_corrective",
+)
 
 
 @dataclass(frozen=True)
@@ -82,6 +89,9 @@ class PivotEvalConfig:
         doc="Time after the re-close before the final angle is read.",
     )
     seed: int = param(0, ge=0, doc="Trial seeds derive from it.")
+    corrective: CorrectiveConfig = param(
+        CorrectiveConfig(), doc="The corrective (two-stage) controller's settings."
+    )
 
     def __post_init__(self) -> None:
         validate(self)
@@ -146,6 +156,12 @@ def _controller(method: dict, model_path: str | None):
         return pc.FixedLookahead(_model(model_path), method["steps"])
     if kind == "model_adaptive_lookahead":
         return pc.AdaptiveLookahead(_model(model_path), pc.LookaheadFit.from_dict(method["fit"]))
+    if kind == "model_corrective":
+        return pc.CorrectiveLookahead(
+            _model(model_path),
+            pc.LookaheadFit.from_dict(method["fit"]),
+            from_dict(pc.CorrectiveConfig, method["config"]),
+        )
     raise ValueError(kind)
 
 
@@ -194,15 +210,19 @@ def run_trial(
         kwargs = {}
         if cmd is not None:
             kwargs.update(grip_position=int(cmd), grip_speed=255)
-            if controller.phase == "closed" and v_at_close is None:
-                last = getattr(controller, "last_prediction", None)
-                v_at_close = None if last is None else np.asarray(last).tolist()
+            if int(cmd) == controller.protocol.close_position and controller.phase != "slip":
+                # a re-close (a corrective controller may re-close more than once): the
+                # trial ends rest_s after the last one, once the controller is done
+                if v_at_close is None:
+                    last = getattr(controller, "last_prediction", None)
+                    v_at_close = None if last is None else np.asarray(last).tolist()
                 end_time = obs.time_s + rest_s
         if move_to is not None and not moving and obs.time_s >= controller.protocol.hold_s:
             kwargs["ee_position_m"] = move_to  # the transport starts with the opening
             moving = True
         obs = world.step(PivotCommand(**kwargs) if kwargs else None)
-        if truth.dropped or (end_time is not None and obs.time_s >= end_time):
+        busy = getattr(controller, "busy", False)
+        if truth.dropped or (end_time is not None and obs.time_s >= end_time and not busy):
             break
     truth = world.ground_truth()
     result = {
@@ -217,6 +237,11 @@ def run_trial(
         "v_at_close": v_at_close,
         "extra_counts": controller.extra_counts,
         "response_delay_s": controller.response_delay_s,
+        "corrections": int(getattr(controller, "corrections", 0)),
+        "rest_estimates_deg": list(getattr(controller, "rest_estimates_deg", [])),
+        "correction_log": list(getattr(controller, "correction_log", [])),
+        "final_estimate_deg": controller.estimate_deg,
+        "open_to_end_s": obs.time_s - controller.t_open,
     }
     if trace:
         result["trace"] = rows
@@ -371,6 +396,10 @@ def _summarise(results: list[dict]) -> dict:
     err = np.array([abs(r["error_deg"]) if not r["dropped"] else 1e9 for r in results])
     finite = err[err < 1e9]
     rest = np.array([r["time_to_rest_s"] for r in results if not r["dropped"]])
+    open_rest = np.array(
+        [r["closed_at_s"] + r["time_to_rest_s"] for r in results if not r["dropped"]]
+    )
+    corr = np.array([r.get("corrections", 0) for r in results])
     return {
         "trials": len(results),
         "mean_abs_error_deg": float(finite.mean()) if len(finite) else math.nan,
@@ -380,6 +409,9 @@ def _summarise(results: list[dict]) -> dict:
         "within_10_deg": float(np.mean(err <= 10.0)),
         "drops": int(sum(r["dropped"] for r in results)),
         "median_time_to_rest_s": float(np.median(rest)) if len(rest) else math.nan,
+        "median_open_to_rest_s": float(np.median(open_rest)) if len(open_rest) else math.nan,
+        "mean_corrections": float(np.mean(corr)) if len(corr) else 0.0,
+        "corrected_share": float(np.mean(corr > 0)) if len(corr) else 0.0,
     }
 
 
@@ -406,6 +438,11 @@ def evaluate_pivot(
             {"kind": "reactive"},
             {"kind": "model_fixed_lookahead", "steps": fit.fixed_steps},
             {"kind": "model_adaptive_lookahead", "fit": dataclasses.asdict(fit)},
+            {
+                "kind": "model_corrective",
+                "fit": dataclasses.asdict(fit),
+                "config": to_dict(cfg.corrective),
+            },
         ]
         write_json(out / "controllers.json", {"methods": methods})
         tasks = []
@@ -459,18 +496,20 @@ def format_pivot_table(summary: dict) -> str:
     for set_name, per in summary["sets"].items():
         lines.append(f"\n**Objects {set_name.replace('_', ' ')}**\n")
         lines.append(
-            "| method | within +-5 deg | within +-10 deg | mean / median / p90 abs error (deg) | drops | time to rest (s) |"
+            "| method | within +-5 deg | within +-10 deg | mean / median / p90 abs error (deg) | drops "
+            "| time to rest after the (first) re-close (s) | opening to rest (s) | corrections: mean (share of trials) |"
         )
-        lines.append("|---|---|---|---|---|---|")
+        lines.append("|---|---|---|---|---|---|---|---|")
         lines.append(
-            f"| paper (DPM, real robot) | {PAPER['within_5_deg']:.0%} | {PAPER['within_10_deg']:.0%} | - | - | - |"
+            f"| paper (DPM, real robot) | {PAPER['within_5_deg']:.0%} | {PAPER['within_10_deg']:.0%} | - | - | - | - | - |"
         )
         for m, d in per.items():
             o = d["overall"]
             lines.append(
                 f"| {m} | {o['within_5_deg']:.0%} | {o['within_10_deg']:.0%} | {o['mean_abs_error_deg']:.1f} / "
                 f"{_deg(o['median_abs_error_deg'])} / {_deg(o['p90_abs_error_deg'])} | {o['drops']}/{o['trials']} | "
-                f"{o['median_time_to_rest_s']:.2f} |"
+                f"{o['median_time_to_rest_s']:.2f} | {o.get('median_open_to_rest_s', math.nan):.2f} | "
+                f"{o.get('mean_corrections', 0.0):.2f} ({o.get('corrected_share', 0.0):.0%}) |"
             )
         lines.append("")
         lines.append(
