@@ -360,7 +360,14 @@ class CorrectiveConfig:
     touch-guided corrections. Everything it reads is touch and the finger encoder."""
 
     margin_deg: float = param(
-        6.0, unit="deg", ge=0.0, le=60.0, doc="Stage 1 aims this far short of the target."
+        9.0, unit="deg", ge=0.0, le=60.0, doc="Stage 1 aims this far short of the target."
+    )
+    margin_steps: float = param(
+        4.0,
+        ge=0.0,
+        le=20.0,
+        doc="... or this many control periods at the predicted speed, if larger: stage 1's "
+        "error grows with the speed (its look-ahead residual is 1.6-3.9 steps).",
     )
     tolerance_deg: float = param(
         2.0,
@@ -369,7 +376,7 @@ class CorrectiveConfig:
         le=30.0,
         doc="Correct again only if target - touch estimate at rest exceeds this.",
     )
-    max_corrections: int = param(3, ge=0, le=10, doc="Corrections at most.")
+    max_corrections: int = param(4, ge=0, le=10, doc="Corrections at most.")
     settle_window_s: float = param(
         0.15,
         unit="s",
@@ -414,12 +421,15 @@ class CorrectiveConfig:
         1.0, unit="deg", gt=0.0, le=20.0, doc="Turn (touch) that counts as a restarted slip."
     )
     lead_s: float = param(
-        0.08,
+        0.2,
         unit="s",
         ge=0.0,
         le=1.0,
-        doc="Re-close when estimate + speed * lead_s reaches the target: the loop and braking "
-        "delay at the slow speed of a correction.",
+        doc="Re-close when estimate + speed * lead_s * max(sin(estimate), 0.3) reaches the "
+        "target: the loop and braking delay at the slow speed of a correction. The braking "
+        "force must overcome the gravity torque (~sin): measured 0.03-0.06 s at 40 deg, "
+        "0.13-0.16 s at 100-130 deg, 0.01-0.08 s at 155-160 deg. "
+        "Too long a lead stops short (corrected next time), too short overshoots (final).",
     )
     speed_window_s: float = param(
         0.05, unit="s", gt=0.0, le=1.0, doc="Touch speed = estimate change over this window."
@@ -476,6 +486,24 @@ class CorrectiveLookahead(AdaptiveLookahead):
         self.t_done = math.nan
         self.initial_deg = float(initial_deg)
         self._contact = math.nan
+
+    @staticmethod
+    def _gravity_factor(angle_deg: float) -> float:
+        return max(math.sin(math.radians(angle_deg)), 0.3)
+
+    def _lead(self, angle_deg: float) -> float:
+        return self.lead_s * self._gravity_factor(angle_deg)
+
+    def should_close(self, obs, t_since_open: float) -> bool:
+        """Stage 1: the adaptive rule, aimed short by the larger of the two margins."""
+        v = self.predict(obs)
+        speed = predicted_speed_deg_s(v)
+        c = self.config
+        self.target_deg = self.final_target_deg - max(
+            c.margin_deg, c.margin_steps * max(speed, 0.0) * _DT
+        )
+        k = self.fit.steps(speed, self.response_delay_s, self.target_deg)
+        return predicted_crossing_step(_extend(v, k), self.target_deg) <= k
 
     def _correction_grip(self, rest_deg: float) -> int:
         """The first closing value of a correction: the grip force that let stage 1 slip
@@ -536,7 +564,11 @@ class CorrectiveLookahead(AdaptiveLookahead):
                 last = self.correction_log[-1]
                 if last["speed_deg_s"] > 5.0:
                     measured = (rest - last["estimate_deg"]) / last["speed_deg_s"]
-                    self.lead_s = float(np.clip(0.5 * (self.lead_s + measured), 0.0, 0.3))
+                    measured /= self._gravity_factor(last["estimate_deg"])
+                    # never below half the configured lead: overshoots cannot be undone
+                    self.lead_s = float(
+                        np.clip(0.5 * (self.lead_s + measured), 0.5 * c.lead_s, 0.3)
+                    )
             if target - rest > c.tolerance_deg and self.corrections < c.max_corrections:
                 self.corrections += 1
                 self.phase, self._t_phase = "correct", t
@@ -549,14 +581,14 @@ class CorrectiveLookahead(AdaptiveLookahead):
             return None
         if self.phase == "correct":
             speed = max(self._speed(t), 0.0)
-            reach = self.estimate_deg + speed * self.lead_s >= target
+            reach = self.estimate_deg + speed * self._lead(self.estimate_deg) >= target
             if reach or t - self._t_phase >= c.max_correction_s:
                 self.correction_log.append(
                     {
                         "t_s": t,
                         "estimate_deg": self.estimate_deg,
                         "speed_deg_s": speed,
-                        "lead_s": self.lead_s,
+                        "lead_s": self._lead(self.estimate_deg),
                         "loosened_counts": self._loosened,
                     }
                 )
