@@ -31,6 +31,7 @@ def test_run_folder_holds_config_report_and_plots(quick_run):
         assert key in cfg, key
     report = (quick_run / "report.md").read_text()
     assert "| within +-5 deg | 50% |" in report and "transport task success | 70%" in report
+    assert "corrective (two-stage, beyond the paper)" in report and "| model_corrective |" in report
     for png in (
         "model/horizon_errors.png",
         "model/predictions.png",
@@ -53,7 +54,13 @@ def test_every_method_ran_on_the_same_trials(quick_run):
         by_method.setdefault(r["method"], []).append((r["object_set"], r["seed"], r["target_deg"]))
     methods = sorted(by_method)
     assert methods == sorted(
-        ["open_loop_timing", "reactive", "model_fixed_lookahead", "model_adaptive_lookahead"]
+        [
+            "open_loop_timing",
+            "reactive",
+            "model_fixed_lookahead",
+            "model_adaptive_lookahead",
+            "model_corrective",
+        ]
     )
     trials = [sorted(v) for v in by_method.values()]
     assert all(t == trials[0] for t in trials)
@@ -71,3 +78,26 @@ def test_the_model_controllers_beat_the_baselines_even_at_quick_size(quick_run):
     assert inr["model_fixed_lookahead"]["overall"]["within_10_deg"] >= 0.5
     transport = json.loads((quick_run / "transport" / "transport_summary.json").read_text())
     assert transport["trials"] == 8 and transport["success_rate"] >= 0.375
+
+
+def test_corrective_corrects_only_short_of_the_target_and_lands_closer(quick_run):
+    cfg = json.loads((quick_run / "config.json").read_text())["evaluation"]["corrective"]
+    rows = [
+        json.loads(line)
+        for line in (quick_run / "evaluation" / "trials.jsonl").read_text().splitlines()
+    ]
+    corr = [r for r in rows if r["method"] == "model_corrective"]
+    assert corr and any(r["corrections"] > 0 for r in corr)
+    for r in corr:
+        assert r["corrections"] <= cfg["max_corrections"]
+        # a correction starts only from a touch estimate at rest short of the target by
+        # more than the tolerance: never after an overshoot
+        rests = r["rest_estimates_deg"]
+        assert len(rests) == r["corrections"] + (0 if r["dropped"] else 1) or r["dropped"]
+        for rest in rests[: r["corrections"]]:
+            assert r["target_deg"] - rest > cfg["tolerance_deg"]
+    summary = json.loads((quick_run / "evaluation" / "pivot_summary.json").read_text())
+    inr = summary["sets"]["in_range"]
+    co, ad = inr["model_corrective"]["overall"], inr["model_adaptive_lookahead"]["overall"]
+    assert co["median_abs_error_deg"] < ad["median_abs_error_deg"]
+    assert co["within_5_deg"] >= ad["within_5_deg"]

@@ -1,18 +1,21 @@
 """Pivot controllers: the protocol and the look-ahead rules, with fake observations
 (no MuJoCo), plus the look-ahead calibration on synthetic trials."""
 
+import dataclasses
 import math
 import subprocess
 import sys
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 import pytest
 
-from slipkit.control.estimation import taxel_coordinates_mm
+from slipkit.config import ConfigError
+from slipkit.control.estimation import StripeTemplateMatcher, taxel_coordinates_mm
 from slipkit.control.pivot import (
     AdaptiveLookahead,
+    CorrectiveConfig,
+    CorrectiveLookahead,
     FixedLookahead,
     LookaheadFit,
     OpenLoopTiming,
@@ -156,9 +159,6 @@ def test_controllers_import_neither_mujoco_nor_torch():
 
 
 # ----------------------------------------------------------------------------- corrective
-from slipkit.config import ConfigError  # noqa: E402
-from slipkit.control.estimation import StripeTemplateMatcher  # noqa: E402
-from slipkit.control.pivot import CorrectiveConfig, CorrectiveLookahead  # noqa: E402
 
 
 class _Obs:
@@ -261,12 +261,17 @@ def _toy_trial(controller, seed, target, bias_deg=0.0, steps=700):
 def _toy_fit():
     # a look-ahead that covers the toy's latencies: one frame of sensing, the command
     # latency, the fingers' travel and the braking
-    return LookaheadFit(intercept_steps=6.0, slope_steps_per_deg_s=0.0, fixed_steps=6.0, n_trials=0)
+    return LookaheadFit(
+        intercept_steps=4.0, slope_steps_per_deg_s=0.03, fixed_steps=6.0, n_trials=0
+    )
 
 
 def test_corrective_never_corrects_after_an_overshoot():
-    fit = dataclasses.replace(_toy_fit(), intercept_steps=14.0)  # stage 1 overshoots
-    c = CorrectiveLookahead(TouchModel(), fit, CorrectiveConfig(margin_deg=0.0))
+    # no look-ahead, no margin: stage 1 re-closes as the bar reaches the target and the
+    # braking (latency + finger travel + deceleration) carries it past
+    fit = dataclasses.replace(_toy_fit(), intercept_steps=0.0)
+    cfg = CorrectiveConfig(margin_deg=0.0, margin_steps=0.0)
+    c = CorrectiveLookahead(TouchModel(), fit, cfg)
     final, c = _toy_trial(c, 0, 90.0)
     assert final > 90.0 + 2.0 and c.rest_estimates_deg[0] > 90.0
     assert c.corrections == 0 and c.phase == "done"
@@ -278,7 +283,7 @@ def test_corrective_lands_closer_than_a_single_stage():
         for target in (60.0, 120.0):
             one, _ = _toy_trial(AdaptiveLookahead(TouchModel(), _toy_fit()), seed, target)
             two, c = _toy_trial(
-                CorrectiveLookahead(TouchModel(), _toy_fit(), CorrectiveConfig(margin_deg=8.0)),
+                CorrectiveLookahead(TouchModel(), _toy_fit(), CorrectiveConfig()),
                 seed,
                 target,
             )
@@ -297,7 +302,7 @@ def test_corrective_follows_touch_not_truth():
     # the touch estimate reads 4 deg high: a controller that follows touch (as it must)
     # stops about 4 deg short of the true target; truth is nowhere in its inputs
     final, c = _toy_trial(
-        CorrectiveLookahead(TouchModel(), _toy_fit(), CorrectiveConfig(margin_deg=8.0)),
+        CorrectiveLookahead(TouchModel(), _toy_fit(), CorrectiveConfig()),
         1,
         100.0,
         bias_deg=4.0,

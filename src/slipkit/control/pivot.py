@@ -534,8 +534,10 @@ class CorrectiveLookahead(AdaptiveLookahead):
     def _at_rest(self, t: float) -> bool:
         w = self.config.settle_window_s
         past = [a for tt, a in self._history if tt >= t - w - 1e-9]
-        return bool(past) and self._history[0][0] <= t - w and max(past) - min(past) <= (
-            self.config.rest_band_deg
+        return (
+            bool(past)
+            and self._history[0][0] <= t - w
+            and max(past) - min(past) <= (self.config.rest_band_deg)
         )
 
     def step(self, obs) -> int | None:

@@ -145,6 +145,11 @@ def _report(job, metrics, pivot, transport, timings, run: Path) -> str:
     fit = pivot["lookahead_fit"]
     inr = pivot["sets"]["in_range"]
     ad, fx = inr["model_adaptive_lookahead"]["overall"], inr["model_fixed_lookahead"]["overall"]
+    co = inr["model_corrective"]["overall"]
+    out = pivot["sets"].get("out_of_range", {})
+    co_out = out["model_corrective"]["overall"] if "model_corrective" in out else None
+    ad_out = out["model_adaptive_lookahead"]["overall"] if out else None
+    ccfg = pivot.get("corrective", {})
     return f"""# slipkit main job: active slip control with a deep predictive model (paper 000)
 
 Simulated Robotiq 2F-85-class gripper with two 4x7 tactile pads and dynamic sensors, bar
@@ -154,11 +159,12 @@ evaluate {timings["evaluate_s"]:.0f} s, transport {timings["transport_s"]:.0f} s
 
 ## Headline, next to the paper
 
-| | paper (real UR5 + Robotiq) | slipkit, fixed look-ahead (paper's controller) | slipkit, adaptive look-ahead |
-|---|---|---|---|
-| within +-10 deg | 80% | {fx["within_10_deg"]:.0%} | {ad["within_10_deg"]:.0%} |
-| within +-5 deg | 50% | {fx["within_5_deg"]:.0%} | {ad["within_5_deg"]:.0%} |
-| transport task success | 70% | - | {transport["success_rate"]:.0%} |
+| | paper (real UR5 + Robotiq) | slipkit, fixed look-ahead (paper's controller) | slipkit, adaptive look-ahead | slipkit, corrective (two-stage, beyond the paper) |
+|---|---|---|---|---|
+| within +-10 deg | 80% | {fx["within_10_deg"]:.0%} | {ad["within_10_deg"]:.0%} | {co["within_10_deg"]:.0%} |
+| within +-5 deg | 50% | {fx["within_5_deg"]:.0%} | {ad["within_5_deg"]:.0%} | {co["within_5_deg"]:.0%} |
+| opening to rest (median, s) | - | {fx["median_open_to_rest_s"]:.2f} | {ad["median_open_to_rest_s"]:.2f} | {co["median_open_to_rest_s"]:.2f} |
+| transport task success | 70% | - | {transport["success_rate"]:.0%} | - |
 
 Objects inside the training range, {ad["trials"]} trials per method over five targets, with
 randomised opening, command latency (5-20 ms), sensing delay (1-2 steps), noise and start angle.
@@ -189,6 +195,22 @@ fixed = {fit["fixed_steps"]:.2f} steps.
 ![final error histograms](evaluation/final_error_histograms.png)
 ![angle traces](evaluation/angle_traces.png)
 ![error vs target](evaluation/error_vs_target.png)
+
+### The corrective controller (beyond the paper)
+
+Stage 1 is the adaptive look-ahead aimed short of the target by the larger of
+{ccfg.get("margin_deg", float("nan")):g} deg and {ccfg.get("margin_steps", float("nan")):g} control periods at the
+predicted speed. Once touch says the bar rests, the touch estimate of the resting angle
+(never the simulator's) decides: more than {ccfg.get("tolerance_deg", float("nan")):g} deg short of the target, it
+opens again gently (the grip that let stage 1 slip, scaled by the gravity torque
+sin(rest) / sin(start), then one count looser per {ccfg.get("step_s", float("nan")):g} s while touch sees no turn) and
+re-closes when estimate + touch speed x lead reaches the target (lead
+{ccfg.get("lead_s", float("nan")):g} s x max(sin(angle), 0.3), updated from each correction); at most
+{ccfg.get("max_corrections", "?")} corrections, none after an overshoot. In range: {co["within_5_deg"]:.0%} within
++-5 deg, {co["within_10_deg"]:.0%} within +-10 deg, {co["mean_corrections"]:.2f} corrections per trial on average
+({co["corrected_share"]:.0%} of trials corrected), {co["drops"]} drops, median {co["median_open_to_rest_s"]:.2f} s from
+the opening to rest (adaptive: {ad["median_open_to_rest_s"]:.2f} s).
+{"" if co_out is None else f"Out of range: {co_out['within_5_deg']:.0%} / {co_out['within_10_deg']:.0%} within +-5 / +-10 deg (adaptive: {ad_out['within_5_deg']:.0%} / {ad_out['within_10_deg']:.0%}), {co_out['drops']} drops."}
 
 ## 3. Dynamic transport
 

@@ -466,7 +466,12 @@ def evaluate_pivot(
                     f"({time.perf_counter() - t0:.0f} s)"
                 )
         log.close()
-    summary: dict = {"paper": PAPER, "lookahead_fit": dataclasses.asdict(fit), "sets": {}}
+    summary: dict = {
+        "paper": PAPER,
+        "lookahead_fit": dataclasses.asdict(fit),
+        "corrective": to_dict(cfg.corrective),
+        "sets": {},
+    }
     for set_name in object_sets:
         per = {}
         for m in METHODS:
