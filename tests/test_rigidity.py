@@ -15,6 +15,7 @@ from slipkit.control.rigidity import (
     GraspRecord,
     PaperRigidityClassifier,
     RigidityProbeConfig,
+    StiffnessClassifier,
     StiffnessEstimator,
     calibrate_threshold,
 )
@@ -43,9 +44,14 @@ def test_threshold_calibration_separates_and_picks_the_widest_gap():
     assert acc == 1.0 and thr == pytest.approx(6.0)
     thr, acc = calibrate_threshold([0.01, 0.02, 0.5, 1.0], [0, 0, 1, 1], log=True)
     assert acc == 1.0 and thr == pytest.approx(math.sqrt(0.02 * 0.5))
-    # overlapping classes: the best accuracy, not 100%
+    # overlapping classes: the best balanced accuracy, not 100%
     _, acc = calibrate_threshold([1, 5, 3, 7], [0, 0, 1, 1])
     assert acc == pytest.approx(0.75)
+    # imbalanced: 2 rigid, 6 deformable grasps, the rigid ones in the middle of the
+    # deformable ones' range. Plain accuracy would call everything deformable (75%);
+    # the balanced rule does not make that its answer
+    thr, acc = calibrate_threshold([5, 6, 1, 2, 3, 8, 9, 10], [0, 0, 1, 1, 1, 1, 1, 1])
+    assert 6.0 < thr < 8.0 and acc == pytest.approx(0.75)
     with pytest.raises(ConfigError, match="labelled grasps"):
         calibrate_threshold([], [])
     with pytest.raises(ConfigError, match="firm_threshold"):
@@ -62,28 +68,42 @@ def test_paper_rule_is_the_mean_load_change_of_the_grasping_fingers():
     assert not PaperRigidityClassifier(threshold_n=16.0).classify(rec)
 
 
-def test_compliance_estimate_recovers_a_synthetic_spring():
-    """Force balance of the proximal link: T r = k_p theta + F d; closing x = theta d."""
-    r, kp, d = 0.008, 0.05, 0.04
-    k_obj = 2.0  # N/mm, object squeezed between the two links
-    rng = np.random.default_rng(0)
+def _synthetic_squeeze(k_obj: float, d: float, sensors: tuple[int, ...], seed: int = 0):
+    """Force balance of the proximal link: T r = k_p theta + F d; closing x = theta d; the
+    object (squeeze stiffness k_obj, N/mm) takes half its compression on each side."""
+    r, kp = 0.008, 0.05
+    rng = np.random.default_rng(seed)
     squeeze = []
     for f in np.linspace(0.5, 5.0, 60):
-        theta = 0.2 + (f / k_obj / 2.0) / (d * 1e3)  # each side takes half the compression
+        theta = 0.2 + (f / k_obj / 2.0) / (d * 1e3)
         t = (kp * theta + f * d) / r
         pres = np.zeros((3, 5))
-        pres[[0, 2], 3] = 20.0 * f  # contact on sensor 3 (x = 42 mm) ...
-        pres[[0, 2], 2] = 20.0 * f  # ... and 2 (31 mm): centroid 36.5 mm
+        for i in sensors:
+            pres[[0, 2], i] = 20.0 * f
         angle = np.full(3, theta) + 0.002 * rng.standard_normal(3)
         squeeze.append((np.full(3, t), angle, pres))
-    est = StiffnessEstimator().estimate(GraspRecord(squeeze=squeeze))
-    # the lever comes from the sensor centroid (36.5 vs 40 mm), hence the tolerance
-    assert est.stiffness_n_mm == pytest.approx(k_obj, rel=0.25)
+    return squeeze
+
+
+def test_compliance_estimate_recovers_a_synthetic_spring():
+    # contact on sensor 3 (x = 42 mm): the lever is known exactly, only encoder noise is left
+    est = StiffnessEstimator().estimate(GraspRecord(squeeze=_synthetic_squeeze(2.0, 0.042, (3,))))
+    assert est.stiffness_n_mm == pytest.approx(2.0, rel=0.05)
     assert est.samples == 60
+    # a contact between sensors 2 and 3 (true lever 40 mm) is placed at their centroid
+    # (36.5 mm): compliance scales with the lever squared, so the estimate is biased stiff
+    # by (40 / 36.5)^2 = 1.2 -- the price of locating the contact from a 5-sensor row
+    between = _synthetic_squeeze(2.0, 0.040, (2, 3))
+    est = StiffnessEstimator().estimate(GraspRecord(squeeze=between))
+    assert est.stiffness_n_mm == pytest.approx(2.0 * (40 / 36.5) ** 2, rel=0.06)
     # a hand without proximal encoders: a clear error, not a silent "rigid"
-    blind = [(t, np.full(3, np.nan), p) for t, _a, p in squeeze]
+    blind = [(t, np.full(3, np.nan), p) for t, _a, p in between]
     with pytest.raises(ConfigError, match="proximal_angle_rad"):
         StiffnessEstimator().estimate(GraspRecord(squeeze=blind))
+    # too few samples: the classifier abstains instead of calling the object rigid
+    assert StiffnessClassifier(0.1).classify(GraspRecord(squeeze=between[:2])) is None
+    with pytest.raises(ConfigError, match="no load readings"):
+        _ = GraspRecord().load_change_n
 
 
 @pytest.fixture(scope="module")
@@ -105,7 +125,7 @@ def test_probe_measures_the_objects_compliance(probes):
     for soft in ("foam", "soft-ball"):
         r = probes[soft]
         true = 1.0 / r["true_stiffness_n_mm"]
-        assert r["compliance_mm_n"] == pytest.approx(true, rel=0.35)
+        assert r["compliance_mm_n"] == pytest.approx(true, rel=0.2)
         assert r["probe_compression_mm"] > 1.0
     # a sharp-edged rigid brick: the fingers keep curling (big motor travel and load change,
     # the paper's failure), yet the proximal links do not close: compliance stays rigid
@@ -131,18 +151,22 @@ def test_load_grip_and_class_aware_loads():
 
 def test_class_aware_grip_deforms_a_soft_object_less(probes):
     soft = probes["soft"]
+    # both loads below the distal links' curl load (37.5 N): proximal grips only
     task = dict(
         grip="class-aware",
-        rigid_load_n=40.0,
+        rigid_load_n=20.0,
         deformable_load_n=12.0,
         stiffness_threshold=0.1,
         held_slip_mm=5.0,
     )
     aware = _probe(soft, 3, **task)
-    fixed = _probe(soft, 3, grip="fixed", load_n=40.0, held_slip_mm=5.0)
+    fixed = _probe(soft, 3, grip="fixed", load_n=20.0, held_slip_mm=5.0)
     assert aware["called_deformable"] and aware["load_n"] == 12.0
     assert aware["held"] and fixed["held"]
-    assert aware["hold_compression_mm"] < 0.6 * fixed["hold_compression_mm"]
+    # compression follows the squeeze: about 12 / 20 of the fixed grip's
+    ratio = aware["hold_compression_mm"] / fixed["hold_compression_mm"]
+    assert 0.4 < ratio < 0.8
+    assert aware["hold_grip_n"] < fixed["hold_grip_n"]
 
 
 def test_confusion_matrix_counts():
@@ -155,6 +179,9 @@ def test_confusion_matrix_counts():
     c = confusion(rows, "c")
     assert c["matrix"] == [[1, 1], [0, 2]] and c["accuracy"] == 0.75
     assert c["rigid_as_deformable"] == 1
+    # an undecided grasp counts as an error
+    c = confusion(rows + [{"deformable": True, "c": None}], "c")
+    assert c["undecided"] == 1 and c["accuracy"] == pytest.approx(3 / 5)
 
 
 def test_quick_rigidity_evaluation_from_the_cli(tmp_path, capsys):

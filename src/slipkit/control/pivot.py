@@ -567,9 +567,14 @@ class CorrectiveLookahead(AdaptiveLookahead):
                 if last["speed_deg_s"] > 5.0:
                     measured = (rest - last["estimate_deg"]) / last["speed_deg_s"]
                     measured /= self._gravity_factor(last["estimate_deg"])
-                    # never below half the configured lead: overshoots cannot be undone
+                    # never below half the configured lead (overshoots cannot be undone),
+                    # never above 1.5x it or 0.3 s, whichever is longer
                     self.lead_s = float(
-                        np.clip(0.5 * (self.lead_s + measured), 0.5 * c.lead_s, 0.3)
+                        np.clip(
+                            0.5 * (self.lead_s + measured),
+                            0.5 * c.lead_s,
+                            max(0.3, 1.5 * c.lead_s),
+                        )
                     )
             if target - rest > c.tolerance_deg and self.corrections < c.max_corrections:
                 self.corrections += 1

@@ -105,7 +105,11 @@ class GraspRecord:
 
     @property
     def load_change_n(self) -> np.ndarray:
-        return np.asarray(self.final_load_n) - np.asarray(self.initial_load_n)
+        if self.initial_load_n is None or self.final_load_n is None:
+            raise ConfigError(
+                "this grasp has no load readings (touch failed or the probe did not finish)"
+            )
+        return np.asarray(self.final_load_n, float) - np.asarray(self.initial_load_n, float)
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The squeeze samples as arrays: load (n, 3), angle (n, 3), pressure (n, 3, 5)."""
@@ -202,11 +206,13 @@ class RigidityProbe:
 def calibrate_threshold(
     values, deformable, log: bool = False, floor: float = 1e-3
 ) -> tuple[float, float]:
-    """The threshold on ``values`` (deformable above it) with the best accuracy on the
-    labelled grasps: midway between neighbouring sorted values (on a log scale with
-    ``log``, values below ``floor`` taken as ``floor``: for quantities that span decades,
-    like a compliance); ties go to the widest margin. Returns (threshold, accuracy on
-    the given grasps)."""
+    """The threshold on ``values`` (deformable above it) with the best *balanced* accuracy
+    (the mean of the rigid and the deformable recall, so a set with more deformable than
+    rigid grasps cannot make "everything is deformable" the best rule) on the labelled
+    grasps: midway between neighbouring sorted values (on a log scale with ``log``, values
+    below ``floor`` taken as ``floor``: for quantities that span decades, like a
+    compliance); ties go to the widest margin. Returns (threshold, balanced accuracy on the
+    given grasps)."""
     v = np.asarray(values, float)
     y = np.asarray(deformable, bool)
     if v.size == 0 or v.size != y.size:
@@ -218,8 +224,15 @@ def calibrate_threshold(
     order = np.sort(np.unique(v))
     cands = np.concatenate([[order[0] - 1.0], (order[:-1] + order[1:]) / 2, [order[-1] + 1.0]])
     best, best_acc, best_margin = cands[0], -1.0, -1.0
+
+    def balanced(called: np.ndarray) -> float:
+        recalls = [
+            float(np.mean(called[y == cls] == cls)) for cls in (False, True) if (y == cls).any()
+        ]
+        return float(np.mean(recalls))
+
     for c in cands:
-        acc = float(np.mean((v > c) == y))
+        acc = balanced(v > c)
         margin = float(np.min(np.abs(v - c)))
         if acc > best_acc + 1e-12 or (abs(acc - best_acc) <= 1e-12 and margin > best_margin):
             best, best_acc, best_margin = float(c), acc, margin
@@ -341,8 +354,11 @@ class StiffnessClassifier:
     name: str = "stiffness"
 
     def score(self, record: GraspRecord) -> float:
-        c = self.estimator.estimate(record).compliance_mm_n
-        return c if math.isfinite(c) else 0.0
+        """The compliance, mm/N; NaN when the grasp gave too little to estimate it."""
+        return self.estimator.estimate(record).compliance_mm_n
 
-    def classify(self, record: GraspRecord) -> bool:
-        return self.score(record) > self.threshold_mm_n
+    def classify(self, record: GraspRecord) -> bool | None:
+        """True = deformable, False = rigid, None = undecided (too few usable samples:
+        the caller decides what to do, e.g. grip as for a rigid object and probe again)."""
+        c = self.score(record)
+        return None if not math.isfinite(c) else bool(c > self.threshold_mm_n)

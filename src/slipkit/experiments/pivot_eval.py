@@ -200,6 +200,7 @@ def run_trial(
     v_at_close = None
     end_time = None
     moving = False
+    truncated = False
     for _ in range(2000):
         truth = world.ground_truth()
         cmd = controller.step(obs)
@@ -224,6 +225,8 @@ def run_trial(
         busy = getattr(controller, "busy", False)
         if truth.dropped or (end_time is not None and obs.time_s >= end_time and not busy):
             break
+    else:
+        truncated = True  # the 20 s step cap ended the trial, not the protocol
     truth = world.ground_truth()
     result = {
         "final_deg": truth.angle_deg,
@@ -242,6 +245,7 @@ def run_trial(
         "correction_log": list(getattr(controller, "correction_log", [])),
         "final_estimate_deg": controller.estimate_deg,
         "open_to_end_s": obs.time_s - controller.t_open,
+        "truncated": truncated,
     }
     if trace:
         result["trace"] = rows
@@ -408,6 +412,7 @@ def _summarise(results: list[dict]) -> dict:
         "within_5_deg": float(np.mean(err <= 5.0)),
         "within_10_deg": float(np.mean(err <= 10.0)),
         "drops": int(sum(r["dropped"] for r in results)),
+        "truncated": int(sum(bool(r.get("truncated")) for r in results)),
         "median_time_to_rest_s": float(np.median(rest)) if len(rest) else math.nan,
         "median_open_to_rest_s": float(np.median(open_rest)) if len(open_rest) else math.nan,
         "mean_corrections": float(np.mean(corr)) if len(corr) else 0.0,

@@ -129,7 +129,13 @@ class RigidityConfig:
 def rigidity_trial(task: dict[str, Any]) -> dict[str, Any]:
     """One grasp (a module-level function, so any executor can run it): the paper's
     classification grasp, then optionally a hold at a motor load."""
-    from slipkit.worlds.hand import HandCommand, HandWorld, HandWorldConfig, lift_hold_carry
+    from slipkit.worlds.hand import (
+        HandCommand,
+        HandWorld,
+        HandWorldConfig,
+        lift_hold_carry,
+        proximal_sensor_x_mm,
+    )
 
     obj = from_dict(HandObjectSpec, task["object"])
     rng = np.random.default_rng(task["seed"] + 4243)
@@ -171,6 +177,9 @@ def rigidity_trial(task: dict[str, Any]) -> dict[str, Any]:
         proximal_spring_nm_rad=world_cfg.finger.proximal_spring_nm_rad,
         distal_curl_torque_nm=world_cfg.finger.distal_spring_nm_rad
         * world_cfg.finger.distal_preload_rad,
+        sensor_x_mm=tuple(
+            float(x) for x in proximal_sensor_x_mm(world_cfg.finger, world_cfg.sensors.pitch_mm)
+        ),
     )
     est = StiffnessEstimator(finger).estimate(rec)
     change = rec.load_change_n[list(_GRASP)]
@@ -192,11 +201,14 @@ def rigidity_trial(task: dict[str, Any]) -> dict[str, Any]:
     # ------------------------------------------------------------ hold at a motor load
     if task["grip"] == "class-aware":  # the class decides the grip controller's load
         clf = StiffnessClassifier(task["stiffness_threshold"], StiffnessEstimator(finger))
-        called_deformable = clf.classify(rec)
+        called_deformable = clf.classify(rec)  # None (undecided): grip as for a rigid object
         grip = RigidityAwareGrip(
-            called_deformable, task["rigid_load_n"], task["deformable_load_n"], LoadGripConfig()
+            bool(called_deformable),
+            task["rigid_load_n"],
+            task["deformable_load_n"],
+            LoadGripConfig(),
         )
-        out["called_deformable"] = bool(called_deformable)
+        out["called_deformable"] = called_deformable
     else:
         grip = LoadGrip(task["load_n"], LoadGripConfig())
     load = grip.target_load_n
@@ -241,17 +253,23 @@ def rigidity_trial(task: dict[str, Any]) -> dict[str, Any]:
 
 # ---------------------------------------------------------------------- metrics
 def confusion(rows: list[dict], called: str) -> dict[str, Any]:
-    """Confusion matrix (rows: true rigid / deformable; columns: called rigid / deformable)."""
+    """Confusion matrix (rows: true rigid / deformable; columns: called rigid / deformable).
+    A grasp the classifier left undecided (``None``) counts as an error."""
     m = np.zeros((2, 2), dtype=int)
+    undecided = 0
     for r in rows:
+        if r[called] is None:
+            undecided += 1
+            continue
         m[int(bool(r["deformable"])), int(bool(r[called]))] += 1
-    n = int(m.sum())
+    n = int(m.sum()) + undecided
     return {
         "matrix": m.tolist(),
         "n": n,
         "accuracy": float(np.trace(m) / n) if n else math.nan,
         "rigid_as_deformable": int(m[0, 1]),
         "deformable_as_rigid": int(m[1, 0]),
+        "undecided": undecided,
     }
 
 
@@ -260,8 +278,8 @@ def _classify(rows: list[dict], cal: dict) -> None:
         if r.get("probe_failed"):
             continue
         r["paper_deformable"] = r["paper_score_n"] > cal["paper_threshold_n"]
-        c = r["compliance_mm_n"] if r["compliance_mm_n"] is not None else 0.0
-        r["stiffness_deformable"] = c > cal["compliance_threshold_mm_n"]
+        c = r["compliance_mm_n"]  # None: too few usable samples, the classifier abstains
+        r["stiffness_deformable"] = None if c is None else c > cal["compliance_threshold_mm_n"]
 
 
 def _probe_tasks(cfg: RigidityConfig, objects, split: str, seed0: int) -> list[dict]:
@@ -281,9 +299,15 @@ def _probe_tasks(cfg: RigidityConfig, objects, split: str, seed0: int) -> list[d
     ]
 
 
-def _least_holding_load(rows: list[dict], loads) -> float | None:
-    held = sorted(r["load_n"] for r in rows if r.get("held"))
-    return held[0] if held else None
+def _least_holding_load(rows: list[dict]) -> float | None:
+    """The least load from which every larger load of the grid held too (a load that held
+    once below one that failed is luck, not a grip to rely on)."""
+    out = None
+    for r in sorted(rows, key=lambda r: r["load_n"], reverse=True):
+        if not r.get("held"):
+            break
+        out = r["load_n"]
+    return out
 
 
 def _calibrate(cfg: RigidityConfig, objects, ex, sink) -> dict:
@@ -301,11 +325,14 @@ def _calibrate(cfg: RigidityConfig, objects, ex, sink) -> dict:
         )
     y = [r["deformable"] for r in rows]
     paper_thr, paper_acc = calibrate_threshold([r["paper_score_n"] for r in rows], y)
-    comp = [r["compliance_mm_n"] if r["compliance_mm_n"] is not None else 0.0 for r in rows]
-    comp_thr, comp_acc = calibrate_threshold(comp, y, log=True)
+    known = [r for r in rows if r["compliance_mm_n"] is not None]
+    comp_thr, comp_acc = calibrate_threshold(
+        [r["compliance_mm_n"] for r in known], [r["deformable"] for r in known], log=True
+    )
     cal: dict[str, Any] = {
         "paper_threshold_n": paper_thr,
         "paper_calibration_accuracy": paper_acc,
+        "accuracy_kind": "balanced (mean of the rigid and the deformable recall)",
         "compliance_threshold_mm_n": comp_thr,
         "stiffness_calibration_accuracy": comp_acc,
         "calibration_grasps": len(rows),
@@ -329,7 +356,7 @@ def _calibrate(cfg: RigidityConfig, objects, ex, sink) -> dict:
         least: dict[str, float | None] = {}
         for o in objects:
             least[o.name] = _least_holding_load(
-                [r for r in grid_rows if r["object_name"] == o.name], cfg.grip_loads_n
+                [r for r in grid_rows if r["object_name"] == o.name]
             )
         top = max(cfg.grip_loads_n)
         rigid = [
@@ -446,29 +473,21 @@ def run_rigidity(
                 print(f"[slipkit] rigidity: {len(sweep_tasks)} sweep grasps ...", flush=True)
                 run_logged(ex, rigidity_trial, sweep_tasks, sink, "sweep", sweep_rows)
             if cfg.hold_trials > 0 and "fixed_load_n" in cal:
-                grip_tasks = []
-                for o in test_objects:
-                    for i in range(cfg.hold_trials):
-                        for grip in ("fixed", "class-aware"):
-                            grip_tasks.append(
-                                {
-                                    "split": "grip",
-                                    "object": to_dict(o),
-                                    "object_name": o.name,
-                                    "seed": cfg.seed + 20_000 + i,
-                                    "roll": cfg.roll_deg,
-                                    "mass_spread": cfg.mass_spread,
-                                    "depth_jitter_mm": cfg.depth_jitter_mm,
-                                    "probe": to_dict(cfg.probe),
-                                    "grip": grip,
-                                    "method": grip,
-                                    "load_n": cal["fixed_load_n"],
-                                    "rigid_load_n": cal["rigid_load_n"],
-                                    "deformable_load_n": cal["deformable_load_n"],
-                                    "stiffness_threshold": cal["compliance_threshold_mm_n"],
-                                    "held_slip_mm": cfg.held_slip_mm,
-                                }
-                            )
+                hold_cfg = dataclasses.replace(cfg, grasps=cfg.hold_trials)
+                grip_tasks = [
+                    {
+                        **t,
+                        "grip": grip,
+                        "method": grip,
+                        "load_n": cal["fixed_load_n"],
+                        "rigid_load_n": cal["rigid_load_n"],
+                        "deformable_load_n": cal["deformable_load_n"],
+                        "stiffness_threshold": cal["compliance_threshold_mm_n"],
+                        "held_slip_mm": cfg.held_slip_mm,
+                    }
+                    for t in _probe_tasks(hold_cfg, test_objects, "grip", cfg.seed + 20_000)
+                    for grip in ("fixed", "class-aware")
+                ]
                 print(f"[slipkit] rigidity: {len(grip_tasks)} grip-study holds ...", flush=True)
                 run_logged(ex, rigidity_trial, grip_tasks, sink, "grip study", grip_rows)
     finally:

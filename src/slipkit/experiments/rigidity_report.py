@@ -12,7 +12,7 @@ import numpy as np
 from slipkit.experiments.rigidity import _classify, confusion
 from slipkit.experiments.runs import write_json, write_text
 
-__all__ = ["summarise", "write_report"]
+__all__ = ["summarise", "write_report", "report_from_run"]
 
 _CLASSIFIERS = (("paper", "paper_deformable"), ("stiffness", "stiffness_deformable"))
 _SHAPES = ("cylinder", "sphere", "box", "brick")
@@ -105,8 +105,34 @@ def summarise(
             thr, acc = _best_threshold_accuracy(round_rows, "paper_score_n")
             out["paper_best_threshold_round"] = {"threshold_n": thr, "accuracy": acc}
         out["round_rigid_curl"] = _round_rigid_curl(rows)
+        groups = {
+            "sharp_rigid": [
+                r for r in rows if r["shape"] in ("box", "brick") and not r["deformable"]
+            ],
+            "round_rigid": [
+                r for r in rows if r["shape"] in ("cylinder", "sphere") and not r["deformable"]
+            ],
+            "round_deformable": [
+                r for r in rows if r["shape"] in ("cylinder", "sphere") and r["deformable"]
+            ],
+        }
+        out["paper_groups"] = {
+            k: {
+                "grasps": len(v),
+                "called_deformable": float(np.mean([r["paper_deformable"] for r in v])),
+                "median_motor_travel_rad": float(
+                    np.median([max(r["motor_travel_rad"]) for r in v])
+                ),
+                "median_load_change_n": float(np.median([r["paper_score_n"] for r in v])),
+            }
+            for k, v in groups.items()
+            if v
+        }
     out["sweep"] = _sweep(cal, sweep_rows or [])
     soft = [r for r in rows if r["deformable"] and r["compliance_mm_n"]]
+    out["deformable_without_estimate"] = sum(
+        1 for r in rows if r["deformable"] and not r["compliance_mm_n"]
+    )
     if soft:
         est = np.array(
             [1.0 / r["compliance_mm_n"] if r["compliance_mm_n"] > 0 else math.inf for r in soft]
@@ -185,6 +211,13 @@ def write_report(
 ) -> Path:
     import mujoco
 
+    def order(rows):  # completion order varies between pool runs; the report must not
+        return sorted(
+            rows or [],
+            key=lambda r: (str(r.get("object_name")), r.get("seed", 0), str(r.get("method"))),
+        )
+
+    test_rows, grip_rows, sweep_rows = order(test_rows), order(grip_rows), order(sweep_rows)
     s = summarise(cal, test_rows, grip_rows, sweep_rows)
     s["wall_time_s"] = wall_s
     write_json(run / "summary.json", s)
@@ -198,7 +231,9 @@ def write_report(
         "",
         f"{s['grasps']} test grasps ({s['probe_failed']} without touch), "
         f"{cal.get('calibration_grasps', '?')} calibration grasps; {cfg.grasps} grasps per object, "
-        "each with its own seed (sensor gains, noise), mass (+-15%) and grasp depth (+-5.5 mm).",
+        f"each with its own seed (sensor gains, noise), mass (+-{cfg.mass_spread:.0%}) and grasp "
+        f"depth (+-{cfg.depth_jitter_mm:g} mm). Thresholds maximise the balanced accuracy (mean of "
+        "the rigid and the deformable recall) on the calibration grasps.",
         "",
         "The paper's grasp: close until a proximal sensor > 1.0, record the motor loads, "
         "close until 50.0, record them again. Paper's rule: deformable when the mean load "
@@ -226,12 +261,19 @@ def write_report(
             + " | ".join(cells)
             + f" | {sharp['accuracy']:.0%} ({sharp['n']}) |"
         )
+    undecided = s["stiffness"]["overall"].get("undecided", 0)
+    L += [
+        "",
+        f"Grasps the stiffness classifier left undecided (too few usable samples; counted as "
+        f"errors): {undecided}.",
+    ]
     if "paper_best_threshold" in s:
         b = s["paper_best_threshold"]
         L += [
             "",
             f"The paper's rule with its threshold chosen on the test grasps themselves "
-            f"({b['threshold_n']:.1f} N) reaches {b['accuracy']:.0%}: no threshold fixes it.",
+            f"({b['threshold_n']:.1f} N) reaches {b['accuracy']:.0%} (balanced)"
+            + (": no threshold fixes it." if b["accuracy"] < 0.9 else "."),
         ]
     L += ["", "## The paper's result, side by side", ""]
     ps = s["paper"]["per_shape"]
@@ -246,28 +288,53 @@ def write_report(
         + " |",
     ]
     curl = s.get("round_rigid_curl") or {}
-    if curl:
+    g = s.get("paper_groups", {})
+    if curl and {"sharp_rigid", "round_rigid"} <= set(g):
+        from slipkit.sensors.barometer import BarometerConfig
+
         best = s.get("paper_best_threshold_round", {})
+        bc = BarometerConfig()
+        between = math.exp(-((bc.pitch_mm / 2) ** 2) / (2 * bc.spread_mm**2))
+        sharp, rround = g["sharp_rigid"], g["round_rigid"]
         lc = curl["median_load_change_curled_n"]
         lf = curl["median_load_change_not_curled_n"]
+        more = sharp["called_deformable"] > rround["called_deformable"]
         L += [
             "",
-            "The brick failure is reproduced, with the paper's cause: the fingers stop at "
-            "first contact without wrapping the brick and keep curling when the threshold is "
-            "raised (the distal links take up the motor's travel), so the load rises as for a "
-            "soft object. Accuracy on round objects is **not** reproduced in this hand: in "
-            f"{curl['curled_share']:.0%} of the rigid cylinder and sphere grasps the 50.0 level "
-            "came only after the motor load passed the distal links' curl load (the contact "
-            "sat between two barometers, which need 2-3x the force for the same reading), so "
-            "the fingers curled around the rigid object as well (median load change "
+            f"Rigid sharp-edged objects (boxes, bricks) are called deformable in "
+            f"{sharp['called_deformable']:.0%} of their grasps, rigid cylinders and spheres in "
+            f"{rround['called_deformable']:.0%}"
+            + (
+                ": the paper's failure is reproduced, with its cause: the fingers do not wrap "
+                "the flat faces at first contact and keep curling when the threshold is raised "
+                f"(median motor travel {sharp['median_motor_travel_rad']:.2f} rad against "
+                f"{rround['median_motor_travel_rad']:.2f} rad on rigid round objects), so the load "
+                f"rises as for a soft object (median change {sharp['median_load_change_n']:.0f} N "
+                f"against {rround['median_load_change_n']:.0f} N)."
+                if more
+                else ": the paper's failure on sharp-edged objects is not reproduced here."
+            ),
+            "",
+            "Accuracy on round objects (the paper: accurate) is **not** reproduced in this hand. "
+            f"In {curl['curled_share']:.0%} of the rigid cylinder and sphere grasps the 50.0 level "
+            "came only after the motor load passed the distal links' curl load: the contact sat "
+            f"between two barometers, each of which then sees {between:.0%} of the load it would "
+            "see on top of it, so the fingers curled around the rigid object as well (median "
+            "load change "
             + (f"{lc:.0f} N" if lc is not None else "-")
             + " against "
             + (f"{lf:.0f} N" if lf is not None else "-")
-            + f" without curling; 50.0 never reached in {curl['firm_not_reached_share']:.0%}). "
-            "Even with its threshold chosen on the round test grasps themselves the rule "
-            f"reaches {best.get('accuracy', math.nan):.0%} on them. It does separate the soft "
-            "objects (sponge, soft foam: the largest load changes) from rigid ones whose "
-            "contact lands on a sensor.",
+            + f" without curling; 50.0 never reached in {curl['firm_not_reached_share']:.0%})."
+            + (
+                f" Deformable cylinders and spheres are called rigid in "
+                f"{1 - g['round_deformable']['called_deformable']:.0%} of their grasps."
+                if "round_deformable" in g
+                else ""
+            )
+            + " Even with its threshold chosen on the round test grasps themselves the rule "
+            f"reaches {best.get('accuracy', math.nan):.0%} (balanced) on them. The 50.0 level is "
+            "in this sensor model's units (20 counts per newton on a sensor); the TakkTile's "
+            "scale is not known, which is the main caveat of this comparison.",
         ]
     L.append("")
     for name, _ in _CLASSIFIERS:
@@ -291,7 +358,8 @@ def write_report(
             "",
             "## Continuous stiffness estimate",
             "",
-            f"Deformable test grasps: {e['grasps']}; |relative error| median "
+            f"Deformable test grasps with an estimate: {e['grasps']} (without: "
+            f"{s['deformable_without_estimate']}); |relative error| median "
             f"{e['median_abs_rel_error']:.0%}, p90 {e['p90_abs_rel_error']:.0%} (signed median "
             f"{e['median_rel_error']:+.0%}). Rigid objects: compliance median "
             f"{s['rigid_compliance_mm_n']['median']:.4f} mm/N, p95 |c| "
@@ -333,7 +401,10 @@ def write_report(
             f"Fixed grip: every object held at motor load {cal['fixed_load_n']:.1f} N (the least "
             "load that held every calibration object, x margin). Class-aware: objects the "
             f"stiffness classifier calls deformable are held at {cal['deformable_load_n']:.1f} N "
-            "(the same rule over the deformable calibration objects). Movement: lift, hold, carry.",
+            "(the same rule over the deformable calibration objects, which are lighter: "
+            "the lower load is calibrated, not assumed). Objects called rigid get the fixed "
+            "load under both grips, so the rigid rows differ only where an object was called "
+            "deformable. Movement: lift, hold, carry.",
             "",
             "| objects | grip | trials | held | mean compression mm | median grip N | mean load N |",
             "|---|---|---|---|---|---|---|",
@@ -517,3 +588,27 @@ def _plots(
         fig.savefig(paths[-1], dpi=110)
         plt.close(fig)
     return paths
+
+
+def report_from_run(run: str | Path) -> Path:
+    """Render ``report.md``, ``summary.json`` and the plots again from a run folder's
+    ``config.json``, ``calibration.json`` and ``trials.jsonl`` (e.g. after Ctrl-C)."""
+    import json
+
+    from slipkit.config import ConfigError, from_dict
+    from slipkit.experiments.rigidity import RigidityConfig
+
+    run = Path(run)
+    for name in ("config.json", "calibration.json", "trials.jsonl"):
+        if not (run / name).is_file():
+            raise ConfigError(f"run folder {str(run)!r} has no {name}")
+    cfg = from_dict(RigidityConfig, json.loads((run / "config.json").read_text())["rigidity"])
+    cal = json.loads((run / "calibration.json").read_text())
+    rows = [json.loads(line) for line in (run / "trials.jsonl").read_text().splitlines() if line]
+    by = {k: [r for r in rows if r.get("split") == k] for k in ("test", "grip", "sweep")}
+    wall = (
+        json.loads((run / "summary.json").read_text()).get("wall_time_s", 0.0)
+        if (run / "summary.json").is_file()
+        else 0.0
+    )
+    return write_report(run, cfg, cal, by["test"], by["grip"], wall, by["sweep"])
