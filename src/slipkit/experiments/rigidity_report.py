@@ -386,6 +386,14 @@ def write_report(
                 f"{v['grasps']} | {v['paper_called_deformable']:.0%} | "
                 f"{v['stiffness_called_deformable']:.0%} | {v['median_compliance_mm_n']:.3f} |"
             )
+        outside = sorted({v["youngs_modulus_kpa"] for v in s["sweep"]})
+        outside = [e for e in outside if not 30.0 <= e <= 1000.0]
+        if outside:
+            L += [
+                "",
+                "The reduced model's stiffness law is fitted to the flex reference at 30-1000 kPa; "
+                f"the rows at {', '.join(f'{e:g}' for e in outside)} kPa extrapolate it.",
+            ]
         p95 = s.get("rigid_compliance_mm_n", {}).get("p95_abs", math.nan)
         L += [
             "",
