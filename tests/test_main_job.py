@@ -2,6 +2,7 @@
 
 import json
 
+import numpy as np
 import pytest
 
 from slipkit.cli import main
@@ -93,9 +94,15 @@ def test_corrective_corrects_only_short_of_the_target_and_lands_closer(quick_run
         # a correction starts only from a touch estimate at rest short of the target by
         # more than the tolerance: never after an overshoot
         rests = r["rest_estimates_deg"]
-        assert len(rests) == r["corrections"] + (0 if r["dropped"] else 1) or r["dropped"]
+        if not r["dropped"] and not r.get("truncated"):
+            assert len(rests) == r["corrections"] + 1  # every stop was judged at rest
         for rest in rests[: r["corrections"]]:
             assert r["target_deg"] - rest > cfg["tolerance_deg"]
+    # physically (the true angle): the corrections bring the bar nearer the target than
+    # stage 1 left it (its shortfall as touch saw it at rest), in most corrected trials
+    corrected = [r for r in corr if r["corrections"] > 0 and not r["dropped"]]
+    nearer = [abs(r["error_deg"]) < r["target_deg"] - r["rest_estimates_deg"][0] for r in corrected]
+    assert len(corrected) >= 5 and np.mean(nearer) >= 0.8
     summary = json.loads((quick_run / "evaluation" / "pivot_summary.json").read_text())
     inr = summary["sets"]["in_range"]
     co, ad = inr["model_corrective"]["overall"], inr["model_adaptive_lookahead"]["overall"]
