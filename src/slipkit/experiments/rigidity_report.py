@@ -116,6 +116,14 @@ def summarise(
                 r for r in rows if r["shape"] in ("cylinder", "sphere") and r["deformable"]
             ],
         }
+        soft_round = [
+            r
+            for r in rows
+            if r["shape"] in ("cylinder", "sphere")
+            and (not r["deformable"] or r["true_stiffness_n_mm"] < 1.0)
+        ]
+        if soft_round and len({r["deformable"] for r in soft_round}) == 2:
+            out["paper_round_rigid_vs_sponge"] = confusion(soft_round, "paper_deformable")
         out["paper_groups"] = {
             k: {
                 "grasps": len(v),
@@ -329,6 +337,13 @@ def write_report(
                 f" Deformable cylinders and spheres are called rigid in "
                 f"{1 - g['round_deformable']['called_deformable']:.0%} of their grasps."
                 if "round_deformable" in g
+                else ""
+            )
+            + (
+                " Against sponge-soft round objects only (squeeze stiffness below 1 N/mm) and the "
+                f"rigid ones, it is right in {s['paper_round_rigid_vs_sponge']['accuracy']:.0%} of "
+                "the grasps: the paper's objects may have been of that kind."
+                if "paper_round_rigid_vs_sponge" in s
                 else ""
             )
             + " Even with its threshold chosen on the round test grasps themselves the rule "
