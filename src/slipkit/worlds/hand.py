@@ -22,8 +22,14 @@ finger width vertical (gravity pulls the object across the finger width, along n
 row: the paper's orientation dependence).
 
 Sensors (see :mod:`slipkit.sensors.barometer`): 9 integer barometers per finger, motor
-load (tendon tension, N) and motor position (rad) per finger. Ground truth: the object's
-pose and slip relative to the hand, grip forces, the load the grip must carry.
+load (tendon tension, N), motor position (rad) and the proximal joint encoder (rad) per
+finger. Ground truth: the object's pose and slip relative to the hand, grip forces, the load
+the grip must carry, a deformable object's compression.
+
+Deformable objects (``HandObjectSpec.youngs_modulus_kpa > 0``) use the reduced model of
+:mod:`slipkit.worlds.deformable`: each side of the grasp touches its own sprung skin (the
+fingers get per-side collision bits), and a compressed curved skin reaches the barometers as
+a patch.
 """
 
 from __future__ import annotations
