@@ -253,7 +253,11 @@ class PaperRigidityClassifier:
 
     def classify(self, record: GraspRecord) -> bool:
         """True = deformable."""
-        return self.score(record) > self.threshold_n
+        return self.decide(self.score(record))
+
+    def decide(self, score_n: float) -> bool:
+        """The rule on an already computed load change."""
+        return bool(score_n > self.threshold_n)
 
 
 @dataclass(frozen=True)
@@ -360,5 +364,9 @@ class StiffnessClassifier:
     def classify(self, record: GraspRecord) -> bool | None:
         """True = deformable, False = rigid, None = undecided (too few usable samples:
         the caller decides what to do, e.g. grip as for a rigid object and probe again)."""
-        c = self.score(record)
-        return None if not math.isfinite(c) else bool(c > self.threshold_mm_n)
+        return self.decide(self.score(record))
+
+    def decide(self, compliance_mm_n: float | None) -> bool | None:
+        """The rule on an already estimated compliance (None or NaN: undecided)."""
+        c = compliance_mm_n
+        return None if c is None or not math.isfinite(c) else bool(c > self.threshold_mm_n)

@@ -126,11 +126,10 @@ def run_trial(task: dict[str, Any]) -> dict[str, Any]:
     from slipkit.worlds.hand import HandCommand, HandWorld, lift_hold_carry
 
     obj = from_dict(HandObjectSpec, task["object"])
-    rng = np.random.default_rng(task["seed"] + 7919)
-    ms, jit = task.get("mass_spread", 0.0), task.get("depth_jitter_mm", 0.0)
-    obj = obj.with_(
-        mass_kg=float(np.clip(obj.mass_kg * rng.uniform(1 - ms, 1 + ms), 0.01, 2.0)),
-        grasp_depth_mm=float(np.clip(obj.grasp_depth_mm + rng.uniform(-jit, jit), 10.0, 120.0)),
+    obj = obj.randomised(
+        np.random.default_rng(task["seed"] + 7919),
+        task.get("mass_spread", 0.0),
+        task.get("depth_jitter_mm", 0.0),
     )
     from slipkit.worlds.hand import HandWorldConfig
 

@@ -138,11 +138,10 @@ def rigidity_trial(task: dict[str, Any]) -> dict[str, Any]:
     )
 
     obj = from_dict(HandObjectSpec, task["object"])
-    rng = np.random.default_rng(task["seed"] + 4243)
-    ms, jit = task.get("mass_spread", 0.0), task.get("depth_jitter_mm", 0.0)
-    obj = obj.with_(
-        mass_kg=float(np.clip(obj.mass_kg * rng.uniform(1 - ms, 1 + ms), 0.01, 2.0)),
-        grasp_depth_mm=float(np.clip(obj.grasp_depth_mm + rng.uniform(-jit, jit), 10.0, 120.0)),
+    obj = obj.randomised(
+        np.random.default_rng(task["seed"] + 4243),
+        task.get("mass_spread", 0.0),
+        task.get("depth_jitter_mm", 0.0),
     )
     world_cfg = HandWorldConfig()
     world = HandWorld(world_cfg)
@@ -201,7 +200,8 @@ def rigidity_trial(task: dict[str, Any]) -> dict[str, Any]:
     # ------------------------------------------------------------ hold at a motor load
     if task["grip"] == "class-aware":  # the class decides the grip controller's load
         clf = StiffnessClassifier(task["stiffness_threshold"], StiffnessEstimator(finger))
-        called_deformable = clf.classify(rec)  # None (undecided): grip as for a rigid object
+        # None (undecided): grip as for a rigid object
+        called_deformable = clf.decide(est.compliance_mm_n)
         grip = RigidityAwareGrip(
             bool(called_deformable),
             task["rigid_load_n"],
@@ -274,12 +274,15 @@ def confusion(rows: list[dict], called: str) -> dict[str, Any]:
 
 
 def _classify(rows: list[dict], cal: dict) -> None:
+    """Both classifiers' decisions on recorded grasps, with the calibrated thresholds."""
+    paper = PaperRigidityClassifier(threshold_n=cal["paper_threshold_n"], fingers=_GRASP)
+    stiff = StiffnessClassifier(cal["compliance_threshold_mm_n"])
     for r in rows:
         if r.get("probe_failed"):
             continue
-        r["paper_deformable"] = r["paper_score_n"] > cal["paper_threshold_n"]
-        c = r["compliance_mm_n"]  # None: too few usable samples, the classifier abstains
-        r["stiffness_deformable"] = None if c is None else c > cal["compliance_threshold_mm_n"]
+        r["paper_deformable"] = paper.decide(r["paper_score_n"])
+        # None: too few usable samples, the classifier abstains
+        r["stiffness_deformable"] = stiff.decide(r["compliance_mm_n"])
 
 
 def _probe_tasks(cfg: RigidityConfig, objects, split: str, seed0: int) -> list[dict]:

@@ -821,8 +821,11 @@ class HandWorld(World[HandObservation, HandCommand, HandGroundTruth]):
                 continue  # on the back of the link: no sensor there
             along = float(local[j, 0]) + self._link_half_len_mm[link]
             across = float(local[j, 2])
-            obj_geom = int(geoms[sel[j], 0] if obj1[sel[j]] else geoms[sel[j], 1])
-            points = self._patch(obj_geom, along, across, f)
+            if self._skin_geoms:  # a deformable object: its skins touch over a patch
+                obj_geom = int(geoms[sel[j], 0] if obj1[sel[j]] else geoms[sel[j], 1])
+                points = self._patch(obj_geom, along, across, f)
+            else:
+                points = ((along, across, f),)
             for a, c, fp in points:
                 contacts[finger].append((link, a, c, fp * weight))
             if last:

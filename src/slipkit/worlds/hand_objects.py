@@ -32,6 +32,8 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from slipkit.config import ConfigError, param, validate
 from slipkit.worlds.objects import load_spec, load_spec_set
 
@@ -119,6 +121,17 @@ class HandObjectSpec:
     def with_(self, **changes) -> HandObjectSpec:
         """A copy with some fields changed (validated)."""
         return dataclasses.replace(self, **changes)
+
+    def randomised(
+        self, rng: np.random.Generator, mass_spread: float, depth_jitter_mm: float
+    ) -> HandObjectSpec:
+        """This object for one trial: mass x U(1 - s, 1 + s), grasp depth + U(-j, j) mm
+        (contacts on and between sensors), clipped to the fields' ranges."""
+        s, j = mass_spread, depth_jitter_mm
+        return self.with_(
+            mass_kg=float(np.clip(self.mass_kg * rng.uniform(1 - s, 1 + s), 0.01, 2.0)),
+            grasp_depth_mm=float(np.clip(self.grasp_depth_mm + rng.uniform(-j, j), 10.0, 120.0)),
+        )
 
     @property
     def grasp_size_mm(self) -> float:
