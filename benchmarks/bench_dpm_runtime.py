@@ -35,9 +35,9 @@ def main() -> None:
     import onnxruntime
     import torch
 
-    from slipkit.data.dataset import Samples
-    from slipkit.models.dpm import ModelConfig, TrainConfig, export_onnx, train_model
-    from slipkit.models.runtime import PredictiveModel
+    from slipkit.pivot.data.dataset import Samples
+    from slipkit.pivot.model.dpm import ModelConfig, TrainConfig, export_onnx, train_model
+    from slipkit.pivot.model.runtime import PredictiveModel
 
     torch.set_num_threads(1)
     rng = np.random.default_rng(0)

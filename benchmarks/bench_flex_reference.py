@@ -26,7 +26,7 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
 from _common import machine, write_result  # noqa: E402
-from slipkit.worlds.flex_reference import (  # noqa: E402
+from slipkit.hand.flex_reference import (  # noqa: E402
     REFERENCE_CURVES_PATH,
     FlexObjectSpec,
     rigid_object_xml,

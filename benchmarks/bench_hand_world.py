@@ -21,9 +21,9 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
 from _common import machine, write_result  # noqa: E402
-from slipkit.control.touch import TouchCloser  # noqa: E402
-from slipkit.worlds.hand import HandCommand, HandWorld, lift_hold_carry  # noqa: E402
-from slipkit.worlds.hand_objects import HandObjectSpec  # noqa: E402
+from slipkit.hand.control.touch import TouchCloser  # noqa: E402
+from slipkit.hand.objects import HandObjectSpec  # noqa: E402
+from slipkit.hand.world import HandCommand, HandWorld, lift_hold_carry  # noqa: E402
 
 
 def episode(world: HandWorld, seed: int, obj=None) -> tuple[float, int]:

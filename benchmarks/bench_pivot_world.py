@@ -18,7 +18,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import mujoco  # noqa: E402
 
 from _common import machine, write_result  # noqa: E402
-from slipkit.worlds.pivot import PivotCommand, PivotWorld  # noqa: E402
+from slipkit.pivot.world import PivotCommand, PivotWorld  # noqa: E402
 
 
 def episode(world: PivotWorld, seed: int) -> tuple[float, int]:

@@ -33,9 +33,9 @@ def test_bad_object_file_gives_a_clear_error(tmp_path, capsys):
 
 def test_control_imports_neither_mujoco_nor_torch():
     code = (
-        "import sys, slipkit.control.estimation, slipkit.worlds.base, slipkit.worlds.objects;"
-        "import slipkit.control.touch, slipkit.control.slip_detection, slipkit.control.grip;"
-        "import slipkit.control.rigidity;"
+        "import sys, slipkit.pivot.control.estimation, slipkit.core.world, slipkit.pivot.objects;"
+        "import slipkit.hand.control.touch, slipkit.hand.control.slip_detection, slipkit.hand.control.grip;"
+        "import slipkit.hand.control.rigidity;"
         "bad = [m for m in ('mujoco', 'torch') if m in sys.modules]; print(bad); sys.exit(bool(bad))"
     )
     subprocess.run([sys.executable, "-c", code], check=True)

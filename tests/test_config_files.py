@@ -4,9 +4,9 @@ import json
 
 import pytest
 
-from slipkit.config import ConfigError, describe, from_dict, to_dict
-from slipkit.worlds.objects import ObjectSpec, load_object, load_object_set
-from slipkit.worlds.pivot import PivotWorldConfig
+from slipkit.core.config import ConfigError, describe, from_dict, to_dict
+from slipkit.pivot.objects import ObjectSpec, load_object, load_object_set
+from slipkit.pivot.world import PivotWorldConfig
 
 
 def test_round_trip_of_the_full_world_config():

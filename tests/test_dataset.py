@@ -7,12 +7,12 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from slipkit.config import ConfigError
-from slipkit.data.dataset import DatasetConfig, Normalizer, build_samples, split_samples
-from slipkit.data.lerobot import FEATURES, STAT_NAMES, DatasetEpisode, read_dataset
-from slipkit.executor import ExecutorConfig
-from slipkit.experiments.demonstrations import DemoConfig, collect
-from slipkit.worlds.pivot import PivotWorldConfig
+from slipkit.core.config import ConfigError
+from slipkit.core.executor import ExecutorConfig
+from slipkit.pivot.data.dataset import DatasetConfig, Normalizer, build_samples, split_samples
+from slipkit.pivot.data.lerobot import FEATURES, STAT_NAMES, DatasetEpisode, read_dataset
+from slipkit.pivot.experiments.demonstrations import DemoConfig, collect
+from slipkit.pivot.world import PivotWorldConfig
 
 SERIAL = ExecutorConfig(kind="serial")
 
@@ -213,7 +213,7 @@ def test_a_complete_dataset_is_not_mixed_with_other_configs(small_dataset):
 
 
 def test_label_median_filter_removes_spikes_without_lag():
-    from slipkit.data.dataset import median_filter
+    from slipkit.pivot.data.dataset import median_filter
 
     ramp = np.linspace(10.0, 180.0, 100).astype(np.float32)
     spiky = ramp.copy()

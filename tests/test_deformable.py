@@ -12,10 +12,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from slipkit.config import ConfigError
-from slipkit.worlds.deformable import MINUS_BIT, PLUS_BIT, reduced_object_geoms
-from slipkit.worlds.flex_reference import HAND_CONTACT, load_reference_curves, squeeze_curve
-from slipkit.worlds.hand_objects import HandObjectSpec
+from slipkit.core.config import ConfigError
+from slipkit.hand.deformable import MINUS_BIT, PLUS_BIT, reduced_object_geoms
+from slipkit.hand.flex_reference import HAND_CONTACT, load_reference_curves, squeeze_curve
+from slipkit.hand.objects import HandObjectSpec
 
 SIZES = {
     "cylinder": ([0.025, 0.05], 25.0, 50.0),
@@ -78,7 +78,7 @@ def test_hand_object_spec_deformable_fields():
 
 
 def _squeeze_in_hand(obj: HandObjectSpec, motor_rad: float = 1.5, steps: int = 250):
-    from slipkit.worlds.hand import HandCommand, HandWorld
+    from slipkit.hand.world import HandCommand, HandWorld
 
     world = HandWorld()
     obs = world.reset(seed=0, object=obj)

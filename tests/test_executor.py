@@ -2,8 +2,8 @@
 
 import pytest
 
-from slipkit.config import ConfigError
-from slipkit.executor import ExecutorConfig, make_executor, worker_info
+from slipkit.core.config import ConfigError
+from slipkit.core.executor import ExecutorConfig, make_executor, worker_info
 
 _square_with_env = worker_info  # importable by Ray workers too
 

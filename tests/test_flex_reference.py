@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from slipkit.config import ConfigError
-from slipkit.worlds.flex_reference import (
+from slipkit.core.config import ConfigError
+from slipkit.hand.flex_reference import (
     FlexObjectSpec,
     flex_contact_forces,
     flex_object_xml,

@@ -4,7 +4,7 @@ import gymnasium
 import numpy as np
 from gymnasium.utils.env_checker import check_env
 
-import slipkit.envs  # noqa: F401  (registers slipkit/Pivot-v0)
+import slipkit.pivot.env  # noqa: F401  (registers slipkit/Pivot-v0)
 
 
 def test_env_checker_passes():

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from slipkit.config import ConfigError
-from slipkit.control.grip import MinimalForceStabiliser, PaperGrip, StabiliserConfig
-from slipkit.control.slip_detection import (
+from slipkit.core.config import ConfigError
+from slipkit.hand.control.grip import MinimalForceStabiliser, PaperGrip, StabiliserConfig
+from slipkit.hand.control.slip_detection import (
     FFTDetector,
     LogisticModel,
     PatternDetector,
@@ -14,10 +14,10 @@ from slipkit.control.slip_detection import (
     make_detector,
     train_logistic,
 )
-from slipkit.control.touch import TouchCloser
-from slipkit.experiments.hold import roc_curve
-from slipkit.worlds.hand import HandCommand, HandWorld
-from slipkit.worlds.hand_objects import DEFAULT_HAND_OBJECTS
+from slipkit.hand.control.touch import TouchCloser
+from slipkit.hand.experiments.hold import roc_curve
+from slipkit.hand.objects import DEFAULT_HAND_OBJECTS
+from slipkit.hand.world import HandCommand, HandWorld
 
 
 def _frames(proximal_0, proximal_2):
@@ -122,7 +122,7 @@ def test_stabiliser_gives_back_half_of_the_overshoot_then_locks():
 
 
 def test_mlp_detector_learns_what_a_linear_model_cannot_and_round_trips(tmp_path):
-    from slipkit.control.slip_detection import train_mlp
+    from slipkit.hand.control.slip_detection import train_mlp
 
     rng = np.random.default_rng(1)
     x = rng.standard_normal((3000, 43))

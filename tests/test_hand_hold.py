@@ -5,11 +5,11 @@ import json
 import numpy as np
 import pytest
 
-from slipkit.config import to_dict
-from slipkit.executor import ExecutorConfig
-from slipkit.experiments.hold import HoldConfig, roc_curve, run_hold, run_trial, trial_metrics
-from slipkit.experiments.hold_report import report_from_run
-from slipkit.worlds.hand_objects import DEFAULT_HAND_OBJECTS
+from slipkit.core.config import to_dict
+from slipkit.core.executor import ExecutorConfig
+from slipkit.hand.experiments.hold import HoldConfig, roc_curve, run_hold, run_trial, trial_metrics
+from slipkit.hand.experiments.hold_report import report_from_run
+from slipkit.hand.objects import DEFAULT_HAND_OBJECTS
 
 DT = 0.004
 

@@ -3,16 +3,16 @@
 import numpy as np
 import pytest
 
-from slipkit.config import ConfigError
-from slipkit.sensors.barometer import BarometerConfig, BarometerRow, FaultConfig
-from slipkit.worlds.hand import (
+from slipkit.core.config import ConfigError
+from slipkit.hand.objects import DEFAULT_HAND_OBJECTS, HandObjectSpec, load_hand_object_set
+from slipkit.hand.sensors.barometer import BarometerConfig, BarometerRow, FaultConfig
+from slipkit.hand.world import (
     HandCommand,
     HandWorld,
     Movement,
     lift_hold_carry,
     load_movement,
 )
-from slipkit.worlds.hand_objects import DEFAULT_HAND_OBJECTS, HandObjectSpec, load_hand_object_set
 
 CYLINDER = DEFAULT_HAND_OBJECTS[0]
 

@@ -10,9 +10,8 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from slipkit.config import ConfigError
-from slipkit.control.estimation import StripeTemplateMatcher, taxel_coordinates_mm
-from slipkit.control.pivot import (
+from slipkit.core.config import ConfigError
+from slipkit.pivot.control.controllers import (
     AdaptiveLookahead,
     CorrectiveConfig,
     CorrectiveLookahead,
@@ -24,6 +23,7 @@ from slipkit.control.pivot import (
     fit_lookahead,
     predicted_crossing_step,
 )
+from slipkit.pivot.control.estimation import StripeTemplateMatcher, taxel_coordinates_mm
 
 
 def stripe_image(theta_rel_deg, force_kpa=50.0, width_mm=12.0):
@@ -152,7 +152,7 @@ def test_fit_lookahead_recovers_a_known_latency_model():
 
 def test_controllers_import_neither_mujoco_nor_torch():
     code = (
-        "import sys, slipkit.control.pivot, slipkit.worlds.pivot_interface;"
+        "import sys, slipkit.pivot.control.controllers, slipkit.pivot.interface;"
         "sys.exit(bool({'mujoco', 'torch'} & set(sys.modules)))"
     )
     subprocess.run([sys.executable, "-c", code], check=True)

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from slipkit.control.estimation import StripeTemplateMatcher, TactileAngleTracker
-from slipkit.worlds.pivot import PivotCommand, PivotWorld
+from slipkit.pivot.control.estimation import StripeTemplateMatcher, TactileAngleTracker
+from slipkit.pivot.world import PivotCommand, PivotWorld
 
 
 @pytest.fixture(scope="module")

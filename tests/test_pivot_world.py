@@ -5,10 +5,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from slipkit.config import ConfigError
-from slipkit.sensors.tactile import TaxelArrayConfig
-from slipkit.worlds.objects import ObjectSpec
-from slipkit.worlds.pivot import (
+from slipkit.core.config import ConfigError
+from slipkit.pivot.objects import ObjectSpec
+from slipkit.pivot.sensors.tactile import TaxelArrayConfig
+from slipkit.pivot.world import (
     FEATURE_NAMES,
     PivotCommand,
     PivotWorld,
@@ -107,7 +107,7 @@ def test_bad_values_are_refused_with_field_and_range(build, words):
 
 
 def test_bad_physics_timestep_is_refused():
-    from slipkit.worlds.pivot import PhysicsConfig
+    from slipkit.pivot.world import PhysicsConfig
 
     with pytest.raises(ConfigError, match="timestep_s"):
         PhysicsConfig(timestep_s=0.003)

@@ -7,19 +7,19 @@ import sys
 import numpy as np
 import pytest
 
-from slipkit.config import ConfigError
-from slipkit.data.dataset import DatasetConfig, build_samples, split_samples
-from slipkit.data.lerobot import read_dataset
-from slipkit.executor import ExecutorConfig
-from slipkit.experiments.demonstrations import DemoConfig, collect
-from slipkit.models.runtime import PAPER_INPUTS, PredictiveModel
-from slipkit.worlds.pivot import PivotWorldConfig
+from slipkit.core.config import ConfigError
+from slipkit.core.executor import ExecutorConfig
+from slipkit.pivot.data.dataset import DatasetConfig, build_samples, split_samples
+from slipkit.pivot.data.lerobot import read_dataset
+from slipkit.pivot.experiments.demonstrations import DemoConfig, collect
+from slipkit.pivot.model.runtime import PAPER_INPUTS, PredictiveModel
+from slipkit.pivot.world import PivotWorldConfig
 
 
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
     """The paper's set-up at full size: 100 demonstrations, 70/20/10 by episodes."""
-    from slipkit.experiments.predictive import train_pipeline
+    from slipkit.pivot.experiments.predictive import train_pipeline
 
     root = tmp_path_factory.mktemp("dpm")
     collect(
@@ -48,13 +48,13 @@ def test_model_beats_both_baselines_beyond_the_first_step(trained):
 
 
 def test_runtime_matches_torch_on_the_test_split(trained):
-    from slipkit.models.dpm import train_model
+    from slipkit.pivot.model.dpm import train_model
 
     root, _ = trained
     cfg = DatasetConfig()
     _, episodes = read_dataset(root / "demos")
     parts = split_samples(build_samples(episodes, cfg), cfg)
-    from slipkit.models.dpm import TrainConfig, export_onnx
+    from slipkit.pivot.model.dpm import TrainConfig, export_onnx
 
     result = train_model(parts["train"], parts["val"], train_cfg=TrainConfig(max_epochs=3))
     path = export_onnx(result, root / "small.onnx", {})
@@ -100,7 +100,7 @@ def test_schema_mismatch_and_bad_files_are_refused(trained, tmp_path):
 def test_the_control_loop_runtime_does_not_import_torch(trained):
     root, _ = trained
     code = (
-        "import sys; from slipkit.models.runtime import PredictiveModel;"
+        "import sys; from slipkit.pivot.model.runtime import PredictiveModel;"
         f"m = PredictiveModel({str(root / 'run' / 'model.onnx')!r}); import numpy as np;"
         "m.predict(np.zeros(60, np.float32)); sys.exit('torch' in sys.modules)"
     )
@@ -123,7 +123,7 @@ def test_train_run_folder_holds_plots_and_tables(trained):
 
 
 def test_grid_search_runs_through_the_executor_and_saves_the_choice(trained, tmp_path):
-    from slipkit.experiments.predictive import SearchConfig, search_pipeline
+    from slipkit.pivot.experiments.predictive import SearchConfig, search_pipeline
 
     root, _ = trained
     cfg = SearchConfig(depths=(2, 5), widths=(32,), activations=("relu", "tanh"), max_epochs=4)
@@ -143,7 +143,7 @@ def test_grid_search_runs_through_the_executor_and_saves_the_choice(trained, tmp
 
 @pytest.mark.parametrize("activation", ["tanh", "elu", "gelu"])
 def test_every_activation_exports_and_runs_in_both_runtimes(trained, tmp_path, activation):
-    from slipkit.models.dpm import ModelConfig, TrainConfig, export_onnx, train_model
+    from slipkit.pivot.model.dpm import ModelConfig, TrainConfig, export_onnx, train_model
 
     root, _ = trained
     cfg = DatasetConfig()

@@ -9,9 +9,9 @@ import math
 import numpy as np
 import pytest
 
-from slipkit.config import ConfigError, to_dict
-from slipkit.control.grip import LoadGrip, LoadGripConfig, RigidityAwareGrip
-from slipkit.control.rigidity import (
+from slipkit.core.config import ConfigError, to_dict
+from slipkit.hand.control.grip import LoadGrip, LoadGripConfig, RigidityAwareGrip
+from slipkit.hand.control.rigidity import (
     GraspRecord,
     PaperRigidityClassifier,
     RigidityProbeConfig,
@@ -19,8 +19,8 @@ from slipkit.control.rigidity import (
     StiffnessEstimator,
     calibrate_threshold,
 )
-from slipkit.experiments.rigidity import confusion, rigidity_trial
-from slipkit.worlds.hand_objects import HandObjectSpec
+from slipkit.hand.experiments.rigidity import confusion, rigidity_trial
+from slipkit.hand.objects import HandObjectSpec
 
 CAN = HandObjectSpec(name="can", shape="cylinder", diameter_mm=50, length_mm=100, mass_kg=0.3)
 BALL = HandObjectSpec(name="ball", shape="sphere", diameter_mm=56, mass_kg=0.25, grasp_depth_mm=40)

@@ -6,15 +6,15 @@ import argparse
 import sys
 import time
 
-from slipkit.config import ConfigError
+from slipkit.core.config import ConfigError
 
 __all__ = ["main"]
 
 
 def _world_config(args):
-    from slipkit.config import from_dict, load_mapping
-    from slipkit.worlds.objects import load_object
-    from slipkit.worlds.pivot import PivotWorldConfig
+    from slipkit.core.config import from_dict, load_mapping
+    from slipkit.pivot.objects import load_object
+    from slipkit.pivot.world import PivotWorldConfig
 
     cfg = PivotWorldConfig()
     if getattr(args, "config", None):
@@ -27,11 +27,11 @@ def _world_config(args):
 
 
 def _cmd_slip(args, name: str = "slip") -> int:
-    from slipkit.config import to_dict
-    from slipkit.experiments.runs import make_run_dir, write_json
-    from slipkit.experiments.scripted_slip import ScriptedSlipConfig, run_scripted_slip
-    from slipkit.plots import plot_slip_trace
-    from slipkit.worlds.pivot import PivotWorld
+    from slipkit.core.config import to_dict
+    from slipkit.core.runs import make_run_dir, write_json
+    from slipkit.pivot.experiments.scripted_slip import ScriptedSlipConfig, run_scripted_slip
+    from slipkit.pivot.plots import plot_slip_trace
+    from slipkit.pivot.world import PivotWorld
 
     world_cfg = _world_config(args)
     slip_cfg = ScriptedSlipConfig(
@@ -71,7 +71,7 @@ def _cmd_slip(args, name: str = "slip") -> int:
 
 
 def _cmd_demo(args) -> int:
-    from slipkit.experiments.main_job import MainJobConfig, run_main_job
+    from slipkit.pivot.experiments.main_job import MainJobConfig, run_main_job
 
     job = MainJobConfig.quick() if args.quick else MainJobConfig()
     job = MainJobConfig(**{**job.__dict__, "seed": args.seed})
@@ -81,7 +81,7 @@ def _cmd_demo(args) -> int:
 
 
 def _cmd_check_objects(args) -> int:
-    from slipkit.worlds.objects import load_object_set
+    from slipkit.pivot.objects import load_object_set
 
     specs = load_object_set(args.file)
     for s in specs:
@@ -94,8 +94,8 @@ def _cmd_check_objects(args) -> int:
 
 
 def _cmd_config(args) -> int:
-    from slipkit.config import describe
-    from slipkit.worlds.pivot import PivotWorldConfig
+    from slipkit.core.config import describe
+    from slipkit.pivot.world import PivotWorldConfig
 
     for name, default, allowed, doc in describe(PivotWorldConfig):
         print(f"{name:42s} {default:>12s}  {allowed:28s} {doc}")
@@ -106,7 +106,7 @@ DEFAULT_DATASET = "data/pivot-demos"
 
 
 def _cmd_collect(args) -> int:
-    from slipkit.experiments.demonstrations import DemoConfig, collect
+    from slipkit.pivot.experiments.demonstrations import DemoConfig, collect
 
     demo_cfg = DemoConfig(episodes=args.episodes, seed=args.seed)
     collect(_world_config(args), demo_cfg, args.out, executor_config(args))
@@ -115,8 +115,8 @@ def _cmd_collect(args) -> int:
 
 
 def _model_and_train_configs(args):
-    from slipkit.experiments.predictive import load_model_config
-    from slipkit.models.dpm import ModelConfig, TrainConfig
+    from slipkit.pivot.experiments.predictive import load_model_config
+    from slipkit.pivot.model.dpm import ModelConfig, TrainConfig
 
     if args.model_config:
         model_cfg = load_model_config(args.model_config)
@@ -126,9 +126,9 @@ def _model_and_train_configs(args):
 
 
 def _cmd_train(args) -> int:
-    from slipkit.data.dataset import DatasetConfig
-    from slipkit.experiments.predictive import train_pipeline
-    from slipkit.experiments.runs import make_run_dir
+    from slipkit.core.runs import make_run_dir
+    from slipkit.pivot.data.dataset import DatasetConfig
+    from slipkit.pivot.experiments.predictive import train_pipeline
 
     dataset_cfg = DatasetConfig(
         label=args.label,
@@ -146,9 +146,9 @@ def _cmd_train(args) -> int:
 
 
 def _cmd_search(args) -> int:
-    from slipkit.data.dataset import DatasetConfig
-    from slipkit.experiments.predictive import SearchConfig, search_pipeline
-    from slipkit.experiments.runs import make_run_dir
+    from slipkit.core.runs import make_run_dir
+    from slipkit.pivot.data.dataset import DatasetConfig
+    from slipkit.pivot.experiments.predictive import SearchConfig, search_pipeline
 
     search_cfg = SearchConfig(
         depths=tuple(args.depths),
@@ -169,13 +169,13 @@ def _cmd_search(args) -> int:
 
 
 def _cmd_calibrate_rigidity(args) -> int:
-    from slipkit.experiments.rigidity import calibrate_cli
+    from slipkit.hand.experiments.rigidity import calibrate_cli
 
     return calibrate_cli(args)
 
 
 def _cmd_evaluate(args) -> int:
-    from slipkit.experiments.tasks import run_task
+    from slipkit.registry import run_task
 
     return run_task(args.task, args)
 
@@ -188,7 +188,7 @@ def add_executor_args(sp: argparse.ArgumentParser) -> None:
 
 
 def executor_config(args):
-    from slipkit.executor import ExecutorConfig
+    from slipkit.core.executor import ExecutorConfig
 
     return ExecutorConfig(kind=args.executor, workers=args.workers, ray_address=args.ray_address)
 
@@ -203,7 +203,7 @@ def _parser() -> argparse.ArgumentParser:
             "--open-force-n", type=float, default=1.5, help="grip force while slipping (N)"
         )
         sp.add_argument("--seed", type=int, default=0)
-        sp.add_argument("--object", help="object file (YAML/JSON, see slipkit.worlds.objects)")
+        sp.add_argument("--object", help="object file (YAML/JSON, see slipkit.pivot.objects)")
         sp.add_argument("--config", help="world config file (YAML/JSON of PivotWorldConfig)")
         sp.add_argument("--out", default="runs", help="folder for run folders")
 
@@ -263,7 +263,7 @@ def _parser() -> argparse.ArgumentParser:
     se.add_argument("--max-epochs", type=int, default=150)
     add_executor_args(se)
     se.set_defaults(func=_cmd_search)
-    e = sub.add_parser("evaluate", help="run an evaluation task (see slipkit.experiments.tasks)")
+    e = sub.add_parser("evaluate", help="run an evaluation task (see slipkit.registry)")
     e.add_argument("--task", required=True, help="which evaluation to run")
     e.add_argument("--trials", type=int, default=None, help="trials per condition (task default)")
     e.add_argument("--objects", default=None, help="object set file (YAML/JSON)")

@@ -1,0 +1,52 @@
+"""Object files: one mapping of a spec dataclass's fields, or a set ``objects: [...]``.
+
+Each robot declares its own spec dataclass (:class:`slipkit.pivot.objects.ObjectSpec`,
+:class:`slipkit.hand.objects.HandObjectSpec`); the file rules are the same for both and live
+here. Unknown fields and values out of range are refused with the field's name and range.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TypeVar
+
+from slipkit.core.config import ConfigError, from_dict, load_mapping
+
+__all__ = ["load_spec", "load_spec_set"]
+
+T = TypeVar("T")
+
+
+def load_spec(cls: type[T], path: str | Path, set_loader: str = "load_object_set") -> T:
+    """Load one spec of dataclass ``cls`` from a YAML/JSON file (a mapping of its fields)."""
+    data = load_mapping(path)
+    if "objects" in data:
+        raise ConfigError(f"file {Path(path).name!r} holds an object set: use {set_loader}")
+    return _spec_from(cls, data, Path(path).name)
+
+
+def load_spec_set(cls: type[T], path: str | Path) -> list[T]:
+    """Load a set (``objects: [...]``) or a single spec of dataclass ``cls`` from a file."""
+    data = load_mapping(path)
+    name = Path(path).name
+    if "objects" not in data:
+        return [_spec_from(cls, data, name)]
+    extra = sorted(set(data) - {"objects"})
+    if extra:
+        raise ConfigError(f"file {name!r}: unknown top-level field {extra[0]!r}; allowed: objects")
+    items = data["objects"]
+    if not isinstance(items, list) or not items:
+        raise ConfigError(f"file {name!r}: objects must be a non-empty list")
+    specs = [_spec_from(cls, item, name, f"objects[{i}]") for i, item in enumerate(items)]
+    names = [s.name for s in specs]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise ConfigError(f"file {name!r}: object name {dup[0]!r} appears more than once")
+    return specs
+
+
+def _spec_from(cls: type[T], data: dict, file_name: str, where: str = "") -> T:
+    try:
+        return from_dict(cls, data, where)
+    except ConfigError as err:
+        raise ConfigError(f"file {file_name!r}: {err}") from None

@@ -1,1 +1,0 @@
-"""Protocols, metrics and reports: the papers' experiments, run on a world."""

@@ -1,0 +1,234 @@
+"""Grip control after touch: the paper's slip prevention and a minimal-force stabiliser.
+
+* :class:`PaperGrip`: "the hand will tighten its grip on the object and will continue to
+  tighten its grip until slipping is no longer detected": a fixed motor step per control
+  period while the detector calls slip, never loosening.
+* :class:`MinimalForceStabiliser`: tighten fast while slip is detected; once slip has been
+  quiet for a while, give back part of the squeeze added during that slip event (the
+  overshoot that detection and motor delays cause), never below the level at which the
+  event started; if slip returns while relaxing, tighten again and stop relaxing for good
+  after ``max_relaxations``. The paper wants minimal deformation; this keeps the grip near
+  the least force that held.
+
+Both act on motor position targets of the grasping fingers (the hand's only input) and
+report whether they are changing the grip (``tightening``), which a detector may use to
+discount pressure changes the controller causes itself. Pure numpy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from slipkit.core.config import param, validate
+
+__all__ = [
+    "PaperGripConfig",
+    "PaperGrip",
+    "StabiliserConfig",
+    "MinimalForceStabiliser",
+    "make_grip",
+    "LoadGripConfig",
+    "LoadGrip",
+    "RigidityAwareGrip",
+]
+
+
+@dataclass(frozen=True)
+class PaperGripConfig:
+    """The paper's tighten-while-slipping rule."""
+
+    tighten_step_rad: float = param(
+        0.02, unit="rad", gt=0.0, le=1.0, doc="Motor step per control period while slipping."
+    )
+    max_motor_rad: float = param(6.0, unit="rad", gt=0.0, le=10.0, doc="Motor position limit.")
+    fingers: tuple[int, ...] = param((0, 2), ge=0, le=2, doc="The grasping fingers.")
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+class PaperGrip:
+    name = "paper"
+
+    def __init__(self, config: PaperGripConfig | None = None) -> None:
+        self.config = config or PaperGripConfig()
+        self.tightening = False
+        self.targets = np.zeros(3)
+
+    def reset(self, targets: np.ndarray) -> None:
+        self.targets = np.asarray(targets, float).copy()
+        self.tightening = False
+
+    def update(self, slip: bool, dt_s: float) -> np.ndarray:
+        cfg = self.config
+        self.tightening = bool(slip)
+        if slip:
+            for k in cfg.fingers:
+                self.targets[k] = min(cfg.max_motor_rad, self.targets[k] + cfg.tighten_step_rad)
+        return self.targets.copy()
+
+
+@dataclass(frozen=True)
+class StabiliserConfig:
+    """The minimal-force stabiliser."""
+
+    tighten_rate_rad_s: float = param(
+        6.0, unit="rad/s", gt=0.0, le=50.0, doc="Motor rate while slip is detected."
+    )
+    settle_s: float = param(
+        0.12, unit="s", ge=0.0, le=5.0, doc="Quiet time (no slip detected) before relaxing."
+    )
+    relax_fraction: float = param(
+        0.5,
+        ge=0.0,
+        le=1.0,
+        doc="Share of the squeeze added in the last slip event that is given back.",
+    )
+    relax_rate_rad_s: float = param(0.5, unit="rad/s", gt=0.0, le=50.0, doc="Relaxing rate.")
+    max_relaxations: int = param(
+        2, ge=0, le=100, doc="Slip events after which the grip is never relaxed again."
+    )
+    max_motor_rad: float = param(6.0, unit="rad", gt=0.0, le=10.0, doc="Motor position limit.")
+    fingers: tuple[int, ...] = param((0, 2), ge=0, le=2, doc="The grasping fingers.")
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+class MinimalForceStabiliser:
+    name = "minforce"
+
+    def __init__(self, config: StabiliserConfig | None = None) -> None:
+        self.config = config or StabiliserConfig()
+        self.targets = np.zeros(3)
+        self.tightening = False
+
+    def reset(self, targets: np.ndarray) -> None:
+        self.targets = np.asarray(targets, float).copy()
+        self.tightening = False
+        self._state = "hold"
+        self._event_start = self.targets.copy()
+        self._relax_to = self.targets.copy()
+        self._quiet_s = 0.0
+        self._events = 0
+
+    def update(self, slip: bool, dt_s: float) -> np.ndarray:
+        cfg = self.config
+        f = list(cfg.fingers)
+        if slip:
+            if self._state != "tighten":
+                if self._state == "hold":
+                    self._event_start = self.targets.copy()
+                self._events += 1
+                self._state = "tighten"
+            self.targets[f] = np.minimum(
+                cfg.max_motor_rad, self.targets[f] + cfg.tighten_rate_rad_s * dt_s
+            )
+            self._quiet_s = 0.0
+        elif self._state == "tighten":
+            self._quiet_s += dt_s
+            if self._quiet_s >= cfg.settle_s:
+                if self._events <= cfg.max_relaxations and cfg.relax_fraction > 0.0:
+                    added = self.targets - self._event_start
+                    self._relax_to = self.targets - cfg.relax_fraction * added
+                    self._state = "relax"
+                else:
+                    self._state = "hold"
+        elif self._state == "relax":
+            step = cfg.relax_rate_rad_s * dt_s
+            self.targets[f] = np.maximum(self._relax_to[f], self.targets[f] - step)
+            if np.all(self.targets[f] <= self._relax_to[f] + 1e-12):
+                self._state = "hold"
+        self.tightening = self._state in ("tighten", "relax")
+        return self.targets.copy()
+
+
+def make_grip(name: str, config=None):
+    """A grip controller by name: ``paper`` or ``minforce``."""
+    from slipkit.core.config import ConfigError
+
+    if name == "paper":
+        return PaperGrip(config)
+    if name == "minforce":
+        return MinimalForceStabiliser(config)
+    raise ConfigError(f"grip controller {name!r} is not known; allowed: paper, minforce")
+
+
+@dataclass(frozen=True)
+class LoadGripConfig:
+    """Grip at a motor load (tendon tension) with a position-servoed tendon hand: close
+    until the load reaches the target, then hold the motor there; close again if the load
+    falls below ``rearm_fraction`` of the target (the object settled or crept)."""
+
+    close_rate_rad_s: float = param(
+        0.5, unit="rad/s", gt=0.0, le=50.0, doc="Motor rate while closing to the load."
+    )
+    rearm_fraction: float = param(
+        0.0,
+        ge=0.0,
+        lt=1.0,
+        doc="Close again below this share of the target load (0 = never: the grip is set "
+        "once; re-closing on every load dip walks a soft object out of the fingers' V).",
+    )
+    max_motor_rad: float = param(6.0, unit="rad", gt=0.0, le=10.0, doc="Motor position limit.")
+    fingers: tuple[int, ...] = param((0, 2), ge=0, le=2, doc="The grasping fingers.")
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+class LoadGrip:
+    """Per grasping finger: close until ``target_load_n``, hold, re-close on a load drop.
+    No integrator: a soft object's slow load response cannot wind it up."""
+
+    name = "load"
+
+    def __init__(self, target_load_n: float, config: LoadGripConfig | None = None) -> None:
+        from slipkit.core.config import ConfigError
+
+        if not (np.isfinite(target_load_n) and 0.0 < target_load_n <= 1000.0):
+            raise ConfigError(f"target_load_n = {target_load_n!r} is out of range: (0, 1000] N")
+        self.config = config or LoadGripConfig()
+        self.target_load_n = float(target_load_n)
+        self.targets = np.zeros(3)
+        self.tightening = False
+        self._closing = {k: True for k in self.config.fingers}
+
+    def reset(self, targets: np.ndarray) -> None:
+        self.targets = np.asarray(targets, float).copy()
+        self._closing = {k: True for k in self.config.fingers}
+
+    def update(self, load_n: np.ndarray, dt_s: float) -> np.ndarray:
+        cfg = self.config
+        for k in cfg.fingers:
+            load = float(load_n[k])
+            if self._closing[k] and load >= self.target_load_n:
+                self._closing[k] = False
+            elif not self._closing[k] and load < cfg.rearm_fraction * self.target_load_n:
+                self._closing[k] = True
+            if self._closing[k]:
+                self.targets[k] = min(
+                    cfg.max_motor_rad, self.targets[k] + cfg.close_rate_rad_s * dt_s
+                )
+        self.tightening = any(self._closing.values())
+        return self.targets.copy()
+
+
+class RigidityAwareGrip(LoadGrip):
+    """The paper's future work: the grip force follows the object's class. A deformable
+    object is held at ``deformable_load_n`` (less squeeze, less deformation), a rigid one at
+    ``rigid_load_n``."""
+
+    name = "class-aware"
+
+    def __init__(
+        self,
+        deformable: bool,
+        rigid_load_n: float,
+        deformable_load_n: float,
+        config: LoadGripConfig | None = None,
+    ) -> None:
+        super().__init__(deformable_load_n if deformable else rigid_load_n, config)
+        self.deformable = bool(deformable)

@@ -1,0 +1,372 @@
+"""Rigid or deformable (paper 001, section III.B), and a stiffness estimate that fixes it.
+
+The paper's protocol, exactly (:class:`RigidityProbe` runs it, :class:`PaperRigidityClassifier`
+decides):
+
+1. close until touch (any proximal sensor > 1.0), record each finger's motor load;
+2. raise the pressure threshold to 50.0;
+3. close until it is reached, record the loads again;
+4. if the change of the load exceeds a threshold the object is deformable, else rigid.
+
+"This method is effectively monitoring how much work the motors have to do to produce a
+pressure value of 50.0." It fails on sharp-edged rigid objects: the fingers do not wrap
+them at first contact, keep curling when the threshold is raised, and the load rises as
+for a soft object. The threshold "was calculated by trial-and-error";
+:func:`calibrate_threshold` chooses it from labelled grasps instead.
+
+:class:`StiffnessEstimator` uses the same grasp: during step 3 it relates the force each
+proximal link presses with (from the motor load, the tendon's moment arm, the proximal
+return spring and the contact's place on the link, which the pressure row tells) to the
+object's compression (the two proximal links' closing at their contact points, from the
+proximal joint encoders). The slope is the object's compliance between the fingers; a
+sharp-edged rigid object blocks the proximal links while the distal links curl, so its
+compliance stays near zero however far the motors turn. Only samples before the distal
+links start to curl (tendon torque below the distal spring's preload) are used, where the
+proximal force balance holds. Summing the two fingers' closing cancels a sideways shift
+of the object. Pure numpy, importable without MuJoCo: it runs on a real hand with
+proximal encoders (the Reflex hand has them) unchanged.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from slipkit.core.config import ConfigError, param, validate
+
+__all__ = [
+    "RigidityProbeConfig",
+    "RigidityProbe",
+    "GraspRecord",
+    "PaperRigidityClassifier",
+    "FingerModel",
+    "StiffnessEstimator",
+    "StiffnessClassifier",
+    "calibrate_threshold",
+]
+
+N_PROXIMAL = 5
+
+
+@dataclass(frozen=True)
+class RigidityProbeConfig:
+    """The paper's classification grasp."""
+
+    touch_threshold: float = param(
+        1.0, unit="counts", ge=0.0, le=1000.0, doc="Touch: a proximal sensor above this."
+    )
+    firm_threshold: float = param(
+        50.0, unit="counts", ge=1.0, le=1000.0, doc="The raised threshold (paper: 50.0)."
+    )
+    touch_speed_rad_s: float = param(
+        5.0, unit="rad/s", gt=0.0, le=50.0, doc="Motor speed while closing to touch."
+    )
+    squeeze_speed_rad_s: float = param(
+        2.0, unit="rad/s", gt=0.0, le=50.0, doc="Motor speed while closing to the raised threshold."
+    )
+    settle_s: float = param(
+        0.1, unit="s", ge=0.0, le=2.0, doc="Hold still before each load reading."
+    )
+    max_motor_rad: float = param(
+        6.0,
+        unit="rad",
+        gt=0.0,
+        le=10.0,
+        doc="A finger that reaches this without the raised threshold stops there (the "
+        "object gave way or the finger curled past it).",
+    )
+    fingers: tuple[int, ...] = param((0, 2), ge=0, le=2, doc="The grasping fingers.")
+
+    def __post_init__(self) -> None:
+        validate(self)
+        if self.firm_threshold <= self.touch_threshold:
+            raise ConfigError(
+                f"rigidity.firm_threshold = {self.firm_threshold:g} must exceed "
+                f"touch_threshold = {self.touch_threshold:g}"
+            )
+
+
+@dataclass
+class GraspRecord:
+    """What one classification grasp recorded (hand sensors only)."""
+
+    initial_load_n: np.ndarray | None = None
+    final_load_n: np.ndarray | None = None
+    initial_motor_rad: np.ndarray | None = None
+    final_motor_rad: np.ndarray | None = None
+    #: motor targets at touch (where a grip controller can start from after the probe)
+    touch_targets_rad: np.ndarray | None = None
+    touch_failed: bool = False
+    firm_reached: dict[int, bool] = field(default_factory=dict)
+    #: step 3 samples: (load (3,), proximal angle (3,), proximal pressures (3, 5))
+    squeeze: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list)
+
+    @property
+    def load_change_n(self) -> np.ndarray:
+        if self.initial_load_n is None or self.final_load_n is None:
+            raise ConfigError(
+                "this grasp has no load readings (touch failed or the probe did not finish)"
+            )
+        return np.asarray(self.final_load_n, float) - np.asarray(self.initial_load_n, float)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The squeeze samples as arrays: load (n, 3), angle (n, 3), pressure (n, 3, 5)."""
+        if not self.squeeze:
+            return {
+                "load": np.zeros((0, 3)),
+                "angle": np.zeros((0, 3)),
+                "pressure": np.zeros((0, 3, N_PROXIMAL)),
+            }
+        load, angle, pres = zip(*self.squeeze, strict=True)
+        return {
+            "load": np.asarray(load, float),
+            "angle": np.asarray(angle, float),
+            "pressure": np.asarray(pres, float),
+        }
+
+
+class RigidityProbe:
+    """Runs the paper's grasp: :meth:`update` per control period returns motor targets
+    until :attr:`done`; the result is :attr:`record`."""
+
+    def __init__(self, config: RigidityProbeConfig | None = None, n_fingers: int = 3) -> None:
+        self.config = config or RigidityProbeConfig()
+        self.n_fingers = n_fingers
+        self.reset()
+
+    def reset(self) -> None:
+        self.targets = np.zeros(self.n_fingers)
+        self.record = GraspRecord()
+        self.phase = "touch"
+        self._reached = {k: False for k in self.config.fingers}
+        self._wait = 0.0
+
+    @property
+    def done(self) -> bool:
+        return self.phase == "done"
+
+    def update(self, obs, dt_s: float) -> np.ndarray:
+        """One control period. ``obs`` has ``pressure`` (3, 9), ``motor_load_n`` (3,),
+        ``motor_position_rad`` (3,) and ``proximal_angle_rad`` (3,)."""
+        cfg = self.config
+        prox = np.asarray(obs.pressure)[:, :N_PROXIMAL]
+        if self.phase == "touch" or self.phase == "squeeze":
+            threshold = cfg.touch_threshold if self.phase == "touch" else cfg.firm_threshold
+            speed = cfg.touch_speed_rad_s if self.phase == "touch" else cfg.squeeze_speed_rad_s
+            if self.phase == "squeeze":
+                angle = obs.proximal_angle_rad
+                if angle is None:
+                    angle = np.full(self.n_fingers, np.nan)
+                self.record.squeeze.append(
+                    (
+                        np.asarray(obs.motor_load_n, float).copy(),
+                        np.asarray(angle, float).copy(),
+                        prox.astype(float).copy(),
+                    )
+                )
+            for k in cfg.fingers:
+                if self._reached[k]:
+                    continue
+                if float(np.max(prox[k])) > threshold:
+                    self._reached[k] = True
+                else:
+                    self.targets[k] = min(cfg.max_motor_rad, self.targets[k] + speed * dt_s)
+                    if self.targets[k] >= cfg.max_motor_rad:
+                        self._reached[k] = True
+                        if self.phase == "touch":
+                            self.record.touch_failed = True
+                        else:
+                            self.record.firm_reached[k] = False
+            if all(self._reached.values()):
+                self._wait = 0.0
+                self.phase = "settle_" + self.phase
+        elif self.phase.startswith("settle_"):
+            self._wait += dt_s
+            if self._wait >= cfg.settle_s - 1e-12:
+                load = np.asarray(obs.motor_load_n, float).copy()
+                motor = np.asarray(obs.motor_position_rad, float).copy()
+                if self.phase == "settle_touch":
+                    self.record.initial_load_n, self.record.initial_motor_rad = load, motor
+                    self.record.touch_targets_rad = self.targets.copy()
+                    if self.record.touch_failed:
+                        self.phase = "done"
+                    else:
+                        self.phase = "squeeze"
+                        self._reached = {k: False for k in cfg.fingers}
+                else:
+                    self.record.final_load_n, self.record.final_motor_rad = load, motor
+                    for k in cfg.fingers:
+                        self.record.firm_reached.setdefault(k, True)
+                    self.phase = "done"
+        return self.targets.copy()
+
+
+def calibrate_threshold(
+    values, deformable, log: bool = False, floor: float = 1e-3
+) -> tuple[float, float]:
+    """The threshold on ``values`` (deformable above it) with the best *balanced* accuracy
+    (the mean of the rigid and the deformable recall, so a set with more deformable than
+    rigid grasps cannot make "everything is deformable" the best rule) on the labelled
+    grasps: midway between neighbouring sorted values (on a log scale with ``log``, values
+    below ``floor`` taken as ``floor``: for quantities that span decades, like a
+    compliance); ties go to the widest margin. Returns (threshold, balanced accuracy on the
+    given grasps)."""
+    v = np.asarray(values, float)
+    y = np.asarray(deformable, bool)
+    if v.size == 0 or v.size != y.size:
+        raise ConfigError("calibration needs labelled grasps (values and labels of equal length)")
+    if not np.all(np.isfinite(v)):
+        raise ConfigError("calibration values must be finite")
+    if log:
+        v = np.log(np.maximum(v, floor))
+    order = np.sort(np.unique(v))
+    cands = np.concatenate([[order[0] - 1.0], (order[:-1] + order[1:]) / 2, [order[-1] + 1.0]])
+    best, best_acc, best_margin = cands[0], -1.0, -1.0
+
+    def balanced(called: np.ndarray) -> float:
+        recalls = [
+            float(np.mean(called[y == cls] == cls)) for cls in (False, True) if (y == cls).any()
+        ]
+        return float(np.mean(recalls))
+
+    for c in cands:
+        acc = balanced(v > c)
+        margin = float(np.min(np.abs(v - c)))
+        if acc > best_acc + 1e-12 or (abs(acc - best_acc) <= 1e-12 and margin > best_margin):
+            best, best_acc, best_margin = float(c), acc, margin
+    return (float(np.exp(best)) if log else best), best_acc
+
+
+@dataclass
+class PaperRigidityClassifier:
+    """Deformable when the mean change of the grasping fingers' motor load exceeds
+    ``threshold_n`` (the paper's rule; its threshold comes from :func:`calibrate_threshold`)."""
+
+    threshold_n: float = 20.0
+    fingers: tuple[int, ...] = (0, 2)
+    name: str = "paper"
+
+    def score(self, record: GraspRecord) -> float:
+        return float(np.mean(record.load_change_n[list(self.fingers)]))
+
+    def classify(self, record: GraspRecord) -> bool:
+        """True = deformable."""
+        return self.decide(self.score(record))
+
+    def decide(self, score_n: float) -> bool:
+        """The rule on an already computed load change."""
+        return bool(score_n > self.threshold_n)
+
+
+@dataclass(frozen=True)
+class FingerModel:
+    """The finger constants the estimator's force balance needs (hardware data sheet or a
+    one-off calibration; the simulated hand's values by default)."""
+
+    pulley_radius_mm: float = param(8.0, unit="mm", gt=0.0, le=50.0, doc="Tendon moment arm.")
+    proximal_spring_nm_rad: float = param(
+        0.05, unit="N m/rad", ge=0.0, le=5.0, doc="Proximal return spring."
+    )
+    distal_curl_torque_nm: float = param(
+        0.3,
+        unit="N m",
+        ge=0.0,
+        le=10.0,
+        doc="Tendon torque at which the distal link starts to curl (distal spring x preload).",
+    )
+    sensor_x_mm: tuple[float, ...] = param(
+        (9.0, 20.0, 31.0, 42.0, 53.0),
+        unit="mm",
+        ge=0.0,
+        le=200.0,
+        doc="Proximal sensor positions along the link from the joint.",
+    )
+
+    def __post_init__(self) -> None:
+        validate(self)
+        if len(self.sensor_x_mm) != N_PROXIMAL:
+            raise ConfigError(f"finger.sensor_x_mm needs {N_PROXIMAL} values")
+
+
+@dataclass(frozen=True)
+class StiffnessEstimate:
+    compliance_mm_n: float
+    stiffness_n_mm: float
+    samples: int
+    force_range_n: float
+
+
+class StiffnessEstimator:
+    """Object compliance between the fingers from one :class:`GraspRecord` (see module)."""
+
+    def __init__(
+        self,
+        finger: FingerModel | None = None,
+        fingers: tuple[int, ...] = (0, 2),
+        curl_margin: float = 0.9,
+        min_pressure: float = 3.0,
+    ) -> None:
+        self.finger = finger or FingerModel()
+        self.fingers = fingers
+        self.curl_margin = curl_margin
+        self.min_pressure = min_pressure
+
+    def estimate(self, record: GraspRecord) -> StiffnessEstimate:
+        a = record.arrays()
+        f = list(self.fingers)
+        load, angle, pres = a["load"][:, f], a["angle"][:, f], a["pressure"][:, f]
+        fm = self.finger
+        r = fm.pulley_radius_mm * 1e-3
+        if len(load) < 3:
+            return StiffnessEstimate(math.nan, math.nan, len(load), 0.0)
+        if np.isnan(angle).all():
+            raise ConfigError(
+                "StiffnessEstimator needs proximal_angle_rad in the observations (proximal "
+                "joint encoders); this grasp recorded none"
+            )
+        # where each link is pressed: the pressure-weighted sensor position
+        xs = np.asarray(fm.sensor_x_mm, float)
+        total = pres.sum(axis=2)
+        along_mm = (pres * xs).sum(axis=2) / np.maximum(total, 1e-9)
+        ok = np.all(total >= self.min_pressure, axis=1)
+        ok &= np.all(load * r < self.curl_margin * fm.distal_curl_torque_nm, axis=1)
+        if ok.sum() < 3:
+            return StiffnessEstimate(math.nan, math.nan, int(ok.sum()), 0.0)
+        d_m = np.median(along_mm[ok], axis=0) * 1e-3  # contact lever per finger
+        force = (load[ok] * r - fm.proximal_spring_nm_rad * angle[ok]) / d_m  # N per finger
+        squeeze_n = force.mean(axis=1)
+        closing_mm = (angle[ok] * d_m * 1e3).sum(axis=1)  # both links' travel at the contact
+        span = float(squeeze_n.max() - squeeze_n.min())
+        if span < 0.2:
+            return StiffnessEstimate(math.nan, math.nan, int(ok.sum()), span)
+        # compliance = d(closing)/d(force); least squares of closing on force (force is the
+        # cleaner signal, the encoder noise sits in the closing)
+        fc = squeeze_n - squeeze_n.mean()
+        slope = float(np.sum(fc * (closing_mm - closing_mm.mean())) / np.sum(fc * fc))
+        stiffness = 1.0 / slope if slope > 0.0 else math.inf
+        return StiffnessEstimate(slope, stiffness, int(ok.sum()), span)
+
+
+@dataclass
+class StiffnessClassifier:
+    """Deformable when the estimated compliance exceeds ``threshold_mm_n``."""
+
+    threshold_mm_n: float = 0.05
+    estimator: StiffnessEstimator = field(default_factory=StiffnessEstimator)
+    name: str = "stiffness"
+
+    def score(self, record: GraspRecord) -> float:
+        """The compliance, mm/N; NaN when the grasp gave too little to estimate it."""
+        return self.estimator.estimate(record).compliance_mm_n
+
+    def classify(self, record: GraspRecord) -> bool | None:
+        """True = deformable, False = rigid, None = undecided (too few usable samples:
+        the caller decides what to do, e.g. grip as for a rigid object and probe again)."""
+        return self.decide(self.score(record))
+
+    def decide(self, compliance_mm_n: float | None) -> bool | None:
+        """The rule on an already estimated compliance (None or NaN: undecided)."""
+        c = compliance_mm_n
+        return None if c is None or not math.isfinite(c) else bool(c > self.threshold_mm_n)

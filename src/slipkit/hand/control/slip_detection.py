@@ -1,0 +1,567 @@
+"""Slip detectors for the barometric hand of paper 001, behind one interface.
+
+Every detector sees what the hand reports, one control period at a time: the integer
+pressures ``(fingers, 9)`` and the motor loads, plus the controller's own knowledge of
+whether it is tightening the grip right now (an efference copy, not a measurement).
+``update`` returns True while the detector calls slip; ``score`` is the continuous value
+behind the decision (``score > threshold``), which is what ROC curves sweep.
+
+* :class:`ThresholdDetector`: the paper's method, "the real-time pressure values in the
+  fingers were compared with previous pressure values [...] if the difference between
+  these two values exceeds a predefined threshold T, it is characterized as a slip".
+* :class:`FFTDetector`: the frequency-based method the paper tried first: band power of
+  the pressure spectrum over a sliding window.
+* :class:`PatternDetector`: spatio-temporal pattern over all used sensors of both fingers,
+  normalised by the load so it works at light and firm grips and in any orientation:
+  changes of the pressure *shape* (a uniform scaling, as the grip itself causes, is
+  removed), fast fluctuations (stick-slip vibration) and unloading.
+* :class:`LearnedDetector`: logistic regression (``learned``) or a one-hidden-layer tanh
+  network (``mlp``) on a window of per-finger features (shape change, fluctuation, signed
+  load change, centroid shift), trained on simulated grasps labelled by the true slip
+  (:func:`train_logistic`, :func:`train_mlp`); its score is the log-odds of slip.
+
+Pure numpy: nothing here imports MuJoCo or torch.
+"""
+
+from __future__ import annotations
+
+import abc
+import collections
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from slipkit.core.config import ConfigError, param, validate
+
+__all__ = [
+    "ThresholdConfig",
+    "FFTConfig",
+    "PatternConfig",
+    "SlipDetector",
+    "ThresholdDetector",
+    "FFTDetector",
+    "PatternDetector",
+    "LearnedDetector",
+    "LogisticModel",
+    "PatternFeatures",
+    "train_logistic",
+    "train_mlp",
+    "make_detector",
+    "DETECTORS",
+]
+
+_N_PROXIMAL = 5
+
+
+def _sensor_slice(use_distal: bool) -> slice:
+    return slice(None) if use_distal else slice(0, _N_PROXIMAL)
+
+
+@dataclass(frozen=True)
+class ThresholdConfig:
+    """The paper's difference-threshold detector."""
+
+    threshold_counts: float = param(
+        3.0,
+        unit="counts",
+        ge=0.0,
+        le=1000.0,
+        doc="T: slip when |p(t) - p(t - lag)| exceeds this on any used sensor. Lower T "
+        "responds faster (the paper) and false-alarms more.",
+    )
+    lag_samples: int = param(1, ge=1, le=50, doc="Previous value compared with: samples back.")
+    fingers: tuple[int, ...] = param((0, 2), ge=0, le=2, doc="Fingers whose sensors are used.")
+    use_distal: bool = param(False, doc="Use the (unreliable) distal sensors too.")
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+@dataclass(frozen=True)
+class FFTConfig:
+    """The frequency-based detector the paper tried."""
+
+    window_samples: int = param(32, ge=8, le=1024, doc="FFT window (32 = 128 ms at 250 Hz).")
+    band_hz: tuple[float, ...] = param(
+        (15.0, 125.0), unit="Hz", ge=0.0, le=10000.0, doc="Band whose power indicates slip."
+    )
+    threshold: float = param(
+        0.5, unit="counts^2", ge=0.0, le=1e6, doc="Slip when the band power exceeds this."
+    )
+    sample_rate_hz: float = param(250.0, unit="Hz", gt=0.0, le=1e5, doc="Pressure sample rate.")
+    fingers: tuple[int, ...] = param((0, 2), ge=0, le=2, doc="Fingers whose sensors are used.")
+    use_distal: bool = param(False, doc="Use the (unreliable) distal sensors too.")
+
+    def __post_init__(self) -> None:
+        validate(self)
+        if len(self.band_hz) != 2 or self.band_hz[0] >= self.band_hz[1]:
+            raise ConfigError("fft.band_hz must be (low, high) with low < high")
+
+
+@dataclass(frozen=True)
+class PatternConfig:
+    """The orientation-independent spatio-temporal detector."""
+
+    threshold: float = param(1.2, ge=0.0, le=1000.0, doc="Slip when the score exceeds this.")
+    window_samples: int = param(3, ge=1, le=50, doc="Samples averaged into the score.")
+    jerk_weight: float = param(0.5, ge=0.0, le=100.0, doc="Weight of the fluctuation term.")
+    unload_weight: float = param(4.0, ge=0.0, le=100.0, doc="Weight of the unloading term.")
+    unload_lag_samples: int = param(3, ge=1, le=50, doc="Unloading compared over this lag.")
+    floor_counts: float = param(
+        4.0, unit="counts", gt=0.0, le=1000.0, doc="Added to the load before normalising."
+    )
+    fingers: tuple[int, ...] = param((0, 2), ge=0, le=2, doc="Fingers whose sensors are used.")
+    use_distal: bool = param(False, doc="Use the (unreliable) distal sensors too.")
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+class SlipDetector(abc.ABC):
+    """The common interface: ``reset()``, ``update(...) -> bool``, ``score``."""
+
+    name: str = "detector"
+    threshold: float = 0.0
+    #: consecutive samples the evidence must stay high: the score is the minimum of the
+    #: raw evidence over that many samples (1 = the raw evidence, the paper's rule)
+    confirm_samples: int = 1
+
+    def __init__(self) -> None:
+        self.score = 0.0
+        self._recent: collections.deque = collections.deque(maxlen=self.confirm_samples)
+
+    @abc.abstractmethod
+    def reset(self) -> None:
+        """Forget the history (a new grasp)."""
+
+    @abc.abstractmethod
+    def _score(
+        self, pressure: np.ndarray, motor_load_n: np.ndarray | None, tightening: bool
+    ) -> float:
+        """The continuous slip evidence for this sample."""
+
+    def update(
+        self,
+        pressure: np.ndarray,
+        motor_load_n: np.ndarray | None = None,
+        tightening: bool = False,
+    ) -> bool:
+        """One sample: True while slip is detected."""
+        raw = float(self._score(np.asarray(pressure, dtype=float), motor_load_n, tightening))
+        if self._recent.maxlen != self.confirm_samples:
+            self._recent = collections.deque(self._recent, maxlen=self.confirm_samples)
+        self._recent.append(raw)
+        self.score = min(self._recent) if len(self._recent) == self.confirm_samples else 0.0
+        return self.score > self.threshold
+
+    def scores(
+        self, pressures: np.ndarray, loads: np.ndarray | None = None, tightening=None
+    ) -> np.ndarray:
+        """Offline: the score of every sample of a recorded trace (for ROC curves)."""
+        self.reset()
+        out = np.empty(len(pressures))
+        for t in range(len(pressures)):
+            load = None if loads is None else loads[t]
+            tight = False if tightening is None else bool(tightening[t])
+            self.update(pressures[t], load, tight)
+            out[t] = self.score
+        return out
+
+
+class ThresholdDetector(SlipDetector):
+    name = "threshold"
+
+    def __init__(self, config: ThresholdConfig | None = None) -> None:
+        super().__init__()
+        self.config = config or ThresholdConfig()
+        self.threshold = self.config.threshold_counts
+        self.reset()
+
+    def reset(self) -> None:
+        self._hist: collections.deque = collections.deque(maxlen=self.config.lag_samples + 1)
+        self._recent.clear()
+        self.score = 0.0
+
+    def _score(self, pressure, motor_load_n, tightening) -> float:
+        cfg = self.config
+        p = pressure[list(cfg.fingers), _sensor_slice(cfg.use_distal)]
+        self._hist.append(p)
+        if len(self._hist) <= cfg.lag_samples:
+            return 0.0
+        return float(np.max(np.abs(p - self._hist[0])))
+
+
+class FFTDetector(SlipDetector):
+    name = "fft"
+
+    def __init__(self, config: FFTConfig | None = None) -> None:
+        super().__init__()
+        self.config = config or FFTConfig()
+        self.threshold = self.config.threshold
+        n = self.config.window_samples
+        freqs = np.fft.rfftfreq(n, 1.0 / self.config.sample_rate_hz)
+        lo, hi = self.config.band_hz
+        self._band = (freqs >= lo) & (freqs <= hi)
+        self._taper = np.hanning(n)
+        self._norm = 1.0 / float(np.sum(self._taper**2))
+        self.reset()
+
+    def reset(self) -> None:
+        self._hist: collections.deque = collections.deque(maxlen=self.config.window_samples)
+        self._recent.clear()
+        self.score = 0.0
+
+    def _score(self, pressure, motor_load_n, tightening) -> float:
+        cfg = self.config
+        self._hist.append(pressure[list(cfg.fingers), _sensor_slice(cfg.use_distal)].ravel())
+        if len(self._hist) < cfg.window_samples:
+            return 0.0
+        x = np.asarray(self._hist)  # (window, sensors)
+        x = x - x.mean(axis=0)
+        spec = np.fft.rfft(x * self._taper[:, None], axis=0)
+        power = (np.abs(spec[self._band]) ** 2).sum(axis=0) * self._norm
+        return float(power.max())
+
+
+class PatternFeatures:
+    """Per-sample features over all used sensors of the grasping fingers.
+
+    ``shape``: L1 change of the pressure pattern after removing a uniform scaling (the grip
+    tightening or relaxing scales the pattern; a slip moves or reshapes it), ``jerk``: L1
+    second difference (fast fluctuation, stick-slip vibration), both divided by
+    sqrt(load + floor) (the fluctuation of sliding rubber grows with the load);
+    ``unload``: relative drop of each finger's total over the lag.
+    """
+
+    NAMES = ("shape", "jerk", "unload")
+
+    def __init__(self, fingers, use_distal: bool, unload_lag: int, floor: float) -> None:
+        self.fingers, self.sensors = list(fingers), _sensor_slice(use_distal)
+        self.unload_lag, self.floor = unload_lag, floor
+        self.reset()
+
+    def reset(self) -> None:
+        self._hist: collections.deque = collections.deque(maxlen=max(3, self.unload_lag + 1))
+
+    def update(self, pressure: np.ndarray) -> np.ndarray:
+        p = pressure[self.fingers, self.sensors]
+        self._hist.append(p)
+        h = self._hist
+        if len(h) < 3:
+            return np.zeros(3)
+        p1, p2 = h[-2], h[-3]
+        s0, s1 = p.sum(axis=1), p1.sum(axis=1)
+        scale = np.where(s1 > 0, s0 / np.maximum(s1, 1e-9), 1.0)
+        norm = np.sqrt(s0 + self.floor)
+        shape = float((np.abs(p - scale[:, None] * p1).sum(axis=1) / norm).sum())
+        jerk = float((np.abs(p - 2 * p1 + p2).sum(axis=1) / norm).sum())
+        unload = 0.0
+        if len(h) > self.unload_lag:
+            s_old = h[-1 - self.unload_lag].sum(axis=1)
+            unload = float((np.maximum(0.0, s_old - s0) / (s_old + self.floor)).sum())
+        return np.array([shape, jerk, unload])
+
+
+class PatternDetector(SlipDetector):
+    name = "pattern"
+    confirm_samples = 2
+
+    def __init__(self, config: PatternConfig | None = None) -> None:
+        super().__init__()
+        self.config = config or PatternConfig()
+        self.threshold = self.config.threshold
+        c = self.config
+        self._features = PatternFeatures(
+            c.fingers, c.use_distal, c.unload_lag_samples, c.floor_counts
+        )
+        self.reset()
+
+    def reset(self) -> None:
+        self._features.reset()
+        self._window: collections.deque = collections.deque(maxlen=self.config.window_samples)
+        self._recent.clear()
+        self.score = 0.0
+
+    def _score(self, pressure, motor_load_n, tightening) -> float:
+        c = self.config
+        shape, jerk, unload = self._features.update(pressure)
+        self._window.append(shape + c.jerk_weight * jerk)
+        return float(np.mean(self._window)) + c.unload_weight * unload
+
+
+# ---------------------------------------------------------------------- learned
+@dataclass
+class LogisticModel:
+    """A logistic slip classifier, optionally on one tanh hidden layer (a small MLP);
+    numpy runtime, JSON artefact."""
+
+    mean: np.ndarray
+    std: np.ndarray
+    weights: np.ndarray
+    bias: float
+    threshold: float = 0.0
+    history: int = 4
+    feature_names: tuple[str, ...] = ()
+    hidden_weights: np.ndarray | None = None
+    hidden_bias: np.ndarray | None = None
+
+    def logit(self, x: np.ndarray) -> np.ndarray:
+        """The score (log-odds of slip); the detector thresholds this."""
+        z = (x - self.mean) / self.std
+        if self.hidden_weights is not None:
+            z = np.tanh(z @ self.hidden_weights + self.hidden_bias)
+        return z @ self.weights + self.bias
+
+    def probability(self, x: np.ndarray) -> np.ndarray:
+        return 1.0 / (1.0 + np.exp(-np.clip(self.logit(x), -50, 50)))
+
+    def to_json(self, path: str | Path) -> Path:
+        path = Path(path)
+        data = {
+            "kind": "slipkit.logistic_slip_detector",
+            "mean": self.mean.tolist(),
+            "std": self.std.tolist(),
+            "weights": self.weights.tolist(),
+            "bias": self.bias,
+            "threshold": self.threshold,
+            "history": self.history,
+            "feature_names": list(self.feature_names),
+        }
+        if self.hidden_weights is not None:
+            data["hidden_weights"] = self.hidden_weights.tolist()
+            data["hidden_bias"] = self.hidden_bias.tolist()
+        path.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
+        return path
+
+    @classmethod
+    def from_json(cls, path: str | Path) -> LogisticModel:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+        if data.get("kind") != "slipkit.logistic_slip_detector":
+            raise ConfigError(f"file {Path(path).name!r} is not a slipkit logistic slip detector")
+        n = len(data["mean"])
+        hidden = data.get("hidden_weights")
+        n_out = len(hidden[0]) if hidden else n
+        if (
+            len(data["std"]) != n
+            or n != _n_learned_features(data["history"])
+            or len(data["weights"]) != n_out
+            or (hidden is not None and (len(hidden) != n or len(data["hidden_bias"]) != n_out))
+        ):
+            raise ConfigError(
+                f"file {Path(path).name!r}: the weights do not match history = {data['history']} "
+                f"({_n_learned_features(data['history'])} inputs)"
+            )
+        return cls(
+            np.asarray(data["mean"]),
+            np.asarray(data["std"]),
+            np.asarray(data["weights"]),
+            float(data["bias"]),
+            float(data["threshold"]),
+            int(data["history"]),
+            tuple(data["feature_names"]),
+            None if hidden is None else np.asarray(hidden),
+            None if hidden is None else np.asarray(data["hidden_bias"]),
+        )
+
+
+_PER_FINGER = ("shape", "jerk", "load_rate_1", "load_rate_3", "centroid_shift")
+
+
+def _n_learned_features(history: int) -> int:
+    return 2 * len(_PER_FINGER) * history + 3
+
+
+def learned_feature_names(history: int) -> tuple[str, ...]:
+    names = [f"{n}.f{f}[t-{k}]" for k in range(history) for f in (0, 1) for n in _PER_FINGER]
+    return (*names, "log_load", "max_abs_diff", "tightening")
+
+
+class LearnedFeatures:
+    """The learned detector's input: for each of the two grasping fingers and each of the
+    last ``history`` samples, the pattern's shape change and fluctuation (as in
+    :class:`PatternFeatures`, per finger), the relative load change over 1 and 3 samples
+    (signed) and the shift of the pressure centroid along the row (in sensor pitches);
+    plus the log of the total load, the largest single-sensor change and the controller's
+    tightening flag."""
+
+    def __init__(self, history: int = 4, fingers=(0, 2), use_distal: bool = False) -> None:
+        self.history = history
+        self.fingers, self.sensors = list(fingers), _sensor_slice(use_distal)
+        self.floor = 4.0
+        self.reset()
+
+    def reset(self) -> None:
+        n = 2 * len(_PER_FINGER)
+        self._win: collections.deque = collections.deque(
+            [np.zeros(n)] * self.history, maxlen=self.history
+        )
+        self._hist: collections.deque = collections.deque(maxlen=4)
+
+    def update(self, pressure: np.ndarray, tightening: bool) -> np.ndarray:
+        p = np.asarray(pressure, float)[self.fingers, self.sensors]
+        self._hist.append(p)
+        h = self._hist
+        base = np.zeros((2, len(_PER_FINGER)))
+        diff = 0.0
+        if len(h) >= 3:
+            p1, p2 = h[-2], h[-3]
+            s0, s1 = p.sum(axis=1), p1.sum(axis=1)
+            scale = np.where(s1 > 0, s0 / np.maximum(s1, 1e-9), 1.0)
+            norm = np.sqrt(s0 + self.floor)
+            base[:, 0] = np.abs(p - scale[:, None] * p1).sum(axis=1) / norm
+            base[:, 1] = np.abs(p - 2 * p1 + p2).sum(axis=1) / norm
+            base[:, 2] = (s0 - s1) / (s1 + self.floor)
+            s3 = h[0].sum(axis=1)
+            base[:, 3] = (s0 - s3) / (s3 + self.floor)
+            idx = np.arange(p.shape[1])
+            c0 = (p @ idx) / (s0 + self.floor)
+            c1 = (p1 @ idx) / (s1 + self.floor)
+            base[:, 4] = c0 - c1
+            diff = float(np.abs(p - p1).max())
+        self._win.appendleft(base.ravel())
+        ctx = [math.log1p(float(p.sum())), diff, 1.0 if tightening else 0.0]
+        return np.concatenate([np.concatenate(list(self._win)), ctx])
+
+
+class LearnedDetector(SlipDetector):
+    name = "learned"
+    confirm_samples = 2
+
+    def __init__(self, model: LogisticModel) -> None:
+        super().__init__()
+        self.model = model
+        self.threshold = model.threshold
+        self._features = LearnedFeatures(model.history)
+        self.reset()
+
+    def reset(self) -> None:
+        self._features.reset()
+        self._recent.clear()
+        self.score = 0.0
+
+    def _score(self, pressure, motor_load_n, tightening) -> float:
+        x = self._features.update(pressure, tightening)
+        return float(self.model.logit(x[None, :])[0])
+
+
+def learned_features_of_trace(
+    pressures: np.ndarray, tightening: np.ndarray | None, history: int = 4
+) -> np.ndarray:
+    """The learned detector's inputs for every sample of a recorded trace."""
+    feats = LearnedFeatures(history)
+    rows = []
+    for t in range(len(pressures)):
+        tight = False if tightening is None else bool(tightening[t])
+        rows.append(feats.update(np.asarray(pressures[t], float), tight))
+    return np.asarray(rows)
+
+
+def train_logistic(
+    x: np.ndarray,
+    y: np.ndarray,
+    history: int = 4,
+    l2: float = 1e-3,
+    epochs: int = 400,
+    learning_rate: float = 0.5,
+    threshold: float = 0.0,
+) -> LogisticModel:
+    """Fit a class-balanced logistic regression by full-batch gradient descent."""
+    x = np.asarray(x, float)
+    y = np.asarray(y, float)
+    if x.ndim != 2 or len(x) != len(y) or len(np.unique(y)) < 2:
+        raise ConfigError("train_logistic needs (n, d) features and labels of both classes")
+    mean, std = x.mean(axis=0), x.std(axis=0) + 1e-6
+    z = (x - mean) / std
+    pos = y.mean()
+    w_sample = np.where(y > 0.5, 0.5 / pos, 0.5 / (1 - pos))
+    w = np.zeros(x.shape[1])
+    b = 0.0
+    for _ in range(epochs):
+        p = 1.0 / (1.0 + np.exp(-np.clip(z @ w + b, -50, 50)))
+        g = (p - y) * w_sample / len(y)
+        w -= learning_rate * (z.T @ g + l2 * w)
+        b -= learning_rate * float(g.sum())
+    return LogisticModel(mean, std, w, b, threshold, history, learned_feature_names(history))
+
+
+def train_mlp(
+    x: np.ndarray,
+    y: np.ndarray,
+    history: int = 4,
+    hidden: int = 24,
+    epochs: int = 300,
+    learning_rate: float = 0.01,
+    l2: float = 1e-4,
+    seed: int = 0,
+    threshold: float = 0.0,
+) -> LogisticModel:
+    """Fit a class-balanced one-hidden-layer (tanh) classifier with Adam, full batch."""
+    x = np.asarray(x, float)
+    y = np.asarray(y, float)
+    if x.ndim != 2 or len(x) != len(y) or len(np.unique(y)) < 2:
+        raise ConfigError("train_mlp needs (n, d) features and labels of both classes")
+    rng = np.random.default_rng(seed)
+    mean, std = x.mean(axis=0), x.std(axis=0) + 1e-6
+    z = (x - mean) / std
+    pos = y.mean()
+    w_sample = np.where(y > 0.5, 0.5 / pos, 0.5 / (1 - pos)) / len(y)
+    params = [
+        rng.standard_normal((z.shape[1], hidden)) / math.sqrt(z.shape[1]),
+        np.zeros(hidden),
+        rng.standard_normal(hidden) / math.sqrt(hidden),
+        np.zeros(1),
+    ]
+    m1 = [np.zeros_like(p) for p in params]
+    m2 = [np.zeros_like(p) for p in params]
+    for ep in range(1, epochs + 1):
+        h = np.tanh(z @ params[0] + params[1])
+        out = h @ params[2] + params[3][0]
+        g = (1.0 / (1.0 + np.exp(-np.clip(out, -50, 50))) - y) * w_sample
+        gh = np.outer(g, params[2]) * (1 - h * h)
+        grads = [
+            z.T @ gh + l2 * params[0],
+            gh.sum(axis=0),
+            h.T @ g + l2 * params[2],
+            np.array([g.sum()]),
+        ]
+        for i, gr in enumerate(grads):
+            m1[i] = 0.9 * m1[i] + 0.1 * gr
+            m2[i] = 0.999 * m2[i] + 0.001 * gr * gr
+            step = (m1[i] / (1 - 0.9**ep)) / (np.sqrt(m2[i] / (1 - 0.999**ep)) + 1e-8)
+            params[i] = params[i] - learning_rate * step
+    return LogisticModel(
+        mean,
+        std,
+        params[2],
+        float(params[3][0]),
+        threshold,
+        history,
+        learned_feature_names(history),
+        params[0],
+        params[1],
+    )
+
+
+DETECTORS = ("threshold", "fft", "pattern", "learned", "mlp")
+
+
+def make_detector(name: str, config=None, model: LogisticModel | None = None) -> SlipDetector:
+    """A detector by name; ``learned`` needs a trained ``model``."""
+    if name == "threshold":
+        return ThresholdDetector(config)
+    if name == "fft":
+        return FFTDetector(config)
+    if name == "pattern":
+        return PatternDetector(config)
+    if name in ("learned", "mlp"):
+        if model is None:
+            raise ConfigError(
+                f"detector {name!r} needs a trained model (train_logistic, train_mlp)"
+            )
+        det = LearnedDetector(model)
+        det.name = name
+        return det
+    raise ConfigError(f"detector {name!r} is not known; allowed: {', '.join(DETECTORS)}")

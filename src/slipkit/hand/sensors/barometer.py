@@ -1,0 +1,212 @@
+"""Barometric finger sensors (TakkTile-class), as on the hand of paper 001.
+
+Each finger carries a row of small barometers cast in rubber: 5 on the proximal link and
+4 on the distal link. A barometer reports ONE value, the pressure the rubber passes on to
+it, which falls off with the distance between the contact and the sensor (the rubber
+spreads a point load over a few millimetres). The model:
+
+* ideal value of sensor i: ``counts_per_n * sum_c F_c * k(along_c - x_i) * k'(across_c)``
+  with Gaussian kernels of widths ``spread_mm`` (along the row) and ``across_spread_mm``; a contact midway between two
+  sensors reaches each of them weakly (the paper's slow reaction between sensors);
+* per-sensor sensitivity (gain) spread, fixed per hand; read noise; integer output (the
+  paper's resolution limit), clipped to the ADC range, baseline 0;
+* faults: unreliable distal sensors (extra noise, random drop-outs and stuck readings)
+  and broken fingers whose sensors report nothing (the paper's hand had both).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from slipkit.core.config import ConfigError, param, validate
+
+__all__ = ["BarometerConfig", "FaultConfig", "BarometerRow", "N_PROXIMAL", "N_DISTAL"]
+
+N_PROXIMAL = 5
+N_DISTAL = 4
+
+
+@dataclass(frozen=True)
+class BarometerConfig:
+    """One finger's row of barometers (geometry of the response, noise, resolution)."""
+
+    pitch_mm: float = param(11.0, unit="mm", ge=3.0, le=30.0, doc="Sensor spacing along a link.")
+    spread_mm: float = param(
+        3.5,
+        unit="mm",
+        ge=0.5,
+        le=20.0,
+        doc="Std of the rubber's spatial response: a contact this far from a sensor "
+        "reaches it at 61%, one at half the pitch (between two sensors) at 37% or less.",
+    )
+    across_spread_mm: float = param(
+        8.0,
+        unit="mm",
+        ge=0.5,
+        le=30.0,
+        doc="Std of the response across the finger width (the rubber spans the width; "
+        "the sensor sits on the centre line).",
+    )
+    counts_per_n: float = param(
+        20.0, unit="counts/N", gt=0.0, le=1000.0, doc="Sensitivity for a load on the sensor."
+    )
+    gain_spread: float = param(
+        0.15,
+        ge=0.0,
+        le=0.8,
+        doc="Relative std of the sensitivity between sensors (the paper: 'variable and "
+        "inconsistent'), fixed per hand.",
+    )
+    noise_counts: float = param(
+        0.3, unit="counts", ge=0.0, le=20.0, doc="Gaussian read noise before rounding (std)."
+    )
+    full_scale_counts: int = param(1000, unit="counts", ge=10, le=65535, doc="ADC maximum.")
+    time_constant_s: float = param(
+        0.0,
+        unit="s",
+        ge=0.0,
+        le=0.1,
+        doc="First-order lag of the rubber and the barometer's filter (0 = none). Measured: "
+        "6 ms smooths MuJoCo's contact flicker but doubles every detector's latency.",
+    )
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+@dataclass(frozen=True)
+class FaultConfig:
+    """The paper's faulty hardware: unreliable distal sensors, a broken finger."""
+
+    unreliable_distal: bool = param(
+        True, doc="Distal sensors are unreliable (the paper did not use them)."
+    )
+    distal_noise_counts: float = param(
+        4.0, unit="counts", ge=0.0, le=100.0, doc="Extra read noise of unreliable distal sensors."
+    )
+    distal_dropout: float = param(
+        0.05, ge=0.0, le=1.0, doc="Chance per sample that an unreliable distal sensor reads 0."
+    )
+    distal_stuck_fraction: float = param(
+        0.25, ge=0.0, le=1.0, doc="Share of unreliable distal sensors stuck at one value."
+    )
+    broken_fingers: tuple[int, ...] = param(
+        (1,),
+        ge=0,
+        le=2,
+        doc="Fingers (0, 1, 2) whose sensors read 0: the paper's hand had sensors on two "
+        "fingers only; finger 1 (the second of the pair) is the broken one here.",
+    )
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+def _erf(x: np.ndarray) -> np.ndarray:
+    """Error function (Abramowitz & Stegun 7.1.26, |error| < 1.5e-7), numpy only."""
+    x = np.asarray(x, dtype=float)
+    sign = np.sign(x)
+    a = np.abs(x)
+    t = 1.0 / (1.0 + 0.3275911 * a)
+    poly = t * (
+        0.254829592 + t * (-0.284496736 + t * (1.421413741 + t * (-1.453152027 + t * 1.061405429)))
+    )
+    return sign * (1.0 - poly * np.exp(-a * a))
+
+
+class BarometerRow:
+    """The 9 barometers of one finger (5 proximal, 4 distal) with their fixed imperfections.
+
+    Args:
+        config: response, noise and resolution.
+        faults: the fault model; ``broken`` marks this finger as broken.
+        proximal_x_mm / distal_x_mm: sensor positions along each link from its joint.
+        rng: draws this finger's gains and stuck sensors (fixed for the episode).
+    """
+
+    def __init__(
+        self,
+        config: BarometerConfig,
+        faults: FaultConfig,
+        proximal_x_mm: np.ndarray,
+        distal_x_mm: np.ndarray,
+        rng: np.random.Generator,
+        broken: bool = False,
+    ) -> None:
+        if len(proximal_x_mm) != N_PROXIMAL or len(distal_x_mm) != N_DISTAL:
+            raise ConfigError(f"a finger has {N_PROXIMAL} proximal and {N_DISTAL} distal sensors")
+        self.config, self.faults, self.broken = config, faults, broken
+        self.x_mm = (np.asarray(proximal_x_mm, float), np.asarray(distal_x_mm, float))
+        n = N_PROXIMAL + N_DISTAL
+        self.gains = np.clip(1.0 + config.gain_spread * rng.standard_normal(n), 0.2, None)
+        self._state: np.ndarray | None = None
+        self.stuck = np.full(n, -1)
+        if faults.unreliable_distal:
+            for i in range(N_PROXIMAL, n):
+                if rng.random() < faults.distal_stuck_fraction:
+                    self.stuck[i] = int(rng.integers(0, 8))
+
+    def ideal(self, contacts: list[tuple[int, float, float, float]]) -> np.ndarray:
+        """Noise-free values (counts, float) for ``(link, along_mm, across_mm, force_n)``
+        contacts; link 0 = proximal, 1 = distal.
+
+        A physics engine reports a flat face pressed on the rubber as a few points at the
+        corners of the contact patch. When one link's contacts span more than
+        ``2 * spread_mm`` along it, their force is spread as a uniform line load between
+        the outermost points carrying at least 20% of the largest point force (what the
+        rubber carries); otherwise each point is a point load.
+        """
+        out = np.zeros(N_PROXIMAL + N_DISTAL)
+        cfg = self.config
+        c2 = 2.0 * cfg.across_spread_mm**2
+        for link in (0, 1):
+            pts = [(a, c, f) for (lk, a, c, f) in contacts if lk == link]
+            if not pts:
+                continue
+            xs = self.x_mm[link]
+            arr = np.asarray(pts, dtype=float)
+            along, across, force = arr[:, 0], arr[:, 1], arr[:, 2]
+            strong = along[force >= 0.2 * float(force.max())]  # ignore grazing points
+            lo, hi = float(strong.min()), float(strong.max())
+            if hi - lo > 2.0 * cfg.spread_mm:
+                total = float(force.sum())
+                w_across = float(np.sum(force * np.exp(-(across**2) / c2))) / max(total, 1e-12)
+                k = math.sqrt(2.0) * cfg.spread_mm
+                frac = 0.5 * (_erf((hi - xs) / k) - _erf((lo - xs) / k))  # share of the load
+                w = frac * (math.sqrt(2.0 * math.pi) * cfg.spread_mm / (hi - lo))
+                values = total * w_across * w
+            else:
+                w = np.exp(-((xs[:, None] - along[None, :]) ** 2) / (2.0 * cfg.spread_mm**2))
+                values = (w * (force * np.exp(-(across**2) / c2))[None, :]).sum(axis=1)
+            if link == 0:
+                out[:N_PROXIMAL] += values
+            else:
+                out[N_PROXIMAL:] += values
+        return out * cfg.counts_per_n
+
+    def read(self, ideal: np.ndarray, rng: np.random.Generator, dt_s: float = 0.0) -> np.ndarray:
+        """Integer readings (int64, shape (9,)) for ideal values; ``dt_s`` since the last
+        reading drives the sensor's lag (0: no lag)."""
+        cfg, f = self.config, self.faults
+        n = N_PROXIMAL + N_DISTAL
+        if cfg.time_constant_s > 0.0 and dt_s > 0.0:
+            if self._state is None:
+                self._state = np.asarray(ideal, float).copy()
+            else:
+                self._state += dt_s / (cfg.time_constant_s + dt_s) * (ideal - self._state)
+            ideal = self._state
+        noise = rng.standard_normal(n) * cfg.noise_counts
+        value = ideal * self.gains + noise
+        if f.unreliable_distal:
+            value[N_PROXIMAL:] += f.distal_noise_counts * rng.standard_normal(N_DISTAL)
+            drop = rng.random(N_DISTAL) < f.distal_dropout
+            value[N_PROXIMAL:][drop] = 0.0
+        out = np.clip(np.rint(value), 0, cfg.full_scale_counts).astype(np.int64)
+        stuck = self.stuck >= 0
+        out[stuck] = self.stuck[stuck]
+        if self.broken:
+            out[:] = 0
+        return out

@@ -1,0 +1,970 @@
+"""The hand world of paper 001: a Reflex TakkTile-class underactuated hand on an arm.
+
+Hand frame
+----------
+x: the approach direction (palm normal, from the palm towards the finger tips);
+y: the grasp axis (finger 0 sits at +y, the thumb, finger 2, at -y, they close towards
+each other); z: the finger width direction (finger 1 sits next to finger 0 at -z).
+
+Each finger has a proximal and a distal link on hinges about z, driven by ONE motor
+through a tendon that wraps both joints (equal moment arms). Return springs open the
+joints; the distal spring is preloaded so the distal link curls only once the proximal
+link is blocked (underactuation). Fingers 0 and 1 sit on the pre-shape joint, which
+turns them about x (their angle to each other). As in the paper, grasps use fingers 0
+and 2; finger 1 exists, stays open and has the broken sensors.
+
+Orientation
+-----------
+The arm replays a movement file of timed waypoints (``t_s, x_mm, y_mm, z_mm, roll_deg``).
+``roll_deg`` turns the hand about its grasp axis: 0 = fingers point down (gravity pulls
+the object along the fingers, across the sensor rows' positions); 90 = fingers horizontal,
+finger width vertical (gravity pulls the object across the finger width, along no sensor
+row: the paper's orientation dependence).
+
+Sensors (see :mod:`slipkit.hand.sensors.barometer`): 9 integer barometers per finger, motor
+load (tendon tension, N), motor position (rad) and the proximal joint encoder (rad) per
+finger. Ground truth: the object's pose and slip relative to the hand, grip forces, the load
+the grip must carry, a deformable object's compression.
+
+Deformable objects (``HandObjectSpec.youngs_modulus_kpa > 0``) use the reduced model of
+:mod:`slipkit.hand.deformable`: each side of the grasp touches its own sprung skin (the
+fingers get per-side collision bits), and a compressed curved skin reaches the barometers as
+a patch.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from slipkit.core.config import ConfigError, param, validate
+from slipkit.core.mjcf import compile_once, fmt
+from slipkit.core.world import World
+from slipkit.hand.deformable import (
+    MINUS_BIT,
+    PLUS_BIT,
+    SKIN_NAMES,
+    patch_half_length_mm,
+    reduced_object_geoms,
+)
+from slipkit.hand.objects import HandObjectSpec
+from slipkit.hand.sensors.barometer import (
+    N_DISTAL,
+    N_PROXIMAL,
+    BarometerConfig,
+    BarometerRow,
+    FaultConfig,
+)
+
+__all__ = [
+    "FingerConfig",
+    "HandPhysicsConfig",
+    "DisturbanceConfig",
+    "HandWorldConfig",
+    "Movement",
+    "load_movement",
+    "lift_hold_carry",
+    "HandCommand",
+    "HandObservation",
+    "HandGroundTruth",
+    "HandWorld",
+    "build_hand_mjcf",
+    "GRASP_FINGERS",
+]
+
+N_FINGERS = 3
+N_SENSORS = N_PROXIMAL + N_DISTAL
+#: The two opposing fingers used for grasps (the paper's two working fingers).
+GRASP_FINGERS = (0, 2)
+_FINGER_Y_M = 0.04
+_FINGER1_Z_M = -0.045
+_LINK_HALF_THICK_M = 0.006
+_LINK_HALF_WIDTH_M = 0.01
+
+
+@dataclass(frozen=True)
+class FingerConfig:
+    """Link geometry, tendon, springs and the motor's position servo (one for every finger)."""
+
+    proximal_length_mm: float = param(62.0, unit="mm", ge=30.0, le=120.0, doc="Proximal link.")
+    distal_length_mm: float = param(46.0, unit="mm", ge=20.0, le=100.0, doc="Distal link.")
+    pulley_radius_mm: float = param(
+        8.0, unit="mm", ge=2.0, le=30.0, doc="Tendon moment arm at both joints."
+    )
+    spool_radius_mm: float = param(
+        5.0, unit="mm", ge=1.0, le=30.0, doc="Motor spool: tendon travel per motor radian."
+    )
+    proximal_spring_nm_rad: float = param(
+        0.05, unit="N m/rad", ge=0.0, le=5.0, doc="Return spring of the proximal joint."
+    )
+    distal_spring_nm_rad: float = param(
+        0.25, unit="N m/rad", ge=0.0, le=5.0, doc="Return spring of the distal joint."
+    )
+    distal_preload_rad: float = param(
+        1.2,
+        unit="rad",
+        ge=0.0,
+        le=3.0,
+        doc="Distal spring preload: the distal link curls once the tendon torque exceeds "
+        "spring x preload, i.e. after the proximal link is blocked.",
+    )
+    servo_stiffness_n_m: float = param(
+        10000.0,
+        unit="N/m",
+        ge=100.0,
+        le=1e6,
+        doc="Motor position servo, as tendon tension per metre of tendon position error.",
+    )
+    servo_damping_n_s_m: float = param(40.0, unit="N s/m", ge=0.0, le=1e4, doc="Servo damping.")
+    max_tension_n: float = param(
+        150.0, unit="N", gt=0.0, le=1000.0, doc="Motor torque limit as tendon tension."
+    )
+    max_motor_speed_rad_s: float = param(
+        6.0, unit="rad/s", gt=0.0, le=100.0, doc="Motor speed limit (reference rate)."
+    )
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+@dataclass(frozen=True)
+class HandPhysicsConfig:
+    """MuJoCo settings (the elliptic cone with a high impratio makes a firm grasp hold)."""
+
+    timestep_s: float = param(0.001, unit="s", ge=0.0002, le=0.004, doc="Physics step.")
+    control_dt_s: float = param(
+        0.004,
+        unit="s",
+        ge=0.001,
+        le=0.02,
+        doc="Control and sensor period (250 Hz, the paper's sampling rate).",
+    )
+    impratio: float = param(100.0, ge=1.0, le=10000.0, doc="Friction-to-normal impedance ratio.")
+    iterations: int = param(50, ge=5, le=1000, doc="Solver iterations.")
+
+    def __post_init__(self) -> None:
+        validate(self)
+        n = self.control_dt_s / self.timestep_s
+        if abs(n - round(n)) > 1e-9:
+            raise ConfigError(
+                f"physics.timestep_s = {self.timestep_s:g} must divide control_dt_s = "
+                f"{self.control_dt_s:g}"
+            )
+
+
+@dataclass(frozen=True)
+class DisturbanceConfig:
+    """External disturbances: gravity (always) and a pull, a force ramp on the object."""
+
+    pull_start_s: float = param(
+        2.2, unit="s", ge=0.0, le=60.0, doc="Pull start, from the start of the movement."
+    )
+    pull_rate_n_s: float = param(4.0, unit="N/s", ge=0.0, le=200.0, doc="Pull ramp rate.")
+    pull_max_n: float = param(3.0, unit="N", ge=0.0, le=100.0, doc="Pull force at the ramp's end.")
+    pull_direction: tuple[float, ...] = param(
+        (0.0, 0.0, -1.0),
+        ge=-1.0,
+        le=1.0,
+        doc="Pull direction in the world (x, y, z), normalised: default down, someone "
+        "pulling the object out of the hand against the grip.",
+    )
+
+    def __post_init__(self) -> None:
+        validate(self)
+        if len(self.pull_direction) != 3 or not any(self.pull_direction):
+            raise ConfigError("disturbance.pull_direction must be 3 values, not all 0")
+
+
+@dataclass(frozen=True)
+class HandWorldConfig:
+    """Everything that defines a hand world."""
+
+    object: HandObjectSpec = param(HandObjectSpec(), doc="The grasped object.")
+    finger: FingerConfig = param(FingerConfig())
+    physics: HandPhysicsConfig = param(HandPhysicsConfig())
+    sensors: BarometerConfig = param(BarometerConfig())
+    faults: FaultConfig = param(FaultConfig())
+    disturbance: DisturbanceConfig = param(DisturbanceConfig())
+    finger_friction: float = param(
+        0.3,
+        ge=0.1,
+        le=2.0,
+        doc="Finger rubber friction; MuJoCo uses the larger of the finger's and the object's.",
+    )
+    slip_vibration: float = param(
+        0.08,
+        ge=0.0,
+        le=1.0,
+        doc="Stick-slip vibration of sliding rubber seen by the barometers: std of the "
+        "pressure fluctuation as a share of the local load at full sliding speed "
+        "(the physical basis of vibration/FFT slip detection). An assumption: 0 = none.",
+    )
+    vibration_speed_mm_s: float = param(
+        5.0,
+        unit="mm/s",
+        gt=0.0,
+        le=500.0,
+        doc="Sliding speed at which the vibration reaches half its full amplitude.",
+    )
+    slip_label_mm_s: float = param(
+        5.0,
+        unit="mm/s",
+        gt=0.0,
+        le=100.0,
+        doc="True slip label: object speed in the hand above this.",
+    )
+    encoder_noise_rad: float = param(
+        0.002,
+        unit="rad",
+        ge=0.0,
+        le=0.1,
+        doc="Read noise (std) of the proximal joint encoders (the Reflex hand has one per "
+        "finger; 0.002 rad is about a 12-bit magnetic encoder).",
+    )
+    drop_distance_mm: float = param(
+        25.0,
+        unit="mm",
+        gt=1.0,
+        le=200.0,
+        doc="Object further than this from its grasped position in the hand = lost.",
+    )
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+# ---------------------------------------------------------------------- movement file
+class Movement:
+    """A recorded arm movement: timed waypoints of the hand's position and roll.
+
+    Columns: ``t_s`` (from the start of the replay, increasing), ``x_mm, y_mm, z_mm`` (hand
+    position offset from the start pose, world frame), ``roll_deg`` (hand orientation about
+    its grasp axis, see the module docstring). Between waypoints the hand moves on a smooth
+    (cosine) blend with zero velocity at every waypoint, so replays are identical and
+    accelerations bounded. After the last waypoint it stays there.
+    """
+
+    COLUMNS = ("t_s", "x_mm", "y_mm", "z_mm", "roll_deg")
+
+    def __init__(self, waypoints: np.ndarray, name: str = "movement") -> None:
+        w = np.asarray(waypoints, dtype=float)
+        if w.ndim != 2 or w.shape[1] != 5 or len(w) < 1:
+            raise ConfigError(f"movement {name!r}: need rows of {', '.join(self.COLUMNS)}")
+        if not np.all(np.isfinite(w)):
+            raise ConfigError(f"movement {name!r}: values must be finite")
+        if w[0, 0] != 0.0 or np.any(np.diff(w[:, 0]) <= 0.0):
+            raise ConfigError(f"movement {name!r}: t_s must start at 0 and increase")
+        if np.any(np.abs(w[:, 1:4]) > 1000.0):
+            raise ConfigError(f"movement {name!r}: positions must lie in [-1000, 1000] mm")
+        if np.any(np.abs(w[:, 4]) > 180.0):
+            raise ConfigError(f"movement {name!r}: roll_deg must lie in [-180, 180] deg")
+        self.waypoints, self.name = w, name
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.waypoints[-1, 0])
+
+    def pose(self, t: float) -> tuple[np.ndarray, float, np.ndarray, float]:
+        """(position m, roll rad, velocity m/s, roll rate rad/s) at time ``t``."""
+        w = self.waypoints
+        if t <= 0.0 or len(w) == 1:
+            p = w[0]
+            return p[1:4] * 1e-3, math.radians(p[4]), np.zeros(3), 0.0
+        if t >= w[-1, 0]:
+            p = w[-1]
+            return p[1:4] * 1e-3, math.radians(p[4]), np.zeros(3), 0.0
+        i = int(np.searchsorted(w[:, 0], t, side="right")) - 1
+        a, b = w[i], w[i + 1]
+        span = b[0] - a[0]
+        u = (t - a[0]) / span
+        s = 0.5 - 0.5 * math.cos(math.pi * u)
+        ds = 0.5 * math.pi * math.sin(math.pi * u) / span
+        d = b[1:] - a[1:]
+        p = a[1:] + s * d
+        v = ds * d
+        return p[:3] * 1e-3, math.radians(p[3]), v[:3] * 1e-3, math.radians(v[3])
+
+    def with_roll(self, roll_deg: float) -> Movement:
+        """The same movement at another (constant) hand orientation."""
+        w = self.waypoints.copy()
+        w[:, 4] = roll_deg
+        return Movement(w, f"{self.name}@roll{roll_deg:g}")
+
+    def to_csv(self, path: str | Path) -> Path:
+        path = Path(path)
+        with path.open("w", newline="", encoding="utf-8") as fh:
+            out = csv.writer(fh)
+            out.writerow(self.COLUMNS)
+            for row in self.waypoints:
+                out.writerow([f"{v:g}" for v in row])
+        return path
+
+
+def load_movement(path: str | Path) -> Movement:
+    """Read a movement file: CSV with the header ``t_s,x_mm,y_mm,z_mm,roll_deg``, or JSON
+    ``{"waypoints": [[t_s, x_mm, y_mm, z_mm, roll_deg], ...]}``."""
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"movement file {str(p)!r} does not exist")
+    try:
+        if p.suffix.lower() == ".json":
+            data = json.loads(p.read_text(encoding="utf-8"))
+            rows = data["waypoints"]
+        elif p.suffix.lower() == ".csv":
+            with p.open(newline="", encoding="utf-8") as fh:
+                reader = csv.reader(fh)
+                header = [h.strip() for h in next(reader)]
+                if tuple(header) != Movement.COLUMNS:
+                    raise ConfigError(
+                        f"movement file {p.name!r}: header must be {','.join(Movement.COLUMNS)}"
+                    )
+                rows = [[float(v) for v in row] for row in reader if row]
+        else:
+            raise ConfigError(f"movement file {p.name!r}: use .csv or .json")
+    except ConfigError:
+        raise
+    except Exception as err:
+        raise ConfigError(f"movement file {p.name!r} could not be parsed: {err}") from None
+    return Movement(np.asarray(rows, dtype=float), p.stem)
+
+
+def lift_hold_carry(roll_deg: float = 0.0) -> Movement:
+    """The evaluation's movement: hold 0.3 s, lift 80 mm in 0.6 s, hold, carry 100 mm
+    sideways in 0.8 s, hold until 4.2 s."""
+    w = [
+        (0.0, 0, 0, 0),
+        (0.3, 0, 0, 0),
+        (0.9, 0, 0, 80),
+        (1.9, 0, 0, 80),
+        (2.7, 0, 100, 80),
+        (4.2, 0, 100, 80),
+    ]
+    return Movement(
+        np.array([(*r, roll_deg) for r in w], dtype=float), f"lift_hold_carry@{roll_deg:g}"
+    )
+
+
+# ---------------------------------------------------------------------- command / obs
+@dataclass(frozen=True)
+class HandCommand:
+    """One command. ``None`` leaves a setting unchanged.
+
+    motor_position_rad: target motor positions of fingers 0, 1, 2 (0 = open); the motors
+        move towards them at their speed limit.
+    preshape_rad: target of the pre-shape joint (fingers 0 and 1 about x), 0..1.57.
+    play_movement: start replaying the movement file. Until then the object is held in
+        place (the grasp forms on it); from then on it is free and rests on a table below
+        it (which touches only the object), so a weak grasp leaves it behind on the table
+        while the hand lifts, as on a real robot.
+    """
+
+    motor_position_rad: tuple[float, float, float] | None = None
+    preshape_rad: float | None = None
+    play_movement: bool = False
+
+    def __post_init__(self) -> None:
+        if self.motor_position_rad is not None and (
+            len(self.motor_position_rad) != N_FINGERS
+            or not all(math.isfinite(v) and 0.0 <= v <= 10.0 for v in self.motor_position_rad)
+        ):
+            raise ConfigError(
+                f"motor_position_rad = {self.motor_position_rad!r}: need 3 values in [0, 10] rad"
+            )
+        if self.preshape_rad is not None and not (
+            math.isfinite(self.preshape_rad) and 0.0 <= self.preshape_rad <= 1.57
+        ):
+            raise ConfigError(f"preshape_rad = {self.preshape_rad!r} is out of range: [0, 1.57]")
+
+
+@dataclass(frozen=True)
+class HandObservation:
+    """What the hand and arm report in one control period.
+
+    pressure: (3, 9) integer barometer values per finger, proximal 0..4 (palm to joint),
+        then distal 5..8 (joint to tip).
+    motor_load_n: (3,) tendon tension per finger (the motor's load).
+    motor_position_rad: (3,) measured motor positions.
+    proximal_angle_rad: (3,) proximal joint encoders (0 = open, positive = closing).
+    arm_position_m / arm_roll_deg: the arm's (replayed) hand pose; arm_moving: the arm is
+        between two different waypoints.
+    """
+
+    time_s: float
+    pressure: np.ndarray
+    motor_load_n: np.ndarray
+    motor_position_rad: np.ndarray
+    preshape_rad: float
+    arm_position_m: np.ndarray
+    arm_roll_deg: float
+    arm_moving: bool
+    playing: bool
+    proximal_angle_rad: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class HandGroundTruth:
+    """Simulator knowledge, for labels and metrics only."""
+
+    time_s: float
+    object_in_hand_mm: np.ndarray
+    slip_mm: float
+    slip_speed_mm_s: float
+    slipping: bool
+    grip_force_n: np.ndarray
+    tangential_load_n: float
+    pull_n: float
+    in_contact: bool
+    dropped: bool
+    contact_along_mm: np.ndarray
+    contact_to_sensor_mm: np.ndarray
+    #: compression of a deformable object (+y skin, -y skin), mm; zeros when rigid
+    compression_mm: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(2))
+
+
+# ---------------------------------------------------------------------- model
+
+
+def proximal_sensor_x_mm(cfg: FingerConfig, pitch_mm: float) -> np.ndarray:
+    c = cfg.proximal_length_mm / 2
+    return c + pitch_mm * (np.arange(N_PROXIMAL) - (N_PROXIMAL - 1) / 2)
+
+
+def distal_sensor_x_mm(cfg: FingerConfig, pitch_mm: float) -> np.ndarray:
+    c = cfg.distal_length_mm / 2
+    return c + pitch_mm * (np.arange(N_DISTAL) - (N_DISTAL - 1) / 2)
+
+
+def _object_geoms(obj: HandObjectSpec, contact: str) -> str:
+    mass = obj.mass_kg
+    rgba = 'rgba=".2 .5 .9 1"'
+    hx, hy, hz = obj.width_mm * 5e-4, obj.height_mm * 5e-4, obj.length_mm * 5e-4
+    if obj.shape in ("cylinder", "sphere", "box"):
+        size = {
+            "cylinder": [obj.diameter_mm * 5e-4, obj.length_mm * 5e-4],
+            "sphere": [obj.diameter_mm * 5e-4],
+            "box": [hx, hy, hz],
+        }[obj.shape]
+        if not obj.deformable:
+            return f'<geom name="object" type="{obj.shape}" size="{fmt(size)}" mass="{mass:.6g}" contype="13" conaffinity="14" {contact} {rgba}/>'
+        # reduced deformable model: a rigid core (palm, table) and two sprung skins (fingers)
+        return reduced_object_geoms(
+            obj.shape, size, obj.grasp_size_mm * 5e-4, obj.youngs_modulus_kpa * 1e3, mass, contact
+        )
+    # brick: main box plus 2 x 4 (square) studs on the +y face (the face finger 0 grips)
+    stud_h = obj.stud_mm * 1e-3
+    stud_r = 1.2 * stud_h
+    body_mass = mass * 0.9
+    stud_mass = mass * 0.1 / 8
+    geoms = [
+        f'<geom name="object" type="box" size="{fmt([hx, hy, hz])}" mass="{body_mass:.6g}" contype="13" conaffinity="14" {contact} {rgba}/>'
+    ]
+    for i, sx in enumerate((-0.5, 0.5)):
+        for j, sz in enumerate((-0.75, -0.25, 0.25, 0.75)):
+            pos = (sx * hx, hy + stud_h / 2, sz * hz)
+            geoms.append(
+                f'<geom name="stud{i}{j}" type="box" size="{fmt([stud_r, stud_h / 2, stud_r])}" '
+                f'pos="{fmt(pos)}" mass="{stud_mass:.6g}" contype="13" conaffinity="14" '
+                f'{contact} rgba=".9 .2 .2 1"/>'
+            )
+    return "\n        ".join(geoms)
+
+
+def build_hand_mjcf(config: HandWorldConfig, obj: HandObjectSpec) -> str:
+    """MJCF text for one hand world with object ``obj`` (generated from parameters)."""
+    f, ph = config.finger, config.physics
+    lp, ld = f.proximal_length_mm * 1e-3, f.distal_length_mm * 1e-3
+    r = f.pulley_radius_mm * 1e-3
+    mu = max(config.finger_friction, obj.friction)
+    contact = (
+        f'condim="4" friction="{mu:.6g} 0.003 0.0001" solref="{obj.contact_timeconst_s:.6g} 1"'
+    )
+    ht, hw = _LINK_HALF_THICK_M, _LINK_HALF_WIDTH_M
+    # a deformable object: each side's fingers touch only that side's skin
+    link_bits = (
+        [f'contype="{b}" conaffinity="0"' for b in (PLUS_BIT, PLUS_BIT, MINUS_BIT)]
+        if obj.deformable
+        else ['contype="2" conaffinity="1"'] * N_FINGERS
+    )
+    fingers = []
+    # finger 0 at +y (curls towards -y), finger 1 beside it at -z, thumb (2) at -y.
+    for k, (y, z, sign) in enumerate(
+        ((_FINGER_Y_M, 0.0, -1), (_FINGER_Y_M, _FINGER1_Z_M, -1), (-_FINGER_Y_M, 0.0, 1))
+    ):
+        axis = f"0 0 {sign}"
+        pre = (
+            f'<joint name="preshape{k}" type="hinge" axis="1 0 0" range="{-1.6 if k == 1 else 0:g} {0 if k == 1 else 1.6:g}" damping="0.5" armature="0.001"/>'
+            if k < 2
+            else ""
+        )
+        fingers.append(
+            f"""
+      <body name="base{k}" pos="0 {y:.6g} {z:.6g}">
+        {pre}
+        <geom type="cylinder" size="0.008 0.011" contype="0" conaffinity="0" mass="0.02" rgba=".3 .3 .3 1"/>
+        <body name="prox{k}">
+          <joint name="prox{k}" type="hinge" axis="{axis}" range="-0.05 1.9" stiffness="{f.proximal_spring_nm_rad:.6g}"
+                 springref="0" damping="0.004" armature="0.0002"/>
+          <geom name="prox{k}" type="box" size="{fmt([lp / 2, ht, hw])}" pos="{lp / 2:.6g} 0 0"
+                mass="0.03" {link_bits[k]} {contact} rgba=".15 .15 .15 1"/>
+          <body name="dist{k}" pos="{lp:.6g} 0 0">
+            <joint name="dist{k}" type="hinge" axis="{axis}" range="0 1.6" stiffness="{f.distal_spring_nm_rad:.6g}"
+                   springref="{-f.distal_preload_rad:.6g}" damping="0.003" armature="0.0002"/>
+            <geom name="dist{k}" type="box" size="{fmt([ld / 2, ht, hw])}" pos="{ld / 2:.6g} 0 0"
+                  mass="0.02" {link_bits[k]} {contact} rgba=".25 .25 .25 1"/>
+          </body>
+        </body>
+      </body>"""
+        )
+    tendons = "\n".join(
+        f"""    <fixed name="tendon{k}">
+      <joint joint="prox{k}" coef="{r:.6g}"/>
+      <joint joint="dist{k}" coef="{r:.6g}"/>
+    </fixed>"""
+        for k in range(N_FINGERS)
+    )
+    kp, kd = f.servo_stiffness_n_m, f.servo_damping_n_s_m
+    actuators = "\n".join(
+        f'    <general name="motor{k}" tendon="tendon{k}" gainprm="{kp:.6g}" biastype="affine" '
+        f'biasprm="0 {-kp:.6g} {-kd:.6g}" ctrlrange="0 0.06" forcerange="0 {f.max_tension_n:.6g}"/>'
+        for k in range(N_FINGERS)
+    )
+    preshape_act = (
+        '    <position name="preshape" joint="preshape0" kp="20" kv="0.5" ctrlrange="0 1.6"/>'
+    )
+    excludes = "\n".join(
+        f'    <exclude body1="palm" body2="{b}{k}"/>'
+        for k in range(N_FINGERS)
+        for b in ("base", "prox")
+    )
+    return f"""
+<mujoco model="slipkit_hand">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="{ph.timestep_s:.6g}" cone="elliptic" impratio="{ph.impratio:.6g}"
+          iterations="{ph.iterations}" integrator="implicitfast" solver="Newton"/>
+  <worldbody>
+    <light pos="0 -1 2" dir="0 1 -1"/>
+    <body name="arm" pos="0 0 1">
+      <joint name="arm_x" type="slide" axis="1 0 0" armature="10000"/>
+      <joint name="arm_y" type="slide" axis="0 1 0" armature="10000"/>
+      <joint name="arm_z" type="slide" axis="0 0 1" armature="10000"/>
+      <joint name="arm_roll" type="hinge" axis="0 -1 0" armature="10000"/>
+      <body name="palm" quat="0.70710678 0 0.70710678 0">
+        <geom name="palm" type="box" size="0.02 0.055 0.045" pos="-0.02 0 0" mass="0.6"
+              contype="4" conaffinity="4" {contact} rgba=".3 .3 .35 1"/>
+        <site name="hand" size="0.003"/>{"".join(fingers)}
+      </body>
+    </body>
+    <body name="table" pos="0 0 -1">
+      <geom name="table" type="box" size="0.3 0.3 0.01" pos="0 0 -0.01" contype="8" conaffinity="8"
+            friction="0.5 0.003 0.0001" rgba=".6 .5 .4 1"/>
+    </body>
+    <body name="object" pos="0 0 0.5">
+      <freejoint name="object"/>
+        {_object_geoms(obj, contact)}
+    </body>
+  </worldbody>
+  <contact>
+{excludes}
+    <exclude body1="base0" body2="prox0"/>
+    <exclude body1="base1" body2="prox1"/>
+    <exclude body1="base2" body2="prox2"/>
+  </contact>
+  <tendon>
+{tendons}
+  </tendon>
+  <equality>
+    <joint joint1="preshape1" joint2="preshape0" polycoef="0 -1 0 0 0"/>
+  </equality>
+  <actuator>
+{actuators}
+{preshape_act}
+  </actuator>
+</mujoco>
+"""
+
+
+class HandWorld(World[HandObservation, HandCommand, HandGroundTruth]):
+    """The simulated hand world. See the module docstring for frames and orientation.
+
+    Example:
+        >>> world = HandWorld()
+        >>> obs = world.reset(seed=0, movement=lift_hold_carry(roll_deg=45))
+        >>> obs = world.step(HandCommand(motor_position_rad=(2.0, 0.0, 2.0)))
+    """
+
+    def __init__(self, config: HandWorldConfig | None = None, **overrides: Any) -> None:
+        config = config or HandWorldConfig()
+        if overrides:
+            config = dataclasses.replace(config, **overrides)
+        self.config = config
+        self.control_dt_s = config.physics.control_dt_s
+        self._model: mujoco.MjModel | None = None
+        self._model_key: HandObjectSpec | None = None
+        self.object: HandObjectSpec = config.object
+
+    # ------------------------------------------------------------------ building
+    def _compile(self, obj: HandObjectSpec) -> None:
+        if not compile_once(self, obj, lambda: build_hand_mjcf(self.config, obj)):
+            return
+        m = self._model
+        self._n_sub = int(round(self.config.physics.control_dt_s / m.opt.timestep))
+        self._palm = m.body("palm").id
+        self._obj_body = m.body("object").id
+        self._table = m.body("table").id
+        obj_bodies = {self._obj_body}
+        self._skin_q: list[int] = []
+        self._skin_geoms: dict[int, int] = {}  # geom id -> skin index (0: +y, 1: -y)
+        if obj.deformable:
+            for j, name in enumerate(SKIN_NAMES):
+                obj_bodies.add(m.body(name).id)
+                self._skin_q.append(int(m.joint(name).qposadr[0]))
+                self._skin_geoms[m.geom(name).id] = j
+        self._obj_geoms = {i for i in range(m.ngeom) if int(m.geom_bodyid[i]) in obj_bodies}
+        self._radius_mm = obj.diameter_mm / 2
+        self._q_prox = [int(m.joint(f"prox{k}").qposadr[0]) for k in range(N_FINGERS)]
+        self._link_geoms: dict[int, tuple[int, int]] = {}
+        for k in range(N_FINGERS):
+            self._link_geoms[m.geom(f"prox{k}").id] = (k, 0)
+            self._link_geoms[m.geom(f"dist{k}").id] = (k, 1)
+        #: per geom: 2 * finger + link for finger links, -2 for the object, -1 otherwise
+        self._geom_code = np.full(m.ngeom, -1, dtype=np.int64)
+        for gid, (k, link) in self._link_geoms.items():
+            self._geom_code[gid] = 2 * k + link
+        for gid in self._obj_geoms:
+            self._geom_code[gid] = -2
+        self._link_half_len_mm = (
+            self.config.finger.proximal_length_mm / 2,
+            self.config.finger.distal_length_mm / 2,
+        )
+        #: inner (sensing) face of each finger, as the sign of the link's local y
+        self._inner_sign = (-1.0, -1.0, 1.0)
+        self._act = [m.actuator(f"motor{k}").id for k in range(N_FINGERS)]
+        self._act_preshape = m.actuator("preshape").id
+        self._tendon = [m.tendon(f"tendon{k}").id for k in range(N_FINGERS)]
+        self._q_obj = int(m.joint("object").qposadr[0])
+        self._v_obj = int(m.joint("object").dofadr[0])
+        self._q_preshape = int(m.joint("preshape0").qposadr[0])
+        assert [int(m.joint(n).qposadr[0]) for n in ("arm_x", "arm_y", "arm_z", "arm_roll")] == [
+            0,
+            1,
+            2,
+            3,
+        ], "arm joints must come first"
+
+    # ------------------------------------------------------------------ episode
+    def reset(
+        self,
+        seed: int | None = None,
+        movement: Movement | None = None,
+        pull: bool = False,
+        **conditions: Any,
+    ) -> HandObservation:
+        """Open hand, object held in place between the fingers; first observation.
+
+        Args:
+            seed: seeds the sensors' gains, faults and noise of this episode.
+            movement: the arm's recorded movement (default: :func:`lift_hold_carry` at 0 deg).
+            pull: add the pull disturbance (a force ramp on the object, see the config).
+            conditions: ``object=HandObjectSpec(...)`` replaces the configured object.
+        """
+        unknown = sorted(set(conditions) - {"object"})
+        if unknown:
+            raise ConfigError(f"reset() got unknown condition {unknown[0]!r}; allowed: object")
+        cfg = self.config
+        self._rng = rng = np.random.default_rng(seed)
+        # own stream for the encoders (spawning does not advance the sensors' stream)
+        self._enc_rng = rng.spawn(1)[0]
+        obj = conditions.get("object", cfg.object)
+        self.object = obj
+        self.movement = movement or lift_hold_carry(0.0)
+        self._pull_on = bool(pull)
+        self._compile(obj)
+        m, d = self._model, self._data
+        pitch = cfg.sensors.pitch_mm
+        px, dx = proximal_sensor_x_mm(cfg.finger, pitch), distal_sensor_x_mm(cfg.finger, pitch)
+        self._rows = [
+            BarometerRow(
+                cfg.sensors, cfg.faults, px, dx, rng, broken=k in cfg.faults.broken_fingers
+            )
+            for k in range(N_FINGERS)
+        ]
+        self._motor_ref = np.zeros(N_FINGERS)  # tendon reference (m)
+        self._motor_target = np.zeros(N_FINGERS)
+        self._preshape_target = 0.0
+        self._playing = False
+        self._play_t0 = 0.0
+        self._released = False
+        self._set_arm(0.0)
+        mujoco.mj_kinematics(m, d)
+        r_hand = d.xmat[self._palm].reshape(3, 3)
+        centre = d.xpos[self._palm] + r_hand @ np.array([obj.grasp_depth_mm * 1e-3, 0.0, 0.0])
+        d.qpos[self._q_obj : self._q_obj + 3] = centre
+        d.qpos[self._q_obj + 3 : self._q_obj + 7] = d.xquat[self._palm]
+        self._pinned = d.qpos[self._q_obj : self._q_obj + 7].copy()
+        mujoco.mj_kinematics(m, d)
+        m.body_pos[self._table] = (0.0, 0.0, self._object_lowest_z() - 0.0002)
+        mujoco.mj_forward(m, d)
+        self._time0 = d.time
+        self._ref_in_hand = self._object_in_hand()
+        self._prev_in_hand = self._ref_in_hand.copy()
+        self._slip_speed = 0.0
+        self._no_contact_s = 0.0
+        self._dropped = False
+        self._pull_n = 0.0
+        self._frame_contacts: list[list[tuple[int, float, float, float]]] = [[] for _ in range(3)]
+        self._last_contacts: list[list[tuple[int, float, float, float]]] = [[] for _ in range(3)]
+        self._grip = np.zeros(N_FINGERS)
+        return self._observe()
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, command: HandCommand | None = None) -> HandObservation:
+        if command is not None:
+            if not isinstance(command, HandCommand):
+                raise TypeError(f"command must be a HandCommand, got {type(command).__name__}")
+            if command.motor_position_rad is not None:
+                self._motor_target = (
+                    np.asarray(command.motor_position_rad, float)
+                    * self.config.finger.spool_radius_mm
+                    * 1e-3
+                )
+            if command.preshape_rad is not None:
+                self._preshape_target = float(command.preshape_rad)
+            if command.play_movement and not self._playing:
+                self._playing = True
+                self._play_t0 = self._data.time
+                self._released = True
+                self._ref_in_hand = self._object_in_hand()
+                self._prev_in_hand = self._ref_in_hand.copy()
+        self._advance()
+        return self._observe()
+
+    def _set_arm(self, t: float) -> None:
+        pos, roll, vel, rate = self.movement.pose(t)
+        d = self._data
+        d.qpos[0:3] = pos
+        d.qpos[3] = roll
+        d.qvel[0:3] = vel
+        d.qvel[3] = rate
+
+    def _advance(self) -> None:
+        m, d, cfg = self._model, self._data, self.config
+        n_sub = self._n_sub
+        dt = m.opt.timestep
+        step = cfg.finger.max_motor_speed_rad_s * cfg.finger.spool_radius_mm * 1e-3 * dt
+        contacts: list[list[tuple[int, float, float, float]]] = [[] for _ in range(N_FINGERS)]
+        grip = np.zeros(N_FINGERS)
+        dist = cfg.disturbance
+        direction = np.asarray(dist.pull_direction, float)
+        direction /= np.linalg.norm(direction)
+        for k in range(n_sub):
+            self._motor_ref += np.clip(self._motor_target - self._motor_ref, -step, step)
+            d.ctrl[self._act] = self._motor_ref
+            d.ctrl[self._act_preshape] = self._preshape_target
+            t_play = d.time - self._play_t0 if self._playing else 0.0
+            self._set_arm(t_play)
+            if not self._released:
+                d.qpos[self._q_obj : self._q_obj + 7] = self._pinned
+                d.qvel[self._v_obj : self._v_obj + 6] = 0.0
+            if self._pull_on and self._playing and t_play >= dist.pull_start_s:
+                self._pull_n = min(
+                    dist.pull_max_n, dist.pull_rate_n_s * (t_play - dist.pull_start_s)
+                )
+            else:
+                self._pull_n = 0.0
+            d.xfrc_applied[self._obj_body, :3] = self._pull_n * direction
+            mujoco.mj_step(m, d)
+            last = k == n_sub - 1
+            self._collect(contacts, grip, 1.0 / n_sub, last)
+        if not self._released:
+            d.qpos[self._q_obj : self._q_obj + 7] = self._pinned
+            d.qvel[self._v_obj : self._v_obj + 6] = 0.0
+        self._frame_contacts = contacts
+        self._grip = grip
+
+    def _collect(self, contacts, grip, weight: float, last: bool) -> None:
+        """Add this physics step's object-finger contacts (link, along, across, force)."""
+        d = self._data
+        ncon = d.ncon
+        if last:
+            self._last_contacts = [[] for _ in range(N_FINGERS)]
+        if ncon == 0:
+            return
+        con = d.contact
+        geoms = con.geom[:ncon]
+        code1, code2 = self._geom_code[geoms[:, 0]], self._geom_code[geoms[:, 1]]
+        obj1, obj2 = code1 == -2, code2 == -2
+        link_code = np.where(obj1, code2, np.where(obj2, code1, -1))
+        sel = np.flatnonzero(link_code >= 0)
+        if sel.size == 0:
+            return
+        fn = d.efc_force[con.efc_address[sel]]
+        codes = link_code[sel]
+        link_geom = np.where(obj1[sel], geoms[sel, 1], geoms[sel, 0])
+        rel = con.pos[sel] - d.geom_xpos[link_geom]
+        rot = d.geom_xmat[link_geom].reshape(-1, 3, 3)
+        local = np.einsum("ni,nij->nj", rel, rot) * 1e3
+        for j in range(sel.size):
+            f = float(fn[j])
+            if f <= 0.0:
+                continue
+            finger, link = divmod(int(codes[j]), 2)
+            grip[finger] += f * weight
+            if local[j, 1] * self._inner_sign[finger] < 0.0:
+                continue  # on the back of the link: no sensor there
+            along = float(local[j, 0]) + self._link_half_len_mm[link]
+            across = float(local[j, 2])
+            if self._skin_geoms:  # a deformable object: its skins touch over a patch
+                obj_geom = int(geoms[sel[j], 0] if obj1[sel[j]] else geoms[sel[j], 1])
+                points = self._patch(obj_geom, along, across, f)
+            else:
+                points = ((along, across, f),)
+            for a, c, fp in points:
+                contacts[finger].append((link, a, c, fp * weight))
+            if last:
+                self._last_contacts[finger].extend((link, a, c, fp) for a, c, fp in points)
+
+    def _patch(self, geom: int, along: float, across: float, f: float):
+        """A contact as the rubber sees it: a point, or for a compressed soft curved skin
+        the patch it is pressed flat over (elliptic load along the link)."""
+        skin = self._skin_geoms.get(geom)
+        if skin is None:
+            return ((along, across, f),)
+        comp = float(self._data.qpos[self._skin_q[skin]]) * 1e3
+        a = patch_half_length_mm(self.object.shape, self._radius_mm, comp)
+        if a < 0.5:
+            return ((along, across, f),)
+        s = np.linspace(-1.0, 1.0, 9)[1:-1]
+        w = np.sqrt(1.0 - s * s)
+        w *= f / w.sum()
+        return tuple((along + a * si, across, float(wi)) for si, wi in zip(s, w, strict=True))
+
+    # ------------------------------------------------------------------ reading
+    def _object_lowest_z(self) -> float:
+        """World height of the object's lowest point (corners of its geoms' boxes; exact
+        for every shape here, since the hand only turns about one horizontal axis)."""
+        m, d = self._model, self._data
+        low = math.inf
+        signs = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], float)
+        for g in self._obj_geoms:
+            centre, half = m.geom_aabb[g, :3], m.geom_aabb[g, 3:]
+            corners = centre + signs * half
+            world = d.geom_xpos[g] + corners @ d.geom_xmat[g].reshape(3, 3).T
+            if int(m.geom_type[g]) == int(mujoco.mjtGeom.mjGEOM_SPHERE):
+                world = d.geom_xpos[g][None, :] - np.array([[0.0, 0.0, m.geom_size[g, 0]]])
+            low = min(low, float(world[:, 2].min()))
+        return low
+
+    def _object_in_hand(self) -> np.ndarray:
+        d = self._data
+        r = d.xmat[self._palm].reshape(3, 3)
+        return (d.xpos[self._obj_body] - d.xpos[self._palm]) @ r * 1e3
+
+    def _observe(self) -> HandObservation:
+        d, cfg, rng = self._data, self.config, self._rng
+        dt = cfg.physics.control_dt_s
+        p = self._object_in_hand()
+        self._slip_speed = float(np.linalg.norm(p - self._prev_in_hand)) / dt
+        self._prev_in_hand = p
+        vib = cfg.slip_vibration * self._slip_speed / (self._slip_speed + cfg.vibration_speed_mm_s)
+        pressure = np.zeros((N_FINGERS, N_SENSORS), dtype=np.int64)
+        for k, row in enumerate(self._rows):
+            ideal = row.ideal(self._frame_contacts[k])
+            if vib > 0.0 and self._last_contacts[k]:
+                # stick-slip of sliding rubber: each sensor's load fluctuates in proportion
+                local = row.ideal(self._last_contacts[k])
+                ideal = np.clip(ideal + local * vib * rng.standard_normal(local.shape), 0.0, None)
+            pressure[k] = row.read(ideal, rng, dt)
+        spool = cfg.finger.spool_radius_mm * 1e-3
+        load = np.array([max(0.0, float(d.actuator_force[a])) for a in self._act])
+        motor_pos = np.array([float(d.ten_length[t]) for t in self._tendon]) / spool
+        prox = d.qpos[self._q_prox] + cfg.encoder_noise_rad * self._enc_rng.standard_normal(
+            N_FINGERS
+        )
+        t_play = d.time - self._play_t0 if self._playing else 0.0
+        pos, roll, vel, rate = self.movement.pose(t_play)
+        self._update_truth(p)
+        return HandObservation(
+            time_s=round(d.time - self._time0, 9),
+            pressure=pressure,
+            motor_load_n=load,
+            motor_position_rad=motor_pos,
+            preshape_rad=float(d.qpos[self._q_preshape]),
+            arm_position_m=np.asarray(pos, float),
+            arm_roll_deg=math.degrees(roll),
+            arm_moving=bool(np.any(vel != 0.0) or rate != 0.0),
+            playing=self._playing,
+            proximal_angle_rad=np.asarray(prox, float),
+        )
+
+    def _update_truth(self, p: np.ndarray) -> None:
+        dt = self.config.physics.control_dt_s
+        if not self._released:
+            return
+        if self._grip[list(GRASP_FINGERS)].min() < 0.01:
+            self._no_contact_s += dt
+        else:
+            self._no_contact_s = 0.0
+        far = float(np.linalg.norm(p - self._ref_in_hand)) > self.config.drop_distance_mm
+        if far or self._no_contact_s >= 0.1:
+            self._dropped = True
+
+    def tangential_load_n(self) -> float:
+        """Load the grip must carry by friction: weight and pull, across the grasp axis."""
+        d = self._data
+        direction = np.asarray(self.config.disturbance.pull_direction, float)
+        direction /= np.linalg.norm(direction)
+        load = self.object.mass_kg * self._model.opt.gravity + self._pull_n * direction
+        grasp_axis = d.xmat[self._palm].reshape(3, 3)[:, 1]
+        tangential = load - (load @ grasp_axis) * grasp_axis
+        return float(np.linalg.norm(tangential))
+
+    def _contact_location(self) -> tuple[np.ndarray, np.ndarray]:
+        """Force-weighted position of each finger's proximal contact along the link (mm)
+        and its distance to the nearest proximal sensor (NaN without contact)."""
+        along = np.full(N_FINGERS, np.nan)
+        for k, contacts in enumerate(self._frame_contacts):
+            prox = [(a, f) for (link, a, _c, f) in contacts if link == 0]
+            total = sum(f for _a, f in prox)
+            if total > 0.0:
+                along[k] = sum(a * f for a, f in prox) / total
+        xs = proximal_sensor_x_mm(self.config.finger, self.config.sensors.pitch_mm)
+        dist = np.array([np.nan if np.isnan(a) else float(np.min(np.abs(xs - a))) for a in along])
+        return along, dist
+
+    def ground_truth(self) -> HandGroundTruth:
+        p = self._prev_in_hand
+        slip = float(np.linalg.norm(p - self._ref_in_hand))
+        along, to_sensor = self._contact_location()
+        return HandGroundTruth(
+            time_s=round(self._data.time - self._time0, 9),
+            object_in_hand_mm=p.copy(),
+            slip_mm=slip,
+            slip_speed_mm_s=self._slip_speed,
+            slipping=self._released and self._slip_speed > self.config.slip_label_mm_s,
+            grip_force_n=self._grip.copy(),
+            tangential_load_n=self.tangential_load_n(),
+            pull_n=self._pull_n,
+            in_contact=bool(self._grip[list(GRASP_FINGERS)].min() > 0.01),
+            dropped=self._dropped,
+            contact_along_mm=along,
+            contact_to_sensor_mm=to_sensor,
+            compression_mm=np.array([float(self._data.qpos[q]) * 1e3 for q in self._skin_q])
+            if self._skin_q
+            else np.zeros(2),
+        )
+
+    @property
+    def model(self) -> mujoco.MjModel:
+        return self._model
+
+    @property
+    def data(self) -> mujoco.MjData:
+        return self._data

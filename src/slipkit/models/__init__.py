@@ -1,1 +1,0 @@
-"""Learned models: the deep predictive model (torch, for training) and its torch-free runtime."""

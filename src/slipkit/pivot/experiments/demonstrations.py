@@ -1,0 +1,252 @@
+"""Demonstrations of a gravity-driven slip, recorded exactly as paper 000 describes.
+
+Protocol (section III): the gripper holds the object; the end-effector is given an initial
+rotation of 10 degrees; the gripper opens slightly so the object slips under gravity;
+recording at 100 Hz ends as soon as the object has rotated more than 180 degrees. Labels
+are the object's absolute rotation mapped from its accelerometer (the true angle is kept
+too). Samples with a label below 0 or above 180 degrees are removed when the dataset is
+loaded (:mod:`slipkit.pivot.data.dataset`), not here, so the raw record stays complete.
+
+Spread of slip speeds: every demonstration draws its opening (the grip force of the
+slight opening, turned into a closing value g) and its object from the stated training
+ranges below. A draw that does not slip through 180 degrees (stalls, or the bar slides
+out of the fingers) is recorded as a rejected attempt and redrawn, as an experimenter
+would repeat it; the number of attempts is kept in the episode's metadata.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from slipkit.core.config import param, to_dict, validate
+from slipkit.pivot.objects import ObjectSpec
+
+__all__ = ["DemoConfig", "record_demonstration", "demo_task"]
+
+TASK = "rotate the grasped bar by a gravity-driven slip from 10 to 180 degrees"
+
+
+@dataclass(frozen=True)
+class DemoConfig:
+    """Demonstration protocol and the training range of objects and openings."""
+
+    episodes: int = param(100, ge=1, le=100000, doc="Demonstrations to record (the paper: 100).")
+    seed: int = param(0, ge=0, doc="Base seed; episode e, attempt k uses seed*1e6 + e*100 + k.")
+    initial_rotation_deg: float = param(
+        10.0, unit="deg", ge=0.0, le=45.0, doc="Initial end-effector rotation."
+    )
+    hold_s: float = param(0.05, unit="s", ge=0.0, le=5.0, doc="Recorded hold before the opening.")
+    open_force_n: tuple[float, ...] = param(
+        (0.9, 2.2), unit="N", gt=0.0, le=20.0, doc="Range of the slight opening's grip force."
+    )
+    end_angle_deg: float = param(
+        180.0, unit="deg", ge=90.0, le=270.0, doc="Recording ends past this rotation."
+    )
+    max_s: float = param(
+        4.0,
+        unit="s",
+        gt=0.5,
+        le=30.0,
+        doc="A draw still short of the end angle by now is rejected.",
+    )
+    max_attempts: int = param(20, ge=1, le=1000, doc="Redraws per demonstration before giving up.")
+    mass_kg: tuple[float, ...] = param(
+        (0.15, 0.25), unit="kg", ge=0.01, le=2.0, doc="Training range: mass."
+    )
+    length_mm: tuple[float, ...] = param(
+        (180.0, 220.0), unit="mm", ge=60.0, le=500.0, doc="Training range: length."
+    )
+    grasp_offset_mm: tuple[float, ...] = param(
+        (40.0, 60.0),
+        unit="mm",
+        ge=0.0,
+        le=200.0,
+        doc="Training range: grasp offset from the centre of mass.",
+    )
+    friction: tuple[float, ...] = param(
+        (1.0, 1.4), ge=0.05, le=2.0, doc="Training range: friction."
+    )
+    thickness_mm: tuple[float, ...] = param(
+        (14.0, 18.0), unit="mm", ge=4.0, le=60.0, doc="Training range: thickness."
+    )
+
+    def __post_init__(self) -> None:
+        validate(self)
+        for name in (
+            "open_force_n",
+            "mass_kg",
+            "length_mm",
+            "grasp_offset_mm",
+            "friction",
+            "thickness_mm",
+        ):
+            lo_hi = getattr(self, name)
+            if len(lo_hi) != 2 or lo_hi[0] > lo_hi[1]:
+                from slipkit.core.config import ConfigError
+
+                raise ConfigError(
+                    f"{name} = {lo_hi!r} must be a range [low, high] with low <= high"
+                )
+
+    def draw_object(self, rng: np.random.Generator, base: ObjectSpec) -> ObjectSpec:
+        u = lambda r: float(rng.uniform(r[0], r[1]))  # noqa: E731
+        length = u(self.length_mm)
+        return base.with_(
+            name=f"{base.name}-train",
+            mass_kg=u(self.mass_kg),
+            length_mm=length,
+            grasp_offset_mm=min(u(self.grasp_offset_mm), length / 2 - 10.0),
+            friction=u(self.friction),
+            thickness_mm=u(self.thickness_mm),
+        )
+
+
+def record_demonstration(world, cfg: DemoConfig, episode: int) -> dict:
+    """Record demonstration ``episode`` (deterministic in ``cfg.seed`` and ``episode``).
+
+    Returns a dict of per-frame arrays (``static`` (T, 56), ``dynamic`` (T, 2),
+    ``ee_angle`` (T,), ``grip_closing`` (T,), ``accelerometer`` (T, 3), ``command`` (T,),
+    ``accel_angle`` (T,), ``true_angle`` (T,), ``timestamp`` (T,)) and ``meta``.
+    """
+    from slipkit.pivot.world import PivotCommand
+
+    base = world.config.object
+    for attempt in range(cfg.max_attempts):
+        seed = cfg.seed * 1_000_000 + episode * 100 + attempt
+        rng = np.random.default_rng(seed)
+        obj = cfg.draw_object(rng, base)
+        open_force = float(rng.uniform(*cfg.open_force_n))
+        obs = world.reset(seed=seed, ee_angle_deg=cfg.initial_rotation_deg, object=obj)
+        hold = world.closing_for_force(world.config.hold_force_n)
+        opening = world.closing_for_force(open_force)
+        frames = []
+        command = hold
+        outcome = "timeout"
+        n_hold = int(round(cfg.hold_s / world.control_dt_s))
+        for i in range(int(round(cfg.max_s / world.control_dt_s)) + n_hold):
+            truth = world.ground_truth()
+            frames.append((obs, truth, command))
+            if truth.dropped:
+                outcome = "dropped"
+                break
+            if truth.angle_deg > cfg.end_angle_deg:
+                outcome = "done"
+                break
+            cmd = None
+            if i == n_hold:
+                command = opening
+                cmd = PivotCommand(grip_position=opening)
+            obs = world.step(cmd)
+        if outcome == "done":
+            break
+    meta = {
+        "episode_index": episode,
+        "seed": seed,
+        "attempts": attempt + 1,
+        "outcome": outcome,
+        "object": to_dict(obj),
+        "open_force_n": open_force,
+        "open_closing": opening,
+        "hold_closing": hold,
+    }
+    return {
+        "static": np.stack([f[0].taxels_kpa.reshape(-1) for f in frames]).astype(np.float32),
+        "dynamic": np.stack([f[0].dynamic for f in frames]).astype(np.float32),
+        "ee_angle": np.array([f[0].ee_angle_deg for f in frames], np.float32),
+        "grip_closing": np.array([f[0].grip_closing for f in frames], np.float32),
+        "accelerometer": np.stack([f[0].accelerometer_m_s2 for f in frames]).astype(np.float32),
+        "command": np.array([f[2] for f in frames], np.float32),
+        "accel_angle": np.array([f[1].accel_angle_deg for f in frames], np.float32),
+        "true_angle": np.array([f[1].angle_deg for f in frames], np.float32),
+        # the recording clock (frame index / 100 Hz); each observation arrives
+        # ``sensing_delay_steps`` after it was measured, as on the robot
+        "timestamp": (np.arange(len(frames)) * world.control_dt_s).astype(np.float32),
+        "meta": meta,
+    }
+
+
+def demo_task(args: tuple) -> dict:
+    """Executor task: ``(world_config, demo_config, episode)`` -> one recorded demonstration."""
+    from slipkit.pivot.world import PivotWorld
+
+    world_cfg, demo_cfg, episode = args
+    return record_demonstration(PivotWorld(world_cfg), demo_cfg, episode)
+
+
+def collect(world_cfg, demo_cfg: DemoConfig, out, executor_cfg=None, progress=print) -> dict:
+    """Record ``demo_cfg.episodes`` demonstrations into a LeRobot v3 dataset at ``out``.
+
+    Already staged episodes (an earlier, interrupted run with the same configs) are kept
+    and only the missing ones are recorded. On Ctrl-C the episodes finished so far are
+    turned into a readable partial dataset before the interruption propagates.
+    """
+    import json
+    import time
+    from pathlib import Path
+
+    from slipkit.core.config import ConfigError
+    from slipkit.core.executor import make_executor
+    from slipkit.pivot.data.lerobot import Stager, finalize
+
+    out = Path(out)
+    configs = {"world": to_dict(world_cfg), "demonstrations": to_dict(demo_cfg)}
+    out.mkdir(parents=True, exist_ok=True)
+    cfg_path = out / "staging" / "configs.json"
+    stager = Stager(out)
+    if cfg_path.is_file():
+        previous = json.loads(cfg_path.read_text())
+        if previous != json.loads(json.dumps(configs)):
+            raise ConfigError(
+                f"{out} holds a collection with other configs; use another --out or delete it"
+            )
+    elif (out / "meta" / "info.json").is_file():
+        info = json.loads((out / "meta" / "info.json").read_text())
+        if info.get("slipkit", {}).get("configs") != json.loads(json.dumps(configs)):
+            raise ConfigError(
+                f"{out} holds a dataset recorded with other configs; use another --out or delete it"
+            )
+        if info["slipkit"].get("complete"):
+            progress(
+                f"[collect] {out} is already a complete dataset of {info['total_episodes']} episodes"
+            )
+            return info
+    cfg_path.parent.mkdir(parents=True, exist_ok=True)
+    cfg_path.write_text(json.dumps(configs, indent=2))
+    done = stager.done()
+    todo = [e for e in range(demo_cfg.episodes) if e not in done]
+    extra = {"configs": configs, "task_description": TASK}
+    if done:
+        progress(f"[collect] resuming: {len(done)} episodes already recorded, {len(todo)} to go")
+    t0 = time.perf_counter()
+    frames = 0
+
+    def _finalize():
+        return finalize(out, TASK, fps=100, extra_info=extra, expected_episodes=demo_cfg.episodes)
+
+    try:
+        with make_executor(executor_cfg) as ex:
+            tasks = [(world_cfg, demo_cfg, e) for e in todo]
+            for k, (_, episode) in enumerate(ex.imap_unordered(demo_task, tasks), start=1):
+                stager.write(episode)
+                frames += len(episode["timestamp"])
+                elapsed = time.perf_counter() - t0
+                if k == len(todo) or k % max(1, len(todo) // 20) == 0:
+                    eta = elapsed / k * (len(todo) - k)
+                    progress(
+                        f"[collect] {len(done) + k}/{demo_cfg.episodes} demonstrations, {frames} frames, "
+                        f"{elapsed:.1f} s elapsed, ~{eta:.0f} s to go"
+                    )
+    except KeyboardInterrupt:
+        if stager.done():
+            _finalize()
+            progress(
+                f"[collect] interrupted: {len(stager.done())} episodes kept in {out}; run again to resume"
+            )
+        raise
+    info = _finalize()
+    progress(
+        f"[collect] dataset {out}: {info['total_episodes']} demonstrations, {info['total_frames']} frames"
+    )
+    return info

@@ -1,0 +1,264 @@
+"""The deep predictive model of paper 000, trained with PyTorch.
+
+``f(s, d, a, g) -> v``: a fully connected network (5 hidden layers by default) from the 60
+inputs (56 static taxels, 2 dynamic values, end-effector angle, gripper closing) to the
+absolute rotations of the next 20 steps. Adam with learning rate 0.001, mean squared
+error, early stopping on the validation split. Inputs and outputs are standardised with
+statistics of the training split only; the normalisation is part of the exported model.
+
+This module imports torch; the control loop uses :mod:`slipkit.pivot.model.runtime` instead.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from slipkit.core.config import ConfigError, param, to_dict, validate
+from slipkit.pivot.data.dataset import INPUT_FEATURES, Normalizer, Samples
+
+__all__ = ["ModelConfig", "TrainConfig", "TrainResult", "train_model", "export_onnx", "ACTIVATIONS"]
+
+ACTIVATIONS = ("relu", "tanh", "elu", "gelu")
+FORMAT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """Network structure."""
+
+    hidden: tuple[int, ...] = param(
+        (128, 128, 128, 128, 128), ge=1, le=4096, doc="Hidden layer widths (the paper: 5 layers)."
+    )
+    activation: str = param("relu", choices=ACTIVATIONS, doc="Hidden activation.")
+
+    def __post_init__(self) -> None:
+        validate(self)
+        if not self.hidden:
+            raise ConfigError("hidden must list at least one layer width")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Optimisation (the paper: Adam, learning rate 0.001, MSE)."""
+
+    learning_rate: float = param(0.001, gt=0.0, le=1.0, doc="Adam learning rate.")
+    batch_size: int = param(256, ge=1, le=65536, doc="Mini-batch size.")
+    max_epochs: int = param(300, ge=1, le=100000, doc="Upper bound on epochs.")
+    patience: int = param(
+        20, ge=1, le=10000, doc="Early stopping: epochs without validation improvement."
+    )
+    seed: int = param(0, ge=0, doc="Initialisation and shuffling seed.")
+    threads: int = param(1, ge=1, le=256, doc="torch intra-op threads.")
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+@dataclass
+class TrainResult:
+    net: object  # the torch module (standardised in, standardised out)
+    normalizer: Normalizer
+    model_cfg: ModelConfig
+    train_cfg: TrainConfig
+    epochs: int
+    best_epoch: int
+    best_val_mse_deg2: float
+    history: list[dict]
+    wall_s: float
+
+    def predict(self, x: np.ndarray) -> np.ndarray:
+        """Predictions in degrees, with torch (eager), for comparisons."""
+        import torch
+
+        n = self.normalizer
+        with torch.no_grad():
+            z = torch.from_numpy(n.inputs(x))
+            out = self.net(z).numpy()
+        return out * n.y_std + n.y_mean
+
+
+def _build(model_cfg: ModelConfig, n_in: int, n_out: int):
+    import torch.nn as nn
+
+    act = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU, "gelu": nn.GELU}[model_cfg.activation]
+    layers, width = [], n_in
+    for h in model_cfg.hidden:
+        layers += [nn.Linear(width, h), act()]
+        width = h
+    layers.append(nn.Linear(width, n_out))
+    return nn.Sequential(*layers)
+
+
+def train_model(
+    train: Samples,
+    val: Samples,
+    model_cfg: ModelConfig | None = None,
+    train_cfg: TrainConfig | None = None,
+    progress=None,
+) -> TrainResult:
+    """Train on ``train`` with early stopping on ``val``; returns the best-validation weights."""
+    import torch
+
+    model_cfg = model_cfg or ModelConfig()
+    train_cfg = train_cfg or TrainConfig()
+    torch.set_num_threads(train_cfg.threads)
+    torch.manual_seed(train_cfg.seed)
+    norm = Normalizer.fit(train)
+    xt = torch.from_numpy(norm.inputs(train.x))
+    yt = torch.from_numpy((train.y - norm.y_mean) / norm.y_std)
+    xv = torch.from_numpy(norm.inputs(val.x))
+    yv = val.y
+    net = _build(model_cfg, train.x.shape[1], train.y.shape[1])
+    opt = torch.optim.Adam(net.parameters(), lr=train_cfg.learning_rate)
+    loss_fn = torch.nn.MSELoss()
+    gen = torch.Generator().manual_seed(train_cfg.seed)
+    best = (math.inf, 0, None)
+    history = []
+    t0 = time.perf_counter()
+    epoch = 0
+    for epoch in range(1, train_cfg.max_epochs + 1):
+        net.train()
+        perm = torch.randperm(len(xt), generator=gen)
+        total = 0.0
+        for i in range(0, len(xt), train_cfg.batch_size):
+            idx = perm[i : i + train_cfg.batch_size]
+            opt.zero_grad()
+            loss = loss_fn(net(xt[idx]), yt[idx])
+            loss.backward()
+            opt.step()
+            total += loss.item() * len(idx)
+        net.eval()
+        with torch.no_grad():
+            pred = net(xv).numpy() * norm.y_std + norm.y_mean
+        val_mse = float(np.mean((pred - yv) ** 2))
+        history.append({"epoch": epoch, "train_loss": total / len(xt), "val_mse_deg2": val_mse})
+        if val_mse < best[0]:
+            best = (val_mse, epoch, {k: v.clone() for k, v in net.state_dict().items()})
+        if progress and (epoch == 1 or epoch % 10 == 0):
+            progress(
+                f"[train] epoch {epoch}: validation RMSE {math.sqrt(val_mse):.2f} deg (best {math.sqrt(best[0]):.2f} at {best[1]})"
+            )
+        if epoch - best[1] >= train_cfg.patience:
+            break
+    net.load_state_dict(best[2])
+    net.eval()
+    return TrainResult(
+        net, norm, model_cfg, train_cfg, epoch, best[1], best[0], history, time.perf_counter() - t0
+    )
+
+
+def _onnx_graph(result: TrainResult):
+    """The network as an ONNX graph built from its weights (opset 17)."""
+    import onnx
+    from onnx import TensorProto, helper, numpy_helper
+
+    norm = result.normalizer
+    inits = [
+        numpy_helper.from_array(norm.x_mean, "x_mean"),
+        numpy_helper.from_array(norm.x_scale, "x_scale"),
+        numpy_helper.from_array(norm.y_mean, "y_mean"),
+        numpy_helper.from_array(norm.y_std, "y_std"),
+    ]
+    nodes = [
+        helper.make_node("Sub", ["x", "x_mean"], ["x_centred"]),
+        helper.make_node("Mul", ["x_centred", "x_scale"], ["h0"]),
+    ]
+    linears = [m for m in result.net if hasattr(m, "weight")]
+    act = result.model_cfg.activation
+    for k, layer in enumerate(linears):
+        w = layer.weight.detach().numpy().astype(np.float32)
+        b = layer.bias.detach().numpy().astype(np.float32)
+        inits += [
+            numpy_helper.from_array(w, f"layer{k}.weight"),
+            numpy_helper.from_array(b, f"layer{k}.bias"),
+        ]
+        out = f"z{k}"
+        nodes.append(
+            helper.make_node(
+                "Gemm", [f"h{k}", f"layer{k}.weight", f"layer{k}.bias"], [out], transB=1
+            )
+        )
+        if k < len(linears) - 1:
+            nxt = f"h{k + 1}"
+            if act == "gelu":  # 0.5 x (1 + erf(x / sqrt 2)), exact as torch's default
+                inits += [
+                    numpy_helper.from_array(np.array(math.sqrt(2.0), np.float32), f"sqrt2_{k}"),
+                    numpy_helper.from_array(np.array(1.0, np.float32), f"one_{k}"),
+                    numpy_helper.from_array(np.array(0.5, np.float32), f"half_{k}"),
+                ]
+                nodes += [
+                    helper.make_node("Div", [out, f"sqrt2_{k}"], [f"{out}_s"]),
+                    helper.make_node("Erf", [f"{out}_s"], [f"{out}_e"]),
+                    helper.make_node("Add", [f"{out}_e", f"one_{k}"], [f"{out}_p"]),
+                    helper.make_node("Mul", [out, f"{out}_p"], [f"{out}_m"]),
+                    helper.make_node("Mul", [f"{out}_m", f"half_{k}"], [nxt]),
+                ]
+            else:
+                op = {"relu": "Relu", "tanh": "Tanh", "elu": "Elu"}[act]
+                nodes.append(helper.make_node(op, [out], [nxt]))
+    last = f"z{len(linears) - 1}"
+    nodes += [
+        helper.make_node("Mul", [last, "y_std"], ["v_scaled"]),
+        helper.make_node("Add", ["v_scaled", "y_mean"], ["v"]),
+    ]
+    n_in, n_out = len(norm.x_mean), len(norm.y_mean)
+    graph = helper.make_graph(
+        nodes,
+        "slipkit_dpm",
+        [helper.make_tensor_value_info("x", TensorProto.FLOAT, ["batch", n_in])],
+        [helper.make_tensor_value_info("v", TensorProto.FLOAT, ["batch", n_out])],
+        inits,
+    )
+    model = helper.make_model(
+        graph, opset_imports=[helper.make_opsetid("", 17)], producer_name="slipkit"
+    )
+    model.ir_version = 8
+    onnx.checker.check_model(model)
+    return model
+
+
+def export_onnx(result: TrainResult, path: str | Path, metadata: dict) -> Path:
+    """Write one self-contained ONNX file: normalisation + network, metadata in the file.
+
+    The graph maps the raw 60 inputs (float32, batch x 60) to the 20 predicted absolute
+    rotations in degrees. It is built directly from the weights with ``onnx.helper`` (no
+    tracing exporter); ``metadata_props["slipkit"]`` holds the input schema (feature order,
+    units), the horizon, the normalisation statistics and the training metadata.
+    """
+    import onnx
+
+    norm = result.normalizer
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    model = _onnx_graph(result)
+    meta = {
+        "format_version": FORMAT_VERSION,
+        "inputs": [{"feature": f, "size": n, "unit": u} for f, n, u in INPUT_FEATURES],
+        "n_inputs": int(len(norm.x_mean)),
+        "horizon": int(len(norm.y_mean)),
+        "output_unit": "deg",
+        "model": to_dict(result.model_cfg),
+        "normalization": {
+            k: getattr(norm, k).tolist() for k in ("x_mean", "x_scale", "y_mean", "y_std")
+        },
+        "training": {
+            **to_dict(result.train_cfg),
+            "epochs": result.epochs,
+            "best_epoch": result.best_epoch,
+            "best_val_rmse_deg": math.sqrt(result.best_val_mse_deg2),
+            "wall_s": result.wall_s,
+            **metadata,
+        },
+    }
+    entry = model.metadata_props.add()
+    entry.key, entry.value = "slipkit", json.dumps(meta)
+    tmp = path.with_name(path.name + ".tmp")
+    onnx.save(model, str(tmp))
+    tmp.replace(path)
+    return path

@@ -1,1 +1,0 @@
-"""Sensor models (numpy only): taxel arrays, dynamic sensors, accelerometers."""
