@@ -21,6 +21,7 @@ demo: $(STAMP)
 	$(VENV)/bin/slipkit demo
 
 test: $(STAMP)
+	$(VENV)/bin/lint-imports
 	$(PY) -m pytest
 
 bench: $(STAMP)

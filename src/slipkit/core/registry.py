@@ -1,0 +1,161 @@
+"""The task registry: one decorator ties a task name, its config class and its runner.
+
+A robot package declares its runnable tasks (evaluations, the main job, data collection,
+training) in its ``experiments/tasks.py``::
+
+    @task("pivot", config=PivotTaskConfig, help="stop the bar at target angles",
+          flags={"seed": "evaluation.seed", "trials": "evaluation.trials_per_target"})
+    def run_pivot(cfg: PivotTaskConfig, run_dir: Path, executor: ExecutorConfig) -> None: ...
+
+The config class is a validated dataclass (:mod:`slipkit.core.config`) holding everything
+the run depends on, so the ``config.json`` a run writes (:func:`config_document`) fed back
+with ``--config`` repeats the run. Its ``quick()`` method, if it has one, returns the small
+preset of ``--quick`` (the one quick mechanism). ``flags`` maps command-line options to
+dotted config fields (or to a function ``(cfg, value) -> cfg``); :func:`build_config` applies
+them. :mod:`slipkit.registry` imports the robots' task modules; ``slipkit.cli`` reads it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from slipkit.core.config import ConfigError, from_dict, load_mapping, to_dict
+from slipkit.core.objects import load_spec_set
+
+__all__ = [
+    "TaskSpec",
+    "task",
+    "tasks_of",
+    "get_task",
+    "build_config",
+    "set_field",
+    "config_document",
+    "config_from_document",
+]
+
+Override = str | Callable[[Any, Any], Any]
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """One runnable task: ``slipkit <command> --task <name>`` (or the command itself)."""
+
+    name: str
+    command: str
+    config: type
+    run: Callable[..., Any]
+    help: str = ""
+    flags: Mapping[str, Override] = field(default_factory=dict)
+
+
+_TASKS: dict[tuple[str, str], TaskSpec] = {}
+
+
+def task(
+    name: str,
+    *,
+    config: type,
+    command: str = "evaluate",
+    help: str = "",
+    flags: Mapping[str, Override] | None = None,
+) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
+    """Register ``fn(cfg, run_dir, executor_config)`` as task ``name`` of ``command``."""
+    if not dataclasses.is_dataclass(config):
+        raise TypeError(f"task {name!r}: config must be a dataclass")
+
+    def deco(fn: Callable[..., Any]) -> Callable[..., Any]:
+        key = (command, name)
+        if key in _TASKS and _TASKS[key].run is not fn:
+            raise ValueError(f"task {command} {name!r} is registered twice")
+        _TASKS[key] = TaskSpec(name, command, config, fn, help, dict(flags or {}))
+        return fn
+
+    return deco
+
+
+def tasks_of(command: str) -> dict[str, TaskSpec]:
+    """The registered tasks of one command, by name (sorted)."""
+    return {n: s for (c, n), s in sorted(_TASKS.items()) if c == command}
+
+
+def get_task(command: str, name: str) -> TaskSpec:
+    known = tasks_of(command)
+    if name not in known:
+        allowed = ", ".join(known) or "(none)"
+        raise ConfigError(f"--task {name!r} is not known for {command}; allowed: {allowed}")
+    return known[name]
+
+
+def _field_hint(cls: type, name: str) -> Any:
+    hints = typing.get_type_hints(cls)
+    if name not in hints:
+        names = ", ".join(f.name for f in dataclasses.fields(cls))
+        raise ConfigError(f"unknown field {name!r} of {cls.__name__}; allowed: {names}")
+    return hints[name]
+
+
+def _convert(where: str, value: Any, hint: Any) -> Any:
+    """A command-line value for a field: object files load into tuples of spec dataclasses."""
+    if typing.get_origin(hint) is tuple and isinstance(value, (str, Path)):
+        args = typing.get_args(hint)
+        if args and dataclasses.is_dataclass(args[0]):
+            return tuple(load_spec_set(args[0], value))
+    if typing.get_origin(hint) is tuple and isinstance(value, list):
+        return tuple(value)
+    return value
+
+
+def set_field(cfg: Any, dotted: str, value: Any) -> Any:
+    """A copy of config ``cfg`` with the dotted field set (validated on construction)."""
+    head, _, rest = dotted.partition(".")
+    hint = _field_hint(type(cfg), head)
+    if rest:
+        return dataclasses.replace(cfg, **{head: set_field(getattr(cfg, head), rest, value)})
+    return dataclasses.replace(cfg, **{head: _convert(dotted, value, hint)})
+
+
+def build_config(
+    spec: TaskSpec,
+    config_file: str | Path | None = None,
+    quick: bool = False,
+    overrides: Mapping[str, Any] | None = None,
+) -> Any:
+    """The task's config: the file (or the defaults), then ``--quick``, then the flags.
+
+    ``overrides`` maps flag names of ``spec.flags`` to values; None means "not given".
+    """
+    cfg = config_from_document(spec, load_mapping(config_file)) if config_file else spec.config()
+    if quick:
+        if not hasattr(cfg, "quick"):
+            raise ConfigError(f"--quick: task {spec.name!r} has no quick preset")
+        cfg = cfg.quick()
+    for flag, value in (overrides or {}).items():
+        if value is None:
+            continue
+        target = spec.flags.get(flag)
+        if target is None:
+            raise ConfigError(f"--{flag.replace('_', '-')} does not apply to task {spec.name!r}")
+        cfg = target(cfg, value) if callable(target) else set_field(cfg, target, value)
+    return cfg
+
+
+def config_document(spec: TaskSpec, cfg: Any) -> dict[str, Any]:
+    """The ``config.json`` of a run: the command, the task and the full config."""
+    return {"command": spec.command, "task": spec.name, "config": to_dict(cfg)}
+
+
+def config_from_document(spec: TaskSpec, doc: Mapping[str, Any]) -> Any:
+    """The config of a ``config.json`` written by :func:`config_document` (checked)."""
+    if not isinstance(doc, Mapping) or "config" not in doc:
+        raise ConfigError("--config: expected a run's config.json (fields command, task, config)")
+    for key, want in (("command", spec.command), ("task", spec.name)):
+        if doc.get(key, want) != want:
+            raise ConfigError(
+                f"--config: {key} = {doc.get(key)!r} does not match this run ({want!r})"
+            )
+    return from_dict(spec.config, doc["config"], "config")
