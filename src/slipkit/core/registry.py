@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from slipkit.core.config import ConfigError, from_dict, load_mapping, to_dict
-from slipkit.core.objects import load_spec_set
+from slipkit.core.objects import load_spec, load_spec_set
 
 __all__ = [
     "TaskSpec",
@@ -105,6 +105,8 @@ def _convert(where: str, value: Any, hint: Any) -> Any:
         args = typing.get_args(hint)
         if args and dataclasses.is_dataclass(args[0]):
             return tuple(load_spec_set(args[0], value))
+    if dataclasses.is_dataclass(hint) and isinstance(value, (str, Path)):
+        return load_spec(hint, value)
     if typing.get_origin(hint) is tuple and isinstance(value, list):
         return tuple(value)
     return value
@@ -150,9 +152,12 @@ def config_document(spec: TaskSpec, cfg: Any) -> dict[str, Any]:
 
 
 def config_from_document(spec: TaskSpec, doc: Mapping[str, Any]) -> Any:
-    """The config of a ``config.json`` written by :func:`config_document` (checked)."""
-    if not isinstance(doc, Mapping) or "config" not in doc:
-        raise ConfigError("--config: expected a run's config.json (fields command, task, config)")
+    """The config of a ``config.json`` written by :func:`config_document` (command and task
+    checked), or a bare mapping of the task config's fields."""
+    if not isinstance(doc, Mapping):
+        raise ConfigError("--config: expected a mapping (a run's config.json)")
+    if "config" not in doc:
+        return from_dict(spec.config, dict(doc), "config")
     for key, want in (("command", spec.command), ("task", spec.name)):
         if doc.get(key, want) != want:
             raise ConfigError(
