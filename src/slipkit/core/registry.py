@@ -51,6 +51,9 @@ class TaskSpec:
     run: Callable[..., Any]
     help: str = ""
     flags: Mapping[str, Override] = field(default_factory=dict)
+    #: True: the CLI makes a new time-stamped run folder under ``--out``; False: ``--out`` is
+    #: the folder itself (a resumable dataset of ``collect``).
+    run_folder: bool = True
 
 
 _TASKS: dict[tuple[str, str], TaskSpec] = {}
@@ -63,6 +66,7 @@ def task(
     command: str = "evaluate",
     help: str = "",
     flags: Mapping[str, Override] | None = None,
+    run_folder: bool = True,
 ) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
     """Register ``fn(cfg, run_dir, executor_config)`` as task ``name`` of ``command``."""
     if not dataclasses.is_dataclass(config):
@@ -72,7 +76,7 @@ def task(
         key = (command, name)
         if key in _TASKS and _TASKS[key].run is not fn:
             raise ValueError(f"task {command} {name!r} is registered twice")
-        _TASKS[key] = TaskSpec(name, command, config, fn, help, dict(flags or {}))
+        _TASKS[key] = TaskSpec(name, command, config, fn, help, dict(flags or {}), run_folder)
         return fn
 
     return deco
