@@ -3,8 +3,15 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
+from importlinter.cli import lint_imports
+
+import slipkit.hand
+import slipkit.pivot
 from slipkit.cli import main
+
+_PYPROJECT = Path(__file__).resolve().parents[1] / "pyproject.toml"
 
 
 def test_scripted_slip_writes_config_summary_and_plot(tmp_path, capsys):
@@ -15,11 +22,29 @@ def test_scripted_slip_writes_config_summary_and_plot(tmp_path, capsys):
     summary = json.loads((run / "summary.json").read_text())
     config = json.loads((run / "config.json").read_text())
     assert (run / "slip_trace.png").stat().st_size > 10_000
-    assert config["world"]["object"]["mass_kg"] == 0.2
+    assert config["command"] == "slip"
+    assert config["config"]["world"]["object"]["mass_kg"] == 0.2
     # re-close at 120 deg from touch: the bar stops past the target, not dropped
     assert 120.0 < summary["final_angle_deg"] < 180.0
     assert not summary["dropped"]
     assert "run folder:" in capsys.readouterr().out
+
+
+def test_a_runs_config_fed_back_reproduces_the_run(tmp_path):
+    """The physics run of ``slip`` repeated from its own config.json gives the same summary."""
+    argv = ["slip", "--target-deg", "100", "--open-force-n", "1.4", "--seed", "3"]
+    assert main(argv + ["--out", str(tmp_path / "a")]) == 0
+    (first,) = (tmp_path / "a").iterdir()
+    assert main(["slip", "--config", str(first / "config.json"), "--out", str(tmp_path / "b")]) == 0
+    (second,) = (tmp_path / "b").iterdir()
+    one = json.loads((first / "summary.json").read_text())
+    two = json.loads((second / "summary.json").read_text())
+    one.pop("wall_time_s", None)
+    two.pop("wall_time_s", None)
+    assert one == two
+    assert 90.0 < one["final_angle_deg"] < 180.0
+    c1 = json.loads((first / "config.json").read_text())["config"]
+    assert c1 == json.loads((second / "config.json").read_text())["config"]
 
 
 def test_bad_object_file_gives_a_clear_error(tmp_path, capsys):
@@ -31,11 +56,31 @@ def test_bad_object_file_gives_a_clear_error(tmp_path, capsys):
     assert not any(tmp_path.glob("*-slip")), "no run folder for a refused config"
 
 
+def test_check_objects_knows_both_robots(capsys, tmp_path):
+    hand_set = Path(slipkit.hand.__file__).parent / "bundled" / "rigidity_test.yaml"
+    pivot_set = Path(slipkit.pivot.__file__).parent / "bundled" / "pivot_in_range.yaml"
+    assert main(["check-objects", str(hand_set)]) == 0
+    assert "as hand objects" in capsys.readouterr().out
+    assert main(["check-objects", str(pivot_set)]) == 0
+    assert "as pivot objects" in capsys.readouterr().out
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("objects:\n  - {name: x, shape: sphere, mass_kg: 50}\n")
+    assert main(["check-objects", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "as pivot objects" in err and "as hand objects" in err and "mass_kg" in err
+
+
+def test_import_linter_contracts_hold():
+    """No circles, no upward imports, controllers free of MuJoCo and torch (pyproject.toml)."""
+    assert lint_imports(config_filename=str(_PYPROJECT), no_cache=True, no_logo=True) == 0
+
+
 def test_control_imports_neither_mujoco_nor_torch():
     code = (
-        "import sys, slipkit.pivot.control.estimation, slipkit.core.world, slipkit.pivot.objects;"
-        "import slipkit.hand.control.touch, slipkit.hand.control.slip_detection, slipkit.hand.control.grip;"
-        "import slipkit.hand.control.rigidity;"
+        "import sys, pkgutil, importlib, slipkit.pivot.control, slipkit.hand.control;"
+        "[importlib.import_module(m.name) for p in (slipkit.pivot.control, slipkit.hand.control)"
+        " for m in pkgutil.walk_packages(p.__path__, p.__name__ + '.')];"
+        "import slipkit.core.control, slipkit.core.world;"
         "bad = [m for m in ('mujoco', 'torch') if m in sys.modules]; print(bad); sys.exit(bool(bad))"
     )
     subprocess.run([sys.executable, "-c", code], check=True)

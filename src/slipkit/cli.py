@@ -1,310 +1,222 @@
-"""The ``slipkit`` command. Thin: parse, call one function, print and plot."""
+"""The ``slipkit`` command: the only reader of argparse.
+
+Every runnable command (``demo``, ``slip``, ``collect``, ``train``, ``search``, ``evaluate``,
+``calibrate-rigidity``) is built from the task registry (:mod:`slipkit.registry`): its
+``--task`` choices, and its options, whose types and help come from the task config's
+fields. A run writes ``config.json`` (command, task, full config); ``--config`` reads it
+back and repeats the run. ``check-objects`` and ``config`` are the two helper commands.
+
+Errors in the user's input (a config field out of range, a malformed file) print one line
+naming the field and exit with code 2; Ctrl-C keeps what finished and exits with 130.
+"""
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
-import time
+import types
+import typing
+from pathlib import Path
+from typing import Any
 
-from slipkit.core.config import ConfigError
+from slipkit import registry
+from slipkit.core.config import ConfigError, describe, field_info, to_dict
+from slipkit.core.executor import ExecutorConfig
+from slipkit.core.objects import load_spec_set
+from slipkit.core.registry import TaskSpec, build_config, config_document
+from slipkit.core.runs import make_run_dir, write_json
+from slipkit.hand.objects import HandObjectSpec
+from slipkit.hand.world import HandWorldConfig
+from slipkit.pivot.objects import ObjectSpec
+from slipkit.pivot.world import PivotWorldConfig
 
-__all__ = ["main"]
+__all__ = ["main", "executor_config"]
 
-
-def _world_config(args):
-    from slipkit.core.config import from_dict, load_mapping
-    from slipkit.pivot.objects import load_object
-    from slipkit.pivot.world import PivotWorldConfig
-
-    cfg = PivotWorldConfig()
-    if getattr(args, "config", None):
-        cfg = from_dict(PivotWorldConfig, load_mapping(args.config))
-    if getattr(args, "object", None):
-        import dataclasses
-
-        cfg = dataclasses.replace(cfg, object=load_object(args.object))
-    return cfg
-
-
-def _cmd_slip(args, name: str = "slip") -> int:
-    from slipkit.core.config import to_dict
-    from slipkit.core.runs import make_run_dir, write_json
-    from slipkit.pivot.experiments.scripted_slip import ScriptedSlipConfig, run_scripted_slip
-    from slipkit.pivot.plots import plot_slip_trace
-    from slipkit.pivot.world import PivotWorld
-
-    world_cfg = _world_config(args)
-    slip_cfg = ScriptedSlipConfig(
-        target_deg=args.target_deg, open_force_n=args.open_force_n, seed=args.seed
-    )
-    run = make_run_dir(args.out, name)
-    write_json(run / "config.json", {"world": to_dict(world_cfg), "protocol": to_dict(slip_cfg)})
-    t0 = time.perf_counter()
-    print(
-        f"[slipkit] scripted slip: hold, open to {slip_cfg.open_force_n:g} N, "
-        f"re-close at {slip_cfg.target_deg:g} deg (from touch) ...",
-        flush=True,
-    )
-    trace = run_scripted_slip(PivotWorld(world_cfg), slip_cfg)
-    summary = trace.summary()
-    summary["wall_time_s"] = time.perf_counter() - t0
-    write_json(run / "summary.json", summary)
-    png = plot_slip_trace(
-        trace, run / "slip_trace.png", title=f"scripted slip to {slip_cfg.target_deg:g} deg"
-    )
-    print(
-        f"  opened at {summary['open_time_s']:.2f} s, re-close commanded at "
-        f"{summary['close_command_time_s']:.2f} s at {summary['angle_at_close_command_deg']:.1f} deg"
-    )
-    print(
-        f"  final angle {summary['final_angle_deg']:.1f} deg (turned "
-        f"{summary['turn_after_close_command_deg']:.1f} deg after the command, at rest after "
-        f"{summary['time_to_rest_after_close_s'] * 1e3:.0f} ms); linear slip "
-        f"{summary['max_linear_slip_mm']:.1f} mm; dropped: {summary['dropped']}"
-    )
-    print(
-        f"  touch estimate at the end is off by {summary['tactile_angle_error_final_deg']:+.1f} deg"
-    )
-    print(f"  plot: {png}")
-    print(f"run folder: {run}")
-    return 0
+_COMMAND_HELP = {
+    "demo": "the main job: collect, train, evaluate, transport, report",
+    "slip": "hold, open slightly, re-close at a chosen angle (one scripted slip)",
+    "collect": "record demonstrations into a LeRobot v3 dataset (resumable)",
+    "train": "train the deep predictive model, export it, evaluate it",
+    "search": "grid search over the network structure",
+    "evaluate": "run an evaluation task",
+    "calibrate-rigidity": "choose the rigidity thresholds and grip loads from labelled grasps",
+}
 
 
-def _cmd_demo(args) -> int:
-    from slipkit.pivot.experiments.main_job import MainJobConfig, run_main_job
-
-    job = MainJobConfig.quick() if args.quick else MainJobConfig()
-    job = MainJobConfig(**{**job.__dict__, "seed": args.seed})
-    run = run_main_job(args.out, job, executor_config(args))
-    print(f"run folder: {run}")
-    return 0
+def executor_config(args: argparse.Namespace) -> ExecutorConfig:
+    """The executor of ``--executor / --workers / --ray-address`` (the one place)."""
+    return ExecutorConfig(kind=args.executor, workers=args.workers, ray_address=args.ray_address)
 
 
-def _cmd_check_objects(args) -> int:
-    from slipkit.pivot.objects import load_object_set
-
-    specs = load_object_set(args.file)
-    for s in specs:
-        print(
-            f"{s.name}: {s.shape} {s.length_mm:g}x{s.width_mm:g}x{s.thickness_mm:g} mm, "
-            f"{s.mass_kg:g} kg, grasp offset {s.grasp_offset_mm:g} mm, friction {s.friction:g}"
-        )
-    print(f"{len(specs)} object(s) OK")
-    return 0
+# ----------------------------------------------------------------------------- options
+def _unwrap_optional(hint: Any) -> Any:
+    if typing.get_origin(hint) in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(hint) if a is not type(None)]
+        return args[0] if len(args) == 1 else hint
+    return hint
 
 
-def _cmd_config(args) -> int:
-    from slipkit.core.config import describe
-    from slipkit.pivot.world import PivotWorldConfig
+def _option_kwargs(spec: TaskSpec, flag: str) -> dict[str, Any]:
+    """argparse keywords of one flag, from the config field it targets."""
+    target = spec.flags[flag]
+    if callable(target):
+        doc = (target.__doc__ or "").strip().splitlines()
+        return {"type": str, "metavar": "FILE", "help": doc[0] if doc else ""}
+    hint, meta = field_info(spec.config, target)
+    hint = _unwrap_optional(hint)
+    unit = f" ({meta['unit']})" if meta.get("unit") else ""
+    kwargs: dict[str, Any] = {"help": (meta.get("doc") or target) + unit}
+    if hint is bool:
+        kwargs["action"] = argparse.BooleanOptionalAction
+    elif dataclasses.is_dataclass(hint):
+        kwargs.update(type=str, metavar="FILE")
+    elif typing.get_origin(hint) is tuple:
+        item = (typing.get_args(hint) or (str,))[0]
+        if dataclasses.is_dataclass(item):
+            kwargs.update(type=str, metavar="FILE")
+        else:
+            kwargs.update(type=item, nargs="+")
+    elif hint in (int, float, str):
+        kwargs["type"] = hint
+    if meta.get("choices") is not None and "type" in kwargs and "nargs" not in kwargs:
+        kwargs["choices"] = list(meta["choices"])
+    return kwargs
 
-    for name, default, allowed, doc in describe(PivotWorldConfig):
-        print(f"{name:42s} {default:>12s}  {allowed:28s} {doc}")
-    return 0
+
+def _add_task_options(sp: argparse.ArgumentParser, specs: dict[str, TaskSpec]) -> None:
+    seen: dict[str, list[str]] = {}
+    for name, spec in specs.items():
+        for flag in spec.flags:
+            seen.setdefault(flag, []).append(name)
+    for flag, owners in seen.items():
+        kwargs = _option_kwargs(specs[owners[0]], flag)
+        if len(specs) > 1:
+            kwargs["help"] = f"{kwargs['help']} [tasks: {', '.join(owners)}]"
+        sp.add_argument("--" + flag.replace("_", "-"), dest=flag, default=None, **kwargs)
 
 
-DEFAULT_DATASET = "data/pivot-demos"
-
-
-def _cmd_collect(args) -> int:
-    from slipkit.pivot.experiments.demonstrations import DemoConfig, collect
-
-    demo_cfg = DemoConfig(episodes=args.episodes, seed=args.seed)
-    collect(_world_config(args), demo_cfg, args.out, executor_config(args))
-    print(f"dataset: {args.out}")
-    return 0
-
-
-def _model_and_train_configs(args):
-    from slipkit.pivot.experiments.predictive import load_model_config
-    from slipkit.pivot.model.dpm import ModelConfig, TrainConfig
-
-    if args.model_config:
-        model_cfg = load_model_config(args.model_config)
+def _add_command(sub, command: str, specs: dict[str, TaskSpec]) -> None:
+    sp = sub.add_parser(command, help=_COMMAND_HELP.get(command, command))
+    names = list(specs)
+    if len(names) > 1:
+        listing = "; ".join(f"{n}: {s.help}" for n, s in specs.items())
+        sp.add_argument("--task", required=True, choices=names, help=listing)
     else:
-        model_cfg = ModelConfig(hidden=tuple(args.hidden), activation=args.activation)
-    return model_cfg, TrainConfig(max_epochs=args.max_epochs, seed=args.seed)
-
-
-def _cmd_train(args) -> int:
-    from slipkit.core.runs import make_run_dir
-    from slipkit.pivot.data.dataset import DatasetConfig
-    from slipkit.pivot.experiments.predictive import train_pipeline
-
-    dataset_cfg = DatasetConfig(
-        label=args.label,
-        split=args.split,
-        seed=args.seed,
-        label_median_frames=args.label_median_frames,
+        sp.set_defaults(task=names[0])
+    sp.add_argument("--config", help="a run's config.json (or a mapping of the task config)")
+    if any(hasattr(s.config, "quick") for s in specs.values()):
+        sp.add_argument("--quick", action="store_true", help="a small, fast version")
+    outs = {s.default_out for s in specs.values()}
+    sp.add_argument(
+        "--out",
+        default=outs.pop() if len(outs) == 1 else "runs",
+        help="folder for run folders (collect: the dataset folder)",
     )
-    model_cfg, train_cfg = _model_and_train_configs(args)
-    run = make_run_dir(args.out, "train")
-    train_pipeline(
-        args.data, run, dataset_cfg, model_cfg, train_cfg, compare_splits=not args.no_compare_splits
-    )
-    print(f"run folder: {run}")
-    return 0
-
-
-def _cmd_search(args) -> int:
-    from slipkit.core.runs import make_run_dir
-    from slipkit.pivot.data.dataset import DatasetConfig
-    from slipkit.pivot.experiments.predictive import SearchConfig, search_pipeline
-
-    search_cfg = SearchConfig(
-        depths=tuple(args.depths),
-        widths=tuple(args.widths),
-        activations=tuple(args.activations),
-        max_epochs=args.max_epochs,
-    )
-    run = make_run_dir(args.out, "search")
-    search_pipeline(
-        args.data,
-        run,
-        search_cfg,
-        DatasetConfig(label=args.label, seed=args.seed),
-        executor_cfg=executor_config(args),
-    )
-    print(f"run folder: {run}")
-    return 0
-
-
-def _cmd_calibrate_rigidity(args) -> int:
-    from slipkit.hand.experiments.rigidity import calibrate_cli
-
-    return calibrate_cli(args)
-
-
-def _cmd_evaluate(args) -> int:
-    from slipkit.registry import run_task
-
-    return run_task(args.task, args)
-
-
-def add_executor_args(sp: argparse.ArgumentParser) -> None:
-    """--executor / --workers / --ray-address, shared by every parallel command."""
     sp.add_argument("--executor", default="local", help="local (process pool), serial or ray")
     sp.add_argument("--workers", type=int, default=0, help="worker processes (0 = CPU cores)")
     sp.add_argument("--ray-address", default="", help="Ray cluster address (with --executor ray)")
-
-
-def executor_config(args):
-    from slipkit.core.executor import ExecutorConfig
-
-    return ExecutorConfig(kind=args.executor, workers=args.workers, ray_address=args.ray_address)
+    _add_task_options(sp, specs)
+    sp.set_defaults(func=_run_task, command=command)
 
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="slipkit", description="Controlling slip with touch.")
     sub = p.add_subparsers(dest="command", required=True)
-
-    def slip_args(sp):
-        sp.add_argument("--target-deg", type=float, default=120.0, help="re-close angle (deg)")
-        sp.add_argument(
-            "--open-force-n", type=float, default=1.5, help="grip force while slipping (N)"
-        )
-        sp.add_argument("--seed", type=int, default=0)
-        sp.add_argument("--object", help="object file (YAML/JSON, see slipkit.pivot.objects)")
-        sp.add_argument("--config", help="world config file (YAML/JSON of PivotWorldConfig)")
-        sp.add_argument("--out", default="runs", help="folder for run folders")
-
-    d = sub.add_parser("demo", help="the main job: collect, train, evaluate, transport, report")
-    d.add_argument("--quick", action="store_true", help="a one-minute version")
-    d.add_argument("--seed", type=int, default=0)
-    d.add_argument("--out", default="runs", help="folder for run folders")
-    add_executor_args(d)
-    d.set_defaults(func=_cmd_demo)
-    s = sub.add_parser("slip", help="hold, open slightly, re-close at a chosen angle")
-    slip_args(s)
-    s.set_defaults(func=_cmd_slip)
-    c = sub.add_parser("check-objects", help="validate an object (set) file")
+    for command, specs in registry.commands().items():
+        _add_command(sub, command, specs)
+    c = sub.add_parser("check-objects", help="validate an object (set) file of either robot")
     c.add_argument("file")
+    c.add_argument("--robot", choices=("pivot", "hand"), help="the schema (default: detect)")
     c.set_defaults(func=_cmd_check_objects)
-    co = sub.add_parser(
-        "collect", help="record demonstrations into a LeRobot v3 dataset (resumable)"
-    )
-    co.add_argument("--out", default=DEFAULT_DATASET, help="dataset folder")
-    co.add_argument("--episodes", type=int, default=100, help="demonstrations (the paper: 100)")
-    co.add_argument("--seed", type=int, default=0)
-    co.add_argument("--object", help="base object file (YAML/JSON)")
-    co.add_argument("--config", help="world config file (YAML/JSON)")
-    add_executor_args(co)
-    co.set_defaults(func=_cmd_collect)
-
-    def model_args(sp):
-        sp.add_argument("--data", default=DEFAULT_DATASET, help="dataset folder (slipkit collect)")
-        sp.add_argument("--out", default="runs", help="folder for run folders")
-        sp.add_argument("--label", default="accel_angle", help="accel_angle (paper) or true_angle")
-        sp.add_argument("--seed", type=int, default=0)
-
-    tr = sub.add_parser("train", help="train the deep predictive model, export it, evaluate it")
-    model_args(tr)
-    tr.add_argument(
-        "--split", default="episodes", help="episodes (held-out demos) or samples (paper)"
-    )
-    tr.add_argument(
-        "--label-median-frames",
-        type=int,
-        default=0,
-        help="centred running median over N frames of the labels (0 = raw, as the paper)",
-    )
-    tr.add_argument("--hidden", type=int, nargs="+", default=[128] * 5, help="hidden layer widths")
-    tr.add_argument("--activation", default="relu")
-    tr.add_argument("--model-config", help="a best_model_config.json from slipkit search")
-    tr.add_argument("--max-epochs", type=int, default=300)
-    tr.add_argument(
-        "--no-compare-splits", action="store_true", help="skip the leaky-split comparison"
-    )
-    tr.set_defaults(func=_cmd_train)
-    se = sub.add_parser("search", help="grid search over the network structure")
-    model_args(se)
-    se.add_argument("--depths", type=int, nargs="+", default=[3, 5, 7])
-    se.add_argument("--widths", type=int, nargs="+", default=[64, 128, 256])
-    se.add_argument("--activations", nargs="+", default=["relu", "tanh", "elu"])
-    se.add_argument("--max-epochs", type=int, default=150)
-    add_executor_args(se)
-    se.set_defaults(func=_cmd_search)
-    e = sub.add_parser("evaluate", help="run an evaluation task (see slipkit.registry)")
-    e.add_argument("--task", required=True, help="which evaluation to run")
-    e.add_argument("--trials", type=int, default=None, help="trials per condition (task default)")
-    e.add_argument("--objects", default=None, help="object set file (YAML/JSON)")
-    e.add_argument("--seed", type=int, default=0)
-    e.add_argument("--out", default="runs", help="folder for run folders")
-    e.add_argument("--quick", action="store_true", help="a small, fast version of the task")
-    e.add_argument("--model", help="model.onnx (pivot, transport)")
-    e.add_argument(
-        "--calibration", default=None, help="calibration.json of calibrate-rigidity (rigidity)"
-    )
-    e.add_argument(
-        "--calibration-objects",
-        default=None,
-        help="labelled calibration object set (rigidity; default: the bundled set)",
-    )
-    e.add_argument(
-        "--data", default=DEFAULT_DATASET, help="demonstrations dataset (pivot: open-loop baseline)"
-    )
-    add_executor_args(e)
-    e.set_defaults(func=_cmd_evaluate)
-    rc = sub.add_parser(
-        "calibrate-rigidity",
-        help="choose the rigidity classifiers' thresholds and grip loads from labelled grasps",
-    )
-    rc.add_argument(
-        "--objects", default=None, help="labelled object set (YAML/JSON; default: bundled)"
-    )
-    rc.add_argument("--trials", type=int, default=None, help="grasps per object")
-    rc.add_argument("--seed", type=int, default=0)
-    rc.add_argument("--out", default="runs", help="folder for run folders")
-    rc.add_argument("--quick", action="store_true", help="a small, fast calibration")
-    add_executor_args(rc)
-    rc.set_defaults(func=_cmd_calibrate_rigidity)
-    k = sub.add_parser("config", help="list every world config field, default and range")
+    k = sub.add_parser("config", help="list config fields with default, range and doc")
+    k.add_argument("--command", dest="of_command", help="a command (with --task): its config")
+    k.add_argument("--task", help="a task of --command")
     k.set_defaults(func=_cmd_config)
     return p
 
 
+# ----------------------------------------------------------------------------- running
+def _run_name(spec: TaskSpec, quick: bool) -> str:
+    single = len(registry.tasks(spec.command)) == 1
+    return (spec.command if single else spec.name) + ("-quick" if quick else "")
+
+
+def _run_task(args: argparse.Namespace) -> int:
+    spec = registry.get(args.command, args.task)
+    overrides = {flag: getattr(args, flag, None) for flag in spec.flags}
+    others = {
+        flag
+        for other in registry.tasks(args.command).values()
+        for flag in other.flags
+        if flag not in spec.flags and getattr(args, flag, None) is not None
+    }
+    if others:
+        flag = sorted(others)[0].replace("_", "-")
+        raise ConfigError(f"--{flag} does not apply to task {spec.name!r}")
+    quick = bool(getattr(args, "quick", False))
+    cfg = build_config(spec, args.config, quick, overrides)
+    executor = executor_config(args)
+    if spec.run_folder:
+        run = make_run_dir(args.out, _run_name(spec, quick))
+    else:
+        run = Path(args.out)
+        run.mkdir(parents=True, exist_ok=True)
+    document = config_document(spec, cfg)
+    write_json(run / "config.json", {**document, "executor": to_dict(executor)})
+    spec.run(cfg, run, executor)
+    print(f"run folder: {run}")
+    return 0
+
+
+#: The object schema of each robot (``slipkit check-objects``).
+OBJECT_SCHEMAS: dict[str, type] = {"pivot": ObjectSpec, "hand": HandObjectSpec}
+
+
+def _cmd_check_objects(args: argparse.Namespace) -> int:
+    """Validate against one robot's schema (``--robot``) or every schema: OK if one fits."""
+    robots = [args.robot] if args.robot else list(OBJECT_SCHEMAS)
+    errors, fits = {}, []
+    for robot in robots:
+        cls = OBJECT_SCHEMAS[robot]
+        try:
+            specs = load_spec_set(cls, args.file)
+        except ConfigError as err:
+            errors[robot] = str(err)
+            continue
+        fits.append(robot)
+        for s in specs:
+            fields = ", ".join(f"{k}={v}" for k, v in to_dict(s).items() if k != "name")
+            print(f"{s.name}: {fields}")
+        print(f"{len(specs)} object(s) OK as {robot} objects ({cls.__module__}.{cls.__name__})")
+    if not fits:
+        raise ConfigError("; ".join(f"as {r} objects: {e}" for r, e in errors.items()))
+    return 0
+
+
+def _cmd_config(args: argparse.Namespace) -> int:
+    if args.of_command:
+        specs = registry.tasks(args.of_command)
+        if not specs:
+            raise ConfigError(
+                f"--command {args.of_command!r}: allowed {sorted(registry.commands())}"
+            )
+        name = args.task or (next(iter(specs)) if len(specs) == 1 else None)
+        if name is None:
+            raise ConfigError(f"--task: choose one of {', '.join(specs)}")
+        sections = {f"{args.of_command} --task {name}": registry.get(args.of_command, name).config}
+    else:
+        sections = {"pivot world": PivotWorldConfig, "hand world": HandWorldConfig}
+    for title, cls in sections.items():
+        print(f"# {title} ({cls.__name__})")
+        for field, default, allowed, doc in describe(cls):
+            print(f"{field:42s} {default:>12s}  {allowed:28s} {doc}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
     try:
+        args = _parser().parse_args(argv)
         return int(args.func(args) or 0)
     except ConfigError as err:
         print(f"slipkit: error: {err}", file=sys.stderr)

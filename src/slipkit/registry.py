@@ -1,27 +1,47 @@
-"""The evaluation tasks behind ``slipkit evaluate --task NAME``.
+"""The catalogue of runnable tasks: the robots' task modules, imported on demand.
 
-Each entry names ``module:function``; the function takes the parsed argparse namespace
-and returns an exit code. Imported lazily so ``slipkit --help`` stays fast. A new task
-adds one line here and its own module.
+Each robot package registers its tasks with :func:`slipkit.core.registry.task` in its
+``experiments/tasks.py``; this module imports those modules and answers which commands and
+tasks exist. A new robot adds its task module to :data:`TASK_MODULES`.
 """
 
 from __future__ import annotations
 
 import importlib
 
-TASKS: dict[str, str] = {
-    "pivot": "slipkit.pivot.experiments.evaluation:run_pivot_cli",
-    "transport": "slipkit.pivot.experiments.evaluation:run_transport_cli",
-    "hold": "slipkit.hand.experiments.hold:run_cli",
-    "rigidity": "slipkit.hand.experiments.rigidity:run_cli",
-}
+from slipkit.core.registry import TaskSpec, command_names, get_task, tasks_of
+
+__all__ = ["TASK_MODULES", "commands", "tasks", "get"]
+
+#: One task module per robot package.
+TASK_MODULES: tuple[str, ...] = (
+    "slipkit.pivot.experiments.tasks",
+    "slipkit.hand.experiments.tasks",
+)
+
+_loaded = False
 
 
-def run_task(name: str, args) -> int:
-    from slipkit.core.config import ConfigError
+def _load() -> None:
+    global _loaded
+    if not _loaded:
+        for module in TASK_MODULES:
+            importlib.import_module(module)
+        _loaded = True
 
-    if name not in TASKS:
-        allowed = ", ".join(sorted(TASKS)) or "(none yet)"
-        raise ConfigError(f"--task {name!r} is not known; allowed: {allowed}")
-    module, func = TASKS[name].split(":")
-    return int(getattr(importlib.import_module(module), func)(args) or 0)
+
+def tasks(command: str) -> dict[str, TaskSpec]:
+    """The tasks of one command, by name."""
+    _load()
+    return tasks_of(command)
+
+
+def commands() -> dict[str, dict[str, TaskSpec]]:
+    """Every command with its tasks, in a stable order."""
+    _load()
+    return {c: tasks_of(c) for c in command_names()}
+
+
+def get(command: str, name: str) -> TaskSpec:
+    _load()
+    return get_task(command, name)

@@ -27,6 +27,7 @@ __all__ = [
     "to_dict",
     "load_mapping",
     "describe",
+    "field_info",
 ]
 
 T = TypeVar("T")
@@ -233,3 +234,19 @@ def describe(cls: type, prefix: str = "") -> list[tuple[str, str, str, str]]:
             (name, repr(default), _range_text(meta) if has_range else "", meta.get("doc", ""))
         )
     return rows
+
+
+def field_info(cls: type, dotted: str) -> tuple[Any, dict]:
+    """The type hint and the ``param`` metadata of a (dotted) field of config ``cls``."""
+    head, _, rest = dotted.partition(".")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    if head not in fields:
+        raise ConfigError(
+            f"unknown field {head!r} of {cls.__name__}; allowed: " + ", ".join(sorted(fields))
+        )
+    hint = _resolve_hints(cls)[head]
+    if rest:
+        if not dataclasses.is_dataclass(hint):
+            raise ConfigError(f"field {head!r} of {cls.__name__} has no sub-fields")
+        return field_info(hint, rest)
+    return hint, dict(fields[head].metadata)

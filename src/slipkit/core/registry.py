@@ -31,6 +31,7 @@ __all__ = [
     "TaskSpec",
     "task",
     "tasks_of",
+    "command_names",
     "get_task",
     "build_config",
     "set_field",
@@ -54,6 +55,8 @@ class TaskSpec:
     #: True: the CLI makes a new time-stamped run folder under ``--out``; False: ``--out`` is
     #: the folder itself (a resumable dataset of ``collect``).
     run_folder: bool = True
+    #: Default of ``--out``: the folder that holds run folders (or the dataset folder).
+    default_out: str = "runs"
 
 
 _TASKS: dict[tuple[str, str], TaskSpec] = {}
@@ -67,6 +70,7 @@ def task(
     help: str = "",
     flags: Mapping[str, Override] | None = None,
     run_folder: bool = True,
+    default_out: str = "runs",
 ) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
     """Register ``fn(cfg, run_dir, executor_config)`` as task ``name`` of ``command``."""
     if not dataclasses.is_dataclass(config):
@@ -76,7 +80,9 @@ def task(
         key = (command, name)
         if key in _TASKS and _TASKS[key].run is not fn:
             raise ValueError(f"task {command} {name!r} is registered twice")
-        _TASKS[key] = TaskSpec(name, command, config, fn, help, dict(flags or {}), run_folder)
+        _TASKS[key] = TaskSpec(
+            name, command, config, fn, help, dict(flags or {}), run_folder, default_out
+        )
         return fn
 
     return deco
@@ -85,6 +91,11 @@ def task(
 def tasks_of(command: str) -> dict[str, TaskSpec]:
     """The registered tasks of one command, by name (sorted)."""
     return {n: s for (c, n), s in sorted(_TASKS.items()) if c == command}
+
+
+def command_names() -> list[str]:
+    """Every command that has at least one registered task (sorted)."""
+    return sorted({c for c, _ in _TASKS})
 
 
 def get_task(command: str, name: str) -> TaskSpec:
@@ -121,7 +132,11 @@ def set_field(cfg: Any, dotted: str, value: Any) -> Any:
     head, _, rest = dotted.partition(".")
     hint = _field_hint(type(cfg), head)
     if rest:
-        return dataclasses.replace(cfg, **{head: set_field(getattr(cfg, head), rest, value)})
+        try:
+            inner = set_field(getattr(cfg, head), rest, value)
+        except ConfigError as err:  # name the field by its full path
+            raise ConfigError(f"{head}.{err}") from None
+        return dataclasses.replace(cfg, **{head: inner})
     return dataclasses.replace(cfg, **{head: _convert(dotted, value, hint)})
 
 
