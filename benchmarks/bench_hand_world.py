@@ -22,8 +22,10 @@ import numpy as np  # noqa: E402
 
 from _common import machine, write_result  # noqa: E402
 from slipkit.hand.control.touch import TouchCloser  # noqa: E402
+from slipkit.hand.interface import HandCommand  # noqa: E402
+from slipkit.hand.movement import lift_hold_carry  # noqa: E402
 from slipkit.hand.objects import HandObjectSpec  # noqa: E402
-from slipkit.hand.world import HandCommand, HandWorld, lift_hold_carry  # noqa: E402
+from slipkit.hand.world import HandWorld  # noqa: E402
 
 
 def episode(world: HandWorld, seed: int, obj=None) -> tuple[float, int]:

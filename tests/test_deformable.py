@@ -78,7 +78,8 @@ def test_hand_object_spec_deformable_fields():
 
 
 def _squeeze_in_hand(obj: HandObjectSpec, motor_rad: float = 1.5, steps: int = 250):
-    from slipkit.hand.world import HandCommand, HandWorld
+    from slipkit.hand.interface import HandCommand
+    from slipkit.hand.world import HandWorld
 
     world = HandWorld()
     obs = world.reset(seed=0, object=obj)

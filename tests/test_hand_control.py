@@ -16,8 +16,9 @@ from slipkit.hand.control.slip_detection import (
 )
 from slipkit.hand.control.touch import TouchCloser
 from slipkit.hand.experiments.hold import roc_curve
+from slipkit.hand.interface import HandCommand
 from slipkit.hand.objects import DEFAULT_HAND_OBJECTS
-from slipkit.hand.world import HandCommand, HandWorld
+from slipkit.hand.world import HandWorld
 
 
 def _frames(proximal_0, proximal_2):

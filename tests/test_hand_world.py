@@ -4,15 +4,11 @@ import numpy as np
 import pytest
 
 from slipkit.core.config import ConfigError
+from slipkit.hand.interface import HandCommand
+from slipkit.hand.movement import Movement, lift_hold_carry, load_movement
 from slipkit.hand.objects import DEFAULT_HAND_OBJECTS, HandObjectSpec, load_hand_object_set
 from slipkit.hand.sensors.barometer import BarometerConfig, BarometerRow, FaultConfig
-from slipkit.hand.world import (
-    HandCommand,
-    HandWorld,
-    Movement,
-    lift_hold_carry,
-    load_movement,
-)
+from slipkit.hand.world import HandWorld
 
 CYLINDER = DEFAULT_HAND_OBJECTS[0]
 

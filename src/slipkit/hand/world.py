@@ -15,11 +15,9 @@ and 2; finger 1 exists, stays open and has the broken sensors.
 
 Orientation
 -----------
-The arm replays a movement file of timed waypoints (``t_s, x_mm, y_mm, z_mm, roll_deg``).
-``roll_deg`` turns the hand about its grasp axis: 0 = fingers point down (gravity pulls
-the object along the fingers, across the sensor rows' positions); 90 = fingers horizontal,
-finger width vertical (gravity pulls the object across the finger width, along no sensor
-row: the paper's orientation dependence).
+The arm replays a movement file of timed waypoints (``t_s, x_mm, y_mm, z_mm, roll_deg``,
+see :mod:`slipkit.hand.movement`). ``roll_deg`` turns the hand about its grasp axis: 0 =
+fingers point down; 90 = fingers horizontal, finger width vertical.
 
 Sensors (see :mod:`slipkit.hand.sensors.barometer`): 9 integer barometers per finger, motor
 load (tendon tension, N), motor position (rad) and the proximal joint encoder (rad) per
@@ -34,12 +32,9 @@ a patch.
 
 from __future__ import annotations
 
-import csv
 import dataclasses
-import json
 import math
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import mujoco
@@ -55,35 +50,30 @@ from slipkit.hand.deformable import (
     patch_half_length_mm,
     reduced_object_geoms,
 )
-from slipkit.hand.objects import HandObjectSpec
-from slipkit.hand.sensors.barometer import (
+from slipkit.hand.interface import (
+    CONTROL_DT_S,
+    GRASP_FINGERS,
     N_DISTAL,
+    N_FINGERS,
     N_PROXIMAL,
-    BarometerConfig,
-    BarometerRow,
-    FaultConfig,
+    N_SENSORS,
+    HandCommand,
+    HandGroundTruth,
+    HandObservation,
 )
+from slipkit.hand.movement import Movement, lift_hold_carry
+from slipkit.hand.objects import HandObjectSpec
+from slipkit.hand.sensors.barometer import BarometerConfig, BarometerRow, FaultConfig
 
 __all__ = [
     "FingerConfig",
     "HandPhysicsConfig",
     "DisturbanceConfig",
     "HandWorldConfig",
-    "Movement",
-    "load_movement",
-    "lift_hold_carry",
-    "HandCommand",
-    "HandObservation",
-    "HandGroundTruth",
     "HandWorld",
     "build_hand_mjcf",
-    "GRASP_FINGERS",
 ]
 
-N_FINGERS = 3
-N_SENSORS = N_PROXIMAL + N_DISTAL
-#: The two opposing fingers used for grasps (the paper's two working fingers).
-GRASP_FINGERS = (0, 2)
 _FINGER_Y_M = 0.04
 _FINGER1_Z_M = -0.045
 _LINK_HALF_THICK_M = 0.006
@@ -141,7 +131,7 @@ class HandPhysicsConfig:
 
     timestep_s: float = param(0.001, unit="s", ge=0.0002, le=0.004, doc="Physics step.")
     control_dt_s: float = param(
-        0.004,
+        CONTROL_DT_S,
         unit="s",
         ge=0.001,
         le=0.02,
@@ -239,194 +229,6 @@ class HandWorldConfig:
 
     def __post_init__(self) -> None:
         validate(self)
-
-
-# ---------------------------------------------------------------------- movement file
-class Movement:
-    """A recorded arm movement: timed waypoints of the hand's position and roll.
-
-    Columns: ``t_s`` (from the start of the replay, increasing), ``x_mm, y_mm, z_mm`` (hand
-    position offset from the start pose, world frame), ``roll_deg`` (hand orientation about
-    its grasp axis, see the module docstring). Between waypoints the hand moves on a smooth
-    (cosine) blend with zero velocity at every waypoint, so replays are identical and
-    accelerations bounded. After the last waypoint it stays there.
-    """
-
-    COLUMNS = ("t_s", "x_mm", "y_mm", "z_mm", "roll_deg")
-
-    def __init__(self, waypoints: np.ndarray, name: str = "movement") -> None:
-        w = np.asarray(waypoints, dtype=float)
-        if w.ndim != 2 or w.shape[1] != 5 or len(w) < 1:
-            raise ConfigError(f"movement {name!r}: need rows of {', '.join(self.COLUMNS)}")
-        if not np.all(np.isfinite(w)):
-            raise ConfigError(f"movement {name!r}: values must be finite")
-        if w[0, 0] != 0.0 or np.any(np.diff(w[:, 0]) <= 0.0):
-            raise ConfigError(f"movement {name!r}: t_s must start at 0 and increase")
-        if np.any(np.abs(w[:, 1:4]) > 1000.0):
-            raise ConfigError(f"movement {name!r}: positions must lie in [-1000, 1000] mm")
-        if np.any(np.abs(w[:, 4]) > 180.0):
-            raise ConfigError(f"movement {name!r}: roll_deg must lie in [-180, 180] deg")
-        self.waypoints, self.name = w, name
-
-    @property
-    def duration_s(self) -> float:
-        return float(self.waypoints[-1, 0])
-
-    def pose(self, t: float) -> tuple[np.ndarray, float, np.ndarray, float]:
-        """(position m, roll rad, velocity m/s, roll rate rad/s) at time ``t``."""
-        w = self.waypoints
-        if t <= 0.0 or len(w) == 1:
-            p = w[0]
-            return p[1:4] * 1e-3, math.radians(p[4]), np.zeros(3), 0.0
-        if t >= w[-1, 0]:
-            p = w[-1]
-            return p[1:4] * 1e-3, math.radians(p[4]), np.zeros(3), 0.0
-        i = int(np.searchsorted(w[:, 0], t, side="right")) - 1
-        a, b = w[i], w[i + 1]
-        span = b[0] - a[0]
-        u = (t - a[0]) / span
-        s = 0.5 - 0.5 * math.cos(math.pi * u)
-        ds = 0.5 * math.pi * math.sin(math.pi * u) / span
-        d = b[1:] - a[1:]
-        p = a[1:] + s * d
-        v = ds * d
-        return p[:3] * 1e-3, math.radians(p[3]), v[:3] * 1e-3, math.radians(v[3])
-
-    def with_roll(self, roll_deg: float) -> Movement:
-        """The same movement at another (constant) hand orientation."""
-        w = self.waypoints.copy()
-        w[:, 4] = roll_deg
-        return Movement(w, f"{self.name}@roll{roll_deg:g}")
-
-    def to_csv(self, path: str | Path) -> Path:
-        path = Path(path)
-        with path.open("w", newline="", encoding="utf-8") as fh:
-            out = csv.writer(fh)
-            out.writerow(self.COLUMNS)
-            for row in self.waypoints:
-                out.writerow([f"{v:g}" for v in row])
-        return path
-
-
-def load_movement(path: str | Path) -> Movement:
-    """Read a movement file: CSV with the header ``t_s,x_mm,y_mm,z_mm,roll_deg``, or JSON
-    ``{"waypoints": [[t_s, x_mm, y_mm, z_mm, roll_deg], ...]}``."""
-    p = Path(path)
-    if not p.is_file():
-        raise ConfigError(f"movement file {str(p)!r} does not exist")
-    try:
-        if p.suffix.lower() == ".json":
-            data = json.loads(p.read_text(encoding="utf-8"))
-            rows = data["waypoints"]
-        elif p.suffix.lower() == ".csv":
-            with p.open(newline="", encoding="utf-8") as fh:
-                reader = csv.reader(fh)
-                header = [h.strip() for h in next(reader)]
-                if tuple(header) != Movement.COLUMNS:
-                    raise ConfigError(
-                        f"movement file {p.name!r}: header must be {','.join(Movement.COLUMNS)}"
-                    )
-                rows = [[float(v) for v in row] for row in reader if row]
-        else:
-            raise ConfigError(f"movement file {p.name!r}: use .csv or .json")
-    except ConfigError:
-        raise
-    except Exception as err:
-        raise ConfigError(f"movement file {p.name!r} could not be parsed: {err}") from None
-    return Movement(np.asarray(rows, dtype=float), p.stem)
-
-
-def lift_hold_carry(roll_deg: float = 0.0) -> Movement:
-    """The evaluation's movement: hold 0.3 s, lift 80 mm in 0.6 s, hold, carry 100 mm
-    sideways in 0.8 s, hold until 4.2 s."""
-    w = [
-        (0.0, 0, 0, 0),
-        (0.3, 0, 0, 0),
-        (0.9, 0, 0, 80),
-        (1.9, 0, 0, 80),
-        (2.7, 0, 100, 80),
-        (4.2, 0, 100, 80),
-    ]
-    return Movement(
-        np.array([(*r, roll_deg) for r in w], dtype=float), f"lift_hold_carry@{roll_deg:g}"
-    )
-
-
-# ---------------------------------------------------------------------- command / obs
-@dataclass(frozen=True)
-class HandCommand:
-    """One command. ``None`` leaves a setting unchanged.
-
-    motor_position_rad: target motor positions of fingers 0, 1, 2 (0 = open); the motors
-        move towards them at their speed limit.
-    preshape_rad: target of the pre-shape joint (fingers 0 and 1 about x), 0..1.57.
-    play_movement: start replaying the movement file. Until then the object is held in
-        place (the grasp forms on it); from then on it is free and rests on a table below
-        it (which touches only the object), so a weak grasp leaves it behind on the table
-        while the hand lifts, as on a real robot.
-    """
-
-    motor_position_rad: tuple[float, float, float] | None = None
-    preshape_rad: float | None = None
-    play_movement: bool = False
-
-    def __post_init__(self) -> None:
-        if self.motor_position_rad is not None and (
-            len(self.motor_position_rad) != N_FINGERS
-            or not all(math.isfinite(v) and 0.0 <= v <= 10.0 for v in self.motor_position_rad)
-        ):
-            raise ConfigError(
-                f"motor_position_rad = {self.motor_position_rad!r}: need 3 values in [0, 10] rad"
-            )
-        if self.preshape_rad is not None and not (
-            math.isfinite(self.preshape_rad) and 0.0 <= self.preshape_rad <= 1.57
-        ):
-            raise ConfigError(f"preshape_rad = {self.preshape_rad!r} is out of range: [0, 1.57]")
-
-
-@dataclass(frozen=True)
-class HandObservation:
-    """What the hand and arm report in one control period.
-
-    pressure: (3, 9) integer barometer values per finger, proximal 0..4 (palm to joint),
-        then distal 5..8 (joint to tip).
-    motor_load_n: (3,) tendon tension per finger (the motor's load).
-    motor_position_rad: (3,) measured motor positions.
-    proximal_angle_rad: (3,) proximal joint encoders (0 = open, positive = closing).
-    arm_position_m / arm_roll_deg: the arm's (replayed) hand pose; arm_moving: the arm is
-        between two different waypoints.
-    """
-
-    time_s: float
-    pressure: np.ndarray
-    motor_load_n: np.ndarray
-    motor_position_rad: np.ndarray
-    preshape_rad: float
-    arm_position_m: np.ndarray
-    arm_roll_deg: float
-    arm_moving: bool
-    playing: bool
-    proximal_angle_rad: np.ndarray | None = None
-
-
-@dataclass(frozen=True)
-class HandGroundTruth:
-    """Simulator knowledge, for labels and metrics only."""
-
-    time_s: float
-    object_in_hand_mm: np.ndarray
-    slip_mm: float
-    slip_speed_mm_s: float
-    slipping: bool
-    grip_force_n: np.ndarray
-    tangential_load_n: float
-    pull_n: float
-    in_contact: bool
-    dropped: bool
-    contact_along_mm: np.ndarray
-    contact_to_sensor_mm: np.ndarray
-    #: compression of a deformable object (+y skin, -y skin), mm; zeros when rigid
-    compression_mm: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(2))
 
 
 # ---------------------------------------------------------------------- model

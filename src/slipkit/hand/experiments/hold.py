@@ -123,7 +123,9 @@ class HoldConfig:
 # ---------------------------------------------------------------------- one trial
 def run_trial(task: dict[str, Any]) -> dict[str, Any]:
     """One trial (a module-level function, so any executor can run it)."""
-    from slipkit.hand.world import HandCommand, HandWorld, lift_hold_carry
+    from slipkit.hand.interface import HandCommand
+    from slipkit.hand.movement import lift_hold_carry
+    from slipkit.hand.world import HandWorld
 
     obj = from_dict(HandObjectSpec, task["object"])
     obj = obj.randomised(

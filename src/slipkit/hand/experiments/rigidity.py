@@ -129,13 +129,9 @@ class RigidityConfig:
 def rigidity_trial(task: dict[str, Any]) -> dict[str, Any]:
     """One grasp (a module-level function, so any executor can run it): the paper's
     classification grasp, then optionally a hold at a motor load."""
-    from slipkit.hand.world import (
-        HandCommand,
-        HandWorld,
-        HandWorldConfig,
-        lift_hold_carry,
-        proximal_sensor_x_mm,
-    )
+    from slipkit.hand.interface import HandCommand
+    from slipkit.hand.movement import lift_hold_carry
+    from slipkit.hand.world import HandWorld, HandWorldConfig, proximal_sensor_x_mm
 
     obj = from_dict(HandObjectSpec, task["object"])
     obj = obj.randomised(

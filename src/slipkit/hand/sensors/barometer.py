@@ -22,11 +22,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from slipkit.core.config import ConfigError, param, validate
+from slipkit.hand.interface import N_DISTAL, N_PROXIMAL, N_SENSORS
 
-__all__ = ["BarometerConfig", "FaultConfig", "BarometerRow", "N_PROXIMAL", "N_DISTAL"]
-
-N_PROXIMAL = 5
-N_DISTAL = 4
+__all__ = ["BarometerConfig", "FaultConfig", "BarometerRow"]
 
 
 @dataclass(frozen=True)
@@ -140,7 +138,7 @@ class BarometerRow:
             raise ConfigError(f"a finger has {N_PROXIMAL} proximal and {N_DISTAL} distal sensors")
         self.config, self.faults, self.broken = config, faults, broken
         self.x_mm = (np.asarray(proximal_x_mm, float), np.asarray(distal_x_mm, float))
-        n = N_PROXIMAL + N_DISTAL
+        n = N_SENSORS
         self.gains = np.clip(1.0 + config.gain_spread * rng.standard_normal(n), 0.2, None)
         self._state: np.ndarray | None = None
         self.stuck = np.full(n, -1)
@@ -159,7 +157,7 @@ class BarometerRow:
         the outermost points carrying at least 20% of the largest point force (what the
         rubber carries); otherwise each point is a point load.
         """
-        out = np.zeros(N_PROXIMAL + N_DISTAL)
+        out = np.zeros(N_SENSORS)
         cfg = self.config
         c2 = 2.0 * cfg.across_spread_mm**2
         for link in (0, 1):
@@ -191,7 +189,7 @@ class BarometerRow:
         """Integer readings (int64, shape (9,)) for ideal values; ``dt_s`` since the last
         reading drives the sensor's lag (0: no lag)."""
         cfg, f = self.config, self.faults
-        n = N_PROXIMAL + N_DISTAL
+        n = N_SENSORS
         if cfg.time_constant_s > 0.0 and dt_s > 0.0:
             if self._state is None:
                 self._state = np.asarray(ideal, float).copy()

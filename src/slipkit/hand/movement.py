@@ -1,0 +1,131 @@
+"""Recorded arm movements for the hand world: timed waypoints of the hand's pose.
+
+A movement file holds rows ``t_s, x_mm, y_mm, z_mm, roll_deg``. ``roll_deg`` turns the hand
+about its grasp axis: 0 = fingers point down (gravity pulls the object along the fingers,
+across the sensor rows' positions); 90 = fingers horizontal, finger width vertical (gravity
+pulls the object across the finger width, along no sensor row: the paper's orientation
+dependence). MuJoCo-free: a hardware backend replays the same files.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from slipkit.core.config import ConfigError
+
+__all__ = ["Movement", "load_movement", "lift_hold_carry"]
+
+
+class Movement:
+    """A recorded arm movement: timed waypoints of the hand's position and roll.
+
+    Columns: ``t_s`` (from the start of the replay, increasing), ``x_mm, y_mm, z_mm`` (hand
+    position offset from the start pose, world frame), ``roll_deg`` (hand orientation about
+    its grasp axis, see the module docstring). Between waypoints the hand moves on a smooth
+    (cosine) blend with zero velocity at every waypoint, so replays are identical and
+    accelerations bounded. After the last waypoint it stays there.
+    """
+
+    COLUMNS = ("t_s", "x_mm", "y_mm", "z_mm", "roll_deg")
+
+    def __init__(self, waypoints: np.ndarray, name: str = "movement") -> None:
+        w = np.asarray(waypoints, dtype=float)
+        if w.ndim != 2 or w.shape[1] != 5 or len(w) < 1:
+            raise ConfigError(f"movement {name!r}: need rows of {', '.join(self.COLUMNS)}")
+        if not np.all(np.isfinite(w)):
+            raise ConfigError(f"movement {name!r}: values must be finite")
+        if w[0, 0] != 0.0 or np.any(np.diff(w[:, 0]) <= 0.0):
+            raise ConfigError(f"movement {name!r}: t_s must start at 0 and increase")
+        if np.any(np.abs(w[:, 1:4]) > 1000.0):
+            raise ConfigError(f"movement {name!r}: positions must lie in [-1000, 1000] mm")
+        if np.any(np.abs(w[:, 4]) > 180.0):
+            raise ConfigError(f"movement {name!r}: roll_deg must lie in [-180, 180] deg")
+        self.waypoints, self.name = w, name
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.waypoints[-1, 0])
+
+    def pose(self, t: float) -> tuple[np.ndarray, float, np.ndarray, float]:
+        """(position m, roll rad, velocity m/s, roll rate rad/s) at time ``t``."""
+        w = self.waypoints
+        if t <= 0.0 or len(w) == 1:
+            p = w[0]
+            return p[1:4] * 1e-3, math.radians(p[4]), np.zeros(3), 0.0
+        if t >= w[-1, 0]:
+            p = w[-1]
+            return p[1:4] * 1e-3, math.radians(p[4]), np.zeros(3), 0.0
+        i = int(np.searchsorted(w[:, 0], t, side="right")) - 1
+        a, b = w[i], w[i + 1]
+        span = b[0] - a[0]
+        u = (t - a[0]) / span
+        s = 0.5 - 0.5 * math.cos(math.pi * u)
+        ds = 0.5 * math.pi * math.sin(math.pi * u) / span
+        d = b[1:] - a[1:]
+        p = a[1:] + s * d
+        v = ds * d
+        return p[:3] * 1e-3, math.radians(p[3]), v[:3] * 1e-3, math.radians(v[3])
+
+    def with_roll(self, roll_deg: float) -> Movement:
+        """The same movement at another (constant) hand orientation."""
+        w = self.waypoints.copy()
+        w[:, 4] = roll_deg
+        return Movement(w, f"{self.name}@roll{roll_deg:g}")
+
+    def to_csv(self, path: str | Path) -> Path:
+        path = Path(path)
+        with path.open("w", newline="", encoding="utf-8") as fh:
+            out = csv.writer(fh)
+            out.writerow(self.COLUMNS)
+            for row in self.waypoints:
+                out.writerow([f"{v:g}" for v in row])
+        return path
+
+
+def load_movement(path: str | Path) -> Movement:
+    """Read a movement file: CSV with the header ``t_s,x_mm,y_mm,z_mm,roll_deg``, or JSON
+    ``{"waypoints": [[t_s, x_mm, y_mm, z_mm, roll_deg], ...]}``."""
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"movement file {str(p)!r} does not exist")
+    try:
+        if p.suffix.lower() == ".json":
+            data = json.loads(p.read_text(encoding="utf-8"))
+            rows = data["waypoints"]
+        elif p.suffix.lower() == ".csv":
+            with p.open(newline="", encoding="utf-8") as fh:
+                reader = csv.reader(fh)
+                header = [h.strip() for h in next(reader)]
+                if tuple(header) != Movement.COLUMNS:
+                    raise ConfigError(
+                        f"movement file {p.name!r}: header must be {','.join(Movement.COLUMNS)}"
+                    )
+                rows = [[float(v) for v in row] for row in reader if row]
+        else:
+            raise ConfigError(f"movement file {p.name!r}: use .csv or .json")
+    except ConfigError:
+        raise
+    except Exception as err:
+        raise ConfigError(f"movement file {p.name!r} could not be parsed: {err}") from None
+    return Movement(np.asarray(rows, dtype=float), p.stem)
+
+
+def lift_hold_carry(roll_deg: float = 0.0) -> Movement:
+    """The evaluation's movement: hold 0.3 s, lift 80 mm in 0.6 s, hold, carry 100 mm
+    sideways in 0.8 s, hold until 4.2 s."""
+    w = [
+        (0.0, 0, 0, 0),
+        (0.3, 0, 0, 0),
+        (0.9, 0, 0, 80),
+        (1.9, 0, 0, 80),
+        (2.7, 0, 100, 80),
+        (4.2, 0, 100, 80),
+    ]
+    return Movement(
+        np.array([(*r, roll_deg) for r in w], dtype=float), f"lift_hold_carry@{roll_deg:g}"
+    )
