@@ -13,7 +13,34 @@ import numpy as np
 
 from slipkit.core.config import ConfigError
 
-__all__ = ["PivotCommand", "PivotObservation", "PivotGroundTruth", "FEATURE_NAMES"]
+__all__ = [
+    "N_PADS",
+    "TAXEL_ROWS",
+    "TAXEL_COLS",
+    "N_TAXELS",
+    "CONTROL_DT_S",
+    "CLOSING_OPEN",
+    "CLOSING_MAX",
+    "PivotCommand",
+    "PivotObservation",
+    "PivotGroundTruth",
+    "FEATURE_NAMES",
+]
+
+#: Tactile pads: the left finger's, then the right finger's.
+N_PADS = 2
+#: Taxel rows per pad (along the finger).
+TAXEL_ROWS = 7
+#: Taxel columns per pad (across the finger).
+TAXEL_COLS = 4
+#: Static taxels over both pads (the paper's ``s``).
+N_TAXELS = N_PADS * TAXEL_ROWS * TAXEL_COLS
+#: Control and sensor period, s (the paper's 100 Hz).
+CONTROL_DT_S = 0.01
+#: Gripper closing value of the fully open gripper (Robotiq register counts).
+CLOSING_OPEN = 0
+#: Largest gripper register value: closing position, speed and force all run 0..255.
+CLOSING_MAX = 255
 
 
 @dataclass(frozen=True)
@@ -34,8 +61,10 @@ class PivotCommand:
     def __post_init__(self) -> None:
         for name in ("grip_position", "grip_speed", "grip_force"):
             v = getattr(self, name)
-            if v is not None and (isinstance(v, bool) or not 0 <= v <= 255):
-                raise ConfigError(f"{name} = {v!r} is out of range: allowed [0, 255]")
+            if v is not None and (isinstance(v, bool) or not CLOSING_OPEN <= v <= CLOSING_MAX):
+                raise ConfigError(
+                    f"{name} = {v!r} is out of range: allowed [{CLOSING_OPEN}, {CLOSING_MAX}]"
+                )
         if self.ee_angle_deg is not None and not (
             math.isfinite(self.ee_angle_deg) and -360.0 <= self.ee_angle_deg <= 360.0
         ):
@@ -51,7 +80,10 @@ class PivotCommand:
 
 #: The paper's input vector, in order: 56 static taxels, 2 dynamic values, a, g.
 FEATURE_NAMES: tuple[str, ...] = tuple(
-    f"static.{pad}.r{r}c{c}" for pad in ("left", "right") for r in range(7) for c in range(4)
+    f"static.{pad}.r{r}c{c}"
+    for pad in ("left", "right")
+    for r in range(TAXEL_ROWS)
+    for c in range(TAXEL_COLS)
 ) + ("dynamic.left", "dynamic.right", "ee_angle_deg", "grip_closing")
 
 

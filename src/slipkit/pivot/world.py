@@ -32,6 +32,7 @@ from slipkit.core.config import ConfigError, param, validate
 from slipkit.core.mjcf import compile_once, fmt
 from slipkit.core.world import World
 from slipkit.pivot.interface import (
+    CONTROL_DT_S,
     FEATURE_NAMES,
     PivotCommand,
     PivotGroundTruth,
@@ -60,7 +61,6 @@ __all__ = [
     "build_mjcf",
 ]
 
-_CONTROL_DT_S = 0.01  # the paper's 100 Hz
 _PAD_THICKNESS_M = 0.004
 _FINGER_MASS_KG = 0.05
 
@@ -151,7 +151,7 @@ class PhysicsConfig:
 
     def __post_init__(self) -> None:
         validate(self)
-        n = _CONTROL_DT_S / self.timestep_s
+        n = CONTROL_DT_S / self.timestep_s
         if abs(n - round(n)) > 1e-9:
             raise ConfigError(
                 f"physics.timestep_s = {self.timestep_s:g} must divide the 0.01 s control period"
@@ -324,7 +324,7 @@ class PivotWorld(World[PivotObservation, PivotCommand, PivotGroundTruth]):
         >>> obs = world.step(PivotCommand(grip_position=world.closing_for_force(3.0)))
     """
 
-    control_dt_s = _CONTROL_DT_S
+    control_dt_s = CONTROL_DT_S
 
     def __init__(self, config: PivotWorldConfig | None = None, **overrides: Any) -> None:
         config = config or PivotWorldConfig()
@@ -365,7 +365,7 @@ class PivotWorld(World[PivotObservation, PivotCommand, PivotGroundTruth]):
         self._imu_site = m.site("imu").id
         self._elliptic = self.config.physics.cone == "elliptic"
         self._sensor_flag = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
-        self._n_sub = int(round(_CONTROL_DT_S / m.opt.timestep))
+        self._n_sub = int(round(CONTROL_DT_S / m.opt.timestep))
         arm = self.config.arm
         self._w_max = math.radians(arm.max_angular_speed_deg_s)
         self._w_acc = math.radians(arm.max_angular_accel_deg_s2)
@@ -670,7 +670,7 @@ class PivotWorld(World[PivotObservation, PivotCommand, PivotGroundTruth]):
         taxels = np.empty((2, cfg.tactile.rows, cfg.tactile.cols))
         dyn = np.empty(2)
         force = self._frame_force
-        force_rate = (force - self._force_prev) / _CONTROL_DT_S
+        force_rate = (force - self._force_prev) / CONTROL_DT_S
         self._force_prev = force.copy()
         sensordata = d.sensordata
         for side, name in enumerate(("skin_left", "skin_right")):
@@ -692,9 +692,7 @@ class PivotWorld(World[PivotObservation, PivotCommand, PivotGroundTruth]):
                 slip = float(depth @ speed / load) * 1e3
             else:
                 slip = 0.0
-            dyn[side] = self._dynamic[side].update(
-                slip, float(force_rate[side]), _CONTROL_DT_S, rng
-            )
+            dyn[side] = self._dynamic[side].update(slip, float(force_rate[side]), CONTROL_DT_S, rng)
         accel = self._accelerometer()
         if cfg.accel_noise_m_s2 > 0.0:
             accel += cfg.accel_noise_m_s2 * rng.standard_normal(3)
@@ -728,7 +726,7 @@ class PivotWorld(World[PivotObservation, PivotCommand, PivotGroundTruth]):
         """
         d = self._data
         v = self._site_velocity()
-        accel_world = (v - self._imu_vel_prev) / _CONTROL_DT_S - self._model.opt.gravity
+        accel_world = (v - self._imu_vel_prev) / CONTROL_DT_S - self._model.opt.gravity
         self._imu_vel_prev = v
         return accel_world @ d.site_xmat[self._imu_site].reshape(3, 3)
 
@@ -744,10 +742,10 @@ class PivotWorld(World[PivotObservation, PivotCommand, PivotGroundTruth]):
         self._ang_vel = math.degrees(vel[1])
         grasp = self._grasp_in_tool()  # the grasped point in the pad plane (mm)
         slip = grasp - self._slip_ref
-        self._slip_speed = float(np.linalg.norm(slip - self._slip_prev)) / _CONTROL_DT_S
+        self._slip_speed = float(np.linalg.norm(slip - self._slip_prev)) / CONTROL_DT_S
         self._slip_prev = slip
         if force.max() < 0.01:
-            self._no_contact_s += _CONTROL_DT_S
+            self._no_contact_s += CONTROL_DT_S
         else:
             self._no_contact_s = 0.0
         far = float(np.linalg.norm(slip)) > self.config.drop_distance_mm
