@@ -18,7 +18,8 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import mujoco  # noqa: E402
 
 from _common import machine, write_result  # noqa: E402
-from slipkit.pivot.world import PivotCommand, PivotWorld  # noqa: E402
+from slipkit.pivot.interface import PivotCommand  # noqa: E402
+from slipkit.pivot.world import PivotWorld  # noqa: E402
 
 
 def episode(world: PivotWorld, seed: int) -> tuple[float, int]:
@@ -41,7 +42,7 @@ def main() -> None:
     episode(world, 0)  # warm-up (compile, caches)
     walls = [episode(world, s)[0] for s in range(1, 11)]
     frame_s = statistics.median(walls) / 300
-    n_sub = round(0.01 / world.model.opt.timestep)
+    n_sub = round(world.control_dt_s / world.model.opt.timestep)
     # the observation alone (tactile images, dynamic channel, IMU, truth), no physics
     n = 2000
     obs_s = timeit.timeit(world._observe, number=n) / n

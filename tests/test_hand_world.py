@@ -164,3 +164,33 @@ def test_every_shape_steps_without_nan(obj):
     for _ in range(25):
         obs = world.step(HandCommand(play_movement=True))
     assert np.all(np.isfinite(obs.motor_load_n)) and np.isfinite(world.ground_truth().slip_mm)
+
+
+def test_model_compiles_once_per_object_and_a_reused_model_starts_afresh():
+    world = HandWorld()
+    first = world.reset(seed=5, object=CYLINDER)
+    model = world.model
+    for _ in range(30):
+        world.step(HandCommand(motor_position_rad=(1.0, 0.0, 1.0)))
+    again = world.reset(seed=5, object=CYLINDER)
+    assert world.model is model  # same object: the data is reset, nothing recompiled
+    assert np.array_equal(first.pressure, again.pressure)
+    assert np.array_equal(first.motor_position_rad, again.motor_position_rad)
+    world.reset(seed=5, object=DEFAULT_HAND_OBJECTS[1])
+    assert world.model is not model
+
+
+def test_drop_timer_counts_only_after_release_and_says_dropped_once_the_object_is_lost():
+    world = HandWorld()
+    world.reset(seed=1, object=CYLINDER, movement=lift_hold_carry(90.0), pull=True)
+    for _ in range(100):  # open fingers, object pinned: no contact, yet not dropped
+        world.step()
+    assert world.ground_truth().grip_force_n.max() == 0.0
+    assert not world.ground_truth().dropped and world.drop.without_contact_s == 0.0
+    world.step(HandCommand(play_movement=True))  # released without a grasp: it falls
+    for _ in range(50):
+        world.step()
+    truth = world.ground_truth()
+    assert truth.dropped and world.drop.dropped and not truth.in_contact
+    world.reset(seed=1, object=CYLINDER)
+    assert not world.ground_truth().dropped

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from slipkit.pivot.control.estimation import StripeTemplateMatcher, TactileAngleTracker
-from slipkit.pivot.world import PivotCommand, PivotWorld
+from slipkit.pivot.interface import PivotCommand
+from slipkit.pivot.world import PivotWorld
 
 
 @pytest.fixture(scope="module")

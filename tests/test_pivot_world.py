@@ -6,15 +6,10 @@ import numpy as np
 import pytest
 
 from slipkit.core.config import ConfigError
+from slipkit.pivot.interface import FEATURE_NAMES, PivotCommand
 from slipkit.pivot.objects import ObjectSpec
 from slipkit.pivot.sensors.tactile import TaxelArrayConfig
-from slipkit.pivot.world import (
-    FEATURE_NAMES,
-    PivotCommand,
-    PivotWorld,
-    PivotWorldConfig,
-    RandomizationConfig,
-)
+from slipkit.pivot.world import PivotWorld, PivotWorldConfig, RandomizationConfig
 
 
 def _episode(world, seed, steps=60):
@@ -55,7 +50,7 @@ def test_dead_taxels_read_zero_and_gains_spread():
     cfg = PivotWorldConfig(tactile=TaxelArrayConfig(dead_taxel_fraction=0.25, gain_spread=0.1))
     world = PivotWorld(cfg)
     world.reset(seed=3)
-    gains = np.concatenate([t.gains for t in world._taxels])
+    gains = np.concatenate([t.gains for t in world._ep.taxels])
     assert (gains == 0).sum() == 2 * 7  # 25 % of 28 per pad
     live = gains[gains > 0]
     assert 0.05 < live.std() < 0.2
@@ -116,3 +111,39 @@ def test_bad_physics_timestep_is_refused():
 def test_reset_refuses_unknown_conditions():
     with pytest.raises(ConfigError, match="unknown condition 'speed'"):
         PivotWorld().reset(seed=0, speed=3)
+
+
+def test_model_compiles_once_per_object_and_a_reused_model_starts_afresh():
+    world = PivotWorld()
+    first = world.reset(seed=2, ee_angle_deg=10.0)
+    model = world.model
+    for _ in range(30):
+        world.step(PivotCommand(grip_position=world.closing_for_force(1.5)))
+    again = world.reset(seed=2, ee_angle_deg=10.0)
+    assert world.model is model  # same object: the data is reset, nothing recompiled
+    assert np.array_equal(first.paper_inputs(), again.paper_inputs())
+    fresh = PivotWorld().reset(seed=2, ee_angle_deg=10.0)
+    assert np.array_equal(fresh.paper_inputs(), again.paper_inputs())
+    heavy = ObjectSpec(name="heavy", mass_kg=0.3, length_mm=240.0, grasp_offset_mm=60.0)
+    world.reset(seed=2, object=heavy)
+    assert world.model is not model
+    assert world.model.body("object").mass[0] == pytest.approx(0.3)
+
+
+def test_drop_timer_says_dropped_once_the_bar_leaves_the_pads():
+    world = PivotWorld()
+    world.reset(seed=0, ee_angle_deg=10.0)
+    for _ in range(10):
+        world.step()
+    assert not world.ground_truth().dropped  # held at 25 N
+    t_open = world.ground_truth().time_s
+    world.step(PivotCommand(grip_position=0, grip_speed=255))
+    for _ in range(30):  # fully open: the pads lose the bar within 0.3 s
+        world.step()
+    truth = world.ground_truth()
+    assert truth.dropped and world.drop.dropped
+    assert truth.normal_force_n.max() == 0.0 and truth.time_s - t_open < 0.35
+    world.step(PivotCommand(grip_position=255))
+    assert world.ground_truth().dropped  # once dropped, always dropped
+    world.reset(seed=0, ee_angle_deg=10.0)
+    assert not world.ground_truth().dropped  # until the next episode

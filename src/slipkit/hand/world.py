@@ -41,8 +41,8 @@ import mujoco
 import numpy as np
 
 from slipkit.core.config import ConfigError, param, validate
-from slipkit.core.mjcf import compile_once, fmt
-from slipkit.core.world import World
+from slipkit.core.mjcf import fmt
+from slipkit.core.world import MujocoWorld
 from slipkit.hand.deformable import (
     MINUS_BIT,
     PLUS_BIT,
@@ -393,7 +393,117 @@ def build_hand_mjcf(config: HandWorldConfig, obj: HandObjectSpec) -> str:
 """
 
 
-class HandWorld(World[HandObservation, HandCommand, HandGroundTruth]):
+@dataclass(frozen=True)
+class _HandIds:
+    """Ids and addresses of one compiled hand world (read once per compilation)."""
+
+    n_sub: int
+    palm: int
+    obj_body: int
+    table: int
+    #: qpos address of each skin of a deformable object (+y, -y); empty when rigid
+    skin_q: list[int]
+    #: geom id -> skin index (0: +y, 1: -y)
+    skin_geoms: dict[int, int]
+    obj_geoms: set[int]
+    radius_mm: float
+    q_prox: list[int]
+    #: per geom: 2 * finger + link for finger links, -2 for the object, -1 otherwise
+    geom_code: np.ndarray
+    link_half_len_mm: tuple[float, float]
+    #: inner (sensing) face of each finger, as the sign of the link's local y
+    inner_sign: tuple[float, float, float]
+    act: list[int]
+    act_preshape: int
+    tendon: list[int]
+    q_obj: int
+    v_obj: int
+    q_preshape: int
+
+    @classmethod
+    def read(cls, m: mujoco.MjModel, obj: HandObjectSpec, config: HandWorldConfig) -> _HandIds:
+        obj_body = m.body("object").id
+        obj_bodies = {obj_body}
+        skin_q: list[int] = []
+        skin_geoms: dict[int, int] = {}
+        if obj.deformable:
+            for j, name in enumerate(SKIN_NAMES):
+                obj_bodies.add(m.body(name).id)
+                skin_q.append(int(m.joint(name).qposadr[0]))
+                skin_geoms[m.geom(name).id] = j
+        obj_geoms = {i for i in range(m.ngeom) if int(m.geom_bodyid[i]) in obj_bodies}
+        geom_code = np.full(m.ngeom, -1, dtype=np.int64)
+        for k in range(N_FINGERS):
+            geom_code[m.geom(f"prox{k}").id] = 2 * k
+            geom_code[m.geom(f"dist{k}").id] = 2 * k + 1
+        for gid in obj_geoms:
+            geom_code[gid] = -2
+        arm_q = [int(m.joint(n).qposadr[0]) for n in ("arm_x", "arm_y", "arm_z", "arm_roll")]
+        assert arm_q == [0, 1, 2, 3], "arm joints must come first"
+        return cls(
+            n_sub=int(round(config.physics.control_dt_s / m.opt.timestep)),
+            palm=m.body("palm").id,
+            obj_body=obj_body,
+            table=m.body("table").id,
+            skin_q=skin_q,
+            skin_geoms=skin_geoms,
+            obj_geoms=obj_geoms,
+            radius_mm=obj.diameter_mm / 2,
+            q_prox=[int(m.joint(f"prox{k}").qposadr[0]) for k in range(N_FINGERS)],
+            geom_code=geom_code,
+            link_half_len_mm=(
+                config.finger.proximal_length_mm / 2,
+                config.finger.distal_length_mm / 2,
+            ),
+            inner_sign=(-1.0, -1.0, 1.0),
+            act=[m.actuator(f"motor{k}").id for k in range(N_FINGERS)],
+            act_preshape=m.actuator("preshape").id,
+            tendon=[m.tendon(f"tendon{k}").id for k in range(N_FINGERS)],
+            q_obj=int(m.joint("object").qposadr[0]),
+            v_obj=int(m.joint("object").dofadr[0]),
+            q_preshape=int(m.joint("preshape0").qposadr[0]),
+        )
+
+
+def _no_contacts() -> list[list[tuple[int, float, float, float]]]:
+    return [[] for _ in range(N_FINGERS)]
+
+
+@dataclass
+class _HandEpisode:
+    """What one episode changes as it runs (set by :meth:`HandWorld.reset`)."""
+
+    rng: np.random.Generator
+    #: the encoders' own noise stream
+    enc_rng: np.random.Generator
+    pull_on: bool
+    rows: list[BarometerRow]
+    #: episode start, MuJoCo time (s)
+    time0: float
+    #: object position in the hand when the movement starts (mm)
+    ref_in_hand: np.ndarray
+    prev_in_hand: np.ndarray
+    #: tendon reference and target (m)
+    motor_ref: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(N_FINGERS))
+    motor_target: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(N_FINGERS))
+    preshape_target: float = 0.0
+    playing: bool = False
+    play_t0: float = 0.0
+    released: bool = False
+    slip_speed: float = 0.0
+    pull_n: float = 0.0
+    #: per finger: (link, along mm, across mm, force weighted over the frame's sub-steps)
+    frame_contacts: list[list[tuple[int, float, float, float]]] = dataclasses.field(
+        default_factory=_no_contacts
+    )
+    #: per finger: the last sub-step's contacts (link, along mm, across mm, force N)
+    last_contacts: list[list[tuple[int, float, float, float]]] = dataclasses.field(
+        default_factory=_no_contacts
+    )
+    grip: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(N_FINGERS))
+
+
+class HandWorld(MujocoWorld[HandObservation, HandCommand, HandGroundTruth]):
     """The simulated hand world. See the module docstring for frames and orientation.
 
     Example:
@@ -406,60 +516,21 @@ class HandWorld(World[HandObservation, HandCommand, HandGroundTruth]):
         config = config or HandWorldConfig()
         if overrides:
             config = dataclasses.replace(config, **overrides)
+        super().__init__(config.drop_distance_mm)
         self.config = config
         self.control_dt_s = config.physics.control_dt_s
-        self._model: mujoco.MjModel | None = None
-        self._model_key: HandObjectSpec | None = None
         self.object: HandObjectSpec = config.object
+        self.movement: Movement = lift_hold_carry(0.0)
+        self._ids: _HandIds | None = None
+        self._ep: _HandEpisode | None = None
 
     # ------------------------------------------------------------------ building
-    def _compile(self, obj: HandObjectSpec) -> None:
-        if not compile_once(self, obj, lambda: build_hand_mjcf(self.config, obj)):
-            return
-        m = self._model
-        self._n_sub = int(round(self.config.physics.control_dt_s / m.opt.timestep))
-        self._palm = m.body("palm").id
-        self._obj_body = m.body("object").id
-        self._table = m.body("table").id
-        obj_bodies = {self._obj_body}
-        self._skin_q: list[int] = []
-        self._skin_geoms: dict[int, int] = {}  # geom id -> skin index (0: +y, 1: -y)
-        if obj.deformable:
-            for j, name in enumerate(SKIN_NAMES):
-                obj_bodies.add(m.body(name).id)
-                self._skin_q.append(int(m.joint(name).qposadr[0]))
-                self._skin_geoms[m.geom(name).id] = j
-        self._obj_geoms = {i for i in range(m.ngeom) if int(m.geom_bodyid[i]) in obj_bodies}
-        self._radius_mm = obj.diameter_mm / 2
-        self._q_prox = [int(m.joint(f"prox{k}").qposadr[0]) for k in range(N_FINGERS)]
-        self._link_geoms: dict[int, tuple[int, int]] = {}
-        for k in range(N_FINGERS):
-            self._link_geoms[m.geom(f"prox{k}").id] = (k, 0)
-            self._link_geoms[m.geom(f"dist{k}").id] = (k, 1)
-        #: per geom: 2 * finger + link for finger links, -2 for the object, -1 otherwise
-        self._geom_code = np.full(m.ngeom, -1, dtype=np.int64)
-        for gid, (k, link) in self._link_geoms.items():
-            self._geom_code[gid] = 2 * k + link
-        for gid in self._obj_geoms:
-            self._geom_code[gid] = -2
-        self._link_half_len_mm = (
-            self.config.finger.proximal_length_mm / 2,
-            self.config.finger.distal_length_mm / 2,
-        )
-        #: inner (sensing) face of each finger, as the sign of the link's local y
-        self._inner_sign = (-1.0, -1.0, 1.0)
-        self._act = [m.actuator(f"motor{k}").id for k in range(N_FINGERS)]
-        self._act_preshape = m.actuator("preshape").id
-        self._tendon = [m.tendon(f"tendon{k}").id for k in range(N_FINGERS)]
-        self._q_obj = int(m.joint("object").qposadr[0])
-        self._v_obj = int(m.joint("object").dofadr[0])
-        self._q_preshape = int(m.joint("preshape0").qposadr[0])
-        assert [int(m.joint(n).qposadr[0]) for n in ("arm_x", "arm_y", "arm_z", "arm_roll")] == [
-            0,
-            1,
-            2,
-            3,
-        ], "arm joints must come first"
+    def _build_xml(self, key: HandObjectSpec) -> str:
+        return build_hand_mjcf(self.config, key)
+
+    def _on_compiled(self) -> None:
+        self._ids = _HandIds.read(self._model, self._model_key, self.config)
+        self._set_pin_joint("object")
 
     # ------------------------------------------------------------------ episode
     def reset(
@@ -481,50 +552,49 @@ class HandWorld(World[HandObservation, HandCommand, HandGroundTruth]):
         if unknown:
             raise ConfigError(f"reset() got unknown condition {unknown[0]!r}; allowed: object")
         cfg = self.config
-        self._rng = rng = np.random.default_rng(seed)
+        rng = np.random.default_rng(seed)
         # own stream for the encoders (spawning does not advance the sensors' stream)
-        self._enc_rng = rng.spawn(1)[0]
+        enc_rng = rng.spawn(1)[0]
         obj = conditions.get("object", cfg.object)
         self.object = obj
         self.movement = movement or lift_hold_carry(0.0)
-        self._pull_on = bool(pull)
-        self._compile(obj)
-        m, d = self._model, self._data
+        self._ensure_model(obj)
         pitch = cfg.sensors.pitch_mm
         px, dx = proximal_sensor_x_mm(cfg.finger, pitch), distal_sensor_x_mm(cfg.finger, pitch)
-        self._rows = [
+        rows = [
             BarometerRow(
                 cfg.sensors, cfg.faults, px, dx, rng, broken=k in cfg.faults.broken_fingers
             )
             for k in range(N_FINGERS)
         ]
-        self._motor_ref = np.zeros(N_FINGERS)  # tendon reference (m)
-        self._motor_target = np.zeros(N_FINGERS)
-        self._preshape_target = 0.0
-        self._playing = False
-        self._play_t0 = 0.0
-        self._released = False
+        self._place_object(obj)
+        ref = self._object_in_hand()
+        self._ep = _HandEpisode(
+            rng=rng,
+            enc_rng=enc_rng,
+            pull_on=bool(pull),
+            rows=rows,
+            time0=self._data.time,
+            ref_in_hand=ref,
+            prev_in_hand=ref.copy(),
+        )
+        self.drop.reset()
+        return self._observe()
+
+    def _place_object(self, obj: HandObjectSpec) -> None:
+        """Arm at its start pose, the object between the fingers at the grasp depth, pinned
+        there, and the table just below it."""
+        m, d, ids = self._model, self._data, self._ids
         self._set_arm(0.0)
         mujoco.mj_kinematics(m, d)
-        r_hand = d.xmat[self._palm].reshape(3, 3)
-        centre = d.xpos[self._palm] + r_hand @ np.array([obj.grasp_depth_mm * 1e-3, 0.0, 0.0])
-        d.qpos[self._q_obj : self._q_obj + 3] = centre
-        d.qpos[self._q_obj + 3 : self._q_obj + 7] = d.xquat[self._palm]
-        self._pinned = d.qpos[self._q_obj : self._q_obj + 7].copy()
+        r_hand = d.xmat[ids.palm].reshape(3, 3)
+        centre = d.xpos[ids.palm] + r_hand @ np.array([obj.grasp_depth_mm * 1e-3, 0.0, 0.0])
+        d.qpos[ids.q_obj : ids.q_obj + 3] = centre
+        d.qpos[ids.q_obj + 3 : ids.q_obj + 7] = d.xquat[ids.palm]
+        self._capture_pin()
         mujoco.mj_kinematics(m, d)
-        m.body_pos[self._table] = (0.0, 0.0, self._object_lowest_z() - 0.0002)
+        m.body_pos[ids.table] = (0.0, 0.0, self._object_lowest_z() - 0.0002)
         mujoco.mj_forward(m, d)
-        self._time0 = d.time
-        self._ref_in_hand = self._object_in_hand()
-        self._prev_in_hand = self._ref_in_hand.copy()
-        self._slip_speed = 0.0
-        self._no_contact_s = 0.0
-        self._dropped = False
-        self._pull_n = 0.0
-        self._frame_contacts: list[list[tuple[int, float, float, float]]] = [[] for _ in range(3)]
-        self._last_contacts: list[list[tuple[int, float, float, float]]] = [[] for _ in range(3)]
-        self._grip = np.zeros(N_FINGERS)
-        return self._observe()
 
     # ------------------------------------------------------------------ stepping
     def step(self, command: HandCommand | None = None) -> HandObservation:
@@ -532,19 +602,19 @@ class HandWorld(World[HandObservation, HandCommand, HandGroundTruth]):
             if not isinstance(command, HandCommand):
                 raise TypeError(f"command must be a HandCommand, got {type(command).__name__}")
             if command.motor_position_rad is not None:
-                self._motor_target = (
+                self._ep.motor_target = (
                     np.asarray(command.motor_position_rad, float)
                     * self.config.finger.spool_radius_mm
                     * 1e-3
                 )
             if command.preshape_rad is not None:
-                self._preshape_target = float(command.preshape_rad)
-            if command.play_movement and not self._playing:
-                self._playing = True
-                self._play_t0 = self._data.time
-                self._released = True
-                self._ref_in_hand = self._object_in_hand()
-                self._prev_in_hand = self._ref_in_hand.copy()
+                self._ep.preshape_target = float(command.preshape_rad)
+            if command.play_movement and not self._ep.playing:
+                self._ep.playing = True
+                self._ep.play_t0 = self._data.time
+                self._ep.released = True
+                self._ep.ref_in_hand = self._object_in_hand()
+                self._ep.prev_in_hand = self._ep.ref_in_hand.copy()
         self._advance()
         return self._observe()
 
@@ -558,50 +628,48 @@ class HandWorld(World[HandObservation, HandCommand, HandGroundTruth]):
 
     def _advance(self) -> None:
         m, d, cfg = self._model, self._data, self.config
-        n_sub = self._n_sub
+        n_sub = self._ids.n_sub
         dt = m.opt.timestep
         step = cfg.finger.max_motor_speed_rad_s * cfg.finger.spool_radius_mm * 1e-3 * dt
-        contacts: list[list[tuple[int, float, float, float]]] = [[] for _ in range(N_FINGERS)]
+        contacts = _no_contacts()
         grip = np.zeros(N_FINGERS)
         dist = cfg.disturbance
         direction = np.asarray(dist.pull_direction, float)
         direction /= np.linalg.norm(direction)
         for k in range(n_sub):
-            self._motor_ref += np.clip(self._motor_target - self._motor_ref, -step, step)
-            d.ctrl[self._act] = self._motor_ref
-            d.ctrl[self._act_preshape] = self._preshape_target
-            t_play = d.time - self._play_t0 if self._playing else 0.0
+            self._ep.motor_ref += np.clip(self._ep.motor_target - self._ep.motor_ref, -step, step)
+            d.ctrl[self._ids.act] = self._ep.motor_ref
+            d.ctrl[self._ids.act_preshape] = self._ep.preshape_target
+            t_play = d.time - self._ep.play_t0 if self._ep.playing else 0.0
             self._set_arm(t_play)
-            if not self._released:
-                d.qpos[self._q_obj : self._q_obj + 7] = self._pinned
-                d.qvel[self._v_obj : self._v_obj + 6] = 0.0
-            if self._pull_on and self._playing and t_play >= dist.pull_start_s:
-                self._pull_n = min(
+            if not self._ep.released:
+                self._pin()
+            if self._ep.pull_on and self._ep.playing and t_play >= dist.pull_start_s:
+                self._ep.pull_n = min(
                     dist.pull_max_n, dist.pull_rate_n_s * (t_play - dist.pull_start_s)
                 )
             else:
-                self._pull_n = 0.0
-            d.xfrc_applied[self._obj_body, :3] = self._pull_n * direction
+                self._ep.pull_n = 0.0
+            d.xfrc_applied[self._ids.obj_body, :3] = self._ep.pull_n * direction
             mujoco.mj_step(m, d)
             last = k == n_sub - 1
             self._collect(contacts, grip, 1.0 / n_sub, last)
-        if not self._released:
-            d.qpos[self._q_obj : self._q_obj + 7] = self._pinned
-            d.qvel[self._v_obj : self._v_obj + 6] = 0.0
-        self._frame_contacts = contacts
-        self._grip = grip
+        if not self._ep.released:
+            self._pin()
+        self._ep.frame_contacts = contacts
+        self._ep.grip = grip
 
     def _collect(self, contacts, grip, weight: float, last: bool) -> None:
         """Add this physics step's object-finger contacts (link, along, across, force)."""
         d = self._data
         ncon = d.ncon
         if last:
-            self._last_contacts = [[] for _ in range(N_FINGERS)]
+            self._ep.last_contacts = _no_contacts()
         if ncon == 0:
             return
         con = d.contact
         geoms = con.geom[:ncon]
-        code1, code2 = self._geom_code[geoms[:, 0]], self._geom_code[geoms[:, 1]]
+        code1, code2 = self._ids.geom_code[geoms[:, 0]], self._ids.geom_code[geoms[:, 1]]
         obj1, obj2 = code1 == -2, code2 == -2
         link_code = np.where(obj1, code2, np.where(obj2, code1, -1))
         sel = np.flatnonzero(link_code >= 0)
@@ -619,11 +687,11 @@ class HandWorld(World[HandObservation, HandCommand, HandGroundTruth]):
                 continue
             finger, link = divmod(int(codes[j]), 2)
             grip[finger] += f * weight
-            if local[j, 1] * self._inner_sign[finger] < 0.0:
+            if local[j, 1] * self._ids.inner_sign[finger] < 0.0:
                 continue  # on the back of the link: no sensor there
-            along = float(local[j, 0]) + self._link_half_len_mm[link]
+            along = float(local[j, 0]) + self._ids.link_half_len_mm[link]
             across = float(local[j, 2])
-            if self._skin_geoms:  # a deformable object: its skins touch over a patch
+            if self._ids.skin_geoms:  # a deformable object: its skins touch over a patch
                 obj_geom = int(geoms[sel[j], 0] if obj1[sel[j]] else geoms[sel[j], 1])
                 points = self._patch(obj_geom, along, across, f)
             else:
@@ -631,16 +699,16 @@ class HandWorld(World[HandObservation, HandCommand, HandGroundTruth]):
             for a, c, fp in points:
                 contacts[finger].append((link, a, c, fp * weight))
             if last:
-                self._last_contacts[finger].extend((link, a, c, fp) for a, c, fp in points)
+                self._ep.last_contacts[finger].extend((link, a, c, fp) for a, c, fp in points)
 
     def _patch(self, geom: int, along: float, across: float, f: float):
         """A contact as the rubber sees it: a point, or for a compressed soft curved skin
         the patch it is pressed flat over (elliptic load along the link)."""
-        skin = self._skin_geoms.get(geom)
+        skin = self._ids.skin_geoms.get(geom)
         if skin is None:
             return ((along, across, f),)
-        comp = float(self._data.qpos[self._skin_q[skin]]) * 1e3
-        a = patch_half_length_mm(self.object.shape, self._radius_mm, comp)
+        comp = float(self._data.qpos[self._ids.skin_q[skin]]) * 1e3
+        a = patch_half_length_mm(self.object.shape, self._ids.radius_mm, comp)
         if a < 0.5:
             return ((along, across, f),)
         s = np.linspace(-1.0, 1.0, 9)[1:-1]
@@ -655,7 +723,7 @@ class HandWorld(World[HandObservation, HandCommand, HandGroundTruth]):
         m, d = self._model, self._data
         low = math.inf
         signs = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], float)
-        for g in self._obj_geoms:
+        for g in self._ids.obj_geoms:
             centre, half = m.geom_aabb[g, :3], m.geom_aabb[g, 3:]
             corners = centre + signs * half
             world = d.geom_xpos[g] + corners @ d.geom_xmat[g].reshape(3, 3).T
@@ -666,65 +734,64 @@ class HandWorld(World[HandObservation, HandCommand, HandGroundTruth]):
 
     def _object_in_hand(self) -> np.ndarray:
         d = self._data
-        r = d.xmat[self._palm].reshape(3, 3)
-        return (d.xpos[self._obj_body] - d.xpos[self._palm]) @ r * 1e3
+        r = d.xmat[self._ids.palm].reshape(3, 3)
+        return (d.xpos[self._ids.obj_body] - d.xpos[self._ids.palm]) @ r * 1e3
 
     def _observe(self) -> HandObservation:
-        d, cfg, rng = self._data, self.config, self._rng
+        d, cfg, rng = self._data, self.config, self._ep.rng
         dt = cfg.physics.control_dt_s
         p = self._object_in_hand()
-        self._slip_speed = float(np.linalg.norm(p - self._prev_in_hand)) / dt
-        self._prev_in_hand = p
-        vib = cfg.slip_vibration * self._slip_speed / (self._slip_speed + cfg.vibration_speed_mm_s)
+        self._ep.slip_speed = float(np.linalg.norm(p - self._ep.prev_in_hand)) / dt
+        self._ep.prev_in_hand = p
+        vib = (
+            cfg.slip_vibration
+            * self._ep.slip_speed
+            / (self._ep.slip_speed + cfg.vibration_speed_mm_s)
+        )
         pressure = np.zeros((N_FINGERS, N_SENSORS), dtype=np.int64)
-        for k, row in enumerate(self._rows):
-            ideal = row.ideal(self._frame_contacts[k])
-            if vib > 0.0 and self._last_contacts[k]:
+        for k, row in enumerate(self._ep.rows):
+            ideal = row.ideal(self._ep.frame_contacts[k])
+            if vib > 0.0 and self._ep.last_contacts[k]:
                 # stick-slip of sliding rubber: each sensor's load fluctuates in proportion
-                local = row.ideal(self._last_contacts[k])
+                local = row.ideal(self._ep.last_contacts[k])
                 ideal = np.clip(ideal + local * vib * rng.standard_normal(local.shape), 0.0, None)
             pressure[k] = row.read(ideal, rng, dt)
         spool = cfg.finger.spool_radius_mm * 1e-3
-        load = np.array([max(0.0, float(d.actuator_force[a])) for a in self._act])
-        motor_pos = np.array([float(d.ten_length[t]) for t in self._tendon]) / spool
-        prox = d.qpos[self._q_prox] + cfg.encoder_noise_rad * self._enc_rng.standard_normal(
+        load = np.array([max(0.0, float(d.actuator_force[a])) for a in self._ids.act])
+        motor_pos = np.array([float(d.ten_length[t]) for t in self._ids.tendon]) / spool
+        prox = d.qpos[self._ids.q_prox] + cfg.encoder_noise_rad * self._ep.enc_rng.standard_normal(
             N_FINGERS
         )
-        t_play = d.time - self._play_t0 if self._playing else 0.0
+        t_play = d.time - self._ep.play_t0 if self._ep.playing else 0.0
         pos, roll, vel, rate = self.movement.pose(t_play)
         self._update_truth(p)
         return HandObservation(
-            time_s=round(d.time - self._time0, 9),
+            time_s=round(d.time - self._ep.time0, 9),
             pressure=pressure,
             motor_load_n=load,
             motor_position_rad=motor_pos,
-            preshape_rad=float(d.qpos[self._q_preshape]),
+            preshape_rad=float(d.qpos[self._ids.q_preshape]),
             arm_position_m=np.asarray(pos, float),
             arm_roll_deg=math.degrees(roll),
             arm_moving=bool(np.any(vel != 0.0) or rate != 0.0),
-            playing=self._playing,
+            playing=self._ep.playing,
             proximal_angle_rad=np.asarray(prox, float),
         )
 
     def _update_truth(self, p: np.ndarray) -> None:
-        dt = self.config.physics.control_dt_s
-        if not self._released:
+        if not self._ep.released:
             return
-        if self._grip[list(GRASP_FINGERS)].min() < 0.01:
-            self._no_contact_s += dt
-        else:
-            self._no_contact_s = 0.0
-        far = float(np.linalg.norm(p - self._ref_in_hand)) > self.config.drop_distance_mm
-        if far or self._no_contact_s >= 0.1:
-            self._dropped = True
+        touching = not self._ep.grip[list(GRASP_FINGERS)].min() < 0.01
+        slid_mm = float(np.linalg.norm(p - self._ep.ref_in_hand))
+        self.drop.update(touching, slid_mm, self.config.physics.control_dt_s)
 
     def tangential_load_n(self) -> float:
         """Load the grip must carry by friction: weight and pull, across the grasp axis."""
         d = self._data
         direction = np.asarray(self.config.disturbance.pull_direction, float)
         direction /= np.linalg.norm(direction)
-        load = self.object.mass_kg * self._model.opt.gravity + self._pull_n * direction
-        grasp_axis = d.xmat[self._palm].reshape(3, 3)[:, 1]
+        load = self.object.mass_kg * self._model.opt.gravity + self._ep.pull_n * direction
+        grasp_axis = d.xmat[self._ids.palm].reshape(3, 3)[:, 1]
         tangential = load - (load @ grasp_axis) * grasp_axis
         return float(np.linalg.norm(tangential))
 
@@ -732,7 +799,7 @@ class HandWorld(World[HandObservation, HandCommand, HandGroundTruth]):
         """Force-weighted position of each finger's proximal contact along the link (mm)
         and its distance to the nearest proximal sensor (NaN without contact)."""
         along = np.full(N_FINGERS, np.nan)
-        for k, contacts in enumerate(self._frame_contacts):
+        for k, contacts in enumerate(self._ep.frame_contacts):
             prox = [(a, f) for (link, a, _c, f) in contacts if link == 0]
             total = sum(f for _a, f in prox)
             if total > 0.0:
@@ -742,31 +809,23 @@ class HandWorld(World[HandObservation, HandCommand, HandGroundTruth]):
         return along, dist
 
     def ground_truth(self) -> HandGroundTruth:
-        p = self._prev_in_hand
-        slip = float(np.linalg.norm(p - self._ref_in_hand))
+        p = self._ep.prev_in_hand
+        slip = float(np.linalg.norm(p - self._ep.ref_in_hand))
         along, to_sensor = self._contact_location()
         return HandGroundTruth(
-            time_s=round(self._data.time - self._time0, 9),
+            time_s=round(self._data.time - self._ep.time0, 9),
             object_in_hand_mm=p.copy(),
             slip_mm=slip,
-            slip_speed_mm_s=self._slip_speed,
-            slipping=self._released and self._slip_speed > self.config.slip_label_mm_s,
-            grip_force_n=self._grip.copy(),
+            slip_speed_mm_s=self._ep.slip_speed,
+            slipping=self._ep.released and self._ep.slip_speed > self.config.slip_label_mm_s,
+            grip_force_n=self._ep.grip.copy(),
             tangential_load_n=self.tangential_load_n(),
-            pull_n=self._pull_n,
-            in_contact=bool(self._grip[list(GRASP_FINGERS)].min() > 0.01),
-            dropped=self._dropped,
+            pull_n=self._ep.pull_n,
+            in_contact=bool(self._ep.grip[list(GRASP_FINGERS)].min() > 0.01),
+            dropped=self.drop.dropped,
             contact_along_mm=along,
             contact_to_sensor_mm=to_sensor,
-            compression_mm=np.array([float(self._data.qpos[q]) * 1e3 for q in self._skin_q])
-            if self._skin_q
+            compression_mm=np.array([float(self._data.qpos[q]) * 1e3 for q in self._ids.skin_q])
+            if self._ids.skin_q
             else np.zeros(2),
         )
-
-    @property
-    def model(self) -> mujoco.MjModel:
-        return self._model
-
-    @property
-    def data(self) -> mujoco.MjData:
-        return self._data

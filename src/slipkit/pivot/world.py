@@ -29,11 +29,12 @@ import mujoco
 import numpy as np
 
 from slipkit.core.config import ConfigError, param, validate
-from slipkit.core.mjcf import compile_once, fmt
-from slipkit.core.world import World
+from slipkit.core.mjcf import fmt
+from slipkit.core.world import MujocoWorld
 from slipkit.pivot.interface import (
+    CLOSING_MAX,
+    CLOSING_OPEN,
     CONTROL_DT_S,
-    FEATURE_NAMES,
     PivotCommand,
     PivotGroundTruth,
     PivotObservation,
@@ -53,11 +54,7 @@ __all__ = [
     "PhysicsConfig",
     "RandomizationConfig",
     "PivotWorldConfig",
-    "PivotCommand",
-    "PivotObservation",
-    "PivotGroundTruth",
     "PivotWorld",
-    "FEATURE_NAMES",
     "build_mjcf",
 ]
 
@@ -106,7 +103,7 @@ class GripperConfig:
 
     @property
     def mm_per_count(self) -> float:
-        return self.stroke_mm / 255.0
+        return self.stroke_mm / CLOSING_MAX
 
 
 @dataclass(frozen=True)
@@ -154,7 +151,7 @@ class PhysicsConfig:
         n = CONTROL_DT_S / self.timestep_s
         if abs(n - round(n)) > 1e-9:
             raise ConfigError(
-                f"physics.timestep_s = {self.timestep_s:g} must divide the 0.01 s control period"
+                f"physics.timestep_s = {self.timestep_s:g} must divide the {CONTROL_DT_S:g} s control period"
             )
 
 
@@ -301,6 +298,113 @@ def build_mjcf(config: PivotWorldConfig, obj: ObjectSpec) -> str:
 """
 
 
+@dataclass(frozen=True)
+class _PivotIds:
+    """Ids and addresses of one compiled pivot world (read once per compilation)."""
+
+    #: sensordata address and size of each pad's skin sensor
+    adr: dict[str, tuple[int, int]]
+    #: depth samples per skin
+    n_samples: int
+    qadr: dict[str, int]
+    dadr: dict[str, int]
+    qfinger: list[int]
+    obj_body: int
+    tool_body: int
+    act: int
+    skin_geoms: list[int]
+    pad_geoms: list[int]
+    obj_geom: int
+    imu_site: int
+    elliptic: bool
+    sensor_flag: int
+    n_sub: int
+    #: arm angular speed and acceleration limits (rad/s, rad/s^2)
+    w_max: float
+    w_acc: float
+
+    @classmethod
+    def read(cls, m: mujoco.MjModel, config: PivotWorldConfig) -> _PivotIds:
+        sensor = m.sensor
+        adr = {
+            name: (int(sensor(name).adr[0]), int(sensor(name).dim[0]))
+            for name in ("skin_left", "skin_right")
+        }
+        joints = ("arm_x", "arm_y", "arm_z", "arm_a", "object")
+        qadr = {n: int(m.joint(n).qposadr[0]) for n in joints}
+        dadr = {n: int(m.joint(n).dofadr[0]) for n in joints}
+        arm_q = [qadr[n] for n in joints[:4]]
+        arm_v = [dadr[n] for n in joints[:4]]
+        assert arm_q == [0, 1, 2, 3] and arm_v == [0, 1, 2, 3], "arm joints must come first"
+        arm = config.arm
+        return cls(
+            adr=adr,
+            n_samples=adr["skin_left"][1] // 3,
+            qadr=qadr,
+            dadr=dadr,
+            qfinger=[int(m.joint(f"finger_{s}").qposadr[0]) for s in ("left", "right")],
+            obj_body=m.body("object").id,
+            tool_body=m.body("tool").id,
+            act=m.actuator("grip").id,
+            skin_geoms=[m.geom(f"skin_{s}").id for s in ("left", "right")],
+            pad_geoms=[m.geom(f"pad_{s}").id for s in ("left", "right")],
+            obj_geom=m.geom("object").id,
+            imu_site=m.site("imu").id,
+            elliptic=config.physics.cone == "elliptic",
+            sensor_flag=int(mujoco.mjtDisableBit.mjDSBL_SENSOR),
+            n_sub=int(round(CONTROL_DT_S / m.opt.timestep)),
+            w_max=math.radians(arm.max_angular_speed_deg_s),
+            w_acc=math.radians(arm.max_angular_accel_deg_s2),
+        )
+
+
+def _zeros(n: int):
+    return dataclasses.field(default_factory=lambda: np.zeros(n))
+
+
+@dataclass
+class _PivotEpisode:
+    """What one episode changes as it runs (set by :meth:`PivotWorld.reset`)."""
+
+    rng: np.random.Generator
+    taxels: list[TaxelArray]
+    dynamic: list[DynamicSensor]
+    #: each pad's last non-empty depth samples (the footprint the elastomer still shows)
+    last_depth: list[np.ndarray]
+    #: arm angle ``a`` (rad) and its target
+    arm_angle: float
+    arm_target_angle: float
+    #: gripper servo reference (finger gap, m) and the register settings
+    grip_ref_m: float
+    grip_settings: dict[str, int]
+    #: the grasp point in the object frame (m)
+    grasp_local: np.ndarray
+    #: last true and accelerometer angles (deg, unwrapped)
+    angle_prev: float
+    accel_prev: float
+    #: delayed observations (the sensing delay)
+    obs_buffer: collections.deque
+    #: arm slide offsets from the home position (m), velocities, targets; angular rate
+    arm_pos: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    arm_vel: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    arm_target_pos: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    arm_rate: float = 0.0
+    #: commands waiting out the gripper's latency: (due time s, command)
+    pending: collections.deque = dataclasses.field(default_factory=collections.deque)
+    #: episode start, MuJoCo time (s)
+    time0: float = 0.0
+    #: pad normal forces of this frame and the last (N)
+    frame_force: np.ndarray = _zeros(2)
+    force_prev: np.ndarray = _zeros(2)
+    imu_vel_prev: np.ndarray = _zeros(3)
+    accel_reading: np.ndarray = _zeros(3)
+    #: grasped point in the pad plane at the start, and its slip (mm)
+    slip_ref: np.ndarray = _zeros(2)
+    slip_prev: np.ndarray = _zeros(2)
+    slip_speed: float = 0.0
+    ang_vel: float = 0.0
+
+
 def _rate_limited(x: float, v: float, target: float, vmax: float, amax: float, dt: float):
     """One step of a time-optimal (trapezoidal) tracker towards ``target``."""
     err = target - x
@@ -315,7 +419,7 @@ def _rate_limited(x: float, v: float, target: float, vmax: float, amax: float, d
     return x_new, v_new
 
 
-class PivotWorld(World[PivotObservation, PivotCommand, PivotGroundTruth]):
+class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
     """The simulated pivot world. See the module docstring for frames and angles.
 
     Example:
@@ -330,56 +434,30 @@ class PivotWorld(World[PivotObservation, PivotCommand, PivotGroundTruth]):
         config = config or PivotWorldConfig()
         if overrides:
             config = dataclasses.replace(config, **overrides)
+        super().__init__(config.drop_distance_mm)
         self.config = config
-        self._model: mujoco.MjModel | None = None
-        self._model_key: ObjectSpec | None = None
         self.object: ObjectSpec = config.object
+        self._ids: _PivotIds | None = None
+        self._ep: _PivotEpisode | None = None
 
     # ------------------------------------------------------------------ building
-    def _compile(self, obj: ObjectSpec) -> None:
-        if not compile_once(self, obj, lambda: build_mjcf(self.config, obj)):
-            return
-        m = self._model
-        sensor = m.sensor
-        self._adr = {
-            name: (int(sensor(name).adr[0]), int(sensor(name).dim[0]))
-            for name in ("skin_left", "skin_right")
-        }
-        self._n_samples = self._adr["skin_left"][1] // 3
-        self._qadr = {
-            n: int(m.joint(n).qposadr[0]) for n in ("arm_x", "arm_y", "arm_z", "arm_a", "object")
-        }
-        self._dadr = {
-            n: int(m.joint(n).dofadr[0]) for n in ("arm_x", "arm_y", "arm_z", "arm_a", "object")
-        }
-        self._qfinger = [int(m.joint(f"finger_{s}").qposadr[0]) for s in ("left", "right")]
-        arm_q = [self._qadr[n] for n in ("arm_x", "arm_y", "arm_z", "arm_a")]
-        arm_v = [self._dadr[n] for n in ("arm_x", "arm_y", "arm_z", "arm_a")]
-        assert arm_q == [0, 1, 2, 3] and arm_v == [0, 1, 2, 3], "arm joints must come first"
-        self._obj_body = m.body("object").id
-        self._tool_body = m.body("tool").id
-        self._act = m.actuator("grip").id
-        self._skin_geoms = [m.geom(f"skin_{s}").id for s in ("left", "right")]
-        self._pad_geoms = [m.geom(f"pad_{s}").id for s in ("left", "right")]
-        self._obj_geom = m.geom("object").id
-        self._imu_site = m.site("imu").id
-        self._elliptic = self.config.physics.cone == "elliptic"
-        self._sensor_flag = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
-        self._n_sub = int(round(CONTROL_DT_S / m.opt.timestep))
-        arm = self.config.arm
-        self._w_max = math.radians(arm.max_angular_speed_deg_s)
-        self._w_acc = math.radians(arm.max_angular_accel_deg_s2)
+    def _build_xml(self, key: ObjectSpec) -> str:
+        return build_mjcf(self.config, key)
+
+    def _on_compiled(self) -> None:
+        self._ids = _PivotIds.read(self._model, self.config)
+        self._set_pin_joint("object")
 
     def _skin_sample_positions_mm(self, side: int) -> tuple[np.ndarray, np.ndarray]:
         """Sample points of one pad's skin in tool coordinates: (along x, across z) in mm."""
         m, d = self._model, self._data
-        gid = self._skin_geoms[side]
+        gid = self._ids.skin_geoms[side]
         mesh = int(m.geom_dataid[gid])
         start, count = int(m.mesh_vertadr[mesh]), int(m.mesh_vertnum[mesh])
         verts = m.mesh_vert[start : start + count]
         world = d.geom_xpos[gid] + verts @ d.geom_xmat[gid].reshape(3, 3).T
-        tool_r = d.xmat[self._tool_body].reshape(3, 3)
-        local = (world - d.xpos[self._tool_body]) @ tool_r
+        tool_r = d.xmat[self._ids.tool_body].reshape(3, 3)
+        local = (world - d.xpos[self._ids.tool_body]) @ tool_r
         return local[:, 0] * 1e3, local[:, 2] * 1e3
 
     # ------------------------------------------------------------------ helpers
@@ -389,15 +467,17 @@ class PivotWorld(World[PivotObservation, PivotCommand, PivotGroundTruth]):
         g = self.config.gripper
         contact_mm = g.stroke_mm - self.object.thickness_mm
         target_mm = contact_mm + force_n / g.servo_stiffness_n_m * 1e3
-        return int(np.clip(round(target_mm / g.mm_per_count), 0, 255))
+        return int(np.clip(round(target_mm / g.mm_per_count), CLOSING_OPEN, CLOSING_MAX))
 
     def _speed_m_s(self, setting: int) -> float:
         g = self.config.gripper
-        return (g.speed_min_mm_s + (g.speed_max_mm_s - g.speed_min_mm_s) * setting / 255.0) * 1e-3
+        return (
+            g.speed_min_mm_s + (g.speed_max_mm_s - g.speed_min_mm_s) * setting / CLOSING_MAX
+        ) * 1e-3
 
     def _force_n(self, setting: int) -> float:
         g = self.config.gripper
-        return g.force_min_n + (g.force_max_n - g.force_min_n) * setting / 255.0
+        return g.force_min_n + (g.force_max_n - g.force_min_n) * setting / CLOSING_MAX
 
     # ------------------------------------------------------------------ episode
     def reset(
@@ -420,11 +500,22 @@ class PivotWorld(World[PivotObservation, PivotCommand, PivotGroundTruth]):
         unknown = sorted(set(conditions) - {"object"})
         if unknown:
             raise ConfigError(f"reset() got unknown condition {unknown[0]!r}; allowed: object")
-        cfg = self.config
         rng = np.random.default_rng(seed)
-        self._rng = rng
-        rz = cfg.randomization
-        base = conditions.get("object", cfg.object)
+        obj, jitter_deg = self._randomised(conditions.get("object", self.config.object), rng)
+        rel_angle = object_angle_deg + jitter_deg
+        self.object = obj
+        self._ensure_model(obj)
+        self._ep = self._new_episode(rng, ee_angle_deg, ee_angle_deg + rel_angle, grip_position)
+        self._form_grasp(math.radians(ee_angle_deg + rel_angle))
+        obs = self._observe()
+        for _ in range(self.config.sensing_delay_steps + 1):
+            self._ep.obs_buffer.append(obs)
+        return obs
+
+    def _randomised(self, base: ObjectSpec, rng: np.random.Generator) -> tuple[ObjectSpec, float]:
+        """This episode's object (mass, friction, grasp point drawn around ``base``) and the
+        random part of its start angle relative to the end-effector (deg)."""
+        rz = self.config.randomization
         obj = base
         if rz.mass_rel or rz.friction_rel or rz.grasp_offset_mm:
             obj = base.with_(
@@ -438,112 +529,108 @@ class PivotWorld(World[PivotObservation, PivotCommand, PivotGroundTruth]):
                     )
                 ),
             )
-        rel_angle = object_angle_deg + (
+        jitter_deg = (
             rng.uniform(-rz.initial_angle_deg, rz.initial_angle_deg)
             if rz.initial_angle_deg
             else 0.0
         )
-        self.object = obj
-        self._compile(obj)
-        m, d = self._model, self._data
+        return obj, jitter_deg
 
-        # Sensors of this episode: fixed gains / dead taxels drawn from the seed.
+    def _new_episode(
+        self,
+        rng: np.random.Generator,
+        ee_angle_deg: float,
+        theta_deg: float,
+        grip_position: int | None,
+    ) -> _PivotEpisode:
+        """Sensors of this episode (fixed gains and dead taxels drawn from the seed), the arm
+        at rest at ``ee_angle_deg``, the fingers just short of contact with the servo
+        reference at contact; ``theta_deg`` is the object's start angle."""
+        m, d, cfg, obj = self._model, self._data, self.config, self.object
         mujoco.mj_forward(m, d)
-        self._taxels = []
+        taxels = []
         for side in (0, 1):
             along, across = self._skin_sample_positions_mm(side)
-            self._taxels.append(TaxelArray(cfg.tactile, along, across, rng))
-        self._dynamic = [DynamicSensor(cfg.dynamic), DynamicSensor(cfg.dynamic)]
-        self._last_depth = [np.zeros(self._n_samples), np.zeros(self._n_samples)]
-
-        # Arm state: position (3) and angle (rad), with velocities.
-        # (the tool body sits at the home position; the slide joints are offsets from it)
-        self._arm_pos = [0.0, 0.0, 0.0]
-        self._arm_vel = [0.0, 0.0, 0.0]
-        self._arm_angle = math.radians(ee_angle_deg)
-        self._arm_rate = 0.0
-        self._arm_target_pos = list(self._arm_pos)
-        self._arm_target_angle = self._arm_angle
-
-        # Gripper: fingers just short of contact, servo reference at contact.
+            taxels.append(TaxelArray(cfg.tactile, along, across, rng))
+        n = self._ids.n_samples
         g = cfg.gripper
         contact_gap_m = (g.stroke_mm - obj.thickness_mm) * 1e-3 / 2
-        for q in self._qfinger:
+        for q in self._ids.qfinger:
             d.qpos[q] = max(contact_gap_m - 0.0003, 0.0)
-        self._grip_ref_m = 2 * contact_gap_m
         hold = self.closing_for_force(cfg.hold_force_n) if grip_position is None else grip_position
-        self._grip_settings = {"position": int(hold), "speed": 255, "force": 255}
+        angle = math.radians(ee_angle_deg)
+        # (the tool body sits at the home position; the slide joints are offsets from it)
+        return _PivotEpisode(
+            rng=rng,
+            taxels=taxels,
+            dynamic=[DynamicSensor(cfg.dynamic), DynamicSensor(cfg.dynamic)],
+            last_depth=[np.zeros(n), np.zeros(n)],
+            arm_angle=angle,
+            arm_target_angle=angle,
+            grip_ref_m=2 * contact_gap_m,
+            grip_settings={"position": int(hold), "speed": CLOSING_MAX, "force": CLOSING_MAX},
+            grasp_local=np.array([-obj.grasp_offset_mm * 1e-3, 0.0, 0.0]),
+            angle_prev=theta_deg,
+            accel_prev=theta_deg,
+            obs_buffer=collections.deque(maxlen=cfg.sensing_delay_steps + 1),
+        )
+
+    def _form_grasp(self, theta: float) -> None:
+        """Place the object (grasp point at the TCP, at angle ``theta``), form the grasp with
+        the object held in place, then let go and settle; time and slip start from here."""
+        m, d, ep = self._model, self._data, self._ep
         self._apply_force_limit()
-        self._pending: collections.deque = collections.deque()
-
-        # Object: grasp point at the TCP, at angle a + rel.
-        self._grasp_local = np.array([-obj.grasp_offset_mm * 1e-3, 0.0, 0.0])
         self._set_arm_state()
-        self._place_object(math.radians(ee_angle_deg + rel_angle))
+        self._place_object(theta)
         mujoco.mj_forward(m, d)
-
-        # Form the grasp with the object held in place, then let go and settle.
-        self._pinned_pose = (d.qpos[self._qadr["object"] : self._qadr["object"] + 7].copy(),)
-        self._time0 = 0.0
-        self._angle_prev = ee_angle_deg + rel_angle
-        self._accel_prev = self._angle_prev
-        self._force_prev = np.zeros(2)
-        self._no_contact_s = 0.0
-        self._dropped = False
-        self._imu_vel_prev = np.zeros(3)
+        self._capture_pin()
+        self.drop.reset()
         for _ in range(20):
             self._advance(pinned=True)
         for _ in range(10):
             self._advance(pinned=False)
-        self._time0 = d.time
-        self._force_prev = self._frame_force.copy()
-        self._slip_ref = self._grasp_in_tool()
-        self._slip_prev = np.zeros(2)
-        self._slip_speed = 0.0
-        self._obs_buffer: collections.deque = collections.deque(maxlen=cfg.sensing_delay_steps + 1)
-        obs = self._observe()
-        for _ in range(cfg.sensing_delay_steps + 1):
-            self._obs_buffer.append(obs)
-        return obs
+        ep.time0 = d.time
+        ep.force_prev = ep.frame_force.copy()
+        ep.slip_ref = self._grasp_in_tool()
 
     def _place_object(self, theta: float) -> None:
         d = self._data
-        tool_pos = d.xpos[self._tool_body].copy()
+        tool_pos = d.xpos[self._ids.tool_body].copy()
         axis = np.array([math.sin(theta), 0.0, math.cos(theta)])
-        com = tool_pos - axis * self._grasp_local[0]  # grasp point at the TCP
+        com = tool_pos - axis * self._ep.grasp_local[0]  # grasp point at the TCP
         half = (theta - math.pi / 2) / 2  # local x -> axis: rotation about y by theta - 90 deg
         quat = np.array([math.cos(half), 0.0, math.sin(half), 0.0])
-        q = self._qadr["object"]
+        q = self._ids.qadr["object"]
         d.qpos[q : q + 3] = com
         d.qpos[q + 3 : q + 7] = quat
-        d.qvel[self._dadr["object"] : self._dadr["object"] + 6] = 0.0
+        d.qvel[self._ids.dadr["object"] : self._ids.dadr["object"] + 6] = 0.0
 
     def _set_arm_state(self) -> None:
         """Prescribe the arm joints (x, y, z, a): the arm follows its trajectory exactly."""
         d = self._data
-        d.qpos[0:3] = self._arm_pos
-        d.qpos[3] = self._arm_angle
-        d.qvel[0:3] = self._arm_vel
-        d.qvel[3] = self._arm_rate
+        d.qpos[0:3] = self._ep.arm_pos
+        d.qpos[3] = self._ep.arm_angle
+        d.qvel[0:3] = self._ep.arm_vel
+        d.qvel[3] = self._ep.arm_rate
 
     def _apply_force_limit(self) -> None:
-        f = self._force_n(self._grip_settings["force"])
-        self._model.actuator_forcerange[self._act] = (-f, f)
+        f = self._force_n(self._ep.grip_settings["force"])
+        self._model.actuator_forcerange[self._ids.act] = (-f, f)
 
     def _apply_command(self, cmd: PivotCommand) -> None:
         changed_force = False
         if cmd.grip_position is not None:
-            self._grip_settings["position"] = int(cmd.grip_position)
+            self._ep.grip_settings["position"] = int(cmd.grip_position)
         if cmd.grip_speed is not None:
-            self._grip_settings["speed"] = int(cmd.grip_speed)
+            self._ep.grip_settings["speed"] = int(cmd.grip_speed)
         if cmd.grip_force is not None:
-            self._grip_settings["force"] = int(cmd.grip_force)
+            self._ep.grip_settings["force"] = int(cmd.grip_force)
             changed_force = True
         if cmd.ee_angle_deg is not None:
-            self._arm_target_angle = math.radians(cmd.ee_angle_deg)
+            self._ep.arm_target_angle = math.radians(cmd.ee_angle_deg)
         if cmd.ee_position_m is not None:
             home = self.config.arm.home_position_m
-            self._arm_target_pos = [
+            self._ep.arm_target_pos = [
                 float(p - h) for p, h in zip(cmd.ee_position_m, home, strict=True)
             ]
         if changed_force:
@@ -554,10 +641,12 @@ class PivotWorld(World[PivotObservation, PivotCommand, PivotGroundTruth]):
         if command is not None:
             if not isinstance(command, PivotCommand):
                 raise TypeError(f"command must be a PivotCommand, got {type(command).__name__}")
-            self._pending.append((self._data.time + self.config.gripper.command_latency_s, command))
+            self._ep.pending.append(
+                (self._data.time + self.config.gripper.command_latency_s, command)
+            )
         self._advance(pinned=False)
-        self._obs_buffer.append(self._observe())
-        return self._obs_buffer[0]
+        self._ep.obs_buffer.append(self._observe())
+        return self._ep.obs_buffer[0]
 
     def _advance(self, pinned: bool) -> None:
         """One control period: the physics sub-steps, with the arm and servo references.
@@ -568,57 +657,57 @@ class PivotWorld(World[PivotObservation, PivotCommand, PivotGroundTruth]):
         """
         m, d, cfg = self._model, self._data, self.config
         dt = m.opt.timestep
-        n_sub = self._n_sub
+        n_sub = self._ids.n_sub
         arm = cfg.arm
         force_l = force_r = 0.0
-        grip_speed = self._speed_m_s(self._grip_settings["speed"])
+        grip_speed = self._speed_m_s(self._ep.grip_settings["speed"])
         for k in range(n_sub):
-            while self._pending and self._pending[0][0] <= d.time + 1e-12:
-                self._apply_command(self._pending.popleft()[1])
-                grip_speed = self._speed_m_s(self._grip_settings["speed"])
-            target = self._grip_settings["position"] * cfg.gripper.mm_per_count * 1e-3
+            while self._ep.pending and self._ep.pending[0][0] <= d.time + 1e-12:
+                self._apply_command(self._ep.pending.popleft()[1])
+                grip_speed = self._speed_m_s(self._ep.grip_settings["speed"])
+            target = self._ep.grip_settings["position"] * cfg.gripper.mm_per_count * 1e-3
             step = grip_speed * dt
-            self._grip_ref_m += max(-step, min(step, target - self._grip_ref_m))
-            d.ctrl[self._act] = self._grip_ref_m
+            self._ep.grip_ref_m += max(-step, min(step, target - self._ep.grip_ref_m))
+            d.ctrl[self._ids.act] = self._ep.grip_ref_m
             if self._arm_moving():
-                self._arm_angle, self._arm_rate = _rate_limited(
-                    self._arm_angle,
-                    self._arm_rate,
-                    self._arm_target_angle,
-                    self._w_max,
-                    self._w_acc,
+                self._ep.arm_angle, self._ep.arm_rate = _rate_limited(
+                    self._ep.arm_angle,
+                    self._ep.arm_rate,
+                    self._ep.arm_target_angle,
+                    self._ids.w_max,
+                    self._ids.w_acc,
                     dt,
                 )
                 for i in range(3):
-                    self._arm_pos[i], self._arm_vel[i] = _rate_limited(
-                        self._arm_pos[i],
-                        self._arm_vel[i],
-                        self._arm_target_pos[i],
+                    self._ep.arm_pos[i], self._ep.arm_vel[i] = _rate_limited(
+                        self._ep.arm_pos[i],
+                        self._ep.arm_vel[i],
+                        self._ep.arm_target_pos[i],
                         arm.max_linear_speed_m_s,
                         arm.max_linear_accel_m_s2,
                         dt,
                     )
             self._set_arm_state()
             if pinned:
-                self._pin_object()
+                self._pin()
             if k == n_sub - 1:
-                m.opt.disableflags &= ~self._sensor_flag
+                m.opt.disableflags &= ~self._ids.sensor_flag
             else:
-                m.opt.disableflags |= self._sensor_flag
+                m.opt.disableflags |= self._ids.sensor_flag
             mujoco.mj_step(m, d)
             f_l, f_r = self._pad_normal_forces()
             force_l += f_l
             force_r += f_r
         if pinned:
-            self._pin_object()
-        self._frame_force = np.array([force_l, force_r]) / n_sub
+            self._pin()
+        self._ep.frame_force = np.array([force_l, force_r]) / n_sub
 
     def _arm_moving(self) -> bool:
         return (
-            self._arm_rate != 0.0
-            or self._arm_angle != self._arm_target_angle
-            or self._arm_vel != [0.0, 0.0, 0.0]
-            or self._arm_pos != self._arm_target_pos
+            self._ep.arm_rate != 0.0
+            or self._ep.arm_angle != self._ep.arm_target_angle
+            or self._ep.arm_vel != [0.0, 0.0, 0.0]
+            or self._ep.arm_pos != self._ep.arm_target_pos
         )
 
     def _pad_normal_forces(self) -> tuple[float, float]:
@@ -629,7 +718,7 @@ class PivotWorld(World[PivotObservation, PivotCommand, PivotGroundTruth]):
             return 0.0, 0.0
         contact = d.contact
         pairs = contact.geom[:ncon].tolist()
-        if self._elliptic:  # the first row of an elliptic contact is its normal force
+        if self._ids.elliptic:  # the first row of an elliptic contact is its normal force
             efc = d.efc_force
             normals = [efc[a] for a in contact.efc_address[:ncon].tolist()]
         else:
@@ -639,7 +728,7 @@ class PivotWorld(World[PivotObservation, PivotCommand, PivotGroundTruth]):
                 mujoco.mj_contactForce(self._model, d, i, buf)
                 normals.append(buf[0])
         left = right = 0.0
-        pad_l, pad_r, obj = self._pad_geoms[0], self._pad_geoms[1], self._obj_geom
+        pad_l, pad_r, obj = self._ids.pad_geoms[0], self._ids.pad_geoms[1], self._ids.obj_geom
         for (g1, g2), fn in zip(pairs, normals, strict=True):
             other = g2 if g1 == obj else g1 if g2 == obj else -1
             if other == pad_l:
@@ -648,42 +737,35 @@ class PivotWorld(World[PivotObservation, PivotCommand, PivotGroundTruth]):
                 right += fn
         return left, right
 
-    def _pin_object(self) -> None:
-        """Hold the object at its initial pose relative to the tool (grasp formation)."""
-        d = self._data
-        q = self._qadr["object"]
-        d.qpos[q : q + 7] = self._pinned_pose[0]
-        d.qvel[self._dadr["object"] : self._dadr["object"] + 6] = 0.0
-
     # ------------------------------------------------------------------ reading
     def _grasp_in_tool(self) -> np.ndarray:
         d = self._data
-        r_obj = d.xmat[self._obj_body].reshape(3, 3)
-        p = d.xpos[self._obj_body] + r_obj @ self._grasp_local
-        r_tool = d.xmat[self._tool_body].reshape(3, 3)
-        local = (p - d.xpos[self._tool_body]) @ r_tool
+        r_obj = d.xmat[self._ids.obj_body].reshape(3, 3)
+        p = d.xpos[self._ids.obj_body] + r_obj @ self._ep.grasp_local
+        r_tool = d.xmat[self._ids.tool_body].reshape(3, 3)
+        local = (p - d.xpos[self._ids.tool_body]) @ r_tool
         return np.array([local[0], local[2]]) * 1e3
 
     def _observe(self) -> PivotObservation:
-        d, cfg, rng = self._data, self.config, self._rng
-        n = self._n_samples
+        d, cfg, rng = self._data, self.config, self._ep.rng
+        n = self._ids.n_samples
         taxels = np.empty((2, cfg.tactile.rows, cfg.tactile.cols))
         dyn = np.empty(2)
-        force = self._frame_force
-        force_rate = (force - self._force_prev) / CONTROL_DT_S
-        self._force_prev = force.copy()
+        force = self._ep.frame_force
+        force_rate = (force - self._ep.force_prev) / CONTROL_DT_S
+        self._ep.force_prev = force.copy()
         sensordata = d.sensordata
         for side, name in enumerate(("skin_left", "skin_right")):
-            adr = self._adr[name][0]
+            adr = self._ids.adr[name][0]
             depth = sensordata[adr : adr + n]
             if depth.any():
-                self._last_depth[side] = depth.copy()
+                self._ep.last_depth[side] = depth.copy()
             elif force[side] > 0.0:
                 # The pad bounced off at the instant of the sample but carried load during
                 # the frame: the elastomer still shows the last footprint.
-                depth = self._last_depth[side]
-            ideal = self._taxels[side].ideal_image(depth, float(force[side]))
-            taxels[side] = self._taxels[side].read(ideal, rng)
+                depth = self._ep.last_depth[side]
+            ideal = self._ep.taxels[side].ideal_image(depth, float(force[side]))
+            taxels[side] = self._ep.taxels[side].read(ideal, rng)
             load = depth.sum()
             if load > 0.0 and force[side] > 0.05:
                 speed = np.hypot(
@@ -692,20 +774,24 @@ class PivotWorld(World[PivotObservation, PivotCommand, PivotGroundTruth]):
                 slip = float(depth @ speed / load) * 1e3
             else:
                 slip = 0.0
-            dyn[side] = self._dynamic[side].update(slip, float(force_rate[side]), CONTROL_DT_S, rng)
+            dyn[side] = self._ep.dynamic[side].update(
+                slip, float(force_rate[side]), CONTROL_DT_S, rng
+            )
         accel = self._accelerometer()
         if cfg.accel_noise_m_s2 > 0.0:
             accel += cfg.accel_noise_m_s2 * rng.standard_normal(3)
-        self._accel_reading = accel
+        self._ep.accel_reading = accel
         closing = (
-            (d.qpos[self._qfinger[0]] + d.qpos[self._qfinger[1]]) * 1e3 / cfg.gripper.mm_per_count
+            (d.qpos[self._ids.qfinger[0]] + d.qpos[self._ids.qfinger[1]])
+            * 1e3
+            / cfg.gripper.mm_per_count
         )
         self._update_truth(force)
         return PivotObservation(
-            time_s=round(d.time - self._time0, 9),
+            time_s=round(d.time - self._ep.time0, 9),
             taxels_kpa=taxels,
             dynamic=dyn,
-            ee_angle_deg=math.degrees(self._arm_angle),
+            ee_angle_deg=math.degrees(self._ep.arm_angle),
             grip_closing=float(closing),
             accelerometer_m_s2=accel,
         )
@@ -713,7 +799,7 @@ class PivotWorld(World[PivotObservation, PivotCommand, PivotGroundTruth]):
     def _site_velocity(self) -> np.ndarray:
         vel = np.zeros(6)
         mujoco.mj_objectVelocity(
-            self._model, self._data, mujoco.mjtObj.mjOBJ_SITE, self._imu_site, vel, 0
+            self._model, self._data, mujoco.mjtObj.mjOBJ_SITE, self._ids.imu_site, vel, 0
         )
         return vel[3:]
 
@@ -726,50 +812,40 @@ class PivotWorld(World[PivotObservation, PivotCommand, PivotGroundTruth]):
         """
         d = self._data
         v = self._site_velocity()
-        accel_world = (v - self._imu_vel_prev) / CONTROL_DT_S - self._model.opt.gravity
-        self._imu_vel_prev = v
-        return accel_world @ d.site_xmat[self._imu_site].reshape(3, 3)
+        accel_world = (v - self._ep.imu_vel_prev) / CONTROL_DT_S - self._model.opt.gravity
+        self._ep.imu_vel_prev = v
+        return accel_world @ d.site_xmat[self._ids.imu_site].reshape(3, 3)
 
     def _update_truth(self, force: np.ndarray) -> None:
         d = self._data
-        x_axis = d.xmat[self._obj_body].reshape(3, 3)[:, 0]
-        self._angle_prev = unwrap_deg(
-            math.degrees(math.atan2(x_axis[0], x_axis[2])), self._angle_prev
+        x_axis = d.xmat[self._ids.obj_body].reshape(3, 3)[:, 0]
+        self._ep.angle_prev = unwrap_deg(
+            math.degrees(math.atan2(x_axis[0], x_axis[2])), self._ep.angle_prev
         )
-        self._accel_prev = unwrap_deg(accel_angle_deg(self._accel_reading), self._accel_prev)
+        self._ep.accel_prev = unwrap_deg(
+            accel_angle_deg(self._ep.accel_reading), self._ep.accel_prev
+        )
         vel = np.zeros(6)
-        mujoco.mj_objectVelocity(self._model, d, mujoco.mjtObj.mjOBJ_BODY, self._obj_body, vel, 0)
-        self._ang_vel = math.degrees(vel[1])
+        mujoco.mj_objectVelocity(
+            self._model, d, mujoco.mjtObj.mjOBJ_BODY, self._ids.obj_body, vel, 0
+        )
+        self._ep.ang_vel = math.degrees(vel[1])
         grasp = self._grasp_in_tool()  # the grasped point in the pad plane (mm)
-        slip = grasp - self._slip_ref
-        self._slip_speed = float(np.linalg.norm(slip - self._slip_prev)) / CONTROL_DT_S
-        self._slip_prev = slip
-        if force.max() < 0.01:
-            self._no_contact_s += CONTROL_DT_S
-        else:
-            self._no_contact_s = 0.0
-        far = float(np.linalg.norm(slip)) > self.config.drop_distance_mm
-        if self._no_contact_s >= 0.1 or far:
-            self._dropped = True
+        slip = grasp - self._ep.slip_ref
+        self._ep.slip_speed = float(np.linalg.norm(slip - self._ep.slip_prev)) / CONTROL_DT_S
+        self._ep.slip_prev = slip
+        touching = not force.max() < 0.01
+        self.drop.update(touching, float(np.linalg.norm(slip)), CONTROL_DT_S)
 
     def ground_truth(self) -> PivotGroundTruth:
         d = self._data
         return PivotGroundTruth(
-            time_s=round(d.time - self._time0, 9),
-            angle_deg=self._angle_prev,
-            angular_velocity_deg_s=self._ang_vel,
-            accel_angle_deg=self._accel_prev,
-            slip_mm=self._slip_prev.copy(),
-            slip_speed_mm_s=self._slip_speed,
-            normal_force_n=self._frame_force.copy(),
-            dropped=self._dropped,
+            time_s=round(d.time - self._ep.time0, 9),
+            angle_deg=self._ep.angle_prev,
+            angular_velocity_deg_s=self._ep.ang_vel,
+            accel_angle_deg=self._ep.accel_prev,
+            slip_mm=self._ep.slip_prev.copy(),
+            slip_speed_mm_s=self._ep.slip_speed,
+            normal_force_n=self._ep.frame_force.copy(),
+            dropped=self.drop.dropped,
         )
-
-    @property
-    def model(self) -> mujoco.MjModel:
-        """The compiled MuJoCo model of the current episode (for viewers and benchmarks)."""
-        return self._model
-
-    @property
-    def data(self) -> mujoco.MjData:
-        return self._data
