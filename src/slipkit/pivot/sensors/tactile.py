@@ -1,6 +1,6 @@
 """Tactile sensor models: a static taxel array and a dynamic (vibration) sensor.
 
-These are pure numpy models, shared by every world. A world supplies the raw physical
+These are pure numpy models, used by the pivot world and usable behind hardware. A world supplies the raw physical
 quantities (penetration depth at fine sample points on the pad, the pad's normal force,
 sliding speed under the contact) and the models turn them into what a real sensor
 reports, with its imperfections (per-taxel gain spread, dead taxels, noise, quantisation).
@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from slipkit.core.config import ConfigError, param, validate
+from slipkit.pivot.interface import TAXEL_COLS, TAXEL_ROWS
 
 __all__ = ["TaxelArrayConfig", "TaxelArray", "DynamicSensorConfig", "DynamicSensor"]
 
@@ -26,8 +27,8 @@ class TaxelArrayConfig:
     taxel divided by its area.
     """
 
-    rows: int = param(7, ge=1, le=64, doc="Taxels along the finger.")
-    cols: int = param(4, ge=1, le=64, doc="Taxels across the finger.")
+    rows: int = param(TAXEL_ROWS, ge=1, le=64, doc="Taxels along the finger.")
+    cols: int = param(TAXEL_COLS, ge=1, le=64, doc="Taxels across the finger.")
     pitch_mm: float = param(5.0, unit="mm", gt=0.5, le=20.0, doc="Taxel spacing (square taxels).")
     oversample: int = param(
         4, ge=1, le=8, doc="Physics samples per taxel per axis; averaged into one taxel."
