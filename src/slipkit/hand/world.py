@@ -598,23 +598,24 @@ class HandWorld(MujocoWorld[HandObservation, HandCommand, HandGroundTruth]):
 
     # ------------------------------------------------------------------ stepping
     def step(self, command: HandCommand | None = None) -> HandObservation:
+        ep = self._ep
         if command is not None:
             if not isinstance(command, HandCommand):
                 raise TypeError(f"command must be a HandCommand, got {type(command).__name__}")
             if command.motor_position_rad is not None:
-                self._ep.motor_target = (
+                ep.motor_target = (
                     np.asarray(command.motor_position_rad, float)
                     * self.config.finger.spool_radius_mm
                     * 1e-3
                 )
             if command.preshape_rad is not None:
-                self._ep.preshape_target = float(command.preshape_rad)
-            if command.play_movement and not self._ep.playing:
-                self._ep.playing = True
-                self._ep.play_t0 = self._data.time
-                self._ep.released = True
-                self._ep.ref_in_hand = self._object_in_hand()
-                self._ep.prev_in_hand = self._ep.ref_in_hand.copy()
+                ep.preshape_target = float(command.preshape_rad)
+            if command.play_movement and not ep.playing:
+                ep.playing = True
+                ep.play_t0 = self._data.time
+                ep.released = True
+                ep.ref_in_hand = self._object_in_hand()
+                ep.prev_in_hand = ep.ref_in_hand.copy()
         self._advance()
         return self._observe()
 
@@ -627,8 +628,9 @@ class HandWorld(MujocoWorld[HandObservation, HandCommand, HandGroundTruth]):
         d.qvel[3] = rate
 
     def _advance(self) -> None:
+        ep, ids = self._ep, self._ids
         m, d, cfg = self._model, self._data, self.config
-        n_sub = self._ids.n_sub
+        n_sub = ids.n_sub
         dt = m.opt.timestep
         step = cfg.finger.max_motor_speed_rad_s * cfg.finger.spool_radius_mm * 1e-3 * dt
         contacts = _no_contacts()
@@ -637,30 +639,29 @@ class HandWorld(MujocoWorld[HandObservation, HandCommand, HandGroundTruth]):
         direction = np.asarray(dist.pull_direction, float)
         direction /= np.linalg.norm(direction)
         for k in range(n_sub):
-            self._ep.motor_ref += np.clip(self._ep.motor_target - self._ep.motor_ref, -step, step)
-            d.ctrl[self._ids.act] = self._ep.motor_ref
-            d.ctrl[self._ids.act_preshape] = self._ep.preshape_target
-            t_play = d.time - self._ep.play_t0 if self._ep.playing else 0.0
+            ep.motor_ref += np.clip(ep.motor_target - ep.motor_ref, -step, step)
+            d.ctrl[ids.act] = ep.motor_ref
+            d.ctrl[ids.act_preshape] = ep.preshape_target
+            t_play = d.time - ep.play_t0 if ep.playing else 0.0
             self._set_arm(t_play)
-            if not self._ep.released:
+            if not ep.released:
                 self._pin()
-            if self._ep.pull_on and self._ep.playing and t_play >= dist.pull_start_s:
-                self._ep.pull_n = min(
-                    dist.pull_max_n, dist.pull_rate_n_s * (t_play - dist.pull_start_s)
-                )
+            if ep.pull_on and ep.playing and t_play >= dist.pull_start_s:
+                ep.pull_n = min(dist.pull_max_n, dist.pull_rate_n_s * (t_play - dist.pull_start_s))
             else:
-                self._ep.pull_n = 0.0
-            d.xfrc_applied[self._ids.obj_body, :3] = self._ep.pull_n * direction
+                ep.pull_n = 0.0
+            d.xfrc_applied[ids.obj_body, :3] = ep.pull_n * direction
             mujoco.mj_step(m, d)
             last = k == n_sub - 1
             self._collect(contacts, grip, 1.0 / n_sub, last)
-        if not self._ep.released:
+        if not ep.released:
             self._pin()
-        self._ep.frame_contacts = contacts
-        self._ep.grip = grip
+        ep.frame_contacts = contacts
+        ep.grip = grip
 
     def _collect(self, contacts, grip, weight: float, last: bool) -> None:
         """Add this physics step's object-finger contacts (link, along, across, force)."""
+        ids = self._ids
         d = self._data
         ncon = d.ncon
         if last:
@@ -669,7 +670,7 @@ class HandWorld(MujocoWorld[HandObservation, HandCommand, HandGroundTruth]):
             return
         con = d.contact
         geoms = con.geom[:ncon]
-        code1, code2 = self._ids.geom_code[geoms[:, 0]], self._ids.geom_code[geoms[:, 1]]
+        code1, code2 = ids.geom_code[geoms[:, 0]], ids.geom_code[geoms[:, 1]]
         obj1, obj2 = code1 == -2, code2 == -2
         link_code = np.where(obj1, code2, np.where(obj2, code1, -1))
         sel = np.flatnonzero(link_code >= 0)
@@ -687,11 +688,11 @@ class HandWorld(MujocoWorld[HandObservation, HandCommand, HandGroundTruth]):
                 continue
             finger, link = divmod(int(codes[j]), 2)
             grip[finger] += f * weight
-            if local[j, 1] * self._ids.inner_sign[finger] < 0.0:
+            if local[j, 1] * ids.inner_sign[finger] < 0.0:
                 continue  # on the back of the link: no sensor there
-            along = float(local[j, 0]) + self._ids.link_half_len_mm[link]
+            along = float(local[j, 0]) + ids.link_half_len_mm[link]
             across = float(local[j, 2])
-            if self._ids.skin_geoms:  # a deformable object: its skins touch over a patch
+            if ids.skin_geoms:  # a deformable object: its skins touch over a patch
                 obj_geom = int(geoms[sel[j], 0] if obj1[sel[j]] else geoms[sel[j], 1])
                 points = self._patch(obj_geom, along, across, f)
             else:
@@ -704,11 +705,12 @@ class HandWorld(MujocoWorld[HandObservation, HandCommand, HandGroundTruth]):
     def _patch(self, geom: int, along: float, across: float, f: float):
         """A contact as the rubber sees it: a point, or for a compressed soft curved skin
         the patch it is pressed flat over (elliptic load along the link)."""
-        skin = self._ids.skin_geoms.get(geom)
+        ids = self._ids
+        skin = ids.skin_geoms.get(geom)
         if skin is None:
             return ((along, across, f),)
-        comp = float(self._data.qpos[self._ids.skin_q[skin]]) * 1e3
-        a = patch_half_length_mm(self.object.shape, self._ids.radius_mm, comp)
+        comp = float(self._data.qpos[ids.skin_q[skin]]) * 1e3
+        a = patch_half_length_mm(self.object.shape, ids.radius_mm, comp)
         if a < 0.5:
             return ((along, across, f),)
         s = np.linspace(-1.0, 1.0, 9)[1:-1]
@@ -733,56 +735,53 @@ class HandWorld(MujocoWorld[HandObservation, HandCommand, HandGroundTruth]):
         return low
 
     def _object_in_hand(self) -> np.ndarray:
+        ids = self._ids
         d = self._data
-        r = d.xmat[self._ids.palm].reshape(3, 3)
-        return (d.xpos[self._ids.obj_body] - d.xpos[self._ids.palm]) @ r * 1e3
+        r = d.xmat[ids.palm].reshape(3, 3)
+        return (d.xpos[ids.obj_body] - d.xpos[ids.palm]) @ r * 1e3
 
     def _observe(self) -> HandObservation:
-        d, cfg, rng = self._data, self.config, self._ep.rng
+        ep, ids = self._ep, self._ids
+        d, cfg, rng = self._data, self.config, ep.rng
         dt = cfg.physics.control_dt_s
         p = self._object_in_hand()
-        self._ep.slip_speed = float(np.linalg.norm(p - self._ep.prev_in_hand)) / dt
-        self._ep.prev_in_hand = p
-        vib = (
-            cfg.slip_vibration
-            * self._ep.slip_speed
-            / (self._ep.slip_speed + cfg.vibration_speed_mm_s)
-        )
+        ep.slip_speed = float(np.linalg.norm(p - ep.prev_in_hand)) / dt
+        ep.prev_in_hand = p
+        vib = cfg.slip_vibration * ep.slip_speed / (ep.slip_speed + cfg.vibration_speed_mm_s)
         pressure = np.zeros((N_FINGERS, N_SENSORS), dtype=np.int64)
-        for k, row in enumerate(self._ep.rows):
-            ideal = row.ideal(self._ep.frame_contacts[k])
-            if vib > 0.0 and self._ep.last_contacts[k]:
+        for k, row in enumerate(ep.rows):
+            ideal = row.ideal(ep.frame_contacts[k])
+            if vib > 0.0 and ep.last_contacts[k]:
                 # stick-slip of sliding rubber: each sensor's load fluctuates in proportion
-                local = row.ideal(self._ep.last_contacts[k])
+                local = row.ideal(ep.last_contacts[k])
                 ideal = np.clip(ideal + local * vib * rng.standard_normal(local.shape), 0.0, None)
             pressure[k] = row.read(ideal, rng, dt)
         spool = cfg.finger.spool_radius_mm * 1e-3
-        load = np.array([max(0.0, float(d.actuator_force[a])) for a in self._ids.act])
-        motor_pos = np.array([float(d.ten_length[t]) for t in self._ids.tendon]) / spool
-        prox = d.qpos[self._ids.q_prox] + cfg.encoder_noise_rad * self._ep.enc_rng.standard_normal(
-            N_FINGERS
-        )
-        t_play = d.time - self._ep.play_t0 if self._ep.playing else 0.0
+        load = np.array([max(0.0, float(d.actuator_force[a])) for a in ids.act])
+        motor_pos = np.array([float(d.ten_length[t]) for t in ids.tendon]) / spool
+        prox = d.qpos[ids.q_prox] + cfg.encoder_noise_rad * ep.enc_rng.standard_normal(N_FINGERS)
+        t_play = d.time - ep.play_t0 if ep.playing else 0.0
         pos, roll, vel, rate = self.movement.pose(t_play)
         self._update_truth(p)
         return HandObservation(
-            time_s=round(d.time - self._ep.time0, 9),
+            time_s=round(d.time - ep.time0, 9),
             pressure=pressure,
             motor_load_n=load,
             motor_position_rad=motor_pos,
-            preshape_rad=float(d.qpos[self._ids.q_preshape]),
+            preshape_rad=float(d.qpos[ids.q_preshape]),
             arm_position_m=np.asarray(pos, float),
             arm_roll_deg=math.degrees(roll),
             arm_moving=bool(np.any(vel != 0.0) or rate != 0.0),
-            playing=self._ep.playing,
+            playing=ep.playing,
             proximal_angle_rad=np.asarray(prox, float),
         )
 
     def _update_truth(self, p: np.ndarray) -> None:
-        if not self._ep.released:
+        ep = self._ep
+        if not ep.released:
             return
-        touching = not self._ep.grip[list(GRASP_FINGERS)].min() < 0.01
-        slid_mm = float(np.linalg.norm(p - self._ep.ref_in_hand))
+        touching = not ep.grip[list(GRASP_FINGERS)].min() < 0.01
+        slid_mm = float(np.linalg.norm(p - ep.ref_in_hand))
         self.drop.update(touching, slid_mm, self.config.physics.control_dt_s)
 
     def tangential_load_n(self) -> float:
@@ -809,19 +808,20 @@ class HandWorld(MujocoWorld[HandObservation, HandCommand, HandGroundTruth]):
         return along, dist
 
     def ground_truth(self) -> HandGroundTruth:
-        p = self._ep.prev_in_hand
-        slip = float(np.linalg.norm(p - self._ep.ref_in_hand))
+        ep = self._ep
+        p = ep.prev_in_hand
+        slip = float(np.linalg.norm(p - ep.ref_in_hand))
         along, to_sensor = self._contact_location()
         return HandGroundTruth(
-            time_s=round(self._data.time - self._ep.time0, 9),
+            time_s=round(self._data.time - ep.time0, 9),
             object_in_hand_mm=p.copy(),
             slip_mm=slip,
-            slip_speed_mm_s=self._ep.slip_speed,
-            slipping=self._ep.released and self._ep.slip_speed > self.config.slip_label_mm_s,
-            grip_force_n=self._ep.grip.copy(),
+            slip_speed_mm_s=ep.slip_speed,
+            slipping=ep.released and ep.slip_speed > self.config.slip_label_mm_s,
+            grip_force_n=ep.grip.copy(),
             tangential_load_n=self.tangential_load_n(),
-            pull_n=self._ep.pull_n,
-            in_contact=bool(self._ep.grip[list(GRASP_FINGERS)].min() > 0.01),
+            pull_n=ep.pull_n,
+            in_contact=bool(ep.grip[list(GRASP_FINGERS)].min() > 0.01),
             dropped=self.drop.dropped,
             contact_along_mm=along,
             contact_to_sensor_mm=to_sensor,

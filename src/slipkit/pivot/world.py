@@ -450,14 +450,15 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
 
     def _skin_sample_positions_mm(self, side: int) -> tuple[np.ndarray, np.ndarray]:
         """Sample points of one pad's skin in tool coordinates: (along x, across z) in mm."""
+        ids = self._ids
         m, d = self._model, self._data
-        gid = self._ids.skin_geoms[side]
+        gid = ids.skin_geoms[side]
         mesh = int(m.geom_dataid[gid])
         start, count = int(m.mesh_vertadr[mesh]), int(m.mesh_vertnum[mesh])
         verts = m.mesh_vert[start : start + count]
         world = d.geom_xpos[gid] + verts @ d.geom_xmat[gid].reshape(3, 3).T
-        tool_r = d.xmat[self._ids.tool_body].reshape(3, 3)
-        local = (world - d.xpos[self._ids.tool_body]) @ tool_r
+        tool_r = d.xmat[ids.tool_body].reshape(3, 3)
+        local = (world - d.xpos[ids.tool_body]) @ tool_r
         return local[:, 0] * 1e3, local[:, 2] * 1e3
 
     # ------------------------------------------------------------------ helpers
@@ -594,59 +595,59 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
         ep.slip_ref = self._grasp_in_tool()
 
     def _place_object(self, theta: float) -> None:
+        ids = self._ids
         d = self._data
-        tool_pos = d.xpos[self._ids.tool_body].copy()
+        tool_pos = d.xpos[ids.tool_body].copy()
         axis = np.array([math.sin(theta), 0.0, math.cos(theta)])
         com = tool_pos - axis * self._ep.grasp_local[0]  # grasp point at the TCP
         half = (theta - math.pi / 2) / 2  # local x -> axis: rotation about y by theta - 90 deg
         quat = np.array([math.cos(half), 0.0, math.sin(half), 0.0])
-        q = self._ids.qadr["object"]
+        q = ids.qadr["object"]
         d.qpos[q : q + 3] = com
         d.qpos[q + 3 : q + 7] = quat
-        d.qvel[self._ids.dadr["object"] : self._ids.dadr["object"] + 6] = 0.0
+        d.qvel[ids.dadr["object"] : ids.dadr["object"] + 6] = 0.0
 
     def _set_arm_state(self) -> None:
         """Prescribe the arm joints (x, y, z, a): the arm follows its trajectory exactly."""
+        ep = self._ep
         d = self._data
-        d.qpos[0:3] = self._ep.arm_pos
-        d.qpos[3] = self._ep.arm_angle
-        d.qvel[0:3] = self._ep.arm_vel
-        d.qvel[3] = self._ep.arm_rate
+        d.qpos[0:3] = ep.arm_pos
+        d.qpos[3] = ep.arm_angle
+        d.qvel[0:3] = ep.arm_vel
+        d.qvel[3] = ep.arm_rate
 
     def _apply_force_limit(self) -> None:
         f = self._force_n(self._ep.grip_settings["force"])
         self._model.actuator_forcerange[self._ids.act] = (-f, f)
 
     def _apply_command(self, cmd: PivotCommand) -> None:
+        ep = self._ep
         changed_force = False
         if cmd.grip_position is not None:
-            self._ep.grip_settings["position"] = int(cmd.grip_position)
+            ep.grip_settings["position"] = int(cmd.grip_position)
         if cmd.grip_speed is not None:
-            self._ep.grip_settings["speed"] = int(cmd.grip_speed)
+            ep.grip_settings["speed"] = int(cmd.grip_speed)
         if cmd.grip_force is not None:
-            self._ep.grip_settings["force"] = int(cmd.grip_force)
+            ep.grip_settings["force"] = int(cmd.grip_force)
             changed_force = True
         if cmd.ee_angle_deg is not None:
-            self._ep.arm_target_angle = math.radians(cmd.ee_angle_deg)
+            ep.arm_target_angle = math.radians(cmd.ee_angle_deg)
         if cmd.ee_position_m is not None:
             home = self.config.arm.home_position_m
-            self._ep.arm_target_pos = [
-                float(p - h) for p, h in zip(cmd.ee_position_m, home, strict=True)
-            ]
+            ep.arm_target_pos = [float(p - h) for p, h in zip(cmd.ee_position_m, home, strict=True)]
         if changed_force:
             self._apply_force_limit()
 
     # ------------------------------------------------------------------ stepping
     def step(self, command: PivotCommand | None = None) -> PivotObservation:
+        ep = self._ep
         if command is not None:
             if not isinstance(command, PivotCommand):
                 raise TypeError(f"command must be a PivotCommand, got {type(command).__name__}")
-            self._ep.pending.append(
-                (self._data.time + self.config.gripper.command_latency_s, command)
-            )
+            ep.pending.append((self._data.time + self.config.gripper.command_latency_s, command))
         self._advance(pinned=False)
-        self._ep.obs_buffer.append(self._observe())
-        return self._ep.obs_buffer[0]
+        ep.obs_buffer.append(self._observe())
+        return ep.obs_buffer[0]
 
     def _advance(self, pinned: bool) -> None:
         """One control period: the physics sub-steps, with the arm and servo references.
@@ -655,34 +656,35 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
         the pads' normal forces are averaged over every sub-step, which removes the blank
         frames that finger bounce during fast sliding would otherwise cause.
         """
+        ep, ids = self._ep, self._ids
         m, d, cfg = self._model, self._data, self.config
         dt = m.opt.timestep
-        n_sub = self._ids.n_sub
+        n_sub = ids.n_sub
         arm = cfg.arm
         force_l = force_r = 0.0
-        grip_speed = self._speed_m_s(self._ep.grip_settings["speed"])
+        grip_speed = self._speed_m_s(ep.grip_settings["speed"])
         for k in range(n_sub):
-            while self._ep.pending and self._ep.pending[0][0] <= d.time + 1e-12:
-                self._apply_command(self._ep.pending.popleft()[1])
-                grip_speed = self._speed_m_s(self._ep.grip_settings["speed"])
-            target = self._ep.grip_settings["position"] * cfg.gripper.mm_per_count * 1e-3
+            while ep.pending and ep.pending[0][0] <= d.time + 1e-12:
+                self._apply_command(ep.pending.popleft()[1])
+                grip_speed = self._speed_m_s(ep.grip_settings["speed"])
+            target = ep.grip_settings["position"] * cfg.gripper.mm_per_count * 1e-3
             step = grip_speed * dt
-            self._ep.grip_ref_m += max(-step, min(step, target - self._ep.grip_ref_m))
-            d.ctrl[self._ids.act] = self._ep.grip_ref_m
+            ep.grip_ref_m += max(-step, min(step, target - ep.grip_ref_m))
+            d.ctrl[ids.act] = ep.grip_ref_m
             if self._arm_moving():
-                self._ep.arm_angle, self._ep.arm_rate = _rate_limited(
-                    self._ep.arm_angle,
-                    self._ep.arm_rate,
-                    self._ep.arm_target_angle,
-                    self._ids.w_max,
-                    self._ids.w_acc,
+                ep.arm_angle, ep.arm_rate = _rate_limited(
+                    ep.arm_angle,
+                    ep.arm_rate,
+                    ep.arm_target_angle,
+                    ids.w_max,
+                    ids.w_acc,
                     dt,
                 )
                 for i in range(3):
-                    self._ep.arm_pos[i], self._ep.arm_vel[i] = _rate_limited(
-                        self._ep.arm_pos[i],
-                        self._ep.arm_vel[i],
-                        self._ep.arm_target_pos[i],
+                    ep.arm_pos[i], ep.arm_vel[i] = _rate_limited(
+                        ep.arm_pos[i],
+                        ep.arm_vel[i],
+                        ep.arm_target_pos[i],
                         arm.max_linear_speed_m_s,
                         arm.max_linear_accel_m_s2,
                         dt,
@@ -691,34 +693,36 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
             if pinned:
                 self._pin()
             if k == n_sub - 1:
-                m.opt.disableflags &= ~self._ids.sensor_flag
+                m.opt.disableflags &= ~ids.sensor_flag
             else:
-                m.opt.disableflags |= self._ids.sensor_flag
+                m.opt.disableflags |= ids.sensor_flag
             mujoco.mj_step(m, d)
             f_l, f_r = self._pad_normal_forces()
             force_l += f_l
             force_r += f_r
         if pinned:
             self._pin()
-        self._ep.frame_force = np.array([force_l, force_r]) / n_sub
+        ep.frame_force = np.array([force_l, force_r]) / n_sub
 
     def _arm_moving(self) -> bool:
+        ep = self._ep
         return (
-            self._ep.arm_rate != 0.0
-            or self._ep.arm_angle != self._ep.arm_target_angle
-            or self._ep.arm_vel != [0.0, 0.0, 0.0]
-            or self._ep.arm_pos != self._ep.arm_target_pos
+            ep.arm_rate != 0.0
+            or ep.arm_angle != ep.arm_target_angle
+            or ep.arm_vel != [0.0, 0.0, 0.0]
+            or ep.arm_pos != ep.arm_target_pos
         )
 
     def _pad_normal_forces(self) -> tuple[float, float]:
         """Normal force (N) between each pad and the object, from the solver's forces."""
+        ids = self._ids
         d = self._data
         ncon = d.ncon
         if ncon == 0:
             return 0.0, 0.0
         contact = d.contact
         pairs = contact.geom[:ncon].tolist()
-        if self._ids.elliptic:  # the first row of an elliptic contact is its normal force
+        if ids.elliptic:  # the first row of an elliptic contact is its normal force
             efc = d.efc_force
             normals = [efc[a] for a in contact.efc_address[:ncon].tolist()]
         else:
@@ -728,7 +732,7 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
                 mujoco.mj_contactForce(self._model, d, i, buf)
                 normals.append(buf[0])
         left = right = 0.0
-        pad_l, pad_r, obj = self._ids.pad_geoms[0], self._ids.pad_geoms[1], self._ids.obj_geom
+        pad_l, pad_r, obj = ids.pad_geoms[0], ids.pad_geoms[1], ids.obj_geom
         for (g1, g2), fn in zip(pairs, normals, strict=True):
             other = g2 if g1 == obj else g1 if g2 == obj else -1
             if other == pad_l:
@@ -739,33 +743,35 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
 
     # ------------------------------------------------------------------ reading
     def _grasp_in_tool(self) -> np.ndarray:
+        ids = self._ids
         d = self._data
-        r_obj = d.xmat[self._ids.obj_body].reshape(3, 3)
-        p = d.xpos[self._ids.obj_body] + r_obj @ self._ep.grasp_local
-        r_tool = d.xmat[self._ids.tool_body].reshape(3, 3)
-        local = (p - d.xpos[self._ids.tool_body]) @ r_tool
+        r_obj = d.xmat[ids.obj_body].reshape(3, 3)
+        p = d.xpos[ids.obj_body] + r_obj @ self._ep.grasp_local
+        r_tool = d.xmat[ids.tool_body].reshape(3, 3)
+        local = (p - d.xpos[ids.tool_body]) @ r_tool
         return np.array([local[0], local[2]]) * 1e3
 
     def _observe(self) -> PivotObservation:
-        d, cfg, rng = self._data, self.config, self._ep.rng
-        n = self._ids.n_samples
+        ep, ids = self._ep, self._ids
+        d, cfg, rng = self._data, self.config, ep.rng
+        n = ids.n_samples
         taxels = np.empty((2, cfg.tactile.rows, cfg.tactile.cols))
         dyn = np.empty(2)
-        force = self._ep.frame_force
-        force_rate = (force - self._ep.force_prev) / CONTROL_DT_S
-        self._ep.force_prev = force.copy()
+        force = ep.frame_force
+        force_rate = (force - ep.force_prev) / CONTROL_DT_S
+        ep.force_prev = force.copy()
         sensordata = d.sensordata
         for side, name in enumerate(("skin_left", "skin_right")):
-            adr = self._ids.adr[name][0]
+            adr = ids.adr[name][0]
             depth = sensordata[adr : adr + n]
             if depth.any():
-                self._ep.last_depth[side] = depth.copy()
+                ep.last_depth[side] = depth.copy()
             elif force[side] > 0.0:
                 # The pad bounced off at the instant of the sample but carried load during
                 # the frame: the elastomer still shows the last footprint.
-                depth = self._ep.last_depth[side]
-            ideal = self._ep.taxels[side].ideal_image(depth, float(force[side]))
-            taxels[side] = self._ep.taxels[side].read(ideal, rng)
+                depth = ep.last_depth[side]
+            ideal = ep.taxels[side].ideal_image(depth, float(force[side]))
+            taxels[side] = ep.taxels[side].read(ideal, rng)
             load = depth.sum()
             if load > 0.0 and force[side] > 0.05:
                 speed = np.hypot(
@@ -774,24 +780,18 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
                 slip = float(depth @ speed / load) * 1e3
             else:
                 slip = 0.0
-            dyn[side] = self._ep.dynamic[side].update(
-                slip, float(force_rate[side]), CONTROL_DT_S, rng
-            )
+            dyn[side] = ep.dynamic[side].update(slip, float(force_rate[side]), CONTROL_DT_S, rng)
         accel = self._accelerometer()
         if cfg.accel_noise_m_s2 > 0.0:
             accel += cfg.accel_noise_m_s2 * rng.standard_normal(3)
-        self._ep.accel_reading = accel
-        closing = (
-            (d.qpos[self._ids.qfinger[0]] + d.qpos[self._ids.qfinger[1]])
-            * 1e3
-            / cfg.gripper.mm_per_count
-        )
+        ep.accel_reading = accel
+        closing = (d.qpos[ids.qfinger[0]] + d.qpos[ids.qfinger[1]]) * 1e3 / cfg.gripper.mm_per_count
         self._update_truth(force)
         return PivotObservation(
-            time_s=round(d.time - self._ep.time0, 9),
+            time_s=round(d.time - ep.time0, 9),
             taxels_kpa=taxels,
             dynamic=dyn,
-            ee_angle_deg=math.degrees(self._ep.arm_angle),
+            ee_angle_deg=math.degrees(ep.arm_angle),
             grip_closing=float(closing),
             accelerometer_m_s2=accel,
         )
@@ -817,35 +817,33 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
         return accel_world @ d.site_xmat[self._ids.imu_site].reshape(3, 3)
 
     def _update_truth(self, force: np.ndarray) -> None:
+        ep = self._ep
         d = self._data
         x_axis = d.xmat[self._ids.obj_body].reshape(3, 3)[:, 0]
-        self._ep.angle_prev = unwrap_deg(
-            math.degrees(math.atan2(x_axis[0], x_axis[2])), self._ep.angle_prev
-        )
-        self._ep.accel_prev = unwrap_deg(
-            accel_angle_deg(self._ep.accel_reading), self._ep.accel_prev
-        )
+        ep.angle_prev = unwrap_deg(math.degrees(math.atan2(x_axis[0], x_axis[2])), ep.angle_prev)
+        ep.accel_prev = unwrap_deg(accel_angle_deg(ep.accel_reading), ep.accel_prev)
         vel = np.zeros(6)
         mujoco.mj_objectVelocity(
             self._model, d, mujoco.mjtObj.mjOBJ_BODY, self._ids.obj_body, vel, 0
         )
-        self._ep.ang_vel = math.degrees(vel[1])
+        ep.ang_vel = math.degrees(vel[1])
         grasp = self._grasp_in_tool()  # the grasped point in the pad plane (mm)
-        slip = grasp - self._ep.slip_ref
-        self._ep.slip_speed = float(np.linalg.norm(slip - self._ep.slip_prev)) / CONTROL_DT_S
-        self._ep.slip_prev = slip
+        slip = grasp - ep.slip_ref
+        ep.slip_speed = float(np.linalg.norm(slip - ep.slip_prev)) / CONTROL_DT_S
+        ep.slip_prev = slip
         touching = not force.max() < 0.01
         self.drop.update(touching, float(np.linalg.norm(slip)), CONTROL_DT_S)
 
     def ground_truth(self) -> PivotGroundTruth:
+        ep = self._ep
         d = self._data
         return PivotGroundTruth(
-            time_s=round(d.time - self._ep.time0, 9),
-            angle_deg=self._ep.angle_prev,
-            angular_velocity_deg_s=self._ep.ang_vel,
-            accel_angle_deg=self._ep.accel_prev,
-            slip_mm=self._ep.slip_prev.copy(),
-            slip_speed_mm_s=self._ep.slip_speed,
-            normal_force_n=self._ep.frame_force.copy(),
+            time_s=round(d.time - ep.time0, 9),
+            angle_deg=ep.angle_prev,
+            angular_velocity_deg_s=ep.ang_vel,
+            accel_angle_deg=ep.accel_prev,
+            slip_mm=ep.slip_prev.copy(),
+            slip_speed_mm_s=ep.slip_speed,
+            normal_force_n=ep.frame_force.copy(),
             dropped=self.drop.dropped,
         )
