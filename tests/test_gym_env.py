@@ -4,13 +4,13 @@ import gymnasium
 import numpy as np
 from gymnasium.utils.env_checker import check_env
 
-import slipkit.pivot.env  # noqa: F401  (registers slipkit/Pivot-v0)
+from slipkit.pivot.env import MAX_STEPS  # (importing registers slipkit/Pivot-v0)
 
 
 def test_env_checker_passes():
     env = gymnasium.make("slipkit/Pivot-v0")
     check_env(env.unwrapped)
-    assert env.spec.max_episode_steps == 300
+    assert env.spec.max_episode_steps == MAX_STEPS == 2000  # the pivot task's 20 s cap
 
 
 def test_same_seed_same_episode_and_the_bar_turns_when_opened():

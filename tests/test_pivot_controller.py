@@ -11,17 +11,24 @@ import numpy as np
 import pytest
 
 from slipkit.core.config import ConfigError
-from slipkit.pivot.control.controllers import (
+from slipkit.core.control import Action, Done
+from slipkit.pivot.control.baselines import OpenLoopTiming, ReactiveClose
+from slipkit.pivot.control.catalog import CONTROLLER_NAMES, CONTROLLERS, ControllerSpec
+from slipkit.pivot.control.corrective import CorrectiveConfig, CorrectiveLookahead
+from slipkit.pivot.control.lookahead import (
     AdaptiveLookahead,
-    CorrectiveConfig,
-    CorrectiveLookahead,
     FixedLookahead,
     LookaheadFit,
-    OpenLoopTiming,
-    PivotProtocol,
-    ReactiveClose,
     fit_lookahead,
     predicted_crossing_step,
+)
+from slipkit.pivot.control.protocol import (
+    CorrectionStarted,
+    Loosened,
+    Opened,
+    PivotDiagnostics,
+    PivotProtocol,
+    Reclosed,
 )
 from slipkit.pivot.control.estimation import StripeTemplateMatcher, taxel_coordinates_mm
 
@@ -55,7 +62,7 @@ class RampModel:
         return self.angle + self.speed * np.arange(1, 21)
 
 
-def _drive(controller, angles, pressure=50.0, model=None):
+def _drive(controller, angles, pressure=50.0, model=None, actions=None):
     controller.reset(target_deg=90.0, initial_deg=10.0, open_position=210)
     commands = []
     for k, ang in enumerate(angles):
@@ -68,7 +75,11 @@ def _drive(controller, angles, pressure=50.0, model=None):
             10.0,
             207.0,
         )
-        commands.append(controller.step(obs))
+        action = controller.step(obs)
+        assert isinstance(action, Action)
+        if actions is not None:
+            actions.append(action)
+        commands.append(action.command)
     return commands
 
 
@@ -79,7 +90,8 @@ def test_protocol_opens_after_the_hold_and_nudges_a_stalled_slip():
     # no turn after 0.3 s: one count more open, twice
     assert [x for x in cmds[21:] if x is not None] == [209, 208]
     # the loop delay it measured: the pressure fell at frame 25, 50 ms after the opening
-    assert c.response_delay_s == pytest.approx(0.05)
+    assert c.diagnostics().response_delay_s == pytest.approx(0.05)
+    assert c.diagnostics().extra_counts == 2
 
 
 def test_reactive_closes_when_touch_reaches_the_target():
@@ -88,7 +100,7 @@ def test_reactive_closes_when_touch_reaches_the_target():
     cmds = _drive(c, angles)
     k = cmds.index(255)
     assert abs(angles[k] - 90.0) < 4.0
-    assert abs(c.angle_at_close - 90.0) < 4.0
+    assert abs(c.diagnostics().angle_at_close_deg - 90.0) < 4.0
 
 
 def test_fixed_lookahead_closes_early_by_the_lookahead():
@@ -117,7 +129,8 @@ def test_adaptive_lookahead_uses_speed_and_delay():
     cmds = _drive(c, angles, model=model)
     k = cmds.index(255)
     # 200 deg/s predicted, delay measured 0.15 s after opening -> 4 + 4 + 10 = 18 steps
-    assert abs(angles[k] - (90.0 - 2.0 * min(fit.steps(200.0, c.response_delay_s), 40))) < 2.1
+    delay = c.diagnostics().response_delay_s
+    assert abs(angles[k] - (90.0 - 2.0 * min(fit.steps(200.0, delay), 40))) < 2.1
 
 
 def test_open_loop_closes_at_the_learned_time():
@@ -152,7 +165,7 @@ def test_fit_lookahead_recovers_a_known_latency_model():
 
 def test_controllers_import_neither_mujoco_nor_torch():
     code = (
-        "import sys, slipkit.pivot.control.controllers, slipkit.pivot.interface;"
+        "import sys, slipkit.pivot.control.catalog, slipkit.pivot.interface;"
         "sys.exit(bool({'mujoco', 'torch'} & set(sys.modules)))"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
@@ -254,7 +267,7 @@ def _toy_trial(controller, seed, target, bias_deg=0.0, steps=700):
     plant = ToyPivot(np.random.default_rng(seed), bias_deg)
     controller.reset(target, initial_deg=10.0, open_position=201)
     for _ in range(steps):
-        plant.step(controller.step(plant.obs()))
+        plant.step(controller.step(plant.obs()).command)
     return plant.theta, controller
 
 
@@ -273,8 +286,9 @@ def test_corrective_never_corrects_after_an_overshoot():
     cfg = CorrectiveConfig(margin_deg=0.0, margin_steps=0.0)
     c = CorrectiveLookahead(TouchModel(), fit, cfg)
     final, c = _toy_trial(c, 0, 90.0)
-    assert final > 90.0 + 2.0 and c.rest_estimates_deg[0] > 90.0
-    assert c.corrections == 0 and c.phase == "done"
+    d = c.diagnostics()
+    assert final > 90.0 + 2.0 and d.rest_estimates_deg[0] > 90.0
+    assert d.corrections == 0 and d.phase == "done"
 
 
 def test_corrective_lands_closer_than_a_single_stage():
@@ -289,9 +303,11 @@ def test_corrective_lands_closer_than_a_single_stage():
             )
             errs_one.append(abs(one - target))
             errs_two.append(abs(two - target))
-            corrections.append(c.corrections)
+            d = c.diagnostics()
+            corrections.append(d.corrections)
+            assert len(d.correction_log) == d.corrections
             # every correction was started short of the target, by more than the tolerance
-            for rest in c.rest_estimates_deg[:-1]:
+            for rest in d.rest_estimates_deg[:-1]:
                 assert target - rest > c.config.tolerance_deg
     assert max(corrections) >= 1
     assert np.mean(errs_two) < 0.5 * np.mean(errs_one)
@@ -307,5 +323,80 @@ def test_corrective_follows_touch_not_truth():
         100.0,
         bias_deg=4.0,
     )
-    assert abs(c.rest_estimates_deg[-1] - 100.0) < 2.5
+    assert abs(c.diagnostics().rest_estimates_deg[-1] - 100.0) < 2.5
     assert final == pytest.approx(96.0, abs=2.5)
+
+
+# ----------------------------------------------------------------------------- protocol
+
+
+def test_actions_carry_the_opening_the_start_assist_and_the_reclose():
+    actions = []
+    c = ReactiveClose(PivotProtocol(hold_s=0.1, start_check_s=0.3))
+    angles = np.concatenate([np.full(50, 10.0), np.linspace(10, 150, 60)])
+    _drive(c, angles, actions=actions)
+    events = [e for a in actions for e in a.events]
+    kinds = [type(e) for e in events]
+    # opened at 0.1 s to 210, one count more at 0.4 s (no turn yet), re-closed, done
+    assert kinds == [Opened, Loosened, Reclosed, Done]
+    assert events[0].time_s == pytest.approx(0.1) and events[0].position == 210
+    assert events[1].position == 209
+    reclosed = events[2]
+    assert reclosed.position == 255 and reclosed.prediction is None
+    assert abs(reclosed.estimate_deg - 90.0) < 4.0
+    d = c.diagnostics()
+    assert isinstance(d, PivotDiagnostics) and d.phase == "closed"
+    assert d.t_close == pytest.approx(reclosed.time_s)
+
+
+def test_model_reclose_carries_the_prediction_at_the_command():
+    model = RampModel(2.0)
+    actions = []
+    c = FixedLookahead(model, lookahead_steps=10, protocol=PivotProtocol(hold_s=0.1))
+    angles = np.concatenate([np.full(10, 10.0), np.linspace(10, 150, 71)])
+    _drive(c, angles, model=model, actions=actions)
+    (reclosed,) = [e for a in actions for e in a.events if isinstance(e, Reclosed)]
+    # the 20 predicted angles, 2 deg apart, the 10th at (about) the 90 deg target
+    assert len(reclosed.prediction) == 20
+    assert reclosed.prediction[9] == pytest.approx(90.0, abs=2.1)
+
+
+def test_corrective_is_done_only_after_its_corrections():
+    c = CorrectiveLookahead(TouchModel(), _toy_fit(), CorrectiveConfig())
+    plant = ToyPivot(np.random.default_rng(0), 0.0)
+    c.reset(120.0, initial_deg=10.0, open_position=201)
+    events = []
+    for _ in range(700):
+        a = c.step(plant.obs())
+        events.extend(a.events)
+        plant.step(a.command)
+    kinds = [type(e) for e in events]
+    d = c.diagnostics()
+    assert d.corrections >= 1 and kinds.count(CorrectionStarted) == d.corrections
+    # stage 1's re-close and one per correction; Done once, after the last re-close
+    assert kinds.count(Reclosed) == 1 + d.corrections
+    assert kinds.count(Done) == 1 and kinds[-1] is Done
+
+
+def test_one_table_of_controller_names_builds_every_controller():
+    fit = _toy_fit()
+    assert CONTROLLER_NAMES == (
+        "open_loop_timing",
+        "reactive",
+        "model_fixed_lookahead",
+        "model_adaptive_lookahead",
+        "model_corrective",
+    )
+    specs = [
+        ControllerSpec("open_loop_timing", targets=(40.0, 90.0), times=(0.5, 0.8)),
+        ControllerSpec("reactive"),
+        ControllerSpec("model_fixed_lookahead", steps=6.0),
+        ControllerSpec("model_adaptive_lookahead", fit=fit),
+        ControllerSpec("model_corrective", fit=fit, corrective=CorrectiveConfig()),
+    ]
+    for spec in specs:
+        c = spec.build(RampModel(2.0))
+        assert isinstance(c, CONTROLLERS[spec.kind]) and c.name == spec.kind
+        assert spec.record()["kind"] == spec.kind
+    with pytest.raises(ConfigError, match="not known"):
+        ControllerSpec("bang_bang")

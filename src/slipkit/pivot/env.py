@@ -4,9 +4,11 @@ Observation: a dict with ``paper_inputs`` (the paper's 60 values: 56 static taxe
 2 dynamic values, the end-effector angle ``a`` in deg, the gripper closing ``g`` in counts)
 and ``target_deg``. Action: the gripper's closing value g in [0, 255] (Robotiq register
 style; 0 = open). The episode starts from the paper's start (a firm hold, 10 degrees from
-vertical); the agent has to loosen the grip, let the bar slip, and re-close so that it
-rests at the target. Reward per step: ``-|angle - target| / 100`` (true angle); dropping
-the bar ends the episode with -10. Truncated after ``max_steps`` (3 s).
+vertical, :func:`~slipkit.pivot.experiments.episode.reset_trial`, the pivot task's own
+reset); the agent has to loosen the grip, let the bar slip, and re-close so that it rests at
+the target. Reward per step: ``-|angle - target| / 100`` (true angle); dropping the bar ends
+the episode with -10 (the task's drop rule). Truncated at the task's step cap
+(:attr:`~slipkit.pivot.experiments.episode.EndRules.max_steps`, 20 s at 100 Hz).
 """
 
 from __future__ import annotations
@@ -15,9 +17,14 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from slipkit.pivot.world import PivotCommand, PivotWorld, PivotWorldConfig
+from slipkit.pivot.experiments.episode import START_DEG, EndRules, reset_trial
+from slipkit.pivot.interface import PivotCommand
+from slipkit.pivot.world import PivotWorld, PivotWorldConfig
 
-__all__ = ["PivotEnv"]
+__all__ = ["PivotEnv", "MAX_STEPS"]
+
+#: The pivot task's step cap (the evaluation's trials end there too).
+MAX_STEPS = EndRules().max_steps
 
 
 class PivotEnv(gym.Env):
@@ -27,7 +34,7 @@ class PivotEnv(gym.Env):
         self,
         config: PivotWorldConfig | None = None,
         target_deg: float | None = None,
-        max_steps: int = 300,
+        max_steps: int = MAX_STEPS,
         render_mode: str | None = None,
     ) -> None:
         self.world = PivotWorld(config)
@@ -70,7 +77,7 @@ class PivotEnv(gym.Env):
         else:
             self.target = float(self.np_random.uniform(30.0, 170.0))
         world_seed = int(self.np_random.integers(2**31))
-        obs = self.world.reset(seed=world_seed, ee_angle_deg=10.0)
+        obs = reset_trial(self.world, world_seed, START_DEG)
         self.steps = 0
         return self._obs(obs), {"angle_deg": self.world.ground_truth().angle_deg}
 
@@ -88,4 +95,6 @@ class PivotEnv(gym.Env):
 
 # ``import slipkit.pivot.env`` registers the environment, or let Gymnasium import it:
 # ``gymnasium.make("slipkit.pivot.env:slipkit/Pivot-v0")``.
-gym.register(id="slipkit/Pivot-v0", entry_point="slipkit.pivot.env:PivotEnv", max_episode_steps=300)
+gym.register(
+    id="slipkit/Pivot-v0", entry_point="slipkit.pivot.env:PivotEnv", max_episode_steps=MAX_STEPS
+)

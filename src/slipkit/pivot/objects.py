@@ -13,13 +13,16 @@ An object file is either one object (a mapping of the fields below) or an object
         friction: 0.8
 
 Fields not given take the defaults of :class:`ObjectSpec`. Unknown fields and values out of
-range are refused with the field's name and its allowed range.
+range are refused with the field's name and its allowed range. :class:`ObjectSet` names a
+set for the reports; :func:`bundled_object_set` loads the sets shipped in ``pivot/bundled``
+(``pivot_in_range``: inside the demonstrations' training range; ``pivot_out_of_range``).
 """
 
 from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
 from slipkit.core.config import ConfigError, param, validate
@@ -27,6 +30,9 @@ from slipkit.core.objects import load_spec, load_spec_set
 
 __all__ = [
     "ObjectSpec",
+    "ObjectSet",
+    "bundled_object_set",
+    "bundled_sets",
     "load_object",
     "load_object_set",
     "DEFAULT_BAR",
@@ -107,3 +113,30 @@ def load_object(path: str | Path) -> ObjectSpec:
 def load_object_set(path: str | Path) -> list[ObjectSpec]:
     """Load an object set (``objects: [...]``) or a single object from a YAML/JSON file."""
     return load_spec_set(ObjectSpec, path)
+
+
+@dataclass(frozen=True)
+class ObjectSet:
+    """A named set of objects (the name heads its table in the reports)."""
+
+    name: str = param("objects", doc="Name of the set in the reports.")
+    objects: tuple[ObjectSpec, ...] = param((DEFAULT_BAR,), doc="The objects.")
+
+    def __post_init__(self) -> None:
+        validate(self)
+        if not self.objects:
+            raise ConfigError(f"object set {self.name!r}: objects must not be empty")
+
+
+def bundled_object_set(name: str) -> tuple[ObjectSpec, ...]:
+    """One of the object sets shipped with slipkit (``pivot/bundled/<name>.yaml``)."""
+    with resources.as_file(resources.files("slipkit.pivot") / "bundled" / f"{name}.yaml") as path:
+        return tuple(load_object_set(path))
+
+
+def bundled_sets() -> tuple[ObjectSet, ...]:
+    """The evaluation's default sets: objects inside and outside the training range."""
+    return tuple(
+        ObjectSet(name, bundled_object_set(f"pivot_{name}"))
+        for name in ("in_range", "out_of_range")
+    )

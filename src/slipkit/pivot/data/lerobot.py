@@ -126,6 +126,69 @@ def _stats(values: np.ndarray) -> dict[str, list]:
     return out
 
 
+def _episode_row(new_index, ep, table, meta, task, file_index, offset) -> dict[str, Any]:
+    """One row of meta/episodes: where the episode lies, its metadata and its stats."""
+    n = table.num_rows
+    row: dict[str, Any] = {
+        "episode_index": new_index,
+        "tasks": [task],
+        "length": n,
+        "data/chunk_index": file_index // _CHUNKS_SIZE,
+        "data/file_index": file_index % _CHUNKS_SIZE,
+        "dataset_from_index": offset,
+        "dataset_to_index": offset + n,
+        "meta/episodes/chunk_index": 0,
+        "meta/episodes/file_index": 0,
+        "slipkit/recorded_index": ep,
+        "slipkit/meta": json.dumps(meta),
+    }
+    for name, (_, _, shape, _, _) in FEATURES.items():
+        values = np.asarray(table.column(name).combine_chunks().flatten()).reshape(n, *shape)
+        for stat, value in _stats(values).items():
+            row[f"stats/{name}/{stat}"] = value
+    return row
+
+
+def _write_stats(root: Path, tables: list[pa.Table]) -> None:
+    everything = pa.concat_tables(tables)
+    stats = {}
+    for name, (_, _, shape, _, _) in FEATURES.items():
+        col = np.asarray(everything.column(name).combine_chunks().flatten()).reshape(-1, *shape)
+        stats[name] = _stats(col)
+    for name in _IMPLICIT:
+        stats[name] = _stats(np.asarray(everything.column(name)))
+    _atomic_write_json(stats, root / "meta/stats.json")
+
+
+def _info(n_episodes, n_frames, fps, extra_info, expected_episodes) -> dict[str, Any]:
+    features = {
+        name: {"dtype": dtype, "shape": list(shape), "names": names, "unit": unit}
+        for name, (_, dtype, shape, names, unit) in FEATURES.items()
+    }
+    for name, (dtype, _) in _IMPLICIT.items():
+        features[name] = {"dtype": dtype, "shape": [1], "names": None}
+    return {
+        "codebase_version": CODEBASE_VERSION,
+        "robot_type": "robotiq_2f85_tactile_pivot_sim",
+        "total_episodes": n_episodes,
+        "total_frames": n_frames,
+        "total_tasks": 1,
+        "chunks_size": _CHUNKS_SIZE,
+        "data_files_size_in_mb": 100,
+        "video_files_size_in_mb": 500,
+        "fps": fps,
+        "splits": {"train": f"0:{n_episodes}"},
+        "data_path": "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet",
+        "video_path": None,
+        "features": features,
+        "slipkit": {
+            **extra_info,
+            "complete": n_episodes >= expected_episodes,
+            "expected_episodes": expected_episodes,
+        },
+    }
+
+
 def finalize(
     root: str | Path, task: str, fps: int, extra_info: dict, expected_episodes: int
 ) -> dict:
@@ -151,24 +214,7 @@ def finalize(
             .append_column("task_index", pa.array(np.zeros(n, np.int64)))
         )
         data_files.setdefault(file_index, []).append(table)
-        row: dict[str, Any] = {
-            "episode_index": new_index,
-            "tasks": [task],
-            "length": n,
-            "data/chunk_index": file_index // _CHUNKS_SIZE,
-            "data/file_index": file_index % _CHUNKS_SIZE,
-            "dataset_from_index": offset,
-            "dataset_to_index": offset + n,
-            "meta/episodes/chunk_index": 0,
-            "meta/episodes/file_index": 0,
-            "slipkit/recorded_index": ep,
-            "slipkit/meta": json.dumps(meta),
-        }
-        for name, (_, _, shape, _, _) in FEATURES.items():
-            values = np.asarray(table.column(name).combine_chunks().flatten()).reshape(n, *shape)
-            for stat, value in _stats(values).items():
-                row[f"stats/{name}/{stat}"] = value
-        rows.append(row)
+        rows.append(_episode_row(new_index, ep, table, meta, task, file_index, offset))
         tables.append(table)
         offset += n
         rows_in_file += n
@@ -184,39 +230,10 @@ def finalize(
         "task", pa.array([task])
     )
     _atomic_write_table(tasks, root / "meta/tasks.parquet")
-    everything = pa.concat_tables(tables)
-    stats = {}
-    for name, (_, _, shape, _, _) in FEATURES.items():
-        col = np.asarray(everything.column(name).combine_chunks().flatten()).reshape(-1, *shape)
-        stats[name] = _stats(col)
-    for name in _IMPLICIT:
-        stats[name] = _stats(np.asarray(everything.column(name)))
-    _atomic_write_json(stats, root / "meta/stats.json")
-    features = {
-        name: {"dtype": dtype, "shape": list(shape), "names": names, "unit": unit}
-        for name, (_, dtype, shape, names, unit) in FEATURES.items()
-    }
-    for name, (dtype, _) in _IMPLICIT.items():
-        features[name] = {"dtype": dtype, "shape": [1], "names": None}
-    complete = len(episodes) >= expected_episodes
-    info = {
-        "codebase_version": CODEBASE_VERSION,
-        "robot_type": "robotiq_2f85_tactile_pivot_sim",
-        "total_episodes": len(episodes),
-        "total_frames": offset,
-        "total_tasks": 1,
-        "chunks_size": _CHUNKS_SIZE,
-        "data_files_size_in_mb": 100,
-        "video_files_size_in_mb": 500,
-        "fps": fps,
-        "splits": {"train": f"0:{len(episodes)}"},
-        "data_path": "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet",
-        "video_path": None,
-        "features": features,
-        "slipkit": {**extra_info, "complete": complete, "expected_episodes": expected_episodes},
-    }
+    _write_stats(root, tables)
+    info = _info(len(episodes), offset, fps, extra_info, expected_episodes)
     _atomic_write_json(info, root / "meta/info.json")
-    if complete:
+    if info["slipkit"]["complete"]:
         shutil.rmtree(stager.dir, ignore_errors=True)
     return info
 

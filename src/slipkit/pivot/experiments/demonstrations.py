@@ -16,14 +16,22 @@ would repeat it; the number of attempts is kept in the episode's metadata.
 
 from __future__ import annotations
 
+import json
+import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
-from slipkit.core.config import param, to_dict, validate
+from slipkit.core.config import ConfigError, param, to_dict, validate
+from slipkit.core.executor import make_executor
+from slipkit.pivot.data.lerobot import Stager, finalize
+from slipkit.pivot.experiments.episode import reset_trial
+from slipkit.pivot.interface import PivotCommand
 from slipkit.pivot.objects import ObjectSpec
+from slipkit.pivot.world import PivotWorld
 
-__all__ = ["DemoConfig", "record_demonstration", "demo_task"]
+__all__ = ["DemoConfig", "record_demonstration", "demo_task", "collect"]
 
 TASK = "rotate the grasped bar by a gravity-driven slip from 10 to 180 degrees"
 
@@ -84,8 +92,6 @@ class DemoConfig:
         ):
             lo_hi = getattr(self, name)
             if len(lo_hi) != 2 or lo_hi[0] > lo_hi[1]:
-                from slipkit.core.config import ConfigError
-
                 raise ConfigError(
                     f"{name} = {lo_hi!r} must be a range [low, high] with low <= high"
                 )
@@ -110,15 +116,13 @@ def record_demonstration(world, cfg: DemoConfig, episode: int) -> dict:
     ``ee_angle`` (T,), ``grip_closing`` (T,), ``accelerometer`` (T, 3), ``command`` (T,),
     ``accel_angle`` (T,), ``true_angle`` (T,), ``timestamp`` (T,)) and ``meta``.
     """
-    from slipkit.pivot.world import PivotCommand
-
     base = world.config.object
     for attempt in range(cfg.max_attempts):
         seed = cfg.seed * 1_000_000 + episode * 100 + attempt
         rng = np.random.default_rng(seed)
         obj = cfg.draw_object(rng, base)
         open_force = float(rng.uniform(*cfg.open_force_n))
-        obs = world.reset(seed=seed, ee_angle_deg=cfg.initial_rotation_deg, object=obj)
+        obs = reset_trial(world, seed, cfg.initial_rotation_deg, obj)
         hold = world.closing_for_force(world.config.hold_force_n)
         opening = world.closing_for_force(open_force)
         frames = []
@@ -169,8 +173,6 @@ def record_demonstration(world, cfg: DemoConfig, episode: int) -> dict:
 
 def demo_task(args: tuple) -> dict:
     """Executor task: ``(world_config, demo_config, episode)`` -> one recorded demonstration."""
-    from slipkit.pivot.world import PivotWorld
-
     world_cfg, demo_cfg, episode = args
     return record_demonstration(PivotWorld(world_cfg), demo_cfg, episode)
 
@@ -182,14 +184,6 @@ def collect(world_cfg, demo_cfg: DemoConfig, out, executor_cfg=None, progress=pr
     and only the missing ones are recorded. On Ctrl-C the episodes finished so far are
     turned into a readable partial dataset before the interruption propagates.
     """
-    import json
-    import time
-    from pathlib import Path
-
-    from slipkit.core.config import ConfigError
-    from slipkit.core.executor import make_executor
-    from slipkit.pivot.data.lerobot import Stager, finalize
-
     out = Path(out)
     configs = {"world": to_dict(world_cfg), "demonstrations": to_dict(demo_cfg)}
     out.mkdir(parents=True, exist_ok=True)

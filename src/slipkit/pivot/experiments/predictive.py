@@ -11,12 +11,28 @@ from pathlib import Path
 
 import numpy as np
 
-from slipkit.core.config import ConfigError, from_dict, param, to_dict, validate
+from slipkit.core.config import ConfigError, from_dict, load_mapping, param, to_dict, validate
+from slipkit.core.executor import make_executor
 from slipkit.core.runs import write_json, write_text
 from slipkit.pivot.data.dataset import DatasetConfig, build_samples, split_samples
 from slipkit.pivot.data.lerobot import read_dataset
+from slipkit.pivot.model.dpm import (
+    ACTIVATIONS,
+    ModelConfig,
+    TrainConfig,
+    export_onnx,
+    train_model,
+)
+from slipkit.pivot.model.evaluation import compare, format_table, touch_angle_estimates
+from slipkit.pivot.model.runtime import PredictiveModel
 
-__all__ = ["train_pipeline", "SearchConfig", "search_pipeline", "search_trial"]
+__all__ = [
+    "train_pipeline",
+    "SearchConfig",
+    "search_pipeline",
+    "search_trial",
+    "load_model_config",
+]
 
 
 def _load(dataset_dir, dataset_cfg: DatasetConfig):
@@ -25,38 +41,81 @@ def _load(dataset_dir, dataset_cfg: DatasetConfig):
     return info, episodes, samples
 
 
+def _leak_check(samples, dataset_cfg, model_cfg, train_cfg, progress) -> dict:
+    """The paper's random sample split, for comparison (near-duplicate frames leak)."""
+    leak_cfg = DatasetConfig(**{**to_dict(dataset_cfg), "split": "samples"})
+    leak_splits = split_samples(samples, leak_cfg)
+    progress("[train] the paper's random sample split, for comparison (near-duplicate frames leak)")
+    leak = train_model(leak_splits["train"], leak_splits["val"], model_cfg, train_cfg)
+    leak_pred = leak.predict(leak_splits["test"].x)
+    test = leak_splits["test"]
+    return {
+        "samples_split_test_rmse_deg": np.sqrt(np.mean((leak_pred - test.y) ** 2, axis=0)).tolist(),
+        "samples_split_test_rmse_vs_true_deg": np.sqrt(
+            np.mean((leak_pred - test.y_true) ** 2, axis=0)
+        ).tolist(),
+    }
+
+
+def _horizon_text(errors: dict, metrics: dict) -> str:
+    table = format_table(errors, "label") + "\n\n" + format_table(errors, "true")
+    if "samples_split_test_rmse_deg" in metrics:
+        ep_rmse = errors["label"]["model"]["rmse_deg"]
+        sm = metrics["samples_split_test_rmse_deg"]
+        ep_true = errors["true"]["model"]["rmse_deg"]
+        sm_true = metrics["samples_split_test_rmse_vs_true_deg"]
+        table += (
+            "\n\nleak check, model test RMSE averaged over the horizon (held-out episodes | random "
+            f"samples as in the paper): vs label {np.mean(ep_rmse):.2f} | {np.mean(sm):.2f} deg, "
+            f"vs true angle {np.mean(ep_true):.2f} | {np.mean(sm_true):.2f} deg"
+        )
+    return table
+
+
+def _export(result, out: Path, dataset_dir, dataset_cfg, splits) -> Path:
+    return export_onnx(
+        result,
+        out / "model.onnx",
+        {
+            "dataset": str(dataset_dir),
+            "dataset_config": to_dict(dataset_cfg),
+            "samples": {k: len(v) for k, v in splits.items()},
+            "date": time.strftime("%Y-%m-%d %H:%M:%S"),
+        },
+    )
+
+
 def train_pipeline(
     dataset_dir,
     out_dir,
     dataset_cfg: DatasetConfig | None = None,
-    model_cfg=None,
-    train_cfg=None,
+    model_cfg: ModelConfig | None = None,
+    train_cfg: TrainConfig | None = None,
     compare_splits: bool = True,
     progress=print,
+    write_config: bool = True,
 ) -> dict:
     """Train the DPM, export it, check the runtime, evaluate it against the baselines.
 
     Writes into ``out_dir``: ``model.onnx`` (the artifact), ``metrics.json``,
-    ``horizon_errors.txt``, ``horizon_errors.png``, ``predictions.png``, ``config.json``.
+    ``horizon_errors.txt``, ``horizon_errors.png``, ``predictions.png`` and, with
+    ``write_config``, ``config.json`` (the ``train`` task's CLI writes its own).
     """
-    from slipkit.pivot.model.dpm import ModelConfig, TrainConfig, export_onnx, train_model
-    from slipkit.pivot.model.evaluation import compare, format_table, touch_angle_estimates
-    from slipkit.pivot.model.runtime import PredictiveModel
-
     dataset_cfg = dataset_cfg or DatasetConfig()
     model_cfg = model_cfg or ModelConfig()
     train_cfg = train_cfg or TrainConfig()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    write_json(
-        out / "config.json",
-        {
-            "dataset_dir": str(dataset_dir),
-            "dataset": to_dict(dataset_cfg),
-            "model": to_dict(model_cfg),
-            "train": to_dict(train_cfg),
-        },
-    )
+    if write_config:
+        write_json(
+            out / "config.json",
+            {
+                "dataset_dir": str(dataset_dir),
+                "dataset": to_dict(dataset_cfg),
+                "model": to_dict(model_cfg),
+                "train": to_dict(train_cfg),
+            },
+        )
     info, episodes, samples = _load(dataset_dir, dataset_cfg)
     splits = split_samples(samples, dataset_cfg)
     progress(
@@ -68,25 +127,13 @@ def train_pipeline(
     progress(
         f"[train] stopped after {result.epochs} epochs (best {result.best_epoch}), {result.wall_s:.1f} s"
     )
-    model_path = export_onnx(
-        result,
-        out / "model.onnx",
-        {
-            "dataset": str(dataset_dir),
-            "dataset_config": to_dict(dataset_cfg),
-            "samples": {k: len(v) for k, v in splits.items()},
-            "date": time.strftime("%Y-%m-%d %H:%M:%S"),
-        },
-    )
+    model_path = _export(result, out, dataset_dir, dataset_cfg, splits)
     test = splits["test"]
-    runtime = PredictiveModel(model_path)
-    pred = runtime.predict(test.x)
-    torch_pred = result.predict(test.x)
-    runtime_diff = float(np.max(np.abs(pred - torch_pred)))
+    pred = PredictiveModel(model_path).predict(test.x)
+    runtime_diff = float(np.max(np.abs(pred - result.predict(test.x))))
     initial = info["slipkit"]["configs"]["demonstrations"]["initial_rotation_deg"]
     test_eps = [e for e in episodes if e.index in set(test.episode.tolist())]
-    estimates = touch_angle_estimates(test_eps, initial)
-    errors = compare(pred, test, estimates, dataset_cfg.horizon)
+    errors = compare(pred, test, touch_angle_estimates(test_eps, initial), dataset_cfg.horizon)
     metrics = {
         "split": dataset_cfg.split,
         "label": dataset_cfg.label,
@@ -99,31 +146,9 @@ def train_pipeline(
         "history": result.history,
     }
     if compare_splits and dataset_cfg.split == "episodes":
-        leak_cfg = DatasetConfig(**{**to_dict(dataset_cfg), "split": "samples"})
-        leak_splits = split_samples(samples, leak_cfg)
-        progress(
-            "[train] the paper's random sample split, for comparison (near-duplicate frames leak)"
-        )
-        leak = train_model(leak_splits["train"], leak_splits["val"], model_cfg, train_cfg)
-        leak_pred = leak.predict(leak_splits["test"].x)
-        metrics["samples_split_test_rmse_deg"] = np.sqrt(
-            np.mean((leak_pred - leak_splits["test"].y) ** 2, axis=0)
-        ).tolist()
-        metrics["samples_split_test_rmse_vs_true_deg"] = np.sqrt(
-            np.mean((leak_pred - leak_splits["test"].y_true) ** 2, axis=0)
-        ).tolist()
+        metrics.update(_leak_check(samples, dataset_cfg, model_cfg, train_cfg, progress))
     write_json(out / "metrics.json", metrics)
-    table = format_table(errors, "label") + "\n\n" + format_table(errors, "true")
-    if "samples_split_test_rmse_deg" in metrics:
-        ep_rmse = errors["label"]["model"]["rmse_deg"]
-        sm = metrics["samples_split_test_rmse_deg"]
-        ep_true = errors["true"]["model"]["rmse_deg"]
-        sm_true = metrics["samples_split_test_rmse_vs_true_deg"]
-        table += (
-            "\n\nleak check, model test RMSE averaged over the horizon (held-out episodes | random "
-            f"samples as in the paper): vs label {np.mean(ep_rmse):.2f} | {np.mean(sm):.2f} deg, "
-            f"vs true angle {np.mean(ep_true):.2f} | {np.mean(sm_true):.2f} deg"
-        )
+    table = _horizon_text(errors, metrics)
     write_text(out / "horizon_errors.txt", table + "\n")
     _plot_errors(errors, out / "horizon_errors.png")
     _plot_predictions(test, pred, out / "predictions.png")
@@ -188,8 +213,6 @@ class SearchConfig:
 
     def __post_init__(self) -> None:
         validate(self)
-        from slipkit.pivot.model.dpm import ACTIVATIONS
-
         for a in self.activations:
             if a not in ACTIVATIONS:
                 raise ConfigError(
@@ -205,8 +228,6 @@ class SearchConfig:
 
 def search_trial(args: tuple) -> dict:
     """Executor task: train one structure, return its validation and test RMSE."""
-    from slipkit.pivot.model.dpm import ModelConfig, TrainConfig, train_model
-
     dataset_dir, dataset_cfg_d, model_cfg_d, train_cfg_d = args
     dataset_cfg = from_dict(DatasetConfig, dataset_cfg_d)
     model_cfg = from_dict(ModelConfig, model_cfg_d)
@@ -234,25 +255,27 @@ def search_pipeline(
     train_cfg=None,
     executor_cfg=None,
     progress=print,
+    write_config: bool = True,
 ) -> dict:
-    """Run the grid through the executor; results.csv grows as trials finish."""
-    from slipkit.core.executor import make_executor
-    from slipkit.pivot.model.dpm import TrainConfig
+    """Run the grid through the executor; results.csv grows as trials finish.
 
+    With ``write_config``, writes ``config.json`` (the ``search`` task's CLI writes its own).
+    """
     dataset_cfg = dataset_cfg or DatasetConfig()
     train_cfg = train_cfg or TrainConfig(max_epochs=search_cfg.max_epochs)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     grid = search_cfg.grid()
-    write_json(
-        out / "config.json",
-        {
-            "search": to_dict(search_cfg),
-            "dataset": to_dict(dataset_cfg),
-            "train": to_dict(train_cfg),
-            "dataset_dir": str(dataset_dir),
-        },
-    )
+    if write_config:
+        write_json(
+            out / "config.json",
+            {
+                "search": to_dict(search_cfg),
+                "dataset": to_dict(dataset_cfg),
+                "train": to_dict(train_cfg),
+                "dataset_dir": str(dataset_dir),
+            },
+        )
     fields = [
         "depth",
         "width",
@@ -292,7 +315,4 @@ def search_pipeline(
 
 def load_model_config(path):
     """A ``best_model_config.json`` (or any ModelConfig mapping, JSON or YAML) as a ModelConfig."""
-    from slipkit.core.config import load_mapping
-    from slipkit.pivot.model.dpm import ModelConfig
-
     return from_dict(ModelConfig, load_mapping(path))

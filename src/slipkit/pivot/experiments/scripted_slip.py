@@ -2,7 +2,9 @@
 
 The re-close moment is decided from touch alone (the stripe-template angle estimate of
 the two 4x7 images, plus the end-effector angle), never from the simulator's truth: it is
-the reactive controller of :mod:`slipkit.pivot.control.controllers`.
+the reactive controller of :mod:`slipkit.pivot.control.baselines`, run by the pivot task's
+episode runner (touch-only opening, the trial ends ``after_s`` after the re-close, or at a
+drop or the step cap).
 This is the first main job of slipkit and the simplest form of the paper's controller,
 with no look-ahead: the object overshoots by what turns during the latency.
 """
@@ -14,6 +16,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from slipkit.core.config import param, validate
+from slipkit.pivot.control.baselines import ReactiveClose
+from slipkit.pivot.control.protocol import PivotProtocol
+from slipkit.pivot.experiments.episode import EndRules, TrialSpec, run_episode
+from slipkit.pivot.world import PivotWorld
 
 __all__ = ["ScriptedSlipConfig", "SlipTrace", "run_scripted_slip"]
 
@@ -91,24 +97,31 @@ class SlipTrace:
         }
 
 
-def run_scripted_slip(world, cfg: ScriptedSlipConfig, on_frame=None) -> SlipTrace:
+def run_scripted_slip(world: PivotWorld, cfg: ScriptedSlipConfig) -> SlipTrace:
     """Run the protocol on a :class:`~slipkit.pivot.world.PivotWorld`-like world.
 
-    The decisions are :class:`~slipkit.pivot.control.controllers.ReactiveClose`'s (the shared pivot
-    protocol with the no-look-ahead rule); this function only records the frames.
+    The decisions are :class:`~slipkit.pivot.control.baselines.ReactiveClose`'s (the shared
+    pivot protocol with the no-look-ahead rule, re-closing to the hold's grip); the trial is
+    the pivot task of :mod:`slipkit.pivot.experiments.episode`; this function only records
+    the frames.
     """
-    from slipkit.pivot.control.controllers import PivotProtocol, ReactiveClose
-    from slipkit.pivot.world import PivotCommand
-
-    obs = world.reset(seed=cfg.seed, ee_angle_deg=cfg.initial_angle_deg)
+    # the hold's closing value on this object (as the experimenter sets it)
     hold = world.closing_for_force(world.config.hold_force_n)
     controller = ReactiveClose(
         PivotProtocol(
             hold_s=cfg.hold_s, max_slip_s=cfg.max_slip_s, max_extra_counts=0, close_position=hold
         )
     )
-    controller.reset(
-        cfg.target_deg, cfg.initial_angle_deg, world.closing_for_force(cfg.open_force_n)
+    spec = TrialSpec(
+        seed=cfg.seed,
+        object=world.config.object,
+        object_set="scripted",
+        target_deg=cfg.target_deg,
+        open_force_n=cfg.open_force_n,
+        command_latency_s=world.config.gripper.command_latency_s,
+        sensing_delay_steps=world.config.sensing_delay_steps,
+        initial_deg=cfg.initial_angle_deg,
+        known_start_deg=cfg.initial_angle_deg,
     )
     keys = [
         k
@@ -116,15 +129,13 @@ def run_scripted_slip(world, cfg: ScriptedSlipConfig, on_frame=None) -> SlipTrac
         if k not in ("open_time_s", "close_time_s", "dropped")
     ]
     rows: dict[str, list] = {k: [] for k in keys}
-    end_time = None
-    while end_time is None or obs.time_s < end_time:
-        truth = world.ground_truth()
-        command = controller.step(obs)
+
+    def frame(obs, truth, diag) -> None:
         for key, value in (
             ("time_s", obs.time_s),
             ("angle_deg", truth.angle_deg),
             ("accel_angle_deg", truth.accel_angle_deg),
-            ("tactile_angle_deg", controller.estimate_deg),
+            ("tactile_angle_deg", diag.estimate_deg),
             ("ee_angle_deg", obs.ee_angle_deg),
             ("grip_closing", obs.grip_closing),
             ("grip_force_n", truth.normal_force_n.mean()),
@@ -133,15 +144,13 @@ def run_scripted_slip(world, cfg: ScriptedSlipConfig, on_frame=None) -> SlipTrac
             ("taxels_kpa", obs.taxels_kpa.copy()),
         ):
             rows[key].append(value)
-        if on_frame is not None:
-            on_frame(obs, truth)
-        if controller.phase == "closed" and end_time is None:
-            end_time = obs.time_s + cfg.after_s
-        obs = world.step(None if command is None else PivotCommand(grip_position=command))
+
+    run_episode(world, controller, spec, EndRules(rest_s=cfg.after_s), on_frame=frame)
+    d = controller.diagnostics()
     arrays = {k: np.asarray(v) for k, v in rows.items()}
     return SlipTrace(
         **arrays,
-        open_time_s=controller.t_open,
-        close_time_s=controller.t_close,
+        open_time_s=d.t_open,
+        close_time_s=d.t_close,
         dropped=world.ground_truth().dropped,
     )

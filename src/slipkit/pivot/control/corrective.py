@@ -1,0 +1,300 @@
+"""The corrective (two-stage) pivot controller, beyond the paper.
+
+Stage 1 is the adaptive look-ahead (:class:`~slipkit.pivot.control.lookahead.AdaptiveLookahead`)
+aimed short of the target; once the object rests, the touch estimate of the resting angle
+decides whether to open again, gently (the slowest slip that starts), and re-close with a
+small lead when touch says the target is reached; up to ``max_corrections`` times, never
+after an overshoot (gravity turns one way only). Everything it reads is touch and the
+finger encoder. Measured lead times and residuals are in the docs, not here.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from slipkit.core.config import ConfigError, param, validate
+from slipkit.core.control import Action, Done
+from slipkit.pivot.control.lookahead import AdaptiveLookahead, LookaheadFit, predicted_speed_deg_s
+from slipkit.pivot.control.protocol import (
+    CONTROL_PERIOD_S,
+    CorrectionRecord,
+    CorrectionStarted,
+    Loosened,
+    PivotDiagnostics,
+    PivotProtocol,
+)
+
+__all__ = ["CorrectiveConfig", "CorrectiveLookahead"]
+
+
+@dataclass(frozen=True)
+class CorrectiveConfig:
+    """The corrective (two-stage) controller: stage 1 short of the target, then gentle
+    touch-guided corrections. Everything it reads is touch and the finger encoder."""
+
+    margin_deg: float = param(
+        9.0, unit="deg", ge=0.0, le=60.0, doc="Stage 1 aims this far short of the target."
+    )
+    margin_steps: float = param(
+        4.0,
+        ge=0.0,
+        le=20.0,
+        doc="... or this many control periods at the predicted speed, if larger: stage 1's "
+        "error grows with the speed.",
+    )
+    tolerance_deg: float = param(
+        2.0,
+        unit="deg",
+        gt=0.0,
+        le=30.0,
+        doc="Correct again only if target - touch estimate at rest exceeds this.",
+    )
+    max_corrections: int = param(4, ge=0, le=10, doc="Corrections at most.")
+    settle_window_s: float = param(
+        0.15,
+        unit="s",
+        gt=0.0,
+        le=2.0,
+        doc="At rest = the touch estimate stayed within rest_band_deg over this window.",
+    )
+    rest_band_deg: float = param(
+        1.0, unit="deg", gt=0.0, le=10.0, doc="Spread of the estimate that counts as rest."
+    )
+    min_settle_s: float = param(
+        0.25, unit="s", ge=0.0, le=5.0, doc="Wait at least this long after a re-close."
+    )
+    max_settle_s: float = param(
+        1.0, unit="s", gt=0.0, le=10.0, doc="Decide anyway after this long after a re-close."
+    )
+    tighter_counts: int = param(
+        2,
+        ge=0,
+        le=20,
+        doc="A correction first opens to the grip that started stage 1's slip, scaled by the "
+        "gravity torque (sin(rest) / sin(start), see scale_by_gravity), plus this many counts "
+        "tighter, then loosens one count per step_s until the slip restarts.",
+    )
+    scale_by_gravity: bool = param(
+        True,
+        doc="Scale the correction's opening force by sin(rest estimate) / sin(start angle): "
+        "the friction torque that holds the bar is proportional to the grip force, the "
+        "gravity torque to the sine of the angle.",
+    )
+    step_s: float = param(
+        0.1,
+        unit="s",
+        gt=0.0,
+        le=5.0,
+        doc="Loosen one count per this period until touch sees the slip restart.",
+    )
+    max_loosen_counts: int = param(
+        30, ge=0, le=100, doc="Counts of loosening at most in one correction."
+    )
+    restart_deg: float = param(
+        1.0, unit="deg", gt=0.0, le=20.0, doc="Turn (touch) that counts as a restarted slip."
+    )
+    lead_s: float = param(
+        0.2,
+        unit="s",
+        ge=0.0,
+        le=1.0,
+        doc="Re-close when estimate + speed * lead_s * max(sin(estimate), 0.3) reaches the "
+        "target: the loop and braking delay at the slow speed of a correction (the braking "
+        "force must overcome the gravity torque, ~sin). Too long a lead stops short "
+        "(corrected next time), too short overshoots (final).",
+    )
+    speed_window_s: float = param(
+        0.05, unit="s", gt=0.0, le=1.0, doc="Touch speed = estimate change over this window."
+    )
+    adapt_lead: bool = param(
+        True,
+        doc="Update lead_s after each correction from what touch saw: (rest - estimate at "
+        "the command) / speed at the command.",
+    )
+    max_correction_s: float = param(
+        2.0, unit="s", gt=0.1, le=30.0, doc="Re-close anyway after this long in a correction."
+    )
+
+    def __post_init__(self) -> None:
+        validate(self)
+        if self.max_settle_s < self.min_settle_s:
+            raise ConfigError("corrective.max_settle_s must be >= corrective.min_settle_s")
+
+
+def _gravity_factor(angle_deg: float) -> float:
+    return max(math.sin(math.radians(angle_deg)), 0.3)
+
+
+class CorrectiveLookahead(AdaptiveLookahead):
+    """Two-stage pivot: the adaptive look-ahead aims ``margin_deg`` short, then corrections.
+
+    Phases: hold -> slip (stage 1, aim = target - margin) -> settle (wait for rest, by
+    touch) -> ``correct`` (gentle opening, loosened a count at a time while touch sees no
+    turn; re-close when estimate + speed * lead reaches the target) -> settle ... -> done.
+    A correction starts only while the touch estimate at rest is more than
+    ``tolerance_deg`` short of the target: past the target it stops for good. Emits
+    :class:`~slipkit.core.control.Done` when it decides to stop, not at stage 1's re-close.
+    """
+
+    name = "model_corrective"
+
+    def __init__(
+        self,
+        model,
+        fit: LookaheadFit,
+        config: CorrectiveConfig | None = None,
+        protocol: PivotProtocol | None = None,
+    ) -> None:
+        super().__init__(model, fit, protocol)
+        self.config = config or CorrectiveConfig()
+
+    def reset(self, target_deg: float, initial_deg: float, open_position: int) -> None:
+        super().reset(target_deg, initial_deg, open_position)
+        self.final_target_deg = float(target_deg)
+        self.target_deg = float(target_deg) - self.config.margin_deg  # stage 1's aim
+        self.corrections = 0
+        self.lead_s = self.config.lead_s
+        self.rest_estimates_deg: list[float] = []
+        self.correction_log: list[CorrectionRecord] = []
+        self._history: list[tuple[float, float]] = []
+        self._t_phase = math.nan
+        self._grip = open_position
+        self.initial_deg = float(initial_deg)
+        self._contact = math.nan
+
+    def diagnostics(self) -> PivotDiagnostics:
+        base = super().diagnostics()
+        return PivotDiagnostics(
+            **{
+                **base.__dict__,
+                "corrections": self.corrections,
+                "rest_estimates_deg": tuple(self.rest_estimates_deg),
+                "correction_log": tuple(self.correction_log),
+            }
+        )
+
+    def _lead(self, angle_deg: float) -> float:
+        return self.lead_s * _gravity_factor(angle_deg)
+
+    def should_close(self, obs, t_since_open: float) -> bool:
+        """Stage 1: the adaptive rule, aimed short by the larger of the two margins."""
+        v = self.predict(obs)
+        speed = predicted_speed_deg_s(v)
+        c = self.config
+        self.target_deg = self.final_target_deg - max(
+            c.margin_deg, c.margin_steps * max(speed, 0.0) * CONTROL_PERIOD_S
+        )
+        return self.crosses(v, speed)
+
+    def _correction_grip(self, rest_deg: float) -> int:
+        """The first closing value of a correction: the grip force that let stage 1 slip
+        (counts beyond the contact position measured at the hold), scaled by the gravity
+        torque at the rest angle, plus ``tighter_counts``."""
+        c = self.config
+        offset = self.open_position - self._contact  # stage 1's slipping grip (last count)
+        if c.scale_by_gravity and math.isfinite(self._contact):
+            s0 = max(math.sin(math.radians(self.initial_deg)), 0.05)
+            s1 = max(math.sin(math.radians(rest_deg)), 0.05)
+            offset = offset * s1 / s0
+        if not math.isfinite(self._contact):
+            return int(np.clip(self.open_position + c.tighter_counts, 0, 254))
+        return int(np.clip(round(self._contact + offset) + c.tighter_counts, 0, 254))
+
+    def _speed(self, t: float) -> float:
+        w = self.config.speed_window_s
+        past = [(tt, a) for tt, a in self._history if tt >= t - w - 1e-9]
+        if len(past) < 2 or past[-1][0] - past[0][0] <= 0:
+            return 0.0
+        return (past[-1][1] - past[0][1]) / (past[-1][0] - past[0][0])
+
+    def _at_rest(self, t: float) -> bool:
+        w = self.config.settle_window_s
+        past = [a for tt, a in self._history if tt >= t - w - 1e-9]
+        return (
+            bool(past)
+            and self._history[0][0] <= t - w
+            and max(past) - min(past) <= (self.config.rest_band_deg)
+        )
+
+    def step(self, obs) -> Action[int]:
+        if self.phase in ("hold", "slip"):
+            return self._stage_one(obs)
+        self.estimate_deg = self.tracker.update(obs.taxels_kpa, obs.ee_angle_deg)
+        t = obs.time_s
+        self._history.append((t, self.estimate_deg))
+        self._history = [(tt, a) for tt, a in self._history if tt >= t - 1.0]
+        if self.phase == "settle":
+            return self._settle(t)
+        if self.phase == "correct":
+            return self._correct(t)
+        return Action()
+
+    def _stage_one(self, obs) -> Action[int]:
+        if self.phase == "hold":
+            self._contact = float(obs.grip_closing)  # the fingers' position at the hold
+        action = super().step(obs)
+        self._history.append((obs.time_s, self.estimate_deg))
+        if self.phase != "closed":
+            return action
+        # stage 1 re-closed: not done yet, wait for rest and decide on a correction
+        self.phase, self._t_phase = "settle", obs.time_s
+        return Action(action.command, tuple(e for e in action.events if not isinstance(e, Done)))
+
+    def _adapt_lead(self, rest: float) -> None:
+        c = self.config
+        last = self.correction_log[-1]
+        if last.speed_deg_s > 5.0:
+            measured = (rest - last.estimate_deg) / last.speed_deg_s
+            measured /= _gravity_factor(last.estimate_deg)
+            # never below half the configured lead (overshoots cannot be undone), never
+            # above 1.5x it or 0.3 s, whichever is longer
+            self.lead_s = float(
+                np.clip(0.5 * (self.lead_s + measured), 0.5 * c.lead_s, max(0.3, 1.5 * c.lead_s))
+            )
+
+    def _settle(self, t: float) -> Action[int]:
+        c = self.config
+        waited = t - self._t_phase
+        if waited < c.min_settle_s or (waited < c.max_settle_s and not self._at_rest(t)):
+            return Action()
+        w = c.settle_window_s
+        rest = float(np.median([a for tt, a in self._history if tt >= t - w - 1e-9]))
+        self.rest_estimates_deg.append(rest)
+        if self.correction_log and c.adapt_lead:
+            self._adapt_lead(rest)
+        if self.final_target_deg - rest > c.tolerance_deg and self.corrections < c.max_corrections:
+            self.corrections += 1
+            self.phase, self._t_phase = "correct", t
+            self._loosened = 0
+            self._angle_at_open = rest
+            self._last_loosen = t
+            self._grip = self._correction_grip(rest)
+            return Action(self._grip, (CorrectionStarted(t, self._grip, rest),))
+        self.phase = "done"
+        return Action(None, (Done(t),))
+
+    def _correct(self, t: float) -> Action[int]:
+        c = self.config
+        speed = max(self._speed(t), 0.0)
+        reach = self.estimate_deg + speed * self._lead(self.estimate_deg) >= self.final_target_deg
+        if reach or t - self._t_phase >= c.max_correction_s:
+            self.correction_log.append(
+                CorrectionRecord(
+                    t, self.estimate_deg, speed, self._lead(self.estimate_deg), self._loosened
+                )
+            )
+            self.phase, self._t_phase = "settle", t
+            return Action(self.protocol.close_position, (self._reclosed(t),))
+        if t - self._last_loosen >= c.step_s:
+            # the protocol's start assist, finer: one count looser per step_s for as long
+            # as touch sees less than restart_deg of turn over the last step_s
+            turned = self.estimate_deg - self._angle_at_open
+            self._angle_at_open, self._last_loosen = self.estimate_deg, t
+            if turned < c.restart_deg and self._loosened < c.max_loosen_counts:
+                self._loosened += 1
+                self._grip -= 1
+                return Action(self._grip, (Loosened(t, self._grip),))
+        return Action()

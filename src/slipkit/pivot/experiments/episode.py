@@ -1,0 +1,235 @@
+"""The pivot task of paper 000, defined once, and the one episode runner.
+
+The task: the gripper holds the object firmly at the start angle
+(:func:`reset_trial`); the controller opens by a force it computes from touch alone, the
+fingers' position at the hold plus the force over the servo stiffness
+(:func:`touch_opening`); the trial ends :attr:`EndRules.rest_s` after the last re-close
+once the controller has said :class:`~slipkit.core.control.Done`, when the object drops,
+or at the step cap :attr:`EndRules.max_steps` (flagged ``truncated``).
+
+:func:`run_episode` drives a controller through the protocol's
+:class:`~slipkit.core.control.Action` (command and events) and reads its
+:meth:`diagnostics`, never its attributes; it serves the evaluations (pivot, transport,
+calibration), the scripted slip and, through :func:`reset_trial` and :class:`EndRules`,
+the Gymnasium environment. Trial specs and results are dataclasses.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from slipkit.core.control import Done, first_event
+from slipkit.pivot.control.protocol import Opened, PivotController, Reclosed
+from slipkit.pivot.interface import PivotCommand, PivotGroundTruth, PivotObservation
+from slipkit.pivot.objects import ObjectSpec
+from slipkit.pivot.sensors.accelerometer import accel_angle_deg
+from slipkit.pivot.world import PivotWorld, PivotWorldConfig
+
+__all__ = [
+    "START_DEG",
+    "EndRules",
+    "TrialSpec",
+    "TrialResult",
+    "trial_world",
+    "reset_trial",
+    "touch_opening",
+    "run_episode",
+]
+
+#: The paper's start: the end-effector 10 degrees from vertical, the object held firmly.
+START_DEG = 10.0
+
+
+@dataclass(frozen=True)
+class EndRules:
+    """When a pivot trial ends (besides a drop, which always ends it)."""
+
+    rest_s: float = 0.8  # after the last re-close, once the controller is done
+    max_steps: int = 2000  # 20 s at 100 Hz: the cap ends the trial, flagged truncated
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """One trial: the world's draw (seed, object, latencies), the target and the opening.
+
+    ``known_start_deg`` is the start angle the controller is told; ``initial_deg`` the
+    end-effector's true start. ``arm_accel_m_s2`` and ``move_distance_m`` (transport
+    only): the arm carries the object this far towards -x, starting with the opening.
+    """
+
+    seed: int
+    object: ObjectSpec
+    object_set: str
+    target_deg: float
+    open_force_n: float
+    command_latency_s: float
+    sensing_delay_steps: int
+    initial_deg: float
+    known_start_deg: float = START_DEG
+    arm_accel_m_s2: float | None = None
+    move_distance_m: float | None = None
+
+
+@dataclass(frozen=True)
+class TrialResult:
+    """What one trial gave: truth for the metrics, the controller's diagnostics for the record."""
+
+    final_deg: float
+    error_deg: float
+    dropped: bool
+    closed_at_s: float
+    estimate_at_close_deg: float
+    rest_accel_deg: float
+    v_at_close: list[float] | None
+    extra_counts: int
+    response_delay_s: float
+    corrections: int
+    rest_estimates_deg: list[float]
+    correction_log: list[dict[str, Any]]
+    final_estimate_deg: float
+    open_to_end_s: float
+    truncated: bool
+    t_close: float
+    time_to_rest_s: float
+    #: (time s, true angle deg, touch estimate deg, dropped) per frame, if asked for
+    trace: tuple[tuple[float, float, float, float], ...] = field(default=(), repr=False)
+
+    def record(self) -> dict[str, Any]:
+        """The JSON row of ``trials.jsonl`` (without the trace)."""
+        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        out.pop("trace")
+        return out
+
+
+def trial_world(world_cfg: PivotWorldConfig, spec: TrialSpec) -> PivotWorld:
+    """The world of one trial: the configured world with the spec's latencies (and arm)."""
+    gripper = dataclasses.replace(world_cfg.gripper, command_latency_s=spec.command_latency_s)
+    arm = world_cfg.arm
+    if spec.arm_accel_m_s2 is not None:
+        arm = dataclasses.replace(arm, max_linear_accel_m_s2=spec.arm_accel_m_s2)
+    cfg = dataclasses.replace(
+        world_cfg, gripper=gripper, arm=arm, sensing_delay_steps=spec.sensing_delay_steps
+    )
+    return PivotWorld(cfg)
+
+
+def reset_trial(
+    world: PivotWorld, seed: int, start_deg: float = START_DEG, obj: ObjectSpec | None = None
+) -> PivotObservation:
+    """The task's start: a firm hold at ``start_deg`` (the configured object by default)."""
+    if obj is None:
+        return world.reset(seed=seed, ee_angle_deg=start_deg)
+    return world.reset(seed=seed, ee_angle_deg=start_deg, object=obj)
+
+
+def touch_opening(obs: PivotObservation, world_cfg: PivotWorldConfig, force_n: float) -> int:
+    """The slight opening's closing value, from touch alone: the fingers' position at the
+    hold is the contact position; add the force over the servo stiffness."""
+    g = world_cfg.gripper
+    return int(round(obs.grip_closing + force_n / (g.servo_stiffness_n_m * g.mm_per_count * 1e-3)))
+
+
+def _time_to_rest(trace, t_close: float) -> float:
+    t = np.array([r[0] for r in trace])
+    ang = np.array([r[1] for r in trace])
+    after = t >= t_close
+    if not after.any():
+        return math.nan
+    ta, aa = t[after], ang[after]
+    final = aa[-1]
+    moving = np.nonzero(np.abs(aa - final) >= 1.0)[0]
+    return float(ta[moving[-1] + 1] - t_close) if len(moving) and moving[-1] + 1 < len(ta) else 0.0
+
+
+def _move_target(world: PivotWorld, spec: TrialSpec) -> tuple[float, float, float] | None:
+    if spec.move_distance_m is None:
+        return None
+    home = world.config.arm.home_position_m
+    return (home[0] - spec.move_distance_m, home[1], home[2])
+
+
+FrameHook = Callable[[PivotObservation, PivotGroundTruth, Any], None]
+
+
+def run_episode(
+    world: PivotWorld,
+    controller: PivotController,
+    spec: TrialSpec,
+    rules: EndRules,
+    keep_trace: bool = False,
+    on_frame: FrameHook | None = None,
+) -> TrialResult:
+    """One trial. The controller sees observations only; truth is recorded for the metrics.
+
+    ``on_frame(obs, truth, diagnostics)`` is called for every frame the controller saw.
+    """
+    obs = reset_trial(world, spec.seed, spec.initial_deg, spec.object)
+    controller.reset(
+        spec.target_deg,
+        initial_deg=spec.known_start_deg,
+        open_position=touch_opening(obs, world.config, spec.open_force_n),
+    )
+    move_to = _move_target(world, spec)
+    rows = []
+    v_at_close: list[float] | None = None
+    first_close = end_time = None
+    done = truncated = False
+    for _ in range(rules.max_steps):
+        truth = world.ground_truth()
+        action = controller.step(obs)
+        diag = controller.diagnostics()
+        rows.append((obs.time_s, truth.angle_deg, diag.estimate_deg, float(truth.dropped)))
+        if on_frame is not None:
+            on_frame(obs, truth, diag)
+        kwargs: dict[str, Any] = {}
+        if action.command is not None:
+            kwargs.update(grip_position=int(action.command), grip_speed=255)
+        reclosed = first_event(action.events, Reclosed)
+        if reclosed is not None:
+            # a corrective controller may re-close more than once: the trial ends rest_s
+            # after the last one, once the controller is done
+            if first_close is None:
+                first_close = reclosed
+                v_at_close = None if reclosed.prediction is None else list(reclosed.prediction)
+            end_time = obs.time_s + rules.rest_s
+        done = done or action.has(Done)
+        if move_to is not None and action.has(Opened):
+            kwargs["ee_position_m"] = move_to  # the transport starts with the opening
+        obs = world.step(PivotCommand(**kwargs) if kwargs else None)
+        if truth.dropped or (end_time is not None and obs.time_s >= end_time and done):
+            break
+    else:
+        truncated = True  # the step cap ended the trial, not the protocol
+    return _result(world, controller, spec, obs, v_at_close, truncated, rows, keep_trace)
+
+
+def _result(world, controller, spec, obs, v_at_close, truncated, rows, keep_trace) -> TrialResult:
+    truth = world.ground_truth()
+    d = controller.diagnostics()
+    closed = math.isfinite(d.t_close)
+    return TrialResult(
+        final_deg=truth.angle_deg,
+        error_deg=truth.angle_deg - spec.target_deg,
+        dropped=bool(truth.dropped),
+        closed_at_s=d.t_close - d.t_open if closed else math.nan,
+        estimate_at_close_deg=d.angle_at_close_deg,
+        rest_accel_deg=accel_angle_deg(obs.accelerometer_m_s2),
+        v_at_close=v_at_close,
+        extra_counts=d.extra_counts,
+        response_delay_s=d.response_delay_s,
+        corrections=d.corrections,
+        rest_estimates_deg=list(d.rest_estimates_deg),
+        correction_log=[dataclasses.asdict(c) for c in d.correction_log],
+        final_estimate_deg=d.estimate_deg,
+        open_to_end_s=obs.time_s - d.t_open,
+        truncated=truncated,
+        t_close=d.t_close,
+        time_to_rest_s=_time_to_rest(rows, d.t_close),
+        trace=tuple(rows) if keep_trace else (),
+    )

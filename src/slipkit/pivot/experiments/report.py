@@ -1,0 +1,216 @@
+"""Section renderers over the pivot summaries: the evaluation tables and the main job's report.
+
+Every number comes from a summary dataclass
+(:class:`~slipkit.pivot.experiments.summary.PivotSummary`,
+:class:`~slipkit.pivot.experiments.summary.TransportSummary`), the training metrics or the
+run's config; tables are :func:`slipkit.core.report.markdown_table`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from slipkit.core.report import markdown_table
+from slipkit.pivot.experiments.episode import START_DEG
+from slipkit.pivot.experiments.summary import PAPER, MethodSummary, PivotSummary, TransportSummary
+
+__all__ = ["pivot_tables", "MainReportInputs", "main_report"]
+
+_COUNT_WORDS = {1: "one", 2: "two", 3: "three", 4: "four", 5: "five", 6: "six", 7: "seven"}
+
+
+def _deg(x: float) -> str:
+    return "drop" if x >= 1e8 else f"{x:.1f}"
+
+
+def _overall_row(m: str, o: MethodSummary) -> list[str]:
+    return [
+        m,
+        f"{o.within_5_deg:.0%}",
+        f"{o.within_10_deg:.0%}",
+        f"{o.mean_abs_error_deg:.1f} / {_deg(o.median_abs_error_deg)} / {_deg(o.p90_abs_error_deg)}",
+        f"{o.drops}/{o.trials}",
+        f"{o.median_time_to_rest_s:.2f}",
+        f"{o.median_open_to_rest_s:.2f}",
+        f"{o.mean_corrections:.2f} ({o.corrected_share:.0%})",
+    ]
+
+
+def _set_tables(set_name: str, per) -> str:
+    header = [
+        "method",
+        "within +-5 deg",
+        "within +-10 deg",
+        "mean / median / p90 abs error (deg)",
+        "drops",
+        "time to rest after the (first) re-close (s)",
+        "opening to rest (s)",
+        "corrections: mean (share of trials)",
+    ]
+    paper = ["paper (DPM, real robot)", f"{PAPER.within_5_deg:.0%}", f"{PAPER.within_10_deg:.0%}"]
+    rows = [paper + ["-"] * 5] + [_overall_row(m, d.overall) for m, d in per.items()]
+    targets = list(next(iter(per.values())).per_target)
+    per_target = markdown_table(
+        ["method", *(f"{t} deg: +-5 / +-10" for t in targets)],
+        (
+            [m, *(f"{v.within_5_deg:.0%} / {v.within_10_deg:.0%}" for v in d.per_target.values())]
+            for m, d in per.items()
+        ),
+    )
+    title = f"**Objects {set_name.replace('_', ' ')}**"
+    return f"{title}\n\n{markdown_table(header, rows)}\n\n{per_target}"
+
+
+def pivot_tables(summary: PivotSummary) -> str:
+    """The pivot evaluation's tables: overall and per target, for every object set."""
+    return "\n" + "\n\n".join(_set_tables(n, per) for n, per in summary.sets.items())
+
+
+@dataclass(frozen=True)
+class MainReportInputs:
+    """Everything the main job's report renders."""
+
+    config: Any  # the MainJobConfig
+    metrics: dict[str, Any]  # the training metrics (metrics.json)
+    horizon_text: str  # model/horizon_errors.txt
+    pivot: PivotSummary
+    transport: TransportSummary
+    timings: dict[str, float]
+
+
+def _title(r: MainReportInputs) -> str:
+    t = r.timings
+    return f"""# slipkit main job: active slip control with a deep predictive model (paper 000)
+
+Simulated Robotiq 2F-85-class gripper with two 4x7 tactile pads and dynamic sensors, bar
+pivoting under gravity. Everything below was produced by this run (`config.json` repeats it).
+Wall time: {t["total_s"]:.0f} s (collect {t["collect_s"]:.0f} s, train {t["train_s"]:.0f} s,
+evaluate {t["evaluate_s"]:.0f} s, transport {t["transport_s"]:.0f} s)."""
+
+
+def _headline(r: MainReportInputs) -> str:
+    inr = r.pivot.sets["in_range"]
+    cols = [inr[m].overall for m in ("model_fixed_lookahead", "model_adaptive_lookahead")]
+    cols.append(inr["model_corrective"].overall)
+    fx, ad, _ = cols
+    table = markdown_table(
+        [
+            "",
+            "paper (real UR5 + Robotiq)",
+            "slipkit, fixed look-ahead (paper's controller)",
+            "slipkit, adaptive look-ahead",
+            "slipkit, corrective (two-stage, beyond the paper)",
+        ],
+        [
+            ["within +-10 deg", f"{PAPER.within_10_deg:.0%}"]
+            + [f"{c.within_10_deg:.0%}" for c in cols],
+            ["within +-5 deg", f"{PAPER.within_5_deg:.0%}"]
+            + [f"{c.within_5_deg:.0%}" for c in cols],
+            ["opening to rest (median, s)", "-"] + [f"{c.median_open_to_rest_s:.2f}" for c in cols],
+            ["transport task success", f"{PAPER.transport_success:.0%}", "-"]
+            + [f"{r.transport.success_rate:.0%}", "-"],
+        ],
+    )
+    # the headline's corner cell is empty: "| |", as the report always had it
+    table = table.replace("|  |", "| |", 1)
+    ev = r.config.evaluation
+    n_targets = len(ev.targets_deg)
+    lat = "-".join(f"{x * 1e3:g}" for x in ev.command_latency_s)
+    sens = "-".join(f"{x:g}" for x in ev.sensing_delay_steps)
+    return f"""## Headline, next to the paper
+
+{table}
+
+Objects inside the training range, {ad.trials} trials per method over {_COUNT_WORDS.get(n_targets, n_targets)} targets, with
+randomised opening, command latency ({lat} ms), sensing delay ({sens} steps), noise and start angle."""
+
+
+def _model_section(r: MainReportInputs) -> str:
+    ds = r.config.dataset
+    split = "/".join(
+        f"{x * 100:.0f}"
+        for x in (ds.train_fraction, ds.val_fraction, 1.0 - ds.train_fraction - ds.val_fraction)
+    )
+    by = "by whole demonstrations" if ds.split == "episodes" else "by random samples"
+    return f"""## 1. Demonstrations and the model
+
+{r.config.demonstrations.episodes} demonstrations (the paper's protocol), {sum(r.metrics["samples"].values())} samples;
+{split} split {by}; labels: {ds.label}. Test RMSE per horizon step
+against the two touch-only baselines:
+
+```
+{r.horizon_text}
+```
+
+![per-horizon error](model/horizon_errors.png)
+![predictions](model/predictions.png)"""
+
+
+def _stopping_section(r: MainReportInputs) -> str:
+    fit = r.pivot.lookahead_fit
+    shifts = ", ".join(
+        f"{t:.0f} deg: {k:+.1f}"
+        for t, k in zip(fit.shift_targets_deg, fit.shift_steps, strict=True)
+    )
+    return f"""## 2. Stopping at a target angle
+
+Look-ahead calibrated from trials: adaptive = {fit.intercept_steps:.2f} steps
++ {fit.slope_steps_per_deg_s * 100:.2f} steps per 100 deg/s of predicted speed
++ {fit.delay_steps_per_s * 0.01:.2f} steps per 10 ms of the loop delay the controller
+measures online (opening command -> pressure drop) + a correction per target interpolated in
+{shifts} steps;
+fixed = {fit.fixed_steps:.2f} steps.
+{pivot_tables(r.pivot)}
+
+![final error histograms](evaluation/final_error_histograms.png)
+![angle traces](evaluation/angle_traces.png)
+![error vs target](evaluation/error_vs_target.png)"""
+
+
+def _corrective_section(r: MainReportInputs) -> str:
+    c = r.pivot.corrective
+    inr = r.pivot.sets["in_range"]
+    co, ad = inr["model_corrective"].overall, inr["model_adaptive_lookahead"].overall
+    out = r.pivot.sets.get("out_of_range")
+    tail = ""
+    if out is not None:
+        co_out, ad_out = out["model_corrective"].overall, out["model_adaptive_lookahead"].overall
+        tail = (
+            f"Out of range: {co_out.within_5_deg:.0%} / {co_out.within_10_deg:.0%} within +-5 / "
+            f"+-10 deg (adaptive: {ad_out.within_5_deg:.0%} / {ad_out.within_10_deg:.0%}), "
+            f"{co_out.drops} drops."
+        )
+    return f"""### The corrective controller (beyond the paper)
+
+Stage 1 is the adaptive look-ahead aimed short of the target by the larger of
+{c.margin_deg:g} deg and {c.margin_steps:g} control periods at the
+predicted speed. Once touch says the bar rests, the touch estimate of the resting angle
+(never the simulator's) decides: more than {c.tolerance_deg:g} deg short of the target, it
+opens again gently (the grip that let stage 1 slip, scaled by the gravity torque
+sin(rest) / sin(start), then one count looser per {c.step_s:g} s while touch sees no turn) and
+re-closes when estimate + touch speed x lead reaches the target (lead
+{c.lead_s:g} s x max(sin(angle), 0.3), updated from each correction); at most
+{c.max_corrections} corrections, none after an overshoot. In range: {co.within_5_deg:.0%} within
++-5 deg, {co.within_10_deg:.0%} within +-10 deg, {co.mean_corrections:.2f} corrections per trial on average
+({co.corrected_share:.0%} of trials corrected), {co.drops} drops, median {co.median_open_to_rest_s:.2f} s from
+the opening to rest (adaptive: {ad.median_open_to_rest_s:.2f} s).
+{tail}"""
+
+
+def _transport_section(r: MainReportInputs) -> str:
+    t, c = r.transport, r.transport.config
+    return f"""## 3. Dynamic transport
+
+The arm carries the bar {c.distance_m[0]:g}-{c.distance_m[1]:g} m
+with {c.accel_m_s2[0]:g}-{c.accel_m_s2[1]:g} m/s^2 while it slips
+from near vertical ({START_DEG:g} deg) to horizontal; success = within +-{c.success_tol_deg:g} deg of
+90 deg and not dropped: **{t.success_rate:.0%}** of {t.trials} (paper: {t.paper_success_rate:.0%});
+median |error| {t.median_abs_error_deg:.1f} deg, drops {t.drops}.
+"""
+
+
+def main_report(r: MainReportInputs) -> str:
+    """The main job's ``report.md``."""
+    sections = (_title, _headline, _model_section, _stopping_section, _corrective_section)
+    return "\n\n".join(s(r) for s in sections) + "\n\n" + _transport_section(r)

@@ -1,0 +1,157 @@
+"""What the pivot evaluations produce: trial records and summary dataclasses.
+
+:class:`TrialRecord` is one controller on one trial (spec + result); :func:`summarise`
+turns records into a :class:`MethodSummary`; :class:`PivotSummary` and
+:class:`TransportSummary` are what the reports (:mod:`slipkit.pivot.experiments.report`)
+render and what ``pivot_summary.json`` / ``transport_summary.json`` hold.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from slipkit.core.config import to_dict
+from slipkit.pivot.control.corrective import CorrectiveConfig
+from slipkit.pivot.control.lookahead import LookaheadFit
+from slipkit.pivot.experiments.episode import TrialResult, TrialSpec
+
+__all__ = [
+    "PaperResults",
+    "PAPER",
+    "TrialRecord",
+    "MethodSummary",
+    "MethodResults",
+    "PivotSummary",
+    "TransportSummary",
+    "summarise",
+]
+
+
+@dataclass(frozen=True)
+class PaperResults:
+    """The paper's numbers (real UR5 + Robotiq, DPM controller)."""
+
+    within_10_deg: float = 0.80
+    within_5_deg: float = 0.50
+    transport_success: float = 0.70
+
+
+PAPER = PaperResults()
+
+
+@dataclass(frozen=True)
+class TrialRecord:
+    """One controller (``method``) on one trial."""
+
+    method: str
+    spec: TrialSpec
+    result: TrialResult
+
+    def row(self) -> dict[str, Any]:
+        """The ``trials.jsonl`` row: the result, the controller and the trial's draw."""
+        s = self.spec
+        return {
+            **self.result.record(),
+            "method": self.method,
+            "target_deg": s.target_deg,
+            "object_set": s.object_set,
+            "object": s.object.name,
+            "seed": s.seed,
+            "command_latency_s": s.command_latency_s,
+            "sensing_delay_steps": s.sensing_delay_steps,
+            "open_force_n": s.open_force_n,
+        }
+
+
+@dataclass(frozen=True)
+class MethodSummary:
+    """Final-angle errors of one controller over a group of trials (drops count as misses)."""
+
+    trials: int
+    mean_abs_error_deg: float
+    median_abs_error_deg: float
+    p90_abs_error_deg: float
+    within_5_deg: float
+    within_10_deg: float
+    drops: int
+    truncated: int
+    median_time_to_rest_s: float
+    median_open_to_rest_s: float
+    mean_corrections: float
+    corrected_share: float
+
+
+def _median(x: np.ndarray) -> float:
+    return float(np.median(x)) if len(x) else math.nan
+
+
+def summarise(results: list[TrialResult]) -> MethodSummary:
+    err = np.array([abs(r.error_deg) if not r.dropped else 1e9 for r in results])
+    finite = err[err < 1e9]
+    kept = [r for r in results if not r.dropped]
+    rest = np.array([r.time_to_rest_s for r in kept])
+    open_rest = np.array([r.closed_at_s + r.time_to_rest_s for r in kept])
+    corr = np.array([r.corrections for r in results])
+    return MethodSummary(
+        trials=len(results),
+        mean_abs_error_deg=float(finite.mean()) if len(finite) else math.nan,
+        median_abs_error_deg=_median(err),
+        p90_abs_error_deg=float(np.percentile(err, 90)) if len(err) else math.nan,
+        within_5_deg=float(np.mean(err <= 5.0)),
+        within_10_deg=float(np.mean(err <= 10.0)),
+        drops=int(sum(r.dropped for r in results)),
+        truncated=int(sum(r.truncated for r in results)),
+        median_time_to_rest_s=_median(rest),
+        median_open_to_rest_s=_median(open_rest),
+        mean_corrections=float(np.mean(corr)) if len(corr) else 0.0,
+        corrected_share=float(np.mean(corr > 0)) if len(corr) else 0.0,
+    )
+
+
+@dataclass(frozen=True)
+class MethodResults:
+    """One controller on one object set: overall and per target (keyed by ``str(target)``)."""
+
+    overall: MethodSummary
+    per_target: dict[str, MethodSummary]
+
+
+@dataclass(frozen=True)
+class PivotSummary:
+    """The pivot evaluation: the calibrated look-ahead and every controller per object set."""
+
+    paper: PaperResults
+    lookahead_fit: LookaheadFit
+    corrective: CorrectiveConfig
+    sets: dict[str, dict[str, MethodResults]]
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "paper": dataclasses.asdict(self.paper),
+            "lookahead_fit": dataclasses.asdict(self.lookahead_fit),
+            "corrective": to_dict(self.corrective),
+            "sets": {
+                name: {m: dataclasses.asdict(r) for m, r in per.items()}
+                for name, per in self.sets.items()
+            },
+        }
+
+
+@dataclass(frozen=True)
+class TransportSummary:
+    """The dynamic transport task: share of trials that ended near horizontal, not dropped."""
+
+    config: Any  # the TransportConfig
+    trials: int
+    success_rate: float
+    paper_success_rate: float
+    median_abs_error_deg: float
+    drops: int
+
+    def to_json(self) -> dict[str, Any]:
+        return {**dataclasses.asdict(self), "config": to_dict(self.config)}
