@@ -15,6 +15,7 @@ from slipkit.core.control import Action, Done
 from slipkit.pivot.control.baselines import OpenLoopTiming, ReactiveClose
 from slipkit.pivot.control.catalog import CONTROLLER_NAMES, CONTROLLERS, ControllerSpec
 from slipkit.pivot.control.corrective import CorrectiveConfig, CorrectiveLookahead
+from slipkit.pivot.control.estimation import StripeTemplateMatcher, taxel_coordinates_mm
 from slipkit.pivot.control.lookahead import (
     AdaptiveLookahead,
     FixedLookahead,
@@ -30,7 +31,6 @@ from slipkit.pivot.control.protocol import (
     PivotProtocol,
     Reclosed,
 )
-from slipkit.pivot.control.estimation import StripeTemplateMatcher, taxel_coordinates_mm
 
 
 def stripe_image(theta_rel_deg, force_kpa=50.0, width_mm=12.0):

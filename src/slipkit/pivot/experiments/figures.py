@@ -1,4 +1,7 @@
-"""The pivot evaluation's figures (objects inside the training range), from trial records."""
+"""The pivot evaluation's figures (objects inside the training range), from trial records.
+
+matplotlib is imported when the figures are drawn (it is slow to import).
+"""
 
 from __future__ import annotations
 
@@ -8,7 +11,6 @@ from pathlib import Path
 import numpy as np
 
 from slipkit.pivot.control.catalog import CONTROLLER_NAMES
-from slipkit.pivot.plots import plt
 
 __all__ = ["evaluation_figures"]
 
@@ -17,7 +19,7 @@ def _label(method: str) -> str:
     return method.replace("_", " ")
 
 
-def _histograms(inr, out: Path) -> None:
+def _histograms(plt, inr, out: Path) -> None:
     n = len(CONTROLLER_NAMES)
     fig, axes = plt.subplots(1, n, figsize=(4 * n, 3.2), sharey=True)
     bins = np.arange(-40, 41, 2.5)
@@ -35,7 +37,7 @@ def _histograms(inr, out: Path) -> None:
     plt.close(fig)
 
 
-def _error_vs_target(inr, targets_deg, out: Path) -> None:
+def _error_vs_target(plt, inr, targets_deg, out: Path) -> None:
     fig, ax = plt.subplots(figsize=(6.5, 4))
     for m in CONTROLLER_NAMES:
         med = [
@@ -59,7 +61,7 @@ def _error_vs_target(inr, targets_deg, out: Path) -> None:
     plt.close(fig)
 
 
-def _traces(inr, out: Path) -> None:
+def _traces(plt, inr, out: Path) -> None:
     n = len(CONTROLLER_NAMES)
     traced = [r for r in inr if r.result.trace]
     fig, axes = plt.subplots(1, n, figsize=(4 * n, 3.4), sharey=True)
@@ -81,7 +83,9 @@ def _traces(inr, out: Path) -> None:
 
 def evaluation_figures(records, targets_deg, out: Path) -> None:
     """Error histograms, median error per target and angle traces, into ``out``."""
+    from slipkit.pivot.plots import plt
+
     inr = [r for r in records if r.spec.object_set == "in_range"]
-    _histograms(inr, out)
-    _error_vs_target(inr, targets_deg, out)
-    _traces(inr, out)
+    _histograms(plt, inr, out)
+    _error_vs_target(plt, inr, targets_deg, out)
+    _traces(plt, inr, out)

@@ -53,7 +53,6 @@ from slipkit.pivot.objects import (
     bundled_sets,
     load_object_set,
 )
-from slipkit.pivot.plots import plot_slip_trace
 from slipkit.pivot.world import PivotWorld, PivotWorldConfig
 
 __all__ = [
@@ -120,6 +119,8 @@ class SlipTaskConfig:
     },
 )
 def run_slip(cfg: SlipTaskConfig, run_dir: Path, executor: ExecutorConfig | None = None) -> None:
+    from slipkit.pivot.plots import plot_slip_trace  # matplotlib: slow to import
+
     p = cfg.protocol
     t0 = time.perf_counter()
     print(
