@@ -19,13 +19,13 @@ from slipkit.core.config import ConfigError, param, validate
 from slipkit.core.control import Action, Done
 from slipkit.pivot.control.lookahead import AdaptiveLookahead, LookaheadFit, predicted_speed_deg_s
 from slipkit.pivot.control.protocol import (
-    CONTROL_PERIOD_S,
     CorrectionRecord,
     CorrectionStarted,
     Loosened,
     PivotDiagnostics,
     PivotProtocol,
 )
+from slipkit.pivot.interface import CONTROL_DT_S
 
 __all__ = ["CorrectiveConfig", "CorrectiveLookahead"]
 
@@ -185,7 +185,7 @@ class CorrectiveLookahead(AdaptiveLookahead):
         speed = predicted_speed_deg_s(v)
         c = self.config
         self.target_deg = self.final_target_deg - max(
-            c.margin_deg, c.margin_steps * max(speed, 0.0) * CONTROL_PERIOD_S
+            c.margin_deg, c.margin_steps * max(speed, 0.0) * CONTROL_DT_S
         )
         return self.crosses(v, speed)
 

@@ -18,7 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from slipkit.pivot.control.protocol import CONTROL_PERIOD_S, PivotController, PivotProtocol
+from slipkit.pivot.control.protocol import PivotController, PivotProtocol
+from slipkit.pivot.interface import CONTROL_DT_S
 
 __all__ = [
     "FixedLookahead",
@@ -31,7 +32,7 @@ __all__ = [
     "extend_prediction",
 ]
 
-_DT = CONTROL_PERIOD_S
+_DT = CONTROL_DT_S
 
 
 def predicted_crossing_step(v: np.ndarray, target_deg: float) -> float:

@@ -23,9 +23,9 @@ import numpy as np
 from slipkit.core.config import param, validate
 from slipkit.core.control import Action, Done, Event
 from slipkit.pivot.control.estimation import StripeTemplateMatcher, TactileAngleTracker
+from slipkit.pivot.interface import CLOSING_MAX
 
 __all__ = [
-    "CONTROL_PERIOD_S",
     "PivotProtocol",
     "Opened",
     "Loosened",
@@ -36,8 +36,6 @@ __all__ = [
     "PivotController",
 ]
 
-#: The control loop's period (100 Hz, the paper's).
-CONTROL_PERIOD_S = 0.01
 _MATCHER: StripeTemplateMatcher | None = None
 
 
@@ -130,7 +128,10 @@ class PivotProtocol:
         4.0, unit="s", gt=0.1, le=30.0, doc="Re-close anyway after this long."
     )
     close_position: int = param(
-        255, ge=0, le=255, doc="Closing value of the re-close (255: as hard as possible)."
+        CLOSING_MAX,
+        ge=0,
+        le=CLOSING_MAX,
+        doc="Closing value of the re-close (255: as hard as possible).",
     )
 
     def __post_init__(self) -> None:

@@ -27,7 +27,6 @@ from slipkit.core.runs import write_json, write_text
 from slipkit.pivot.control.catalog import CONTROLLER_NAMES, ControllerSpec
 from slipkit.pivot.control.corrective import CorrectiveConfig
 from slipkit.pivot.control.lookahead import LookaheadFit, fit_lookahead, predicted_speed_deg_s
-from slipkit.pivot.control.protocol import CONTROL_PERIOD_S
 from slipkit.pivot.data.lerobot import read_dataset
 from slipkit.pivot.experiments.episode import (
     START_DEG,
@@ -46,6 +45,7 @@ from slipkit.pivot.experiments.summary import (
     TrialRecord,
     summarise,
 )
+from slipkit.pivot.interface import CONTROL_DT_S
 from slipkit.pivot.model.runtime import PredictiveModel
 from slipkit.pivot.objects import ObjectSet, ObjectSpec
 
@@ -158,7 +158,7 @@ def open_loop_times(dataset_dir, targets=None) -> tuple[list, list]:
                 continue
             reached = np.nonzero(lab[opened[0] :] >= target)[0]
             if len(reached):
-                times.append(reached[0] * CONTROL_PERIOD_S)
+                times.append(reached[0] * CONTROL_DT_S)
         out.append(float(np.median(times)) if times else math.nan)
     keep = [i for i, t in enumerate(out) if math.isfinite(t)]
     return [float(targets[i]) for i in keep], [out[i] for i in keep]
@@ -268,7 +268,7 @@ def _bias_pass(world_cfg, cfg, objects, model_path, executor, fit):
                 continue
             speed = max(predicted_speed_deg_s(np.asarray(r.v_at_close)), 20.0)
             # overshoot (rest past the target) -> look further ahead, i.e. close earlier
-            shift = (r.rest_accel_deg - rec.spec.target_deg) / (speed * CONTROL_PERIOD_S)
+            shift = (r.rest_accel_deg - rec.spec.target_deg) / (speed * CONTROL_DT_S)
             shifts[rec.method].append((rec.spec.target_deg, float(np.clip(shift, -10.0, 10.0))))
     return shifts, len(specs)
 
