@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import inspect
 import sys
 import types
 import typing
@@ -60,13 +61,15 @@ def _unwrap_optional(hint: Any) -> Any:
 def _option_kwargs(spec: TaskSpec, flag: str) -> dict[str, Any]:
     """argparse keywords of one flag, from the config field it targets."""
     target = spec.flags[flag]
-    if callable(target):
-        doc = (target.__doc__ or "").strip().splitlines()
-        return {"type": str, "metavar": "FILE", "help": doc[0] if doc else ""}
-    hint, meta = field_info(spec.config, target)
+    if callable(target):  # (cfg, value) -> cfg: the value's annotation and the docstring
+        hints = typing.get_type_hints(target)
+        value_name = list(inspect.signature(target).parameters)[1]
+        hint, meta = hints.get(value_name, str), {"doc": (target.__doc__ or "").strip()}
+    else:
+        hint, meta = field_info(spec.config, target)
     hint = _unwrap_optional(hint)
     unit = f" ({meta['unit']})" if meta.get("unit") else ""
-    kwargs: dict[str, Any] = {"help": (meta.get("doc") or target) + unit}
+    kwargs: dict[str, Any] = {"help": (meta.get("doc") or flag).splitlines()[0] + unit}
     if hint is bool:
         kwargs["action"] = argparse.BooleanOptionalAction
     elif dataclasses.is_dataclass(hint):

@@ -21,13 +21,18 @@ def _cell(value: Any) -> str:
 def markdown_table(header: Sequence[Any], rows: Iterable[Sequence[Any]]) -> str:
     """A GitHub markdown table; every row must have as many cells as the header."""
     head = [_cell(h) for h in header]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines = [_line(head), "|" + "---|" * len(head)]
     for i, row in enumerate(rows):
         cells = [_cell(c) for c in row]
         if len(cells) != len(head):
             raise ValueError(f"row {i} has {len(cells)} cells, the header {len(head)}")
-        lines.append("| " + " | ".join(cells) + " |")
+        lines.append(_line(cells))
     return "\n".join(lines)
+
+
+def _line(cells: list[str]) -> str:
+    """``| a | b |``; an empty cell is ``| |``."""
+    return "|" + "|".join(f" {c} " if c else " " for c in cells) + "|"
 
 
 def pct(x: float | None, digits: int = 0) -> str:

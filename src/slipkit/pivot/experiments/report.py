@@ -112,8 +112,6 @@ def _headline(r: MainReportInputs) -> str:
             + [f"{r.transport.success_rate:.0%}", "-"],
         ],
     )
-    # the headline's corner cell is empty: "| |", as the report always had it
-    table = table.replace("|  |", "| |", 1)
     ev = r.config.evaluation
     n_targets = len(ev.targets_deg)
     lat = "-".join(f"{x * 1e3:g}" for x in ev.command_latency_s)

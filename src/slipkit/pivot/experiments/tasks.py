@@ -177,6 +177,7 @@ class CollectTaskConfig:
         "object": "world.object",
     },
     run_folder=False,
+    default_out=DEFAULT_DATASET,
 )
 def run_collect(
     cfg: CollectTaskConfig, run_dir: Path, executor: ExecutorConfig | None = None
