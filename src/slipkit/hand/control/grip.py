@@ -12,7 +12,11 @@
 
 Both act on motor position targets of the grasping fingers (the hand's only input) and
 report whether they are changing the grip (``tightening``), which a detector may use to
-discount pressure changes the controller causes itself. Pure numpy.
+discount pressure changes the controller causes itself; :class:`~.hold.HoldController`
+pairs one with a slip detector. :data:`GRIPS` names them (the one place).
+
+* :class:`LoadGrip` / :class:`RigidityAwareGrip`: close to a motor load and hold it, a
+  controller of its own (``step(obs) -> Action``). Pure numpy.
 """
 
 from __future__ import annotations
@@ -21,9 +25,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from slipkit.core.config import param, validate
+from slipkit.core.config import ConfigError, param, validate
+from slipkit.core.control import Action
+from slipkit.hand.control.events import Tightened
+from slipkit.hand.interface import (
+    CONTROL_DT_S,
+    GRASP_FINGERS,
+    N_FINGERS,
+    HandCommand,
+    HandObservation,
+)
 
 __all__ = [
+    "GRIPS",
+    "GRIP_NAMES",
+    "GripDiagnostics",
     "PaperGripConfig",
     "PaperGrip",
     "StabiliserConfig",
@@ -43,7 +59,9 @@ class PaperGripConfig:
         0.02, unit="rad", gt=0.0, le=1.0, doc="Motor step per control period while slipping."
     )
     max_motor_rad: float = param(6.0, unit="rad", gt=0.0, le=10.0, doc="Motor position limit.")
-    fingers: tuple[int, ...] = param((0, 2), ge=0, le=2, doc="The grasping fingers.")
+    fingers: tuple[int, ...] = param(
+        GRASP_FINGERS, ge=0, le=N_FINGERS - 1, doc="The grasping fingers."
+    )
 
     def __post_init__(self) -> None:
         validate(self)
@@ -55,7 +73,7 @@ class PaperGrip:
     def __init__(self, config: PaperGripConfig | None = None) -> None:
         self.config = config or PaperGripConfig()
         self.tightening = False
-        self.targets = np.zeros(3)
+        self.targets = np.zeros(N_FINGERS)
 
     def reset(self, targets: np.ndarray) -> None:
         self.targets = np.asarray(targets, float).copy()
@@ -91,7 +109,9 @@ class StabiliserConfig:
         2, ge=0, le=100, doc="Slip events after which the grip is never relaxed again."
     )
     max_motor_rad: float = param(6.0, unit="rad", gt=0.0, le=10.0, doc="Motor position limit.")
-    fingers: tuple[int, ...] = param((0, 2), ge=0, le=2, doc="The grasping fingers.")
+    fingers: tuple[int, ...] = param(
+        GRASP_FINGERS, ge=0, le=N_FINGERS - 1, doc="The grasping fingers."
+    )
 
     def __post_init__(self) -> None:
         validate(self)
@@ -102,7 +122,7 @@ class MinimalForceStabiliser:
 
     def __init__(self, config: StabiliserConfig | None = None) -> None:
         self.config = config or StabiliserConfig()
-        self.targets = np.zeros(3)
+        self.targets = np.zeros(N_FINGERS)
         self.tightening = False
 
     def reset(self, targets: np.ndarray) -> None:
@@ -145,15 +165,18 @@ class MinimalForceStabiliser:
         return self.targets.copy()
 
 
-def make_grip(name: str, config=None):
-    """A grip controller by name: ``paper`` or ``minforce``."""
-    from slipkit.core.config import ConfigError
+#: The grip rules after touch, by name (the one place their names live).
+GRIPS: dict[str, type] = {c.name: c for c in (PaperGrip, MinimalForceStabiliser)}
+GRIP_NAMES: tuple[str, ...] = tuple(GRIPS)
 
-    if name == "paper":
-        return PaperGrip(config)
-    if name == "minforce":
-        return MinimalForceStabiliser(config)
-    raise ConfigError(f"grip controller {name!r} is not known; allowed: paper, minforce")
+
+def make_grip(name: str, config=None):
+    """A grip rule by name (one of :data:`GRIP_NAMES`)."""
+    if name not in GRIPS:
+        raise ConfigError(
+            f"grip controller {name!r} is not known; allowed: {', '.join(GRIP_NAMES)}"
+        )
+    return GRIPS[name](config)
 
 
 @dataclass(frozen=True)
@@ -173,47 +196,71 @@ class LoadGripConfig:
         "once; re-closing on every load dip walks a soft object out of the fingers' V).",
     )
     max_motor_rad: float = param(6.0, unit="rad", gt=0.0, le=10.0, doc="Motor position limit.")
-    fingers: tuple[int, ...] = param((0, 2), ge=0, le=2, doc="The grasping fingers.")
+    fingers: tuple[int, ...] = param(
+        GRASP_FINGERS, ge=0, le=N_FINGERS - 1, doc="The grasping fingers."
+    )
 
     def __post_init__(self) -> None:
         validate(self)
 
 
+@dataclass(frozen=True)
+class GripDiagnostics:
+    """A load grip's state: its target load, whether it is still closing, its targets."""
+
+    target_load_n: float
+    tightening: bool
+    targets_rad: tuple[float, ...]
+
+
 class LoadGrip:
     """Per grasping finger: close until ``target_load_n``, hold, re-close on a load drop.
-    No integrator: a soft object's slow load response cannot wind it up."""
+    No integrator: a soft object's slow load response cannot wind it up. :meth:`step`
+    reads the observation's motor loads; the action carries :class:`~.events.Tightened`
+    while a finger is closing."""
 
     name = "load"
 
-    def __init__(self, target_load_n: float, config: LoadGripConfig | None = None) -> None:
-        from slipkit.core.config import ConfigError
-
+    def __init__(
+        self,
+        target_load_n: float,
+        config: LoadGripConfig | None = None,
+        dt_s: float = CONTROL_DT_S,
+    ) -> None:
         if not (np.isfinite(target_load_n) and 0.0 < target_load_n <= 1000.0):
             raise ConfigError(f"target_load_n = {target_load_n!r} is out of range: (0, 1000] N")
         self.config = config or LoadGripConfig()
         self.target_load_n = float(target_load_n)
-        self.targets = np.zeros(3)
-        self.tightening = False
+        self.dt_s = dt_s
+        self._targets = np.zeros(N_FINGERS)
+        self._tightening = False
         self._closing = {k: True for k in self.config.fingers}
 
-    def reset(self, targets: np.ndarray) -> None:
-        self.targets = np.asarray(targets, float).copy()
+    def reset(self, targets) -> None:
+        """Start from motor targets ``targets`` (e.g. the touch grip)."""
+        self._targets = np.asarray(targets, float).copy()
         self._closing = {k: True for k in self.config.fingers}
 
-    def update(self, load_n: np.ndarray, dt_s: float) -> np.ndarray:
+    def step(self, obs: HandObservation) -> Action[HandCommand]:
         cfg = self.config
         for k in cfg.fingers:
-            load = float(load_n[k])
+            load = float(obs.motor_load_n[k])
             if self._closing[k] and load >= self.target_load_n:
                 self._closing[k] = False
             elif not self._closing[k] and load < cfg.rearm_fraction * self.target_load_n:
                 self._closing[k] = True
             if self._closing[k]:
-                self.targets[k] = min(
-                    cfg.max_motor_rad, self.targets[k] + cfg.close_rate_rad_s * dt_s
+                self._targets[k] = min(
+                    cfg.max_motor_rad, self._targets[k] + cfg.close_rate_rad_s * self.dt_s
                 )
-        self.tightening = any(self._closing.values())
-        return self.targets.copy()
+        self._tightening = any(self._closing.values())
+        events = (Tightened(obs.time_s),) if self._tightening else ()
+        return Action(HandCommand(motor_position_rad=tuple(self._targets)), events)
+
+    def diagnostics(self) -> GripDiagnostics:
+        return GripDiagnostics(
+            self.target_load_n, self._tightening, tuple(float(x) for x in self._targets)
+        )
 
 
 class RigidityAwareGrip(LoadGrip):
@@ -229,6 +276,7 @@ class RigidityAwareGrip(LoadGrip):
         rigid_load_n: float,
         deformable_load_n: float,
         config: LoadGripConfig | None = None,
+        dt_s: float = CONTROL_DT_S,
     ) -> None:
-        super().__init__(deformable_load_n if deformable else rigid_load_n, config)
+        super().__init__(deformable_load_n if deformable else rigid_load_n, config, dt_s)
         self.deformable = bool(deformable)

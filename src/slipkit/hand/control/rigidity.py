@@ -35,10 +35,21 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from slipkit.core.config import ConfigError, param, validate
+from slipkit.core.control import Action
+from slipkit.hand.control.events import ProbeDone
+from slipkit.hand.interface import (
+    CONTROL_DT_S,
+    GRASP_FINGERS,
+    N_FINGERS,
+    N_PROXIMAL,
+    HandCommand,
+    HandObservation,
+)
 
 __all__ = [
     "RigidityProbeConfig",
     "RigidityProbe",
+    "ProbeDiagnostics",
     "GraspRecord",
     "PaperRigidityClassifier",
     "FingerModel",
@@ -46,8 +57,6 @@ __all__ = [
     "StiffnessClassifier",
     "calibrate_threshold",
 ]
-
-N_PROXIMAL = 5
 
 
 @dataclass(frozen=True)
@@ -77,7 +86,9 @@ class RigidityProbeConfig:
         doc="A finger that reaches this without the raised threshold stops there (the "
         "object gave way or the finger curled past it).",
     )
-    fingers: tuple[int, ...] = param((0, 2), ge=0, le=2, doc="The grasping fingers.")
+    fingers: tuple[int, ...] = param(
+        GRASP_FINGERS, ge=0, le=N_FINGERS - 1, doc="The grasping fingers."
+    )
 
     def __post_init__(self) -> None:
         validate(self)
@@ -100,7 +111,8 @@ class GraspRecord:
     touch_targets_rad: np.ndarray | None = None
     touch_failed: bool = False
     firm_reached: dict[int, bool] = field(default_factory=dict)
-    #: step 3 samples: (load (3,), proximal angle (3,), proximal pressures (3, 5))
+    #: step 3 samples: (load (fingers,), proximal angle (fingers,), proximal pressures
+    #: (fingers, N_PROXIMAL))
     squeeze: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list)
 
     @property
@@ -112,12 +124,13 @@ class GraspRecord:
         return np.asarray(self.final_load_n, float) - np.asarray(self.initial_load_n, float)
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """The squeeze samples as arrays: load (n, 3), angle (n, 3), pressure (n, 3, 5)."""
+        """The squeeze samples as arrays: load (n, fingers), angle (n, fingers), pressure
+        (n, fingers, N_PROXIMAL)."""
         if not self.squeeze:
             return {
-                "load": np.zeros((0, 3)),
-                "angle": np.zeros((0, 3)),
-                "pressure": np.zeros((0, 3, N_PROXIMAL)),
+                "load": np.zeros((0, N_FINGERS)),
+                "angle": np.zeros((0, N_FINGERS)),
+                "pressure": np.zeros((0, N_FINGERS, N_PROXIMAL)),
             }
         load, angle, pres = zip(*self.squeeze, strict=True)
         return {
@@ -127,80 +140,102 @@ class GraspRecord:
         }
 
 
-class RigidityProbe:
-    """Runs the paper's grasp: :meth:`update` per control period returns motor targets
-    until :attr:`done`; the result is :attr:`record`."""
+@dataclass(frozen=True)
+class ProbeDiagnostics:
+    """The probe's phase and what the grasp recorded so far."""
 
-    def __init__(self, config: RigidityProbeConfig | None = None, n_fingers: int = 3) -> None:
+    phase: str
+    record: GraspRecord
+
+
+class RigidityProbe:
+    """Runs the paper's grasp: :meth:`step` per control period until the action carries
+    :class:`~.events.ProbeDone`; the result is ``diagnostics().record``."""
+
+    name = "rigidity-probe"
+
+    def __init__(
+        self, config: RigidityProbeConfig | None = None, dt_s: float = CONTROL_DT_S
+    ) -> None:
         self.config = config or RigidityProbeConfig()
-        self.n_fingers = n_fingers
+        self.dt_s = dt_s
         self.reset()
 
     def reset(self) -> None:
-        self.targets = np.zeros(self.n_fingers)
-        self.record = GraspRecord()
-        self.phase = "touch"
+        self._targets = np.zeros(N_FINGERS)
+        self._record = GraspRecord()
+        self._phase = "touch"
         self._reached = {k: False for k in self.config.fingers}
         self._wait = 0.0
 
-    @property
-    def done(self) -> bool:
-        return self.phase == "done"
+    def step(self, obs: HandObservation) -> Action[HandCommand]:
+        """One control period (steps 1-3 close, each followed by a settled load reading)."""
+        if self._phase in ("touch", "squeeze"):
+            self._close(obs)
+        elif self._phase.startswith("settle_"):
+            self._settle(obs)
+        events = (
+            (ProbeDone(obs.time_s, self._record.touch_failed),) if self._phase == "done" else ()
+        )
+        return Action(HandCommand(motor_position_rad=tuple(self._targets)), events)
 
-    def update(self, obs, dt_s: float) -> np.ndarray:
-        """One control period. ``obs`` has ``pressure`` (3, 9), ``motor_load_n`` (3,),
-        ``motor_position_rad`` (3,) and ``proximal_angle_rad`` (3,)."""
-        cfg = self.config
+    def diagnostics(self) -> ProbeDiagnostics:
+        return ProbeDiagnostics(self._phase, self._record)
+
+    def _close(self, obs: HandObservation) -> None:
+        cfg, rec = self.config, self._record
         prox = np.asarray(obs.pressure)[:, :N_PROXIMAL]
-        if self.phase == "touch" or self.phase == "squeeze":
-            threshold = cfg.touch_threshold if self.phase == "touch" else cfg.firm_threshold
-            speed = cfg.touch_speed_rad_s if self.phase == "touch" else cfg.squeeze_speed_rad_s
-            if self.phase == "squeeze":
-                angle = obs.proximal_angle_rad
-                if angle is None:
-                    angle = np.full(self.n_fingers, np.nan)
-                self.record.squeeze.append(
-                    (
-                        np.asarray(obs.motor_load_n, float).copy(),
-                        np.asarray(angle, float).copy(),
-                        prox.astype(float).copy(),
-                    )
+        touch = self._phase == "touch"
+        threshold = cfg.touch_threshold if touch else cfg.firm_threshold
+        speed = cfg.touch_speed_rad_s if touch else cfg.squeeze_speed_rad_s
+        if not touch:
+            angle = obs.proximal_angle_rad
+            if angle is None:
+                angle = np.full(N_FINGERS, np.nan)
+            rec.squeeze.append(
+                (
+                    np.asarray(obs.motor_load_n, float).copy(),
+                    np.asarray(angle, float).copy(),
+                    prox.astype(float).copy(),
                 )
-            for k in cfg.fingers:
-                if self._reached[k]:
-                    continue
-                if float(np.max(prox[k])) > threshold:
+            )
+        for k in cfg.fingers:
+            if self._reached[k]:
+                continue
+            if float(np.max(prox[k])) > threshold:
+                self._reached[k] = True
+            else:
+                self._targets[k] = min(cfg.max_motor_rad, self._targets[k] + speed * self.dt_s)
+                if self._targets[k] >= cfg.max_motor_rad:
                     self._reached[k] = True
-                else:
-                    self.targets[k] = min(cfg.max_motor_rad, self.targets[k] + speed * dt_s)
-                    if self.targets[k] >= cfg.max_motor_rad:
-                        self._reached[k] = True
-                        if self.phase == "touch":
-                            self.record.touch_failed = True
-                        else:
-                            self.record.firm_reached[k] = False
-            if all(self._reached.values()):
-                self._wait = 0.0
-                self.phase = "settle_" + self.phase
-        elif self.phase.startswith("settle_"):
-            self._wait += dt_s
-            if self._wait >= cfg.settle_s - 1e-12:
-                load = np.asarray(obs.motor_load_n, float).copy()
-                motor = np.asarray(obs.motor_position_rad, float).copy()
-                if self.phase == "settle_touch":
-                    self.record.initial_load_n, self.record.initial_motor_rad = load, motor
-                    self.record.touch_targets_rad = self.targets.copy()
-                    if self.record.touch_failed:
-                        self.phase = "done"
+                    if touch:
+                        rec.touch_failed = True
                     else:
-                        self.phase = "squeeze"
-                        self._reached = {k: False for k in cfg.fingers}
-                else:
-                    self.record.final_load_n, self.record.final_motor_rad = load, motor
-                    for k in cfg.fingers:
-                        self.record.firm_reached.setdefault(k, True)
-                    self.phase = "done"
-        return self.targets.copy()
+                        rec.firm_reached[k] = False
+        if all(self._reached.values()):
+            self._wait = 0.0
+            self._phase = "settle_" + self._phase
+
+    def _settle(self, obs: HandObservation) -> None:
+        cfg, rec = self.config, self._record
+        self._wait += self.dt_s
+        if self._wait < cfg.settle_s - 1e-12:
+            return
+        load = np.asarray(obs.motor_load_n, float).copy()
+        motor = np.asarray(obs.motor_position_rad, float).copy()
+        if self._phase == "settle_touch":
+            rec.initial_load_n, rec.initial_motor_rad = load, motor
+            rec.touch_targets_rad = self._targets.copy()
+            if rec.touch_failed:
+                self._phase = "done"
+            else:
+                self._phase = "squeeze"
+                self._reached = {k: False for k in cfg.fingers}
+        else:
+            rec.final_load_n, rec.final_motor_rad = load, motor
+            for k in cfg.fingers:
+                rec.firm_reached.setdefault(k, True)
+            self._phase = "done"
 
 
 def calibrate_threshold(
@@ -245,7 +280,7 @@ class PaperRigidityClassifier:
     ``threshold_n`` (the paper's rule; its threshold comes from :func:`calibrate_threshold`)."""
 
     threshold_n: float = 20.0
-    fingers: tuple[int, ...] = (0, 2)
+    fingers: tuple[int, ...] = GRASP_FINGERS
     name: str = "paper"
 
     def score(self, record: GraspRecord) -> float:
@@ -304,7 +339,7 @@ class StiffnessEstimator:
     def __init__(
         self,
         finger: FingerModel | None = None,
-        fingers: tuple[int, ...] = (0, 2),
+        fingers: tuple[int, ...] = GRASP_FINGERS,
         curl_margin: float = 0.9,
         min_pressure: float = 3.0,
     ) -> None:

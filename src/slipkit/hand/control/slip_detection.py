@@ -18,9 +18,11 @@ behind the decision (``score > threshold``), which is what ROC curves sweep.
 * :class:`LearnedDetector`: logistic regression (``learned``) or a one-hidden-layer tanh
   network (``mlp``) on a window of per-finger features (shape change, fluctuation, signed
   load change, centroid shift), trained on simulated grasps labelled by the true slip
-  (:func:`train_logistic`, :func:`train_mlp`); its score is the log-odds of slip.
+  (:mod:`slipkit.hand.learn`); its score is the log-odds of slip. This module holds the
+  numpy runtime only.
 
-Pure numpy: nothing here imports MuJoCo or torch.
+The names of all detectors live here (:data:`DETECTOR_NAMES`). Pure numpy: nothing here
+imports MuJoCo or torch.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from slipkit.core.config import ConfigError, param, validate
+from slipkit.hand.interface import GRASP_FINGERS, N_FINGERS, N_PROXIMAL
 
 __all__ = [
     "ThresholdConfig",
@@ -47,17 +50,17 @@ __all__ = [
     "LearnedDetector",
     "LogisticModel",
     "PatternFeatures",
-    "train_logistic",
-    "train_mlp",
+    "LearnedFeatures",
+    "learned_feature_names",
     "make_detector",
     "DETECTORS",
+    "LEARNED_DETECTORS",
+    "DETECTOR_NAMES",
 ]
-
-_N_PROXIMAL = 5
 
 
 def _sensor_slice(use_distal: bool) -> slice:
-    return slice(None) if use_distal else slice(0, _N_PROXIMAL)
+    return slice(None) if use_distal else slice(0, N_PROXIMAL)
 
 
 @dataclass(frozen=True)
@@ -73,7 +76,9 @@ class ThresholdConfig:
         "responds faster (the paper) and false-alarms more.",
     )
     lag_samples: int = param(1, ge=1, le=50, doc="Previous value compared with: samples back.")
-    fingers: tuple[int, ...] = param((0, 2), ge=0, le=2, doc="Fingers whose sensors are used.")
+    fingers: tuple[int, ...] = param(
+        GRASP_FINGERS, ge=0, le=N_FINGERS - 1, doc="Fingers whose sensors are used."
+    )
     use_distal: bool = param(False, doc="Use the (unreliable) distal sensors too.")
 
     def __post_init__(self) -> None:
@@ -92,7 +97,9 @@ class FFTConfig:
         0.5, unit="counts^2", ge=0.0, le=1e6, doc="Slip when the band power exceeds this."
     )
     sample_rate_hz: float = param(250.0, unit="Hz", gt=0.0, le=1e5, doc="Pressure sample rate.")
-    fingers: tuple[int, ...] = param((0, 2), ge=0, le=2, doc="Fingers whose sensors are used.")
+    fingers: tuple[int, ...] = param(
+        GRASP_FINGERS, ge=0, le=N_FINGERS - 1, doc="Fingers whose sensors are used."
+    )
     use_distal: bool = param(False, doc="Use the (unreliable) distal sensors too.")
 
     def __post_init__(self) -> None:
@@ -113,7 +120,9 @@ class PatternConfig:
     floor_counts: float = param(
         4.0, unit="counts", gt=0.0, le=1000.0, doc="Added to the load before normalising."
     )
-    fingers: tuple[int, ...] = param((0, 2), ge=0, le=2, doc="Fingers whose sensors are used.")
+    fingers: tuple[int, ...] = param(
+        GRASP_FINGERS, ge=0, le=N_FINGERS - 1, doc="Fingers whose sensors are used."
+    )
     use_distal: bool = param(False, doc="Use the (unreliable) distal sensors too.")
 
     def __post_init__(self) -> None:
@@ -293,6 +302,9 @@ class PatternDetector(SlipDetector):
 
 
 # ---------------------------------------------------------------------- learned
+_KIND = "slipkit.logistic_slip_detector"
+
+
 @dataclass
 class LogisticModel:
     """A logistic slip classifier, optionally on one tanh hidden layer (a small MLP);
@@ -318,10 +330,10 @@ class LogisticModel:
     def probability(self, x: np.ndarray) -> np.ndarray:
         return 1.0 / (1.0 + np.exp(-np.clip(self.logit(x), -50, 50)))
 
-    def to_json(self, path: str | Path) -> Path:
-        path = Path(path)
+    def to_dict(self) -> dict:
+        """The JSON-ready artefact (the format of :meth:`to_json`)."""
         data = {
-            "kind": "slipkit.logistic_slip_detector",
+            "kind": _KIND,
             "mean": self.mean.tolist(),
             "std": self.std.tolist(),
             "weights": self.weights.tolist(),
@@ -333,14 +345,18 @@ class LogisticModel:
         if self.hidden_weights is not None:
             data["hidden_weights"] = self.hidden_weights.tolist()
             data["hidden_bias"] = self.hidden_bias.tolist()
-        path.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
+        return data
+
+    def to_json(self, path: str | Path) -> Path:
+        path = Path(path)
+        path.write_text(json.dumps(self.to_dict(), indent=1) + "\n", encoding="utf-8")
         return path
 
     @classmethod
-    def from_json(cls, path: str | Path) -> LogisticModel:
-        data = json.loads(Path(path).read_text(encoding="utf-8"))
-        if data.get("kind") != "slipkit.logistic_slip_detector":
-            raise ConfigError(f"file {Path(path).name!r} is not a slipkit logistic slip detector")
+    def from_dict(cls, data: dict, where: str = "the model") -> LogisticModel:
+        """The model of a :meth:`to_dict` mapping; refuses one whose sizes do not match."""
+        if data.get("kind") != _KIND:
+            raise ConfigError(f"{where} is not a slipkit logistic slip detector")
         n = len(data["mean"])
         hidden = data.get("hidden_weights")
         n_out = len(hidden[0]) if hidden else n
@@ -351,7 +367,7 @@ class LogisticModel:
             or (hidden is not None and (len(hidden) != n or len(data["hidden_bias"]) != n_out))
         ):
             raise ConfigError(
-                f"file {Path(path).name!r}: the weights do not match history = {data['history']} "
+                f"{where}: the weights do not match history = {data['history']} "
                 f"({_n_learned_features(data['history'])} inputs)"
             )
         return cls(
@@ -365,6 +381,11 @@ class LogisticModel:
             None if hidden is None else np.asarray(hidden),
             None if hidden is None else np.asarray(data["hidden_bias"]),
         )
+
+    @classmethod
+    def from_json(cls, path: str | Path) -> LogisticModel:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+        return cls.from_dict(data, f"file {Path(path).name!r}")
 
 
 _PER_FINGER = ("shape", "jerk", "load_rate_1", "load_rate_3", "centroid_shift")
@@ -387,7 +408,7 @@ class LearnedFeatures:
     plus the log of the total load, the largest single-sensor change and the controller's
     tightening flag."""
 
-    def __init__(self, history: int = 4, fingers=(0, 2), use_distal: bool = False) -> None:
+    def __init__(self, history: int = 4, fingers=GRASP_FINGERS, use_distal: bool = False) -> None:
         self.history = history
         self.fingers, self.sensors = list(fingers), _sensor_slice(use_distal)
         self.floor = 4.0
@@ -447,121 +468,23 @@ class LearnedDetector(SlipDetector):
         return float(self.model.logit(x[None, :])[0])
 
 
-def learned_features_of_trace(
-    pressures: np.ndarray, tightening: np.ndarray | None, history: int = 4
-) -> np.ndarray:
-    """The learned detector's inputs for every sample of a recorded trace."""
-    feats = LearnedFeatures(history)
-    rows = []
-    for t in range(len(pressures)):
-        tight = False if tightening is None else bool(tightening[t])
-        rows.append(feats.update(np.asarray(pressures[t], float), tight))
-    return np.asarray(rows)
-
-
-def train_logistic(
-    x: np.ndarray,
-    y: np.ndarray,
-    history: int = 4,
-    l2: float = 1e-3,
-    epochs: int = 400,
-    learning_rate: float = 0.5,
-    threshold: float = 0.0,
-) -> LogisticModel:
-    """Fit a class-balanced logistic regression by full-batch gradient descent."""
-    x = np.asarray(x, float)
-    y = np.asarray(y, float)
-    if x.ndim != 2 or len(x) != len(y) or len(np.unique(y)) < 2:
-        raise ConfigError("train_logistic needs (n, d) features and labels of both classes")
-    mean, std = x.mean(axis=0), x.std(axis=0) + 1e-6
-    z = (x - mean) / std
-    pos = y.mean()
-    w_sample = np.where(y > 0.5, 0.5 / pos, 0.5 / (1 - pos))
-    w = np.zeros(x.shape[1])
-    b = 0.0
-    for _ in range(epochs):
-        p = 1.0 / (1.0 + np.exp(-np.clip(z @ w + b, -50, 50)))
-        g = (p - y) * w_sample / len(y)
-        w -= learning_rate * (z.T @ g + l2 * w)
-        b -= learning_rate * float(g.sum())
-    return LogisticModel(mean, std, w, b, threshold, history, learned_feature_names(history))
-
-
-def train_mlp(
-    x: np.ndarray,
-    y: np.ndarray,
-    history: int = 4,
-    hidden: int = 24,
-    epochs: int = 300,
-    learning_rate: float = 0.01,
-    l2: float = 1e-4,
-    seed: int = 0,
-    threshold: float = 0.0,
-) -> LogisticModel:
-    """Fit a class-balanced one-hidden-layer (tanh) classifier with Adam, full batch."""
-    x = np.asarray(x, float)
-    y = np.asarray(y, float)
-    if x.ndim != 2 or len(x) != len(y) or len(np.unique(y)) < 2:
-        raise ConfigError("train_mlp needs (n, d) features and labels of both classes")
-    rng = np.random.default_rng(seed)
-    mean, std = x.mean(axis=0), x.std(axis=0) + 1e-6
-    z = (x - mean) / std
-    pos = y.mean()
-    w_sample = np.where(y > 0.5, 0.5 / pos, 0.5 / (1 - pos)) / len(y)
-    params = [
-        rng.standard_normal((z.shape[1], hidden)) / math.sqrt(z.shape[1]),
-        np.zeros(hidden),
-        rng.standard_normal(hidden) / math.sqrt(hidden),
-        np.zeros(1),
-    ]
-    m1 = [np.zeros_like(p) for p in params]
-    m2 = [np.zeros_like(p) for p in params]
-    for ep in range(1, epochs + 1):
-        h = np.tanh(z @ params[0] + params[1])
-        out = h @ params[2] + params[3][0]
-        g = (1.0 / (1.0 + np.exp(-np.clip(out, -50, 50))) - y) * w_sample
-        gh = np.outer(g, params[2]) * (1 - h * h)
-        grads = [
-            z.T @ gh + l2 * params[0],
-            gh.sum(axis=0),
-            h.T @ g + l2 * params[2],
-            np.array([g.sum()]),
-        ]
-        for i, gr in enumerate(grads):
-            m1[i] = 0.9 * m1[i] + 0.1 * gr
-            m2[i] = 0.999 * m2[i] + 0.001 * gr * gr
-            step = (m1[i] / (1 - 0.9**ep)) / (np.sqrt(m2[i] / (1 - 0.999**ep)) + 1e-8)
-            params[i] = params[i] - learning_rate * step
-    return LogisticModel(
-        mean,
-        std,
-        params[2],
-        float(params[3][0]),
-        threshold,
-        history,
-        learned_feature_names(history),
-        params[0],
-        params[1],
-    )
-
-
-DETECTORS = ("threshold", "fft", "pattern", "learned", "mlp")
+#: The hand-made detectors, by name, and the learned ones (a trained model each): the one
+#: place the detectors' names live.
+DETECTORS: dict[str, type[SlipDetector]] = {
+    c.name: c for c in (ThresholdDetector, FFTDetector, PatternDetector)
+}
+LEARNED_DETECTORS: tuple[str, ...] = ("learned", "mlp")
+DETECTOR_NAMES: tuple[str, ...] = (*DETECTORS, *LEARNED_DETECTORS)
 
 
 def make_detector(name: str, config=None, model: LogisticModel | None = None) -> SlipDetector:
-    """A detector by name; ``learned`` needs a trained ``model``."""
-    if name == "threshold":
-        return ThresholdDetector(config)
-    if name == "fft":
-        return FFTDetector(config)
-    if name == "pattern":
-        return PatternDetector(config)
-    if name in ("learned", "mlp"):
+    """A detector by name (one of :data:`DETECTOR_NAMES`); a learned one needs its model."""
+    if name in DETECTORS:
+        return DETECTORS[name](config)
+    if name in LEARNED_DETECTORS:
         if model is None:
-            raise ConfigError(
-                f"detector {name!r} needs a trained model (train_logistic, train_mlp)"
-            )
+            raise ConfigError(f"detector {name!r} needs a trained model (slipkit.hand.learn)")
         det = LearnedDetector(model)
         det.name = name
         return det
-    raise ConfigError(f"detector {name!r} is not known; allowed: {', '.join(DETECTORS)}")
+    raise ConfigError(f"detector {name!r} is not known; allowed: {', '.join(DETECTOR_NAMES)}")

@@ -4,7 +4,8 @@
 threshold of 1.0 (unitless) while the hand is closing on the object." Each grasping
 finger closes at a fixed motor speed and stops as soon as one of its own (proximal, the
 paper's working) sensors exceeds the threshold, so both fingers end at first contact.
-Pure numpy: runs against any world or hardware that reports pressures and motor positions.
+Pure numpy: runs against any world or hardware that reports
+:class:`~slipkit.hand.interface.HandObservation`.
 """
 
 from __future__ import annotations
@@ -14,10 +15,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from slipkit.core.config import ConfigError, param, validate
+from slipkit.core.control import Action, Done, Fault
+from slipkit.hand.control.events import Touched
+from slipkit.hand.interface import (
+    CONTROL_DT_S,
+    GRASP_FINGERS,
+    N_FINGERS,
+    N_PROXIMAL,
+    HandCommand,
+    HandObservation,
+)
 
-__all__ = ["TouchConfig", "TouchCloser", "N_PROXIMAL_SENSORS"]
-
-N_PROXIMAL_SENSORS = 5
+__all__ = ["TouchConfig", "TouchCloser", "TouchDiagnostics"]
 
 
 @dataclass(frozen=True)
@@ -31,7 +40,10 @@ class TouchConfig:
         5.0, unit="rad/s", gt=0.0, le=50.0, doc="Motor closing speed while searching for touch."
     )
     fingers: tuple[int, ...] = param(
-        (0, 2), ge=0, le=2, doc="The grasping fingers (the paper's two opposing fingers)."
+        GRASP_FINGERS,
+        ge=0,
+        le=N_FINGERS - 1,
+        doc="The grasping fingers (the paper's two opposing fingers).",
     )
     use_distal: bool = param(False, doc="Also watch the distal sensors (the paper did not).")
     max_motor_rad: float = param(
@@ -51,37 +63,57 @@ class TouchConfig:
             raise ConfigError("touch.fingers must name at least one finger")
 
 
-class TouchCloser:
-    """Per-finger closing until touch; :meth:`update` returns the motor targets."""
+@dataclass(frozen=True)
+class TouchDiagnostics:
+    """Which grasping fingers touched, whether closing gave up, the motor targets."""
 
-    def __init__(self, config: TouchConfig | None = None, n_fingers: int = 3) -> None:
+    touched: tuple[int, ...]
+    failed: bool
+    targets_rad: tuple[float, ...]
+
+
+class TouchCloser:
+    """Per-finger closing until touch: :meth:`step` per control period; the action carries
+    :class:`~.events.Touched` per finger, then :class:`Done` (every grasping finger
+    touched) or :class:`Fault` (a finger reached ``max_motor_rad``: no object)."""
+
+    name = "touch"
+
+    def __init__(self, config: TouchConfig | None = None, dt_s: float = CONTROL_DT_S) -> None:
         self.config = config or TouchConfig()
-        self.n_fingers = n_fingers
+        self.dt_s = dt_s
         self.reset()
 
     def reset(self) -> None:
-        self.targets = np.zeros(self.n_fingers)
-        self.touched = {k: False for k in self.config.fingers}
-        self.failed = False
+        self._targets = np.zeros(N_FINGERS)
+        self._touched = {k: False for k in self.config.fingers}
+        self._failed = False
 
-    @property
-    def done(self) -> bool:
-        return all(self.touched.values()) or self.failed
-
-    def update(self, pressure: np.ndarray, dt_s: float) -> np.ndarray:
+    def step(self, obs: HandObservation) -> Action[HandCommand]:
         """One control period: advance untouched fingers, stop touched ones."""
         cfg = self.config
-        sensors = slice(None) if cfg.use_distal else slice(0, N_PROXIMAL_SENSORS)
+        sensors = slice(None) if cfg.use_distal else slice(0, N_PROXIMAL)
+        events: list = []
+        was_failed = self._failed
         for k in cfg.fingers:
-            if self.touched[k]:
+            if self._touched[k]:
                 continue
-            if float(np.max(pressure[k, sensors])) > cfg.threshold:
-                self.touched[k] = True
-                self.targets[k] += cfg.contact_preload_rad
+            if float(np.max(obs.pressure[k, sensors])) > cfg.threshold:
+                self._touched[k] = True
+                self._targets[k] += cfg.contact_preload_rad
+                events.append(Touched(obs.time_s, k))
             else:
-                self.targets[k] = min(
-                    cfg.max_motor_rad, self.targets[k] + cfg.close_speed_rad_s * dt_s
+                self._targets[k] = min(
+                    cfg.max_motor_rad, self._targets[k] + cfg.close_speed_rad_s * self.dt_s
                 )
-                if self.targets[k] >= cfg.max_motor_rad:
-                    self.failed = True
-        return self.targets.copy()
+                if self._targets[k] >= cfg.max_motor_rad:
+                    self._failed = True
+        if self._failed and not was_failed:
+            events.append(Fault(obs.time_s, "a finger closed to max_motor_rad without touch"))
+        elif not self._failed and events and all(self._touched.values()):
+            events.append(Done(obs.time_s))
+        return Action(HandCommand(motor_position_rad=tuple(self._targets)), tuple(events))
+
+    def diagnostics(self) -> TouchDiagnostics:
+        touched = tuple(k for k, v in self._touched.items() if v)
+        return TouchDiagnostics(touched, self._failed, tuple(float(x) for x in self._targets))

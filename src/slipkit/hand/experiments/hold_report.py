@@ -1,15 +1,64 @@
-"""The Markdown report, summary and plots of ``slipkit evaluate --task hold``."""
+"""Summary and report of ``slipkit evaluate --task hold`` (paper 001).
+
+:func:`summarise` turns the trial records (the lines of ``trials.jsonl``) into a
+:class:`HoldSummary` (written as ``summary.json``); the report is a list of section
+renderers over it, each a heading, its prose (every number in it rendered from the summary
+or the configuration) and a :func:`~slipkit.core.report.markdown_table`.
+"""
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from slipkit.core.report import join_sections, markdown_table, num
 from slipkit.core.runs import write_json, write_text
+from slipkit.hand.control.slip_detection import DETECTOR_NAMES
+from slipkit.hand.experiments.hold_trial import ORACLE
+from slipkit.hand.plots import plot_roc, plot_sensor_traces, plot_slip_per_object
+from slipkit.hand.sensors.barometer import BarometerConfig
+from slipkit.hand.world import HandWorldConfig
 
-__all__ = ["write_report", "report_from_run", "summarise"]
+__all__ = [
+    "HoldRunData",
+    "HoldSummary",
+    "MethodSummary",
+    "summarise",
+    "write_report",
+    "minimum_table",
+]
+
+#: a touch contact closer than this to a sensor lies "on" it (a quarter of the pitch)
+_PITCH_MM = BarometerConfig().pitch_mm
+_ON_SENSOR_MM = _PITCH_MM / 4
+#: the done-when criteria of the issue that asked for this evaluation
+_HELD_TARGET = 0.95
+_LATENCY_TARGET_MS = 30.0
+#: the table order: the paper's detector, at the fixed low T, the others, the oracle
+_METHOD_ORDER = (DETECTOR_NAMES[0], f"{DETECTOR_NAMES[0]}(", *DETECTOR_NAMES[1:], ORACLE)
+
+
+@dataclass
+class HoldRunData:
+    """What a run (or a run folder) holds for the report: the configuration the prose
+    names, the trial records and the calibration stage's results."""
+
+    rolls_deg: tuple[float, ...]
+    disturbances: tuple[str, ...]
+    trials: int
+    recordings: list[dict] = field(default_factory=list)
+    closed: list[dict] = field(default_factory=list)
+    squeeze: list[dict] = field(default_factory=list)
+    minimum: dict[str, dict] = field(default_factory=dict)
+    thresholds: dict[str, float] | None = None
+    best: str | None = None
+    roc: dict[str, dict] | None = None
+    wall_s: float = 0.0
 
 
 def _med(xs) -> float:
@@ -17,17 +66,42 @@ def _med(xs) -> float:
     return float(np.median(xs)) if xs else math.nan
 
 
-def _fmt(x, spec=".1f") -> str:
-    if x is None or (isinstance(x, float) and math.isnan(x)):
-        return "-"
-    return format(x, spec)
+def _share(xs) -> float:
+    xs = list(xs)
+    return (sum(xs) / len(xs)) if xs else math.nan
 
 
 def _key(r: dict) -> str:
     return f"{r['object_name']}|{r['roll']}|{r['disturbance']}"
 
 
-def summarise(rows: list[dict], minimum: dict, reachable: set | None = None) -> dict:
+@dataclass
+class MethodSummary:
+    """Headline numbers of one group of closed-loop trials."""
+
+    trials: int
+    holdable_trials: int
+    held_share_holdable: float
+    reachable_trials: int
+    held_share_reachable: float
+    held_share_all: float
+    median_slip_mm: float
+    median_slip_held_mm: float
+    events: int
+    missed_events: int
+    median_latency_ms: float
+    p90_latency_ms: float
+    false_alarms_steady: int
+    false_alarms_steady_per_min: float
+    false_alarms_motion_per_min: float
+    steady_min: float
+    motion_min: float
+    median_peak_grip_n: float
+    median_peak_over_min: float
+    median_final_over_min_held: float
+
+
+def summarise(rows: list[dict], minimum: dict, reachable: set | None = None) -> MethodSummary:
     """Headline numbers of one group of closed-loop trials. ``reachable``: the (condition,
     seed) pairs in which the oracle-driven reaction held the object."""
     rows = [r for r in rows if not r.get("touch_failed")]
@@ -44,107 +118,182 @@ def summarise(rows: list[dict], minimum: dict, reachable: set | None = None) -> 
             ratios.append(r["peak_grip_n"] / need)
             if r["held"]:
                 final_ratios.append(r["final_grip_n"] / need)
-    return {
-        "trials": len(rows),
-        "holdable_trials": len(holdable),
-        "held_share_holdable": (sum(r["held"] for r in holdable) / len(holdable))
-        if holdable
-        else math.nan,
-        "reachable_trials": len(reach),
-        "held_share_reachable": (sum(r["held"] for r in reach) / len(reach)) if reach else math.nan,
-        "held_share_all": (sum(r["held"] for r in rows) / len(rows)) if rows else math.nan,
-        "median_slip_mm": _med([r["max_slip_mm"] for r in rows]),
-        "median_slip_held_mm": _med([r["max_slip_mm"] for r in rows if r["held"]]),
-        "events": len(lat),
-        "missed_events": len(lat) - len(found),
-        "median_latency_ms": _med(found),
-        "p90_latency_ms": float(np.percentile(found, 90)) if found else math.nan,
-        "false_alarms_steady": sum(r["false_alarms_steady"] for r in rows),
-        "false_alarms_steady_per_min": sum(r["false_alarms_steady"] for r in rows)
-        / max(steady_s / 60, 1e-9),
-        "false_alarms_motion_per_min": sum(r["false_alarms_motion"] for r in rows)
+    fa_steady = sum(r["false_alarms_steady"] for r in rows)
+    return MethodSummary(
+        trials=len(rows),
+        holdable_trials=len(holdable),
+        held_share_holdable=_share(r["held"] for r in holdable),
+        reachable_trials=len(reach),
+        held_share_reachable=_share(r["held"] for r in reach),
+        held_share_all=_share(r["held"] for r in rows),
+        median_slip_mm=_med([r["max_slip_mm"] for r in rows]),
+        median_slip_held_mm=_med([r["max_slip_mm"] for r in rows if r["held"]]),
+        events=len(lat),
+        missed_events=len(lat) - len(found),
+        median_latency_ms=_med(found),
+        p90_latency_ms=float(np.percentile(found, 90)) if found else math.nan,
+        false_alarms_steady=fa_steady,
+        false_alarms_steady_per_min=fa_steady / max(steady_s / 60, 1e-9),
+        false_alarms_motion_per_min=sum(r["false_alarms_motion"] for r in rows)
         / max(motion_s / 60, 1e-9),
-        "steady_min": steady_s / 60,
-        "motion_min": motion_s / 60,
-        "median_peak_grip_n": _med([r["peak_grip_n"] for r in rows]),
-        "median_peak_over_min": _med(ratios),
-        "median_final_over_min_held": _med(final_ratios),
+        steady_min=steady_s / 60,
+        motion_min=motion_s / 60,
+        median_peak_grip_n=_med([r["peak_grip_n"] for r in rows]),
+        median_peak_over_min=_med(ratios),
+        median_final_over_min_held=_med(final_ratios),
+    )
+
+
+@dataclass
+class BetweenSensors:
+    """Latency of the first slip event when touch lay on a sensor vs between two."""
+
+    on_sensor_median_ms: float
+    between_median_ms: float
+    on_sensor_missed: int
+    between_missed: int
+    n_on: int
+    n_between: int
+
+
+@dataclass
+class HoldSummary:
+    """``summary.json`` of the hold evaluation."""
+
+    squeeze_study: list[dict]
+    wall_time_s: float
+    recordings: int
+    closed_loop_trials: int
+    thresholds: dict[str, float] | None
+    best_detector: str | None
+    roc_auc: dict[str, float]
+    minimum: dict[str, dict]
+    methods: dict[str, MethodSummary]
+    by_roll: dict[str, dict[str, MethodSummary]]
+    by_object: dict[str, dict[str, MethodSummary]]
+    by_disturbance: dict[str, dict[str, MethodSummary]]
+    between_sensors: dict[str, BetweenSensors]
+
+    def to_json(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+def _method_order(m: str) -> tuple:
+    head = m.split("+")[0]
+    for i, prefix in enumerate(_METHOD_ORDER):
+        if (head == prefix or (prefix.endswith("(") and head.startswith(prefix))) and m.endswith(
+            "+paper"
+        ):
+            return (i, m)
+    return (len(_METHOD_ORDER), m)
+
+
+def _between_sensors(rs: list[dict]) -> BetweenSensors:
+    on, between = [], []
+    for r in rs:
+        if not r["latencies_ms"] or r.get("contact_to_sensor_mm") is None:
+            continue
+        d, lat = r["contact_to_sensor_mm"], r["latencies_ms"][0]
+        if isinstance(d, float) and math.isnan(d):
+            continue
+        (on if d < _ON_SENSOR_MM else between).append(lat)
+    return BetweenSensors(
+        _med(on),
+        _med(between),
+        sum(1 for x in on if math.isnan(x)),
+        sum(1 for x in between if math.isnan(x)),
+        len(on),
+        len(between),
+    )
+
+
+def _grouped(by_method, groups, reachable, minimum, key: str) -> dict:
+    return {
+        m: {
+            name: summarise([r for r in rs if r[key] == value], minimum, reachable)
+            for name, value in groups(rs)
+        }
+        for m, rs in by_method.items()
     }
 
 
-def report_from_run(run: str | Path) -> Path:
-    """Write report.md and summary.json again from a run folder's trials.jsonl (e.g. after
-    Ctrl-C, or after the report's tables changed); plots that need traces are kept."""
-    import json
-
-    from slipkit.core.config import from_dict
-    from slipkit.hand.experiments.hold import HoldConfig
-
-    run = Path(run)
-    cfg = from_dict(HoldConfig, json.loads((run / "config.json").read_text())["hold"])
-    rows = [json.loads(line) for line in (run / "trials.jsonl").read_text().splitlines() if line]
-    old = json.loads((run / "summary.json").read_text()) if (run / "summary.json").exists() else {}
-    squeeze = sorted((r for r in rows if r.get("split") == "squeeze"), key=lambda r: r["level"])
-    recordings = [r for r in rows if r["kind"] == "fixed" and r.get("split") != "squeeze"]
-    closed = [r for r in rows if r["kind"] == "closed"]
-    extra = {
-        "minimum": old.get("minimum", {}),
-        "thresholds": old.get("thresholds"),
-        "best": old.get("best_detector"),
-        "squeeze": squeeze,
-    }
-    roc = {k: {"auc": v} for k, v in old.get("roc_auc", {}).items()}
-    return write_report(run, cfg, recordings, closed, extra, roc, old.get("wall_time_s", 0.0))
-
-
-def write_report(run: Path, cfg, recordings, closed, extra, roc, wall_s: float) -> Path:
-    from slipkit.hand.plots import plot_roc, plot_sensor_traces, plot_slip_per_object
-
-    minimum = extra.get("minimum", {})
-    closed = [r for r in closed if not r.get("touch_failed")]
+def summarise_run(data: HoldRunData) -> HoldSummary:
+    closed = [r for r in data.closed if not r.get("touch_failed")]
     methods = sorted({r["method"] for r in closed}, key=_method_order)
     by_method = {m: [r for r in closed if r["method"] == m] for m in methods}
     reachable = {
-        (_key(r), r["seed"]) for r in closed if r["method"].startswith("oracle") and r["held"]
+        (_key(r), r["seed"]) for r in closed if r["method"].startswith(ORACLE) and r["held"]
     }
-    summary = {
-        "squeeze_study": [
+    mn = data.minimum
+    return HoldSummary(
+        squeeze_study=[
             {k: r.get(k) for k in ("level", "median_grip_n", "max_slip_mm", "held")}
-            for r in extra.get("squeeze") or []
+            for r in data.squeeze
         ],
-        "wall_time_s": wall_s,
-        "recordings": len(recordings),
-        "closed_loop_trials": len(closed),
-        "thresholds": extra.get("thresholds"),
-        "best_detector": extra.get("best"),
-        "roc_auc": {k: v["auc"] for k, v in (roc or {}).items()},
-        "minimum": minimum,
-        "methods": {m: summarise(rs, minimum, reachable) for m, rs in by_method.items()},
-        "by_roll": {
-            m: {
-                f"{roll:g}": summarise([r for r in rs if r["roll"] == roll], minimum, reachable)
-                for roll in cfg.rolls_deg
-            }
-            for m, rs in by_method.items()
-        },
-        "by_object": {
-            m: {
-                o: summarise([r for r in rs if r["object_name"] == o], minimum, reachable)
-                for o in sorted({r["object_name"] for r in rs})
-            }
-            for m, rs in by_method.items()
-        },
-        "by_disturbance": {
-            m: {
-                d: summarise([r for r in rs if r["disturbance"] == d], minimum, reachable)
-                for d in cfg.disturbances
-            }
-            for m, rs in by_method.items()
-        },
-        "between_sensors": _between_sensors(by_method),
-    }
-    write_json(run / "summary.json", summary)
+        wall_time_s=data.wall_s,
+        recordings=len(data.recordings),
+        closed_loop_trials=len(closed),
+        thresholds=data.thresholds,
+        best_detector=data.best,
+        roc_auc={k: v["auc"] for k, v in (data.roc or {}).items()},
+        minimum=mn,
+        methods={m: summarise(rs, mn, reachable) for m, rs in by_method.items()},
+        by_roll=_grouped(
+            by_method, lambda rs: [(f"{v:g}", v) for v in data.rolls_deg], reachable, mn, "roll"
+        ),
+        by_object=_grouped(
+            by_method,
+            lambda rs: [(o, o) for o in sorted({r["object_name"] for r in rs})],
+            reachable,
+            mn,
+            "object_name",
+        ),
+        by_disturbance=_grouped(
+            by_method, lambda rs: [(d, d) for d in data.disturbances], reachable, mn, "disturbance"
+        ),
+        between_sensors={m: _between_sensors(rs) for m, rs in by_method.items()},
+    )
+
+
+def _condition(r: dict) -> tuple:
+    return (r["object_name"], r["roll"], r["disturbance"])
+
+
+def minimum_table(recs: list[dict], held_slip_mm: float) -> dict[str, dict]:
+    """Per condition: the least fixed squeeze (and its grip force) that held the object."""
+    table: dict[str, dict] = {}
+    by: dict[tuple, list[dict]] = {}
+    for r in recs:
+        if not r.get("ramp"):
+            by.setdefault(_condition(r), []).append(r)
+    for cond, rows in by.items():
+        rows.sort(key=lambda r: r["level"])
+        kept = [r for r in rows if r["held"]]
+        # what no grip prevents (an edge contact letting the object pivot, the grasp settling)
+        floor = min((r["max_slip_mm"] for r in kept), default=0.0)
+        holding = [r for r in kept if r["max_slip_mm"] < floor + held_slip_mm]
+        key = "|".join(str(c) for c in cond)
+        table[key] = {
+            "holdable": bool(holding),
+            "unavoidable_slip_mm": floor,
+            "min_level_rad": holding[0]["level"] if holding else None,
+            "min_grip_n": holding[0]["median_grip_n"] if holding else None,
+            "slip_by_level_mm": {f"{r['level']:g}": r["max_slip_mm"] for r in rows},
+            "held_by_level": {f"{r['level']:g}": r["held"] for r in rows},
+            "grip_by_level_n": {f"{r['level']:g}": r["median_grip_n"] for r in rows},
+        }
+    return table
+
+
+# ---------------------------------------------------------------------- report
+def _pct(x: float) -> str:
+    """A share as a whole percentage, as the report has always shown it ('-%' for NaN)."""
+    return f"{num(100 * x, '.0f')}%"
+
+
+def _plots(run: Path, data: HoldRunData, closed: list[dict]) -> list[Path]:
     plots = []
+    roc = data.roc
     if roc and all("fpr" in v for v in roc.values()):
         plots.append(plot_roc(roc, run / "roc.png"))
     elif (run / "roc.png").exists():
@@ -160,250 +309,258 @@ def write_report(run: Path, cfg, recordings, closed, extra, roc, wall_s: float) 
             plots.append(plot_sensor_traces(pick, run / "sensor_traces.png"))
         elif (run / "sensor_traces.png").exists():
             plots.append(run / "sensor_traces.png")
-    text = _markdown(cfg, summary, recordings, closed, plots, wall_s, extra)
-    write_text(run / "report.md", text)
+    return plots
+
+
+def write_report(run: Path, data: HoldRunData) -> Path:
+    """``summary.json``, the plots and ``report.md`` of a run."""
+    s = summarise_run(data)
+    write_json(run / "summary.json", s.to_json())
+    closed = [r for r in data.closed if not r.get("touch_failed")]
+    plots = _plots(run, data, closed)
+    sections = [
+        _intro(s, data),
+        _side_by_side(s),
+        _orientation(s, data),
+        _per_object(s),
+        _per_disturbance(s, data),
+        _squeeze_study(data.squeeze),
+        _squeeze_by_level(s.minimum),
+        _between_section(s),
+        _minimum_section(s.minimum),
+        _done_when(s),
+        "## Plots\n\n" + "\n".join(f"![{p.stem}]({p.name})" for p in plots) if plots else "",
+    ]
+    write_text(run / "report.md", join_sections(sections))
     print(f"  report: {run / 'report.md'}")
     return run / "report.md"
 
 
-def _method_order(m: str) -> tuple:
-    order = [
-        "threshold+paper",
-        "threshold(T=3)+paper",
-        "fft+paper",
-        "pattern+paper",
-        "learned+paper",
-        "mlp+paper",
-        "oracle+paper",
-    ]
-    return (order.index(m) if m in order else len(order), m)
-
-
-def _between_sensors(by_method: dict[str, list[dict]]) -> dict:
-    """Latency of the first slip event when touch lay on a sensor vs between two."""
-    out = {}
-    for m, rs in by_method.items():
-        on, between = [], []
-        for r in rs:
-            if not r["latencies_ms"] or r.get("contact_to_sensor_mm") is None:
-                continue
-            d, lat = r["contact_to_sensor_mm"], r["latencies_ms"][0]
-            if isinstance(d, float) and math.isnan(d):
-                continue
-            (on if d < 2.75 else between).append(lat)
-        out[m] = {
-            "on_sensor_median_ms": _med(on),
-            "between_median_ms": _med(between),
-            "on_sensor_missed": sum(1 for x in on if math.isnan(x)),
-            "between_missed": sum(1 for x in between if math.isnan(x)),
-            "n_on": len(on),
-            "n_between": len(between),
-        }
-    return out
-
-
-def _row(m: str, s: dict) -> str:
+def _intro(s: HoldSummary, data: HoldRunData) -> str:
     return (
-        f"| {m} | {s['trials']} | {_fmt(100 * s['held_share_reachable'], '.0f')}% "
-        f"({s['reachable_trials']}) | {_fmt(100 * s['held_share_holdable'], '.0f')}% "
-        f"({s['holdable_trials']}) | {_fmt(100 * s['held_share_all'], '.0f')}% | "
-        f"{_fmt(s['median_slip_mm'])} | {_fmt(s['median_latency_ms'], '.0f')} / "
-        f"{_fmt(s['p90_latency_ms'], '.0f')} | {s['missed_events']}/{s['events']} | "
-        f"{s['false_alarms_steady']} ({_fmt(s['false_alarms_steady_per_min'], '.2f')}/min) | "
-        f"{_fmt(s['false_alarms_motion_per_min'], '.2f')} | {_fmt(s['median_peak_grip_n'], '.2f')} | "
-        f"{_fmt(s['median_peak_over_min'], '.2f')} | {_fmt(s['median_final_over_min_held'], '.2f')} |"
-    )
-
-
-_HEADER = (
-    "| method | trials | held (reachable trials) | held (holdable trials) | held (all) | median slip mm | latency ms "
-    "median / p90 | missed events | false alarms, steady holds | false alarms/min, arm motion "
-    "| median peak grip N | peak / minimum needed | final / minimum (held) |\n"
-    "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
-)
-
-
-def _markdown(cfg, summary, recordings, closed, plots, wall_s, extra) -> str:
-    s = summary
-    best = s.get("best_detector")
-    lines = [
-        "# Hold evaluation (paper 001): touch, slip detection, grip stabilisation",
-        "",
-        f"{s['recordings']} open-loop recordings and {s['closed_loop_trials']} closed-loop trials "
-        f"in {wall_s:.0f} s. Hand orientations (roll about the grasp axis, 0 = fingers down): "
-        f"{', '.join(f'{r:g}' for r in cfg.rolls_deg)} deg; disturbances: {', '.join(cfg.disturbances)}; "
-        f"{cfg.trials} trial(s) per condition and method.",
-        "",
+        "# Hold evaluation (paper 001): touch, slip detection, grip stabilisation\n\n"
+        f"{s.recordings} open-loop recordings and {s.closed_loop_trials} closed-loop trials "
+        f"in {data.wall_s:.0f} s. Hand orientations (roll about the grasp axis, 0 = fingers "
+        f"down): {', '.join(f'{r:g}' for r in data.rolls_deg)} deg; disturbances: "
+        f"{', '.join(data.disturbances)}; {data.trials} trial(s) per condition and method.\n\n"
         "Detector thresholds were calibrated on the training recordings (lowest value with no "
         "false alarm in a steady hold; 'threshold(T=...)' is the paper's detector at a fixed, "
         "uncalibrated low T): "
-        + ", ".join(f"{k} {v:.3g}" for k, v in (s["thresholds"] or {}).items())
+        + ", ".join(f"{k} {v:.3g}" for k, v in (s.thresholds or {}).items())
         + ". ROC AUC on the held-out recordings: "
-        + ", ".join(f"{k} {v:.3f}" for k, v in s["roc_auc"].items())
-        + f". Best (pattern, learned or mlp, by AUC): **{best}**.",
-        "",
-        "## Side by side",
-        "",
+        + ", ".join(f"{k} {v:.3f}" for k, v in s.roc_auc.items())
+        + f". Best (pattern, learned or mlp, by AUC): **{s.best_detector}**."
+    )
+
+
+_SIDE_HEADER = (
+    "method",
+    "trials",
+    "held (reachable trials)",
+    "held (holdable trials)",
+    "held (all)",
+    "median slip mm",
+    "latency ms median / p90",
+    "missed events",
+    "false alarms, steady holds",
+    "false alarms/min, arm motion",
+    "median peak grip N",
+    "peak / minimum needed",
+    "final / minimum (held)",
+)
+
+
+def _side_row(m: str, v: MethodSummary) -> list[str]:
+    return [
+        m,
+        str(v.trials),
+        f"{_pct(v.held_share_reachable)} ({v.reachable_trials})",
+        f"{_pct(v.held_share_holdable)} ({v.holdable_trials})",
+        _pct(v.held_share_all),
+        num(v.median_slip_mm),
+        f"{num(v.median_latency_ms, '.0f')} / {num(v.p90_latency_ms, '.0f')}",
+        f"{v.missed_events}/{v.events}",
+        f"{v.false_alarms_steady} ({num(v.false_alarms_steady_per_min, '.2f')}/min)",
+        num(v.false_alarms_motion_per_min, ".2f"),
+        num(v.median_peak_grip_n, ".2f"),
+        num(v.median_peak_over_min, ".2f"),
+        num(v.median_final_over_min_held, ".2f"),
+    ]
+
+
+def _side_by_side(s: HoldSummary) -> str:
+    label = HandWorldConfig().slip_label_mm_s
+    return (
+        "## Side by side\n\n"
         "'Holdable': some fixed grip in the recordings held the object in that condition. "
         "'Reachable': the same trial (condition and seed) was held by the oracle reaction, the "
         "true slip label without delay driving the paper's tightening: the hand's motors, "
-        "reacting from a touch grip, can physically catch the object there. Latency: from the true slip onset (object speed in "
-        "the hand > 5 mm/s) to the first alarm. Peak / minimum: the trial's peak grip force over "
-        "the least fixed grip force that held the object in that condition; final: the grip "
-        "force at the end of a held trial over the same minimum.",
-        "",
-        _HEADER,
+        "reacting from a touch grip, can physically catch the object there. Latency: from the "
+        f"true slip onset (object speed in the hand > {label:g} mm/s) to the first alarm. Peak "
+        "/ minimum: the trial's peak grip force over the least fixed grip force that held the "
+        "object in that condition; final: the grip force at the end of a held trial over the "
+        "same minimum.\n\n"
+        + markdown_table(_SIDE_HEADER, [_side_row(m, v) for m, v in s.methods.items()])
+    )
+
+
+def _held_latency_missed(v: MethodSummary) -> str:
+    return (
+        f"{_pct(v.held_share_reachable)} / {num(v.median_latency_ms, '.0f')} / "
+        f"{v.missed_events}/{v.events}"
+    )
+
+
+def _orientation(s: HoldSummary, data: HoldRunData) -> str:
+    header = ["method", *(f"roll {r:g}: held / latency ms / missed" for r in data.rolls_deg)]
+    rows = [[m, *(_held_latency_missed(v) for v in per.values())] for m, per in s.by_roll.items()]
+    return "## Orientation (the paper: the threshold method depends on it)\n\n" + markdown_table(
+        header, rows
+    )
+
+
+def _per_object(s: HoldSummary) -> str:
+    objs = sorted({o for per in s.by_object.values() for o in per})
+    header = ["method", *(f"{o}: held / median slip mm / latency ms" for o in objs)]
+
+    def cell(per: dict, o: str) -> str:
+        if o not in per:
+            return "-"
+        v = per[o]
+        return (
+            f"{_pct(v.held_share_reachable)} / {num(v.median_slip_mm)} / "
+            f"{num(v.median_latency_ms, '.0f')}"
+        )
+
+    rows = [[m, *(cell(per, o) for o in objs)] for m, per in s.by_object.items()]
+    return "## Per object\n\n" + markdown_table(header, rows)
+
+
+def _per_disturbance(s: HoldSummary, data: HoldRunData) -> str:
+    header = ["method", *(f"{d}: held / latency ms / missed" for d in data.disturbances)]
+    rows = [
+        [m, *(_held_latency_missed(v) for v in per.values())] for m, per in s.by_disturbance.items()
     ]
-    for m, ms in s["methods"].items():
-        lines.append(_row(m, ms))
-    lines += ["", "## Orientation (the paper: the threshold method depends on it)", ""]
-    lines.append(
-        "| method | "
-        + " | ".join(f"roll {r:g}: held / latency ms / missed" for r in cfg.rolls_deg)
-        + " |"
-    )
-    lines.append("|---|" + "---|" * len(cfg.rolls_deg))
-    for m, per in s["by_roll"].items():
-        cells = [
-            f"{_fmt(100 * v['held_share_reachable'], '.0f')}% / {_fmt(v['median_latency_ms'], '.0f')} / "
-            f"{v['missed_events']}/{v['events']}"
-            for v in per.values()
-        ]
-        lines.append(f"| {m} | " + " | ".join(cells) + " |")
-    lines += ["", "## Per object", ""]
-    objs = sorted({o for per in s["by_object"].values() for o in per})
-    lines.append(
-        "| method | " + " | ".join(f"{o}: held / median slip mm / latency ms" for o in objs) + " |"
-    )
-    lines.append("|---|" + "---|" * len(objs))
-    for m, per in s["by_object"].items():
-        cells = [
-            f"{_fmt(100 * per[o]['held_share_reachable'], '.0f')}% / {_fmt(per[o]['median_slip_mm'])} / "
-            f"{_fmt(per[o]['median_latency_ms'], '.0f')}"
-            if o in per
-            else "-"
-            for o in objs
-        ]
-        lines.append(f"| {m} | " + " | ".join(cells) + " |")
-    lines += ["", "## Per disturbance", ""]
-    lines.append(
-        "| method | "
-        + " | ".join(f"{d}: held / latency ms / missed" for d in cfg.disturbances)
-        + " |"
-    )
-    lines.append("|---|" + "---|" * len(cfg.disturbances))
-    for m, per in s["by_disturbance"].items():
-        cells = [
-            f"{_fmt(100 * v['held_share_reachable'], '.0f')}% / {_fmt(v['median_latency_ms'], '.0f')} / "
-            f"{v['missed_events']}/{v['events']}"
-            for v in per.values()
-        ]
-        lines.append(f"| {m} | " + " | ".join(cells) + " |")
-    lines += _squeeze_section(s["minimum"], closed, extra.get("squeeze") or [])
-    lines += ["", "## Contact between two sensors (the paper: slow reaction)", ""]
-    lines.append(
-        "First slip event of each trial, split by the distance from the touch contact to the "
-        "nearest proximal sensor (pitch 11 mm; 'between' = more than 2.75 mm, a quarter pitch)."
-    )
-    lines.append("")
-    lines.append(
-        "| method | on a sensor: median ms (missed / n) | between sensors: median ms (missed / n) |"
-    )
-    lines.append("|---|---|---|")
-    for m, b in s["between_sensors"].items():
-        lines.append(
-            f"| {m} | {_fmt(b['on_sensor_median_ms'], '.0f')} ({b['on_sensor_missed']}/{b['n_on']}) | "
-            f"{_fmt(b['between_median_ms'], '.0f')} ({b['between_missed']}/{b['n_between']}) |"
-        )
-    lines += ["", "## Minimum grip per condition (recordings)", ""]
-    lines.append(
-        "| object | roll | disturbance | holdable | least squeeze rad | its grip force N |"
-    )
-    lines.append("|---|---|---|---|---|---|")
-    for key, v in sorted(s["minimum"].items()):
-        o, r, d = key.split("|")
-        lines.append(
-            f"| {o} | {float(r):g} | {d} | {'yes' if v['holdable'] else 'no'} | "
-            f"{_fmt(v['min_level_rad'], '.2f')} | {_fmt(v['min_grip_n'], '.2f')} |"
-        )
-    lines += ["", "## Done-when check", ""]
-    lines += _done_when(s, best)
-    if plots:
-        lines += ["", "## Plots", ""]
-        lines += [f"![{p.stem}]({p.name})" for p in plots]
-    return "\n".join(lines) + "\n"
+    return "## Per disturbance\n\n" + markdown_table(header, rows)
 
 
-def _squeeze_section(minimum: dict, closed: list[dict], squeeze: list[dict]) -> list[str]:
-    lines = ["", "## Tightening can push the object out (the paper: a rigid sphere)", ""]
-    if squeeze:
-        name = squeeze[0]["object_name"]
-        lines.append(
-            f"Squeeze-out study: the sphere held further out ({name}: its contacts lie near the "
-            "proximal links' ends, beyond its equator), fingers horizontal, gravity; one "
-            "recording per fixed squeeze:"
+def _squeeze_study(squeeze: list[dict]) -> str:
+    head = "## Tightening can push the object out (the paper: a rigid sphere)"
+    if not squeeze:
+        return head
+    rows = []
+    for r in squeeze:
+        if r.get("touch_failed"):
+            rows.append([f"{r['level']:g}", "-", "-", "touch failed"])
+            continue
+        rows.append(
+            [
+                f"{r['level']:g}",
+                f"{r['median_grip_n']:.2f}",
+                f"{r['max_slip_mm']:.1f}",
+                "yes" if r["held"] else "no (lost)",
+            ]
         )
-        lines.append("")
-        lines.append("| squeeze rad | grip force N | largest slip mm | kept |")
-        lines.append("|---|---|---|---|")
-        for r in squeeze:
-            if r.get("touch_failed"):
-                lines.append(f"| {r['level']:g} | - | - | touch failed |")
-                continue
-            lines.append(
-                f"| {r['level']:g} | {r['median_grip_n']:.2f} | {r['max_slip_mm']:.1f} | "
-                f"{'yes' if r['held'] else 'no (lost)'} |"
-            )
-        lines.append("")
-    lines.append(
-        "Recordings: the largest slip (mm) under each fixed squeeze. A row whose slip grows "
-        "again at the larger squezes is an object that tightening pushes out rather than secures."
+    return (
+        f"{head}\n\nSqueeze-out study: the sphere held further out ({squeeze[0]['object_name']}: "
+        "its contacts lie near the proximal links' ends, beyond its equator), fingers "
+        "horizontal, gravity; one recording per fixed squeeze:\n\n"
+        + markdown_table(["squeeze rad", "grip force N", "largest slip mm", "kept"], rows)
     )
-    lines.append("")
+
+
+def _grows(v: dict, levels: list[str], slips: list) -> str:
+    if not v["holdable"]:
+        return "-"
+    i0 = levels.index(f"{v['min_level_rad']:g}")
+    after = [x for x in slips[i0:] if x is not None]
+    return f"+{max(after) - after[0]:.1f} mm" if after and max(after) - after[0] > 1.0 else "no"
+
+
+def _squeeze_by_level(minimum: dict) -> str:
     levels = sorted({lv for v in minimum.values() for lv in v["slip_by_level_mm"]}, key=float)
-    lines.append(
-        "| object | roll | disturbance | "
-        + " | ".join(f"{lv} rad" for lv in levels)
-        + " | grows past the minimum |"
-    )
-    lines.append("|---|---|---|" + "---|" * len(levels) + "---|")
+    rows = []
     for key, v in sorted(minimum.items()):
         o, r, d = key.split("|")
         slips = [v["slip_by_level_mm"].get(lv) for lv in levels]
         held = [v["held_by_level"].get(lv) for lv in levels]
-        grows = "-"
-        if v["holdable"]:
-            i0 = levels.index(f"{v['min_level_rad']:g}")
-            after = [x for x in slips[i0:] if x is not None]
-            grows = (
-                f"+{max(after) - after[0]:.1f} mm"
-                if after and max(after) - after[0] > 1.0
-                else "no"
-            )
         cells = [
-            ("lost" if h is False else _fmt(x)) if x is not None else "-"
+            ("lost" if h is False else num(x)) if x is not None else "-"
             for x, h in zip(slips, held, strict=True)
         ]
-        lines.append(f"| {o} | {float(r):g} | {d} | " + " | ".join(cells) + f" | {grows} |")
-    return lines
+        rows.append([o, f"{float(r):g}", d, *cells, _grows(v, levels, slips)])
+    header = ["object", "roll", "disturbance", *(f"{lv} rad" for lv in levels)]
+    return (
+        "Recordings: the largest slip (mm) under each fixed squeeze. A row whose slip grows "
+        "again at the larger squezes is an object that tightening pushes out rather than "
+        "secures.\n\n" + markdown_table([*header, "grows past the minimum"], rows)
+    )
 
 
-def _done_when(s: dict, best: str | None) -> list[str]:
-    out = []
-    cand = [m for m in s["methods"] if best and m.startswith(best)]
-    for m in ["threshold+paper", *[k for k in s["methods"] if k.startswith("threshold(")], *cand]:
-        if m not in s["methods"]:
-            continue
-        v = s["methods"][m]
-        ok_hold = v["held_share_reachable"] >= 0.95
-        ok_lat = v["median_latency_ms"] <= 30.0
-        ok_fa = v["false_alarms_steady"] == 0
-        out.append(
-            f"- {m}: held {_fmt(100 * v['held_share_reachable'], '.0f')}% of reachable trials "
-            f"({_fmt(100 * v['held_share_holdable'], '.0f')}% of fixed-grip holdable ones) "
-            f"({'meets' if ok_hold else 'misses'} >= 95%), median latency "
-            f"{_fmt(v['median_latency_ms'], '.0f')} ms ({'meets' if ok_lat else 'misses'} <= 30 ms), "
-            f"{v['false_alarms_steady']} false alarms in {v['steady_min']:.1f} min of steady holds "
-            f"({'meets' if ok_fa else 'misses'} none)."
+def _between_section(s: HoldSummary) -> str:
+    rows = [
+        [
+            m,
+            f"{num(b.on_sensor_median_ms, '.0f')} ({b.on_sensor_missed}/{b.n_on})",
+            f"{num(b.between_median_ms, '.0f')} ({b.between_missed}/{b.n_between})",
+        ]
+        for m, b in s.between_sensors.items()
+    ]
+    header = (
+        "method",
+        "on a sensor: median ms (missed / n)",
+        "between sensors: median ms (missed / n)",
+    )
+    return (
+        "## Contact between two sensors (the paper: slow reaction)\n\n"
+        "First slip event of each trial, split by the distance from the touch contact to the "
+        f"nearest proximal sensor (pitch {_PITCH_MM:g} mm; 'between' = more than "
+        f"{_ON_SENSOR_MM:g} mm, a quarter pitch).\n\n" + markdown_table(header, rows)
+    )
+
+
+def _minimum_section(minimum: dict) -> str:
+    rows = []
+    for key, v in sorted(minimum.items()):
+        o, r, d = key.split("|")
+        rows.append(
+            [
+                o,
+                f"{float(r):g}",
+                d,
+                "yes" if v["holdable"] else "no",
+                num(v["min_level_rad"], ".2f"),
+                num(v["min_grip_n"], ".2f"),
+            ]
         )
-    return out
+    header = (
+        "object",
+        "roll",
+        "disturbance",
+        "holdable",
+        "least squeeze rad",
+        "its grip force N",
+    )
+    return "## Minimum grip per condition (recordings)\n\n" + markdown_table(header, rows)
+
+
+def _done_when(s: HoldSummary) -> str:
+    best = s.best_detector
+    cand = [m for m in s.methods if best and m.startswith(best)]
+    lines = []
+    for m in ["threshold+paper", *[k for k in s.methods if k.startswith("threshold(")], *cand]:
+        if m not in s.methods:
+            continue
+        v = s.methods[m]
+        ok_hold = v.held_share_reachable >= _HELD_TARGET
+        ok_lat = v.median_latency_ms <= _LATENCY_TARGET_MS
+        ok_fa = v.false_alarms_steady == 0
+        lines.append(
+            f"- {m}: held {_pct(v.held_share_reachable)} of reachable trials "
+            f"({_pct(v.held_share_holdable)} of fixed-grip holdable ones) "
+            f"({'meets' if ok_hold else 'misses'} >= {_HELD_TARGET:.0%}), median latency "
+            f"{num(v.median_latency_ms, '.0f')} ms ({'meets' if ok_lat else 'misses'} <= "
+            f"{_LATENCY_TARGET_MS:g} ms), {v.false_alarms_steady} false alarms in "
+            f"{v.steady_min:.1f} min of steady holds ({'meets' if ok_fa else 'misses'} none)."
+        )
+    return "## Done-when check\n\n" + "\n".join(lines)

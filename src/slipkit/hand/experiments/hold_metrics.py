@@ -1,0 +1,191 @@
+"""Metrics of the hold evaluation (paper 001): slip events, quiet samples, false alarms,
+latencies, ROC curves, and the detectors' threshold calibration and training on recordings.
+
+A trial's trace is a mapping of per-sample arrays (``det``, ``score``, ``label``,
+``slip_mm``, ``speed``, ``grip``, ``moving``, ``pull``, ``tight``; recordings also
+``pressure``). Everything here is numpy on traces: no world, no controller loop.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from slipkit.core.config import ConfigError
+from slipkit.hand.control.slip_detection import LogisticModel, make_detector
+from slipkit.hand.learn.slip_detector import learned_features_of_trace, train_logistic, train_mlp
+
+__all__ = [
+    "slip_events",
+    "quiet_mask",
+    "grip_change_mask",
+    "trial_metrics",
+    "roc_curve",
+    "calibrate_detector",
+    "train_detector",
+]
+
+_QUIET_MARGIN_S = 0.1
+
+
+def slip_events(label: np.ndarray, slip_mm: np.ndarray, dt: float) -> list[tuple[int, int]]:
+    """True slip events (onset, end) : runs of the slip label, gaps under 40 ms merged,
+    kept when the object moved at least 0.5 mm during the run."""
+    idx = np.flatnonzero(label > 0.5)
+    if idx.size == 0:
+        return []
+    gap = max(1, int(round(0.04 / dt)))
+    runs, start, prev = [], idx[0], idx[0]
+    for i in idx[1:]:
+        if i - prev > gap:
+            runs.append((start, prev))
+            start = i
+        prev = i
+    runs.append((start, prev))
+    out = []
+    for a, b in runs:
+        lo, hi = max(0, a - 1), min(len(slip_mm) - 1, b + 1)
+        if np.ptp(slip_mm[lo : hi + 1]) >= 0.5:
+            out.append((int(a), int(b)))
+    return out
+
+
+def quiet_mask(label: np.ndarray, speed_mm_s: np.ndarray, dt: float) -> np.ndarray:
+    """Samples at least 100 ms away from any true slip (label) and at least 40 ms away from
+    any creep (object speed in the hand of 1.5 mm/s or more): the negatives of false-alarm
+    counts and ROC curves."""
+    m = len(label)
+    quiet = np.ones(m, dtype=bool)
+    pad = int(round(_QUIET_MARGIN_S / dt))
+    for i in np.flatnonzero(label > 0.5):
+        quiet[max(0, i - pad) : i + 2 * pad + 1] = False
+    creep_pad = int(round(0.04 / dt))
+    for i in np.flatnonzero(np.asarray(speed_mm_s) >= 1.5):
+        quiet[max(0, i - creep_pad) : i + creep_pad + 1] = False
+    return quiet
+
+
+def grip_change_mask(tight: np.ndarray, dt: float) -> np.ndarray:
+    """Samples while the controller changes the grip, and 50 ms after."""
+    t = np.asarray(tight) > 0.5
+    out = t.copy()
+    pad = int(round(0.05 / dt))
+    for i in np.flatnonzero(t):
+        out[i : i + pad + 1] = True
+    return out
+
+
+def trial_metrics(
+    rec: dict[str, np.ndarray], dt: float, dropped: bool, pull_rate: float = 4.0
+) -> dict:
+    label, slip, det = rec["label"], rec["slip_mm"], rec["det"]
+    events = slip_events(label, slip, dt)
+    latencies = []
+    for a, b in events:
+        lo = max(0, a - 2)
+        hi = min(len(det), b + int(round(0.1 / dt)) + 1)
+        hits = np.flatnonzero(det[lo:hi] > 0.5)
+        latencies.append(float(max(0, lo + hits[0] - a) * dt * 1e3) if hits.size else math.nan)
+    quiet = quiet_mask(label, rec["speed"], dt)
+    rising = np.flatnonzero(np.diff(np.concatenate([[0.0], det])) > 0.5)
+    moving = rec["moving"] > 0.5
+    ramping = np.concatenate([[False], np.diff(rec["pull"]) > 1e-9])
+    changing = grip_change_mask(rec["tight"], dt)
+    steady = ~moving & ~ramping & ~changing
+    fa_steady = int(sum(1 for i in rising if quiet[i] and steady[i]))
+    fa_motion = int(sum(1 for i in rising if quiet[i] and moving[i]))
+    k = max(1, int(round(0.02 / dt)))
+    grip_smooth = (
+        np.convolve(rec["grip"], np.ones(k) / k, mode="valid")
+        if len(rec["grip"]) >= k
+        else rec["grip"]
+    )
+    return {
+        "held": not dropped,
+        "max_slip_mm": float(slip.max()) if len(slip) else 0.0,
+        "final_slip_mm": float(slip[-1]) if len(slip) else 0.0,
+        "n_events": len(events),
+        "event_onsets_s": [a * dt for a, _ in events],
+        "latencies_ms": latencies,
+        "false_alarms_steady": fa_steady,
+        "false_alarms_motion": fa_motion,
+        "steady_s": float((steady & quiet).sum() * dt),
+        "motion_s": float((moving & quiet).sum() * dt),
+        "peak_grip_n": float(grip_smooth.max()) if len(grip_smooth) else 0.0,
+        "final_grip_n": float(np.median(rec["grip"][-25:])) if len(rec["grip"]) else 0.0,
+        "median_grip_n": float(np.median(rec["grip"])) if len(rec["grip"]) else 0.0,
+        "duration_s": len(label) * dt,
+    }
+
+
+def roc_curve(scores: np.ndarray, positive: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """(false-positive rate, true-positive rate, AUC) over every threshold."""
+    order = np.argsort(-scores, kind="stable")
+    s, y = scores[order], positive[order].astype(float)
+    tp, fp = np.cumsum(y), np.cumsum(1 - y)
+    keep = np.r_[np.flatnonzero(np.diff(s)), len(s) - 1]
+    tpr = np.r_[0.0, tp[keep] / max(1.0, y.sum())]
+    fpr = np.r_[0.0, fp[keep] / max(1.0, (1 - y).sum())]
+    auc = float(np.sum(np.diff(fpr) * (tpr[1:] + tpr[:-1]) / 2))
+    return fpr, tpr, auc
+
+
+def _false_alarm_counts(scores, traces, thresholds, dt):
+    """Rising edges above each threshold on quiet samples: (steady, motion) counts."""
+    steady_n = np.zeros(len(thresholds))
+    motion_n = np.zeros(len(thresholds))
+    for s, tr in zip(scores, traces, strict=True):
+        quiet = quiet_mask(tr["label"], tr["speed"], dt) & ~grip_change_mask(tr["tight"], dt)
+        moving = tr["moving"] > 0.5
+        above = s[None, :] > np.asarray(thresholds)[:, None]
+        rising = above & ~np.concatenate(
+            [np.zeros((len(thresholds), 1), bool), above[:, :-1]], axis=1
+        )
+        steady_n += (rising & quiet & ~moving).sum(axis=1)
+        motion_n += (rising & quiet & moving).sum(axis=1)
+    return steady_n, motion_n
+
+
+def calibrate_detector(
+    name: str, traces: list[dict], model, dt: float, motion_per_min: float = 3.0
+):
+    """The lowest threshold with no false alarm in steady holds and at most
+    ``motion_per_min`` during arm motion, on the given (training) recordings."""
+    det = make_detector(name, model=model)
+    scores = [det.scores(tr["pressure"].astype(float), None, tr["tight"]) for tr in traces]
+    if not traces:
+        return det.threshold, scores
+    quiet_scores = np.concatenate(
+        [s[quiet_mask(tr["label"], tr["speed"], dt)] for s, tr in zip(scores, traces, strict=True)]
+    )
+    cands = np.unique(np.quantile(quiet_scores, np.linspace(0.9, 1.0, 201)))
+    cands = np.concatenate([cands, [quiet_scores.max() * 1.05 + 1e-9]])
+    motion_min = (
+        sum(
+            float((quiet_mask(tr["label"], tr["speed"], dt) & (tr["moving"] > 0.5)).sum()) * dt
+            for tr in traces
+        )
+        / 60.0
+    )
+    steady_n, motion_n = _false_alarm_counts(scores, traces, cands, dt)
+    ok = (steady_n == 0) & (motion_n <= motion_per_min * max(motion_min, 1e-9))
+    thr = float(cands[np.flatnonzero(ok)[0]]) if ok.any() else float(cands[-1])
+    return thr, scores
+
+
+def train_detector(traces: list[dict], mlp: bool = False, epochs: int = 300) -> LogisticModel:
+    """The learned (logistic, or ``mlp``) detector trained on recordings' slip and quiet
+    samples."""
+    xs, ys = [], []
+    for tr in traces:
+        x = learned_features_of_trace(tr["pressure"].astype(float), tr["tight"])
+        q = quiet_mask(tr["label"], tr["speed"], 0.004)
+        pos = tr["label"] > 0.5
+        keep = pos | q
+        xs.append(x[keep])
+        ys.append(pos[keep])
+    x, y = np.concatenate(xs), np.concatenate(ys)
+    if len(np.unique(y)) < 2:
+        raise ConfigError("the recordings hold no slip (or no quiet) samples to train on")
+    return train_mlp(x, y, epochs=epochs) if mlp else train_logistic(x, y)
