@@ -4,7 +4,10 @@ import numpy as np
 import pytest
 
 from slipkit.core.config import ConfigError
-from slipkit.hand.control.grip import MinimalForceStabiliser, PaperGrip, StabiliserConfig
+from slipkit.core.control import Done, first_event
+from slipkit.hand.control.events import SlipDetected, Tightened, Touched
+from slipkit.hand.control.grip import MinimalForceStabiliser, PaperGrip, StabiliserConfig, make_grip
+from slipkit.hand.control.hold import HoldController
 from slipkit.hand.control.slip_detection import (
     FFTDetector,
     LogisticModel,
@@ -12,11 +15,11 @@ from slipkit.hand.control.slip_detection import (
     ThresholdConfig,
     ThresholdDetector,
     make_detector,
-    train_logistic,
 )
 from slipkit.hand.control.touch import TouchCloser
-from slipkit.hand.experiments.hold import roc_curve
-from slipkit.hand.interface import HandCommand
+from slipkit.hand.experiments.hold_metrics import roc_curve
+from slipkit.hand.interface import HandObservation
+from slipkit.hand.learn.slip_detector import train_logistic, train_mlp
 from slipkit.hand.objects import DEFAULT_HAND_OBJECTS
 from slipkit.hand.world import HandWorld
 
@@ -31,17 +34,22 @@ def test_touch_stops_each_finger_at_first_contact():
     world = HandWorld()
     obs = world.reset(seed=0, object=DEFAULT_HAND_OBJECTS[0])
     closer = TouchCloser()
+    events = []
     for _ in range(400):
-        obs = world.step(HandCommand(motor_position_rad=tuple(closer.update(obs.pressure, 0.004))))
-        if closer.done:
+        action = closer.step(obs)
+        obs = world.step(action.command)
+        events += action.events
+        if action.has(Done):
             break
-    assert all(closer.touched.values()) and not closer.failed
+    touched = [e.finger for e in events if isinstance(e, Touched)]
+    assert sorted(touched) == [0, 2] and first_event(events, Done) is not None
+    assert closer.diagnostics().touched == (0, 2) and not closer.diagnostics().failed
     for _ in range(25):
         obs = world.step()
     grip = world.ground_truth().grip_force_n
     # touching, not squeezing: about 1 N per finger (the paper's point of touch detection)
     assert 0.2 < grip[0] < 2.0 and 0.2 < grip[2] < 2.0
-    assert closer.targets[1] == 0.0  # the third finger stays open
+    assert action.command.motor_position_rad[1] == 0.0  # the third finger stays open
 
 
 def test_threshold_detector_is_the_papers_rule():
@@ -123,8 +131,6 @@ def test_stabiliser_gives_back_half_of_the_overshoot_then_locks():
 
 
 def test_mlp_detector_learns_what_a_linear_model_cannot_and_round_trips(tmp_path):
-    from slipkit.hand.control.slip_detection import train_mlp
-
     rng = np.random.default_rng(1)
     x = rng.standard_normal((3000, 43))
     y = (x[:, 0] * x[:, 1]) > 0  # XOR-like: no linear boundary
@@ -135,3 +141,27 @@ def test_mlp_detector_learns_what_a_linear_model_cannot_and_round_trips(tmp_path
     back = LogisticModel.from_json(mlp.to_json(tmp_path / "mlp.json"))
     assert np.allclose(back.logit(x[:50]), mlp.logit(x[:50]))
     assert make_detector("mlp", model=back).update(np.zeros((3, 9))) in (True, False)
+
+
+def _obs(pressure, t=0.0):
+    z = np.zeros(3)
+    return HandObservation(t, pressure, z, z, 0.0, z, 0.0, False, True)
+
+
+def test_hold_controller_reports_slip_and_tightening_as_events():
+    """A 6-count jump on one sensor (T = 3) is a slip: the action carries SlipDetected and
+    Tightened, and the paper's grip adds one 0.02 rad step to both grasping fingers."""
+    det = make_detector("threshold")
+    ctrl = HoldController(det, make_grip("paper"))
+    ctrl.reset(np.array([0.3, 0.0, 0.3]))
+    base = np.array([10.0, 20, 30, 20, 10])
+    quiet = ctrl.step(_obs(_frames(base, base)))
+    assert quiet.events == () and quiet.command.motor_position_rad == (0.3, 0.0, 0.3)
+    jump = base.copy()
+    jump[2] += 6
+    action = ctrl.step(_obs(_frames(jump, base), 0.004))
+    slip = first_event(action.events, SlipDetected)
+    assert slip is not None and slip.score == pytest.approx(6.0) and slip.time_s == 0.004
+    assert action.has(Tightened)
+    assert action.command.motor_position_rad == pytest.approx((0.32, 0.0, 0.32))
+    assert ctrl.diagnostics().slip and ctrl.diagnostics().score == pytest.approx(6.0)

@@ -5,10 +5,13 @@ import json
 import numpy as np
 import pytest
 
-from slipkit.core.config import to_dict
 from slipkit.core.executor import ExecutorConfig
-from slipkit.hand.experiments.hold import HoldConfig, roc_curve, run_hold, run_trial, trial_metrics
-from slipkit.hand.experiments.hold_report import report_from_run
+from slipkit.core.registry import config_document, get_task
+from slipkit.core.runs import write_json
+from slipkit.hand.experiments import tasks  # noqa: F401  (registers the hand's tasks)
+from slipkit.hand.experiments.hold import HoldConfig, report_from_run, run_hold
+from slipkit.hand.experiments.hold_metrics import roc_curve, trial_metrics
+from slipkit.hand.experiments.hold_trial import HoldTrialSpec, run_trial
 from slipkit.hand.objects import DEFAULT_HAND_OBJECTS
 
 DT = 0.004
@@ -43,19 +46,19 @@ def test_roc_auc_perfect_and_chance():
 
 def _cylinder_trial(threshold):
     obj = DEFAULT_HAND_OBJECTS[0]
-    task = {
-        "kind": "closed",
-        "object": to_dict(obj),
-        "object_name": obj.name,
-        "roll": 90.0,
-        "disturbance": "gravity",
-        "seed": 100000,
-        "detector": "threshold",
-        "grip": "paper",
-        "method": "threshold+paper",
-        "threshold": threshold,
-    }
-    return run_trial(task)
+    spec = HoldTrialSpec(
+        "closed",
+        obj,
+        obj.name,
+        90.0,
+        "gravity",
+        100000,
+        detector="threshold",
+        grip="paper",
+        method="threshold+paper",
+        threshold=threshold,
+    )
+    return run_trial(spec).record()
 
 
 def test_slip_prevention_holds_the_cylinder_that_a_touch_grip_loses():
@@ -74,8 +77,12 @@ def test_miniature_hold_run_writes_trials_report_and_plots(tmp_path):
         trials=1,
         levels_rad=(0.0, 0.3, 0.7),
         squeeze_levels_rad=(0.3, 1.5),
+        objects=(DEFAULT_HAND_OBJECTS[1],),
     )
-    run = run_hold(cfg, [DEFAULT_HAND_OBJECTS[1]], tmp_path, ExecutorConfig(kind="serial"))
+    run = tmp_path / "run"
+    run.mkdir()
+    write_json(run / "config.json", config_document(get_task("evaluate", "hold"), cfg))
+    run_hold(cfg, run, ExecutorConfig(kind="serial"))
     lines = (run / "trials.jsonl").read_text().splitlines()
     # 3 levels + 1 tightening recording, 2 squeeze-out recordings, 8 methods (oracle, low T)
     assert len(lines) == 4 + 2 + 8

@@ -9,7 +9,8 @@ import math
 import numpy as np
 import pytest
 
-from slipkit.core.config import ConfigError, to_dict
+from slipkit.core.config import ConfigError
+from slipkit.hand.control.events import Tightened
 from slipkit.hand.control.grip import LoadGrip, LoadGripConfig, RigidityAwareGrip
 from slipkit.hand.control.rigidity import (
     GraspRecord,
@@ -19,7 +20,9 @@ from slipkit.hand.control.rigidity import (
     StiffnessEstimator,
     calibrate_threshold,
 )
-from slipkit.hand.experiments.rigidity import confusion, rigidity_trial
+from slipkit.hand.experiments.rigidity_report import confusion
+from slipkit.hand.experiments.rigidity_trial import GraspSpec, rigidity_trial
+from slipkit.hand.interface import HandObservation
 from slipkit.hand.objects import HandObjectSpec
 
 CAN = HandObjectSpec(name="can", shape="cylinder", diameter_mm=50, length_mm=100, mass_kg=0.3)
@@ -36,7 +39,14 @@ BRICK = HandObjectSpec(
 
 
 def _probe(obj: HandObjectSpec, seed: int = 0, **task) -> dict:
-    return rigidity_trial({"object": to_dict(obj), "object_name": obj.name, "seed": seed, **task})
+    return rigidity_trial(GraspSpec(None, obj, obj.name, seed, **task)).record()
+
+
+def _loads(load_n) -> HandObservation:
+    z = np.zeros(3)
+    return HandObservation(
+        0.0, np.zeros((3, 9)), np.asarray(load_n, float), z, 0.0, z, 0.0, False, True
+    )
 
 
 def test_threshold_calibration_separates_and_picks_the_widest_gap():
@@ -138,10 +148,12 @@ def test_probe_measures_the_objects_compliance(probes):
 def test_load_grip_and_class_aware_loads():
     grip = LoadGrip(20.0, LoadGripConfig(rearm_fraction=0.7, close_rate_rad_s=1.0))
     grip.reset(np.array([1.0, 0.0, 1.0]))
-    t = grip.update(np.array([10.0, 0.0, 30.0]), 0.004)
+    t = grip.step(_loads([10.0, 0.0, 30.0])).command.motor_position_rad
     assert t[0] > 1.0 and t[2] == 1.0 and t[1] == 0.0  # finger 2 reached its load: holds
-    t = grip.update(np.array([25.0, 0.0, 30.0]), 0.004)
-    t = grip.update(np.array([25.0, 0.0, 10.0]), 0.004)  # finger 2's load dropped: re-close
+    grip.step(_loads([25.0, 0.0, 30.0]))
+    action = grip.step(_loads([25.0, 0.0, 10.0]))  # finger 2's load dropped: re-close
+    t = action.command.motor_position_rad
+    assert action.has(Tightened) and grip.diagnostics().tightening
     assert t[0] == pytest.approx(1.004) and t[2] > 1.0
     assert RigidityAwareGrip(True, 30.0, 10.0).target_load_n == 10.0
     assert RigidityAwareGrip(False, 30.0, 10.0).target_load_n == 30.0
@@ -151,7 +163,7 @@ def test_load_grip_and_class_aware_loads():
 
 def test_class_aware_grip_deforms_a_soft_object_less(probes):
     soft = probes["soft"]
-    # both loads below the distal links' curl load (37.5 N): proximal grips only
+    # both loads below the distal links' curl load: proximal grips only
     task = dict(
         grip="class-aware",
         rigid_load_n=20.0,
@@ -184,8 +196,22 @@ def test_confusion_matrix_counts():
     assert c["undecided"] == 1 and c["accuracy"] == pytest.approx(3 / 5)
 
 
-def test_quick_rigidity_evaluation_from_the_cli(tmp_path, capsys):
-    from slipkit.cli import main
+def _run_task(command: str, root, quick: bool = False, **flags):
+    import slipkit.hand.experiments.tasks  # noqa: F401  (registers the hand's tasks)
+    from slipkit.core.executor import ExecutorConfig
+    from slipkit.core.registry import build_config, config_document, get_task
+    from slipkit.core.runs import make_run_dir, write_json
+
+    spec = get_task(command, "rigidity")
+    cfg = build_config(spec, quick=quick, overrides=flags)
+    run = make_run_dir(root, f"{command}-rigidity")
+    write_json(run / "config.json", config_document(spec, cfg))
+    spec.run(cfg, run, ExecutorConfig(kind="serial"))
+    return run
+
+
+def test_quick_rigidity_calibration_then_evaluation(tmp_path):
+    from slipkit.hand.experiments.rigidity import report_from_run
 
     cal_objects = tmp_path / "calibration.yaml"
     cal_objects.write_text(
@@ -194,20 +220,8 @@ def test_quick_rigidity_evaluation_from_the_cli(tmp_path, capsys):
         "  - {name: foam, shape: cylinder, diameter_mm: 50, length_mm: 100, mass_kg: 0.06, "
         "youngs_modulus_kpa: 40}\n"
     )
-    rc = main(
-        [
-            "calibrate-rigidity",
-            "--quick",
-            "--objects",
-            str(cal_objects),
-            "--out",
-            str(tmp_path),
-            "--executor",
-            "serial",
-        ]
-    )
-    assert rc == 0
-    cal_path = next(tmp_path.glob("*-rigidity-calibration")) / "calibration.json"
+    cal_run = _run_task("calibrate-rigidity", tmp_path / "cal", True, objects=str(cal_objects))
+    cal_path = cal_run / "calibration.json"
     cal = json.loads(cal_path.read_text())
     assert cal["compliance_threshold_mm_n"] > 0 and "fixed_load_n" in cal
     objects = tmp_path / "objects.yaml"
@@ -218,32 +232,21 @@ def test_quick_rigidity_evaluation_from_the_cli(tmp_path, capsys):
         "  - {name: soft-box, shape: box, width_mm: 40, length_mm: 80, height_mm: 60, "
         "mass_kg: 0.09, grasp_depth_mm: 32, youngs_modulus_kpa: 80}\n"
     )
-    rc = main(
-        [
-            "evaluate",
-            "--task",
-            "rigidity",
-            "--quick",
-            "--objects",
-            str(objects),
-            "--calibration",
-            str(cal_path),
-            "--out",
-            str(tmp_path),
-            "--executor",
-            "serial",
-        ]
+    run = _run_task(
+        "evaluate", tmp_path / "eval", True, objects=str(objects), calibration=str(cal_path)
     )
-    assert rc == 0
-    run = next(tmp_path.glob("*-rigidity-quick"))
     summary = json.loads((run / "summary.json").read_text())
     assert summary["stiffness"]["overall"]["n"] == 4
     report = (run / "report.md").read_text()
     assert "Confusion matrices" in report and "Grip study" in report
     for png in ("scores.png", "confusion.png"):
         assert (run / png).stat().st_size > 5000
-    # bad input: a clear error naming the field, exit code 2
+    # the report renders again from the run folder alone
+    (run / "report.md").unlink()
+    report_from_run(run)
+    assert (run / "report.md").read_text() == report
+    # bad input: a clear error naming the field
     bad = tmp_path / "bad.json"
     bad.write_text('{"paper_threshold_n": "high"}')
-    rc = main(["evaluate", "--task", "rigidity", "--calibration", str(bad), "--out", str(tmp_path)])
-    assert rc == 2 and "paper_threshold_n" in capsys.readouterr().err
+    with pytest.raises(ConfigError, match="paper_threshold_n"):
+        _run_task("evaluate", tmp_path / "bad", calibration=str(bad))

@@ -42,7 +42,10 @@ __all__ = [
     "load_hand_object",
     "load_hand_object_set",
     "DEFAULT_HAND_OBJECTS",
+    "bundled_object_set",
 ]
+
+_BUNDLED = Path(__file__).resolve().parent / "bundled"
 
 SHAPES = ("cylinder", "sphere", "box", "brick")
 
@@ -177,3 +180,12 @@ def load_hand_object(path: str | Path) -> HandObjectSpec:
 def load_hand_object_set(path: str | Path) -> list[HandObjectSpec]:
     """Load a set (``objects: [...]``) or a single hand object from a YAML/JSON file."""
     return load_spec_set(HandObjectSpec, path)
+
+
+def bundled_object_set(name: str) -> tuple[HandObjectSpec, ...]:
+    """A set shipped with slipkit, ``hand/bundled/<name>.yaml`` (e.g. ``rigidity_test``)."""
+    path = _BUNDLED / f"{name}.yaml"
+    if not path.is_file():
+        known = ", ".join(sorted(p.stem for p in _BUNDLED.glob("*.yaml")))
+        raise ConfigError(f"bundled object set {name!r} is not known; allowed: {known}")
+    return tuple(load_hand_object_set(path))

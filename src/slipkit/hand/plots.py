@@ -1,4 +1,7 @@
-"""Plots of the hand evaluation (paper 001): sensor traces, ROC curves, slip per object."""
+"""Plots of the hand evaluations (paper 001): sensor traces, ROC curves, slip per object
+(hold); classification scores, confusion matrices, the stiffness estimate, the detection
+limit and the grip study's deformation (rigidity). Each takes trial records (mappings).
+"""
 
 from __future__ import annotations
 
@@ -10,7 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ["plot_sensor_traces", "plot_roc", "plot_slip_per_object"]
+__all__ = ["plot_sensor_traces", "plot_roc", "plot_slip_per_object", "rigidity_plots"]
 
 
 def plot_sensor_traces(trials: list[dict], path: str | Path, dt: float = 0.004) -> Path:
@@ -89,3 +92,168 @@ def plot_slip_per_object(rows: list[dict], path: str | Path) -> Path:
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return Path(path)
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _scores(run: Path, cal: dict, rows: list[dict], shapes: list[str]) -> Path:
+    """Scores per shape, both classifiers, with the thresholds."""
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    panels = (
+        ("paper_score_n", cal["paper_threshold_n"], "motor load change N (paper)"),
+        ("compliance_mm_n", cal["compliance_threshold_mm_n"], "compliance mm/N (stiffness)"),
+    )
+    for ax, (key, thr, label) in zip(axes, panels, strict=True):
+        for i, sh in enumerate(shapes):
+            for deformable, color in ((False, "tab:blue"), (True, "tab:orange")):
+                v = [
+                    r[key] or 0.0
+                    for r in rows
+                    if r["shape"] == sh and r["deformable"] == deformable
+                ]
+                jitter = np.random.default_rng(i).uniform(-0.06, 0.06, len(v))
+                x = i + (0.15 if deformable else -0.15) + jitter
+                name = ("deformable" if deformable else "rigid") if i == 0 else None
+                ax.scatter(x, v, s=12, color=color, label=name)
+        ax.axhline(thr, color="k", ls="--", lw=1, label="calibrated threshold")
+        ax.set_xticks(range(len(shapes)), shapes)
+        ax.set_ylabel(label)
+        if key == "compliance_mm_n":
+            ax.set_yscale("symlog", linthresh=0.02)
+        ax.legend(fontsize=8)
+    fig.suptitle("Classification scores of the held-out grasps")
+    return _save(fig, run / "scores.png")
+
+
+def _confusion(run: Path, per_shape: dict[str, dict[str, dict]], shapes: list[str]) -> Path:
+    """Confusion matrices per classifier (rows) and shape (columns)."""
+    fig, axes = plt.subplots(2, len(shapes), figsize=(2.6 * len(shapes), 5.2), squeeze=False)
+    for i, (name, by_shape) in enumerate(per_shape.items()):
+        for j, sh in enumerate(shapes):
+            c = by_shape[sh]
+            m = np.asarray(c["matrix"])
+            ax = axes[i, j]
+            ax.imshow(m, cmap="Blues", vmin=0, vmax=max(1, m.max()))
+            for a in range(2):
+                for b in range(2):
+                    ax.text(b, a, str(m[a, b]), ha="center", va="center")
+            ax.set_xticks([0, 1], ["rigid", "deform."])
+            ax.set_yticks([0, 1], ["rigid", "deform."])
+            ax.set_title(f"{name}: {sh} ({c['accuracy']:.0%})", fontsize=9)
+            if j == 0:
+                ax.set_ylabel("true")
+            if i == 1:
+                ax.set_xlabel("called")
+    return _save(fig, run / "confusion.png")
+
+
+_MARKS = (("cylinder", "o"), ("sphere", "s"), ("box", "^"))
+
+
+def _stiffness(run: Path, soft: list[dict]) -> Path:
+    """The stiffness estimate against the truth (deformable grasps)."""
+    fig, ax = plt.subplots(figsize=(5, 4.5))
+    for sh, mk in _MARKS:
+        pts = [
+            (r["true_stiffness_n_mm"], 1.0 / r["compliance_mm_n"]) for r in soft if r["shape"] == sh
+        ]
+        if pts:
+            t, e = zip(*pts, strict=True)
+            ax.scatter(t, e, marker=mk, s=16, label=sh)
+    lo = min(r["true_stiffness_n_mm"] for r in soft) / 2
+    hi = max(r["true_stiffness_n_mm"] for r in soft) * 2
+    ax.plot([lo, hi], [lo, hi], "k--", lw=1)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("true squeeze stiffness N/mm")
+    ax.set_ylabel("estimated N/mm")
+    ax.legend()
+    return _save(fig, run / "stiffness_estimate.png")
+
+
+def _detection(run: Path, cal: dict, sweep: list[dict]) -> Path:
+    """Share called deformable against the true stiffness (the sweep)."""
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for sh, mk in _MARKS:
+        pts = sorted(
+            ((v["true_stiffness_n_mm"], v) for v in sweep if v["shape"] == sh), key=lambda p: p[0]
+        )
+        if not pts:
+            continue
+        k = [p[0] for p in pts]
+        ax.plot(
+            k,
+            [p[1]["stiffness_called_deformable"] for p in pts],
+            marker=mk,
+            label=f"stiffness: {sh}",
+        )
+        ax.plot(
+            k,
+            [p[1]["paper_called_deformable"] for p in pts],
+            marker=mk,
+            ls=":",
+            alpha=0.6,
+            label=f"paper: {sh}",
+        )
+    ax.axvline(
+        1.0 / cal["compliance_threshold_mm_n"], color="k", ls="--", lw=1, label="1 / threshold"
+    )
+    ax.set_xscale("log")
+    ax.set_xlabel("true squeeze stiffness N/mm (deformable objects)")
+    ax.set_ylabel("share called deformable")
+    ax.legend(fontsize=7)
+    return _save(fig, run / "detection_limit.png")
+
+
+def _grip_deformation(run: Path, g: list[dict]) -> Path:
+    """Mean compression of the deformable objects while held: fixed vs class-aware grip."""
+    names = sorted({r["object_name"] for r in g})
+    fig, ax = plt.subplots(figsize=(1.2 * len(names) + 2, 4))
+    for k, (method, color) in enumerate((("fixed", "tab:red"), ("class-aware", "tab:green"))):
+        vals = [
+            np.mean(
+                [
+                    r["hold_compression_mm"]
+                    for r in g
+                    if r["object_name"] == n and r["method"] == method
+                ]
+                or [0]
+            )
+            for n in names
+        ]
+        ax.bar(np.arange(len(names)) + (k - 0.5) * 0.38, vals, 0.38, color=color, label=method)
+    ax.set_xticks(range(len(names)), names, rotation=30, ha="right")
+    ax.set_ylabel("mean compression while held, mm")
+    ax.set_title("Deformation of the deformable objects: fixed vs class-aware grip")
+    ax.legend()
+    return _save(fig, run / "grip_deformation.png")
+
+
+def rigidity_plots(
+    run: Path,
+    cal: dict,
+    rows: list[dict],
+    grip_rows: list[dict],
+    sweep: list[dict],
+    per_shape: dict[str, dict[str, dict]],
+    shapes_order: tuple[str, ...],
+) -> list[Path]:
+    """The rigidity evaluation's plots; ``per_shape``: classifier -> shape -> confusion."""
+    shapes = [sh for sh in shapes_order if any(r["shape"] == sh for r in rows)]
+    paths = [_scores(run, cal, rows, shapes), _confusion(run, per_shape, shapes)]
+    soft = [
+        r for r in rows if r["deformable"] and r["compliance_mm_n"] and r["compliance_mm_n"] > 0
+    ]
+    if soft:
+        paths.append(_stiffness(run, soft))
+    if sweep:
+        paths.append(_detection(run, cal, sweep))
+    g = [r for r in grip_rows if not r.get("probe_failed") and r["deformable"]]
+    if g:
+        paths.append(_grip_deformation(run, g))
+    return paths

@@ -4,7 +4,8 @@ Every hand trial (the hold evaluation's recordings and closed loops, the rigidit
 holds) is built from these steps: :func:`start_episode` randomises the object (mass, grasp
 depth) and resets the world, :func:`drive` steps one controller until its action carries
 :class:`~slipkit.core.control.Done` or :class:`~slipkit.core.control.Fault` (or a step
-cap), :func:`hold_targets` keeps fixed motor targets. Runners read the controllers' events
+cap), :func:`hold_targets` keeps fixed motor targets; :func:`run_records` runs many trials
+on an executor and logs their records. Runners read the controllers' events
 and ``diagnostics()``, never their attributes.
 """
 
@@ -15,12 +16,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from slipkit.core.control import Done, Event, Fault, first_event
+from slipkit.core.runs import run_logged
 from slipkit.hand.interface import HandCommand, HandObservation
 from slipkit.hand.movement import Movement
 from slipkit.hand.objects import HandObjectSpec
 from slipkit.hand.world import HandWorld
 
-__all__ = ["Drive", "start_episode", "drive", "hold_targets", "command"]
+__all__ = ["Drive", "start_episode", "drive", "hold_targets", "command", "run_records"]
 
 
 def command(targets, play_movement: bool = False) -> HandCommand:
@@ -86,3 +88,16 @@ def hold_targets(world: HandWorld, targets, steps: int) -> HandObservation:
     for _ in range(steps):
         obs = world.step(cmd)
     return obs
+
+
+def run_records(executor, trial, specs: list, log, label: str, into: list[dict]) -> list[dict]:
+    """Run ``trial`` over ``specs`` on an executor; each result's ``record()`` goes to the
+    results log ``log`` and to ``into`` as it arrives (kept on Ctrl-C)."""
+
+    def sink(result) -> None:
+        rec = result.record()
+        log(rec)
+        into.append(rec)
+
+    run_logged(executor, trial, specs, sink, label)
+    return into

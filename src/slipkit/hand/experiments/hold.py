@@ -38,13 +38,14 @@ import numpy as np
 
 from slipkit.core.config import ConfigError, from_dict, param, validate
 from slipkit.core.executor import ExecutorConfig, make_executor
-from slipkit.core.runs import jsonl_sink, run_logged
+from slipkit.core.runs import jsonl_sink
 from slipkit.hand.control.grip import GRIP_NAMES
 from slipkit.hand.control.slip_detection import (
     DETECTOR_NAMES,
     LEARNED_DETECTORS,
     LogisticModel,
 )
+from slipkit.hand.experiments.episode import run_records
 from slipkit.hand.experiments.hold_metrics import (
     calibrate_detector,
     quiet_mask,
@@ -296,26 +297,13 @@ def run_hold(cfg: HoldConfig, run_dir: Path, executor_config: ExecutorConfig | N
     return run_dir
 
 
-def _run(ex, specs: list[HoldTrialSpec], log, label: str, into: list[dict]) -> list[dict]:
-    """Run trials; each record goes to the log and to ``into`` as it arrives (kept on
-    Ctrl-C)."""
-
-    def sink(result) -> None:
-        rec = result.record()
-        log(rec)
-        into.append(rec)
-
-    run_logged(ex, run_trial, specs, sink, label)
-    return into
-
-
 def _stages(cfg: HoldConfig, run_dir: Path, ex, log, data: HoldRunData) -> None:
     specs = _recording_specs(cfg)
     print(f"[slipkit] hold: {len(specs)} recordings (fixed grips) ...", flush=True)
-    _run(ex, specs, log, "recordings", data.recordings)
+    run_records(ex, run_trial, specs, log, "recordings", data.recordings)
     squeeze = _squeeze_specs(cfg) if cfg.squeeze_levels_rad else []
     if squeeze:
-        rows = _run(ex, squeeze, log, "squeeze-out study", [])
+        rows = run_records(ex, run_trial, squeeze, log, "squeeze-out study", [])
         data.squeeze = sorted(rows, key=lambda r: r["level"])
     recs = [r for r in data.recordings if not r.get("touch_failed")]
     data.minimum = minimum_table(recs, cfg.held_slip_mm)
@@ -323,7 +311,7 @@ def _stages(cfg: HoldConfig, run_dir: Path, ex, log, data: HoldRunData) -> None:
     data.thresholds, data.best, data.roc = cal.thresholds, cal.best, cal.roc
     specs = _closed_specs(cfg, cal)
     print(f"[slipkit] hold: {len(specs)} closed-loop trials ...", flush=True)
-    _run(ex, specs, log, "closed loop", data.closed)
+    run_records(ex, run_trial, specs, log, "closed loop", data.closed)
 
 
 def _finish(run_dir: Path, data: HoldRunData) -> None:

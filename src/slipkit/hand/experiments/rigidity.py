@@ -21,51 +21,35 @@ Protocol:
 
 Results stream to ``trials.jsonl`` as they arrive (Ctrl-C keeps finished grasps);
 ``calibration.json``, ``summary.json``, ``report.md`` and the plots are written at the end
-(after Ctrl-C from what finished).
+(after Ctrl-C from what finished). One grasp: :mod:`.rigidity_trial`; summary and report:
+:mod:`.rigidity_report`; the task registration: :mod:`.tasks`.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
-import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from slipkit.core.config import ConfigError, from_dict, param, to_dict, validate
-from slipkit.core.runs import jsonl_sink, make_run_dir, run_logged, write_json
-from slipkit.hand.control.grip import LoadGrip, LoadGripConfig, RigidityAwareGrip
-from slipkit.hand.control.rigidity import (
-    FingerModel,
-    PaperRigidityClassifier,
-    RigidityProbe,
-    RigidityProbeConfig,
-    StiffnessClassifier,
-    StiffnessEstimator,
-    calibrate_threshold,
-)
-from slipkit.hand.objects import HandObjectSpec, load_hand_object_set
+from slipkit.core.executor import ExecutorConfig, make_executor
+from slipkit.core.runs import jsonl_sink, write_json
+from slipkit.hand.control.rigidity import RigidityProbeConfig, calibrate_threshold
+from slipkit.hand.experiments.episode import run_records
+from slipkit.hand.experiments.rigidity_report import RigidityRunData, write_report
+from slipkit.hand.experiments.rigidity_trial import CLASS_AWARE, GraspSpec, rigidity_trial
+from slipkit.hand.objects import HandObjectSpec, bundled_object_set
 
-__all__ = [
-    "RigidityConfig",
-    "rigidity_trial",
-    "calibrate_rigidity",
-    "run_rigidity",
-    "run_cli",
-    "calibrate_cli",
-    "confusion",
-    "DEFAULT_CALIBRATION_OBJECTS",
-    "DEFAULT_TEST_OBJECTS",
-]
+__all__ = ["RigidityConfig", "calibrate_rigidity", "run_rigidity", "report_from_run"]
 
-_GRASP = (0, 2)
-_DATA = Path(__file__).resolve().parent.parent / "bundled"
-DEFAULT_CALIBRATION_OBJECTS = _DATA / "rigidity_calibration.yaml"
-DEFAULT_TEST_OBJECTS = _DATA / "rigidity_test.yaml"
+#: the grip study's grips: every object at the fixed load, or at its class's load
+_FIXED = "fixed"
+_GRIP_STUDY = (_FIXED, CLASS_AWARE)
+#: no grip load above this, N
+_MAX_LOAD_N = 150.0
 #: The detection-limit sweep's shapes (the calibration set's sizes; the box of the test set).
 _SWEEP_SHAPES = (
     HandObjectSpec(name="can", shape="cylinder", diameter_mm=50, length_mm=100, mass_kg=0.15),
@@ -93,8 +77,8 @@ class RigidityConfig:
         unit="N",
         gt=0.0,
         le=150.0,
-        doc="Motor loads tried when calibrating the grip study's loads (below the 37.5 N "
-        "at which the distal links curl: a curled, uneven grip shoves the object sideways "
+        doc="Motor loads tried when calibrating the grip study's loads (below the load at "
+        "which the distal links curl: a curled, uneven grip shoves the object sideways "
         "when it is let go).",
     )
     grip_margin: float = param(
@@ -120,181 +104,54 @@ class RigidityConfig:
     sweep_grasps: int = param(3, ge=0, le=100, doc="Grasps per shape and modulus in the sweep.")
     seed: int = param(0, ge=0, le=2**31 - 1, doc="Base seed.")
     probe: RigidityProbeConfig = param(RigidityProbeConfig())
+    calibration_objects: tuple[HandObjectSpec, ...] = param(
+        bundled_object_set("rigidity_calibration"),
+        doc="The labelled calibration objects (an object file).",
+    )
+    test_objects: tuple[HandObjectSpec, ...] = param(
+        bundled_object_set("rigidity_test"), doc="The held-out test objects (an object file)."
+    )
+    calibration: str = param(
+        "",
+        doc="calibration.json of calibrate-rigidity; empty: calibrate in this run.",
+    )
 
     def __post_init__(self) -> None:
         validate(self)
+        if not self.calibration_objects or not self.test_objects:
+            raise ConfigError("calibration_objects and test_objects must not be empty")
 
-
-# ---------------------------------------------------------------------- one grasp
-def rigidity_trial(task: dict[str, Any]) -> dict[str, Any]:
-    """One grasp (a module-level function, so any executor can run it): the paper's
-    classification grasp, then optionally a hold at a motor load."""
-    from slipkit.hand.interface import HandCommand
-    from slipkit.hand.movement import lift_hold_carry
-    from slipkit.hand.world import HandWorld, HandWorldConfig, proximal_sensor_x_mm
-
-    obj = from_dict(HandObjectSpec, task["object"])
-    obj = obj.randomised(
-        np.random.default_rng(task["seed"] + 4243),
-        task.get("mass_spread", 0.0),
-        task.get("depth_jitter_mm", 0.0),
-    )
-    world_cfg = HandWorldConfig()
-    world = HandWorld(world_cfg)
-    movement = lift_hold_carry(task.get("roll", 0.0))
-    obs = world.reset(seed=task["seed"], object=obj, movement=movement)
-    dt = world.control_dt_s
-    probe = RigidityProbe(from_dict(RigidityProbeConfig, task.get("probe", {})))
-    steps = 0
-    while not probe.done and steps < 4000:
-        obs = world.step(HandCommand(motor_position_rad=tuple(probe.update(obs, dt))))
-        steps += 1
-    truth = world.ground_truth()
-    rec = probe.record
-    out: dict[str, Any] = {
-        k: task.get(k) for k in ("split", "object_name", "seed", "grip", "load_n", "method")
-    }
-    out.update(
-        shape=obj.shape,
-        deformable=obj.deformable,
-        youngs_modulus_kpa=obj.youngs_modulus_kpa,
-        true_stiffness_n_mm=obj.squeeze_stiffness_n_mm if obj.deformable else None,
-        mass_kg=obj.mass_kg,
-        grasp_depth_mm=obj.grasp_depth_mm,
-        probe_time_s=steps * dt,
-        touch_failed=bool(rec.touch_failed),
-    )
-    if rec.touch_failed or rec.final_load_n is None:
-        out["probe_failed"] = True
-        return out
-    finger = FingerModel(
-        pulley_radius_mm=world_cfg.finger.pulley_radius_mm,
-        proximal_spring_nm_rad=world_cfg.finger.proximal_spring_nm_rad,
-        distal_curl_torque_nm=world_cfg.finger.distal_spring_nm_rad
-        * world_cfg.finger.distal_preload_rad,
-        sensor_x_mm=tuple(
-            float(x) for x in proximal_sensor_x_mm(world_cfg.finger, world_cfg.sensors.pitch_mm)
-        ),
-    )
-    est = StiffnessEstimator(finger).estimate(rec)
-    change = rec.load_change_n[list(_GRASP)]
-    out.update(
-        probe_failed=False,
-        load_change_n=change.tolist(),
-        final_load_n=rec.final_load_n[list(_GRASP)].tolist(),
-        distal_curl_load_n=finger.distal_curl_torque_nm / (finger.pulley_radius_mm * 1e-3),
-        paper_score_n=PaperRigidityClassifier(fingers=_GRASP).score(rec),
-        motor_travel_rad=(rec.final_motor_rad - rec.initial_motor_rad)[list(_GRASP)].tolist(),
-        firm_reached=all(rec.firm_reached.get(k, False) for k in _GRASP),
-        compliance_mm_n=est.compliance_mm_n if math.isfinite(est.compliance_mm_n) else None,
-        stiffness_estimate_n_mm=est.stiffness_n_mm if math.isfinite(est.stiffness_n_mm) else None,
-        estimate_samples=est.samples,
-        probe_compression_mm=float(truth.compression_mm.sum()),
-    )
-    if task.get("grip") is None:
-        return out
-    # ------------------------------------------------------------ hold at a motor load
-    if task["grip"] == "class-aware":  # the class decides the grip controller's load
-        clf = StiffnessClassifier(task["stiffness_threshold"], StiffnessEstimator(finger))
-        # None (undecided): grip as for a rigid object
-        called_deformable = clf.decide(est.compliance_mm_n)
-        grip = RigidityAwareGrip(
-            bool(called_deformable),
-            task["rigid_load_n"],
-            task["deformable_load_n"],
-            LoadGripConfig(),
+    def quick(self) -> RigidityConfig:
+        """Two grasps per object, every other test object, a coarse grip grid and sweep."""
+        return dataclasses.replace(
+            self,
+            grasps=2,
+            hold_trials=1,
+            grip_loads_n=(6.0, 15.0, 25.0),
+            sweep_kpa=(200.0, 2000.0),
+            sweep_grasps=1,
+            test_objects=bundled_object_set("rigidity_test")[::2],
         )
-        out["called_deformable"] = called_deformable
-    else:
-        grip = LoadGrip(task["load_n"], LoadGripConfig())
-    load = grip.target_load_n
-    out["load_n"] = float(load)
-    # release the probe's squeeze back to the touch grip (the distal links uncurl), then
-    # close to the grip's load and let it settle before lifting
-    for k in range(int(round(1.5 / dt))):  # until the squeeze has let go (>= 0.3 s)
-        obs = world.step(HandCommand(motor_position_rad=tuple(rec.touch_targets_rad)))
-        if k * dt >= 0.3 and obs.motor_load_n[list(_GRASP)].max() < 0.5 * load:
-            break
-    grip.reset(rec.touch_targets_rad)
-    for _ in range(int(round(4.0 / dt))):  # until every finger has reached the load
-        obs = world.step(HandCommand(motor_position_rad=tuple(grip.update(obs.motor_load_n, dt))))
-        if not grip.tightening:
-            break
-    for _ in range(int(round(0.2 / dt))):
-        obs = world.step(HandCommand(motor_position_rad=tuple(grip.update(obs.motor_load_n, dt))))
-    obs = world.step(
-        HandCommand(motor_position_rad=tuple(grip.update(obs.motor_load_n, dt)), play_movement=True)
-    )
-    n = int(round((movement.duration_s + 0.2) / dt))
-    comp, force, slip = [], [], 0.0
-    truth = world.ground_truth()
-    for _ in range(n):
-        obs = world.step(HandCommand(motor_position_rad=tuple(grip.update(obs.motor_load_n, dt))))
-        truth = world.ground_truth()
-        comp.append(float(truth.compression_mm.sum()))
-        force.append(float(truth.grip_force_n[list(_GRASP)].mean()))
-        slip = max(slip, truth.slip_mm)
-        if truth.dropped:
-            break
-    out.update(
-        dropped=bool(truth.dropped),
-        max_slip_mm=float(slip),
-        held=bool(not truth.dropped and slip < task.get("held_slip_mm", 5.0)),
-        hold_compression_mm=float(np.mean(comp)) if comp else 0.0,
-        max_compression_mm=float(np.max(comp)) if comp else 0.0,
-        hold_grip_n=float(np.median(force)) if force else 0.0,
-    )
-    return out
 
 
-# ---------------------------------------------------------------------- metrics
-def confusion(rows: list[dict], called: str) -> dict[str, Any]:
-    """Confusion matrix (rows: true rigid / deformable; columns: called rigid / deformable).
-    A grasp the classifier left undecided (``None``) counts as an error."""
-    m = np.zeros((2, 2), dtype=int)
-    undecided = 0
-    for r in rows:
-        if r[called] is None:
-            undecided += 1
-            continue
-        m[int(bool(r["deformable"])), int(bool(r[called]))] += 1
-    n = int(m.sum()) + undecided
-    return {
-        "matrix": m.tolist(),
-        "n": n,
-        "accuracy": float(np.trace(m) / n) if n else math.nan,
-        "rigid_as_deformable": int(m[0, 1]),
-        "deformable_as_rigid": int(m[1, 0]),
-        "undecided": undecided,
-    }
-
-
-def _classify(rows: list[dict], cal: dict) -> None:
-    """Both classifiers' decisions on recorded grasps, with the calibrated thresholds."""
-    paper = PaperRigidityClassifier(threshold_n=cal["paper_threshold_n"], fingers=_GRASP)
-    stiff = StiffnessClassifier(cal["compliance_threshold_mm_n"])
-    for r in rows:
-        if r.get("probe_failed"):
-            continue
-        r["paper_deformable"] = paper.decide(r["paper_score_n"])
-        # None: too few usable samples, the classifier abstains
-        r["stiffness_deformable"] = stiff.decide(r["compliance_mm_n"])
-
-
-def _probe_tasks(cfg: RigidityConfig, objects, split: str, seed0: int) -> list[dict]:
+# ---------------------------------------------------------------------- stages
+def _probe_specs(
+    cfg: RigidityConfig, objects, split: str, seed0: int, grasps: int | None = None
+) -> list[GraspSpec]:
+    n = cfg.grasps if grasps is None else grasps
     return [
-        {
-            "split": split,
-            "object": to_dict(o),
-            "object_name": o.name,
-            "seed": seed0 + i,
-            "roll": cfg.roll_deg,
-            "mass_spread": cfg.mass_spread,
-            "depth_jitter_mm": cfg.depth_jitter_mm,
-            "probe": to_dict(cfg.probe),
-        }
+        GraspSpec(
+            split,
+            o,
+            o.name,
+            seed0 + i,
+            roll=cfg.roll_deg,
+            mass_spread=cfg.mass_spread,
+            depth_jitter_mm=cfg.depth_jitter_mm,
+            probe=cfg.probe,
+        )
         for o in objects
-        for i in range(cfg.grasps)
+        for i in range(n)
     ]
 
 
@@ -309,15 +166,8 @@ def _least_holding_load(rows: list[dict]) -> float | None:
     return out
 
 
-def _calibrate(cfg: RigidityConfig, objects, ex, sink) -> dict:
-    """Stage 1: thresholds from labelled grasps, grip loads from a load grid."""
-    tasks = _probe_tasks(cfg, objects, "calibration", cfg.seed)
-    print(f"[slipkit] rigidity: {len(tasks)} calibration grasps ...", flush=True)
-    rows = [
-        r
-        for r in run_logged(ex, rigidity_trial, tasks, sink, "calibration")
-        if not r.get("probe_failed")
-    ]
+def _thresholds(rows: list[dict], objects) -> dict[str, Any]:
+    """Both classifiers' thresholds from the labelled calibration grasps."""
     if not rows or len({r["deformable"] for r in rows}) < 2:
         raise ConfigError(
             "the calibration set needs rigid and deformable objects that the hand can grasp"
@@ -328,7 +178,7 @@ def _calibrate(cfg: RigidityConfig, objects, ex, sink) -> dict:
     comp_thr, comp_acc = calibrate_threshold(
         [r["compliance_mm_n"] for r in known], [r["deformable"] for r in known], log=True
     )
-    cal: dict[str, Any] = {
+    return {
         "paper_threshold_n": paper_thr,
         "paper_calibration_accuracy": paper_acc,
         "accuracy_kind": "balanced (mean of the rigid and the deformable recall)",
@@ -337,70 +187,52 @@ def _calibrate(cfg: RigidityConfig, objects, ex, sink) -> dict:
         "calibration_grasps": len(rows),
         "calibration_objects": [to_dict(o) for o in objects],
     }
-    if cfg.hold_trials > 0:
-        grid = [
-            {
-                **t,
-                "split": "grip-calibration",
-                "grip": "level",
-                "load_n": load,
-                "held_slip_mm": cfg.held_slip_mm,
-                "seed": cfg.seed + 50_000,
-            }
-            for t in _probe_tasks(dataclasses.replace(cfg, grasps=1), objects, "", 0)
-            for load in cfg.grip_loads_n
-        ]
-        print(f"[slipkit] rigidity: {len(grid)} grip-calibration holds ...", flush=True)
-        grid_rows = run_logged(ex, rigidity_trial, grid, sink, "grip calibration")
-        least: dict[str, float | None] = {}
-        for o in objects:
-            least[o.name] = _least_holding_load(
-                [r for r in grid_rows if r["object_name"] == o.name]
-            )
-        top = max(cfg.grip_loads_n)
-        rigid = [
-            v if v is not None else top
-            for o, v in zip(objects, least.values(), strict=True)
-            if not o.deformable
-        ]
-        soft = [
-            v if v is not None else top
-            for o, v in zip(objects, least.values(), strict=True)
-            if o.deformable
-        ]
-        fixed = cfg.grip_margin * max(rigid + soft)
-        cal.update(
-            least_holding_load_n=least,
-            rigid_load_n=min(fixed, 150.0),
-            fixed_load_n=min(fixed, 150.0),
-            deformable_load_n=min(cfg.grip_margin * max(soft), 150.0) if soft else fixed,
+
+
+def _grip_loads(cfg: RigidityConfig, ex, log) -> dict[str, Any]:
+    """The least holding load of every calibration object; the fixed and the deformable
+    grip loads from them (times the margin)."""
+    objects = cfg.calibration_objects
+    grid = [
+        dataclasses.replace(
+            t,
+            split="grip-calibration",
+            grip="level",
+            load_n=load,
+            held_slip_mm=cfg.held_slip_mm,
+            seed=cfg.seed + 50_000,
         )
+        for t in _probe_specs(cfg, objects, "", 0, grasps=1)
+        for load in cfg.grip_loads_n
+    ]
+    print(f"[slipkit] rigidity: {len(grid)} grip-calibration holds ...", flush=True)
+    grid_rows = run_records(ex, rigidity_trial, grid, log, "grip calibration", [])
+    least = {
+        o.name: _least_holding_load([r for r in grid_rows if r["object_name"] == o.name])
+        for o in objects
+    }
+    top = max(cfg.grip_loads_n)
+    loads = [(o, v if v is not None else top) for o, v in zip(objects, least.values(), strict=True)]
+    rigid = [v for o, v in loads if not o.deformable]
+    soft = [v for o, v in loads if o.deformable]
+    fixed = cfg.grip_margin * max(rigid + soft)
+    return {
+        "least_holding_load_n": least,
+        "rigid_load_n": min(fixed, _MAX_LOAD_N),
+        "fixed_load_n": min(fixed, _MAX_LOAD_N),
+        "deformable_load_n": min(cfg.grip_margin * max(soft), _MAX_LOAD_N) if soft else fixed,
+    }
+
+
+def _calibrate(cfg: RigidityConfig, ex, log) -> dict[str, Any]:
+    """Stage 1: thresholds from labelled grasps, grip loads from a load grid."""
+    specs = _probe_specs(cfg, cfg.calibration_objects, "calibration", cfg.seed)
+    print(f"[slipkit] rigidity: {len(specs)} calibration grasps ...", flush=True)
+    rows = run_records(ex, rigidity_trial, specs, log, "calibration", [])
+    cal = _thresholds([r for r in rows if not r.get("probe_failed")], cfg.calibration_objects)
+    if cfg.hold_trials > 0:
+        cal.update(_grip_loads(cfg, ex, log))
     return cal
-
-
-def calibrate_rigidity(
-    cfg: RigidityConfig,
-    objects: list[HandObjectSpec] | None = None,
-    out_root: str | Path = "runs",
-    executor_config=None,
-) -> Path:
-    """``slipkit calibrate-rigidity``: writes ``calibration.json`` into a new run folder."""
-    from slipkit.core.executor import make_executor
-
-    objects = list(objects or load_hand_object_set(DEFAULT_CALIBRATION_OBJECTS))
-    run = make_run_dir(out_root, "rigidity-calibration")
-    write_json(
-        run / "config.json", {"rigidity": to_dict(cfg), "objects": [to_dict(o) for o in objects]}
-    )
-    with (
-        (run / "trials.jsonl").open("a", encoding="utf-8") as fh,
-        make_executor(executor_config) as ex,
-    ):
-        cal = _calibrate(cfg, objects, ex, jsonl_sink(fh))
-    write_json(run / "calibration.json", cal)
-    _print_calibration(cal)
-    print(f"run folder: {run}")
-    return run
 
 
 def _print_calibration(cal: dict) -> None:
@@ -417,146 +249,121 @@ def _print_calibration(cal: dict) -> None:
         )
 
 
-def run_rigidity(
-    cfg: RigidityConfig,
-    test_objects: list[HandObjectSpec] | None = None,
-    calibration_objects: list[HandObjectSpec] | None = None,
-    out_root: str | Path = "runs",
-    executor_config=None,
-    calibration: dict | None = None,
-    quick: bool = False,
+def _load_calibration(path: str) -> dict[str, Any]:
+    """A calibration.json of calibrate-rigidity, its thresholds checked."""
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"calibration {str(p)!r} does not exist")
+    cal = json.loads(p.read_text(encoding="utf-8"))
+    for key in ("paper_threshold_n", "compliance_threshold_mm_n"):
+        if not isinstance(cal.get(key), (int, float)):
+            raise ConfigError(f"calibration {p.name!r}: field {key!r} is missing or not a number")
+    return cal
+
+
+def calibrate_rigidity(
+    cfg: RigidityConfig, run_dir: Path, executor_config: ExecutorConfig | None = None
 ) -> Path:
-    """The whole evaluation; returns the run folder."""
-    from slipkit.core.executor import make_executor
-
-    cal_objects = list(calibration_objects or load_hand_object_set(DEFAULT_CALIBRATION_OBJECTS))
-    test_objects = list(test_objects or load_hand_object_set(DEFAULT_TEST_OBJECTS))
-    run = make_run_dir(out_root, "rigidity" + ("-quick" if quick else ""))
-    write_json(
-        run / "config.json",
-        {
-            "rigidity": to_dict(cfg),
-            "calibration_objects": [to_dict(o) for o in cal_objects],
-            "test_objects": [to_dict(o) for o in test_objects],
-            "calibration_given": calibration is not None,
-        },
-    )
-    t0 = time.perf_counter()
-    test_rows: list[dict] = []
-    grip_rows: list[dict] = []
-    sweep_rows: list[dict] = []
-    cal = calibration
-    fh = (run / "trials.jsonl").open("a", encoding="utf-8")
-    sink = jsonl_sink(fh)
-    try:
-        with make_executor(executor_config) as ex:
-            if cal is None:
-                cal = _calibrate(cfg, cal_objects, ex, sink)
-            write_json(run / "calibration.json", cal)
-            _print_calibration(cal)
-            tasks = _probe_tasks(cfg, test_objects, "test", cfg.seed + 10_000)
-            print(f"[slipkit] rigidity: {len(tasks)} test grasps ...", flush=True)
-            run_logged(ex, rigidity_trial, tasks, sink, "test", test_rows)
-            sweep_objects = [
-                o.with_(name=f"{o.shape}@{e:g}kPa", youngs_modulus_kpa=e)
-                for o in _SWEEP_SHAPES
-                for e in cfg.sweep_kpa
-            ]
-            if sweep_objects and cfg.sweep_grasps > 0:
-                sweep_tasks = _probe_tasks(
-                    dataclasses.replace(cfg, grasps=cfg.sweep_grasps),
-                    sweep_objects,
-                    "sweep",
-                    cfg.seed + 30_000,
-                )
-                print(f"[slipkit] rigidity: {len(sweep_tasks)} sweep grasps ...", flush=True)
-                run_logged(ex, rigidity_trial, sweep_tasks, sink, "sweep", sweep_rows)
-            if cfg.hold_trials > 0 and "fixed_load_n" in cal:
-                hold_cfg = dataclasses.replace(cfg, grasps=cfg.hold_trials)
-                grip_tasks = [
-                    {
-                        **t,
-                        "grip": grip,
-                        "method": grip,
-                        "load_n": cal["fixed_load_n"],
-                        "rigid_load_n": cal["rigid_load_n"],
-                        "deformable_load_n": cal["deformable_load_n"],
-                        "stiffness_threshold": cal["compliance_threshold_mm_n"],
-                        "held_slip_mm": cfg.held_slip_mm,
-                    }
-                    for t in _probe_tasks(hold_cfg, test_objects, "grip", cfg.seed + 20_000)
-                    for grip in ("fixed", "class-aware")
-                ]
-                print(f"[slipkit] rigidity: {len(grip_tasks)} grip-study holds ...", flush=True)
-                run_logged(ex, rigidity_trial, grip_tasks, sink, "grip study", grip_rows)
-    finally:
-        fh.close()
-        if cal is not None and test_rows:
-            try:
-                from slipkit.hand.experiments.rigidity_report import write_report
-
-                write_report(
-                    run, cfg, cal, test_rows, grip_rows, time.perf_counter() - t0, sweep_rows
-                )
-            except Exception as err:  # a report must never lose the finished grasps
-                print(f"  report could not be written: {err}")
-    print(f"run folder: {run}")
-    return run
+    """``slipkit calibrate-rigidity``: writes ``calibration.json`` into ``run_dir``."""
+    run_dir = Path(run_dir)
+    with (
+        (run_dir / "trials.jsonl").open("a", encoding="utf-8") as fh,
+        make_executor(executor_config) as ex,
+    ):
+        cal = _calibrate(cfg, ex, jsonl_sink(fh))
+    write_json(run_dir / "calibration.json", cal)
+    _print_calibration(cal)
+    print(f"run folder: {run_dir}")
+    return run_dir
 
 
-# ---------------------------------------------------------------------- CLI
-def _config_from_args(args) -> RigidityConfig:
-    kw: dict[str, Any] = {"seed": args.seed}
-    if getattr(args, "quick", False):
-        kw.update(
-            grasps=2,
-            hold_trials=1,
-            grip_loads_n=(6.0, 15.0, 25.0),
-            sweep_kpa=(200.0, 2000.0),
-            sweep_grasps=1,
+def _sweep_specs(cfg: RigidityConfig) -> list[GraspSpec]:
+    objects = [
+        o.with_(name=f"{o.shape}@{e:g}kPa", youngs_modulus_kpa=e)
+        for o in _SWEEP_SHAPES
+        for e in cfg.sweep_kpa
+    ]
+    return _probe_specs(cfg, objects, "sweep", cfg.seed + 30_000, grasps=cfg.sweep_grasps)
+
+
+def _grip_specs(cfg: RigidityConfig, cal: dict) -> list[GraspSpec]:
+    return [
+        dataclasses.replace(
+            t,
+            grip=grip,
+            method=grip,
+            load_n=cal["fixed_load_n"],
+            rigid_load_n=cal["rigid_load_n"],
+            deformable_load_n=cal["deformable_load_n"],
+            stiffness_threshold=cal["compliance_threshold_mm_n"],
+            held_slip_mm=cfg.held_slip_mm,
         )
-    if getattr(args, "trials", None) is not None:
-        kw["grasps"] = args.trials
-    return dataclasses.replace(RigidityConfig(), **kw)
+        for t in _probe_specs(
+            cfg, cfg.test_objects, "grip", cfg.seed + 20_000, grasps=cfg.hold_trials
+        )
+        for grip in _GRIP_STUDY
+    ]
 
 
-def _executor(args):
-    from slipkit.core.executor import ExecutorConfig
+def _stages(cfg: RigidityConfig, run_dir: Path, ex, log, data: RigidityRunData) -> None:
+    if data.cal is None:
+        data.cal = _calibrate(cfg, ex, log)
+    write_json(run_dir / "calibration.json", data.cal)
+    _print_calibration(data.cal)
+    specs = _probe_specs(cfg, cfg.test_objects, "test", cfg.seed + 10_000)
+    print(f"[slipkit] rigidity: {len(specs)} test grasps ...", flush=True)
+    run_records(ex, rigidity_trial, specs, log, "test", data.test)
+    sweep = _sweep_specs(cfg)
+    if sweep:
+        print(f"[slipkit] rigidity: {len(sweep)} sweep grasps ...", flush=True)
+        run_records(ex, rigidity_trial, sweep, log, "sweep", data.sweep)
+    if cfg.hold_trials > 0 and "fixed_load_n" in data.cal:
+        specs = _grip_specs(cfg, data.cal)
+        print(f"[slipkit] rigidity: {len(specs)} grip-study holds ...", flush=True)
+        run_records(ex, rigidity_trial, specs, log, "grip study", data.grip)
 
-    return ExecutorConfig(
-        kind=args.executor, workers=args.workers, ray_address=getattr(args, "ray_address", "")
+
+def _run_data(cfg: RigidityConfig) -> RigidityRunData:
+    return RigidityRunData(cfg.grasps, cfg.mass_spread, cfg.depth_jitter_mm, cfg.probe)
+
+
+def run_rigidity(
+    cfg: RigidityConfig, run_dir: Path, executor_config: ExecutorConfig | None = None
+) -> Path:
+    """The whole evaluation into the run folder ``run_dir`` (made by the caller)."""
+    run_dir = Path(run_dir)
+    data = _run_data(cfg)
+    data.cal = _load_calibration(cfg.calibration) if cfg.calibration else None
+    t0 = time.perf_counter()
+    with (run_dir / "trials.jsonl").open("a", encoding="utf-8") as fh:
+        try:
+            with make_executor(executor_config) as ex:
+                _stages(cfg, run_dir, ex, jsonl_sink(fh), data)
+        finally:
+            if data.cal is not None and data.test:
+                data.wall_s = time.perf_counter() - t0
+                try:
+                    write_report(run_dir, data)
+                except Exception as err:  # a report must never lose the finished grasps
+                    print(f"  report could not be written: {err}")
+    print(f"run folder: {run_dir}")
+    return run_dir
+
+
+def report_from_run(run: str | Path) -> Path:
+    """Render ``report.md``, ``summary.json`` and the plots again from a run folder's
+    ``config.json``, ``calibration.json`` and ``trials.jsonl`` (e.g. after Ctrl-C)."""
+    run = Path(run)
+    for name in ("config.json", "calibration.json", "trials.jsonl"):
+        if not (run / name).is_file():
+            raise ConfigError(f"run folder {str(run)!r} has no {name}")
+    cfg = from_dict(RigidityConfig, json.loads((run / "config.json").read_text())["config"])
+    data = _run_data(cfg)
+    data.cal = json.loads((run / "calibration.json").read_text())
+    rows = [json.loads(line) for line in (run / "trials.jsonl").read_text().splitlines() if line]
+    data.test, data.grip, data.sweep = (
+        [r for r in rows if r.get("split") == k] for k in ("test", "grip", "sweep")
     )
-
-
-def run_cli(args) -> int:
-    """``slipkit evaluate --task rigidity``."""
-    cfg = _config_from_args(args)
-    test = load_hand_object_set(args.objects) if getattr(args, "objects", None) else None
-    cal_objects = (
-        load_hand_object_set(args.calibration_objects)
-        if getattr(args, "calibration_objects", None)
-        else None
-    )
-    calibration = None
-    if getattr(args, "calibration", None):
-        p = Path(args.calibration)
-        if not p.is_file():
-            raise ConfigError(f"--calibration {str(p)!r} does not exist")
-        calibration = json.loads(p.read_text(encoding="utf-8"))
-        for key in ("paper_threshold_n", "compliance_threshold_mm_n"):
-            if not isinstance(calibration.get(key), (int, float)):
-                raise ConfigError(
-                    f"--calibration {p.name!r}: field {key!r} is missing or not a number"
-                )
-    if getattr(args, "quick", False) and test is None:
-        test = load_hand_object_set(DEFAULT_TEST_OBJECTS)[::2]
-    run_rigidity(cfg, test, cal_objects, args.out, _executor(args), calibration, quick=args.quick)
-    return 0
-
-
-def calibrate_cli(args) -> int:
-    """``slipkit calibrate-rigidity``."""
-    cfg = _config_from_args(args)
-    objects = load_hand_object_set(args.objects) if args.objects else None
-    calibrate_rigidity(cfg, objects, args.out, _executor(args))
-    return 0
+    if (run / "summary.json").is_file():
+        data.wall_s = json.loads((run / "summary.json").read_text()).get("wall_time_s", 0.0)
+    return write_report(run, data)

@@ -17,8 +17,9 @@ from pathlib import Path
 from slipkit.core.executor import ExecutorConfig
 from slipkit.core.registry import task
 from slipkit.hand.experiments.hold import HoldConfig, run_hold
+from slipkit.hand.experiments.rigidity import RigidityConfig, calibrate_rigidity, run_rigidity
 
-__all__ = ["hold"]
+__all__ = ["hold", "rigidity", "calibrate"]
 
 
 @task(
@@ -29,3 +30,30 @@ __all__ = ["hold"]
 )
 def hold(cfg: HoldConfig, run_dir: Path, executor: ExecutorConfig) -> None:
     run_hold(cfg, run_dir, executor)
+
+
+@task(
+    "rigidity",
+    config=RigidityConfig,
+    help="rigid or deformable: the paper's classifier, the stiffness estimate, the grip study",
+    flags={
+        "seed": "seed",
+        "trials": "grasps",
+        "objects": "test_objects",
+        "calibration": "calibration",
+        "calibration_objects": "calibration_objects",
+    },
+)
+def rigidity(cfg: RigidityConfig, run_dir: Path, executor: ExecutorConfig) -> None:
+    run_rigidity(cfg, run_dir, executor)
+
+
+@task(
+    "rigidity",
+    config=RigidityConfig,
+    command="calibrate-rigidity",
+    help="choose the rigidity classifiers' thresholds and grip loads from labelled grasps",
+    flags={"seed": "seed", "trials": "grasps", "objects": "calibration_objects"},
+)
+def calibrate(cfg: RigidityConfig, run_dir: Path, executor: ExecutorConfig) -> None:
+    calibrate_rigidity(cfg, run_dir, executor)
