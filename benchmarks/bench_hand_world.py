@@ -21,8 +21,9 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
 from _common import machine, write_result  # noqa: E402
+from slipkit.core.control import Done, Fault  # noqa: E402
 from slipkit.hand.control.touch import TouchCloser  # noqa: E402
-from slipkit.hand.interface import HandCommand  # noqa: E402
+from slipkit.hand.interface import GRASP_FINGERS, HandCommand  # noqa: E402
 from slipkit.hand.movement import lift_hold_carry  # noqa: E402
 from slipkit.hand.objects import HandObjectSpec  # noqa: E402
 from slipkit.hand.world import HandWorld  # noqa: E402
@@ -34,11 +35,14 @@ def episode(world: HandWorld, seed: int, obj=None) -> tuple[float, int]:
     closer = TouchCloser()
     t0 = time.perf_counter()
     steps = 0
-    while not closer.done:
-        obs = world.step(HandCommand(motor_position_rad=tuple(closer.update(obs.pressure, 0.004))))
+    while True:
+        action = closer.step(obs)
+        obs = world.step(action.command)
         steps += 1
-    targets = closer.targets.copy()
-    targets[[0, 2]] += 0.3
+        if action.has(Done) or action.has(Fault):
+            break
+    targets = np.array(action.command.motor_position_rad)
+    targets[list(GRASP_FINGERS)] += 0.3
     world.step(HandCommand(motor_position_rad=tuple(targets), play_movement=True))
     steps += 1
     for _ in range(int(4.2 / world.control_dt_s)):

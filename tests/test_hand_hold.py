@@ -96,3 +96,25 @@ def test_miniature_hold_run_writes_trials_report_and_plots(tmp_path):
     (run / "report.md").unlink()
     report_from_run(run)
     assert (run / "report.md").read_text() == report
+
+
+def test_task_configs_round_trip_through_config_json(tmp_path):
+    """config.json of a hold, rigidity or calibrate-rigidity run, read back with --config,
+    gives the same config (objects inline), and --quick is the config's own preset."""
+    from slipkit.core.registry import build_config
+
+    for command, name in (
+        ("evaluate", "hold"),
+        ("evaluate", "rigidity"),
+        ("calibrate-rigidity", "rigidity"),
+    ):
+        spec = get_task(command, name)
+        cfg = build_config(spec, quick=True, overrides={"seed": 3, "trials": 2})
+        path = tmp_path / f"{command}-{name}.json"
+        write_json(path, config_document(spec, cfg))
+        assert build_config(spec, path) == cfg
+        assert cfg.seed == 3
+    hold = build_config(get_task("evaluate", "hold"), quick=True)
+    assert hold.rolls_deg == (90.0,) and hold.mlp_epochs == 150 and len(hold.objects) == 4
+    rig = build_config(get_task("evaluate", "rigidity"), quick=True)
+    assert len(rig.test_objects) == (len(spec.config().test_objects) + 1) // 2

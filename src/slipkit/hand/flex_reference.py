@@ -376,68 +376,81 @@ def squeeze_curve(
         timestep_s=timestep_s,
         option_attrs=option_attrs,
     )
-    model = mujoco.MjModel.from_xml_string(xml)
-    data = mujoco.MjData(model)
-    hy = PAD_HALF_SIZE_M[1]
-    pads = [
-        mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"pad_{s}") for s in ("plus", "minus")
-    ]
-    qadr = [model.jnt_qposadr[model.joint(f"pad_{s}").id] for s in ("plus", "minus")]
-    vadr = [model.jnt_dofadr[model.joint(f"pad_{s}").id] for s in ("plus", "minus")]
-    y0 = [half_gap + hy, -(half_gap + hy)]
+    rig = _PadRig(mujoco.MjModel.from_xml_string(xml), half_gap)
     min_steps = max(1, round(settle_s / timestep_s))
-    max_steps = max(min_steps, round(max_settle_s / timestep_s))
-    tol = settle_speed_mm_s / 1e3
-    keys = (
-        "force_n",
-        "gap_mm",
-        "compression_mm",
-        "force_plus_n",
-        "force_minus_n",
-        "flex_force_plus_n",
-        "flex_force_minus_n",
-        "settle_s",
-        "settled",
-        "center_drift_mm",
-    )
-    out: dict = {k: [] for k in keys}
+    max_steps, tol = max(min_steps, round(max_settle_s / timestep_s)), settle_speed_mm_s / 1e3
+    out: dict = {k: [] for k in _CURVE_KEYS}
     steps = 0
     t0 = time.perf_counter()
     for force in forces_n:
         if not (math.isfinite(force) and force >= 0.0):
             raise ConfigError(f"forces_n: {force!r} must be a finite force >= 0 N")
-        data.ctrl[:] = force
-        n = 0
-        settled = False
-        while n < max_steps:
-            mujoco.mj_step(model, data)
-            n += 1
-            if n >= min_steps and max(abs(data.qvel[v]) for v in vadr) < tol:
-                settled = True
-                break
+        rig.data.ctrl[:] = force
+        n, settled = rig.settle(min_steps, max_steps, tol)
         steps += n
-        y_plus = y0[0] + data.qpos[qadr[0]]
-        y_minus = y0[1] + data.qpos[qadr[1]]
-        gap = (y_plus - hy) - (y_minus + hy)
-        fp, fm = pad_normal_forces(model, data, pads)
-        flex = flex_contact_forces(model, data, pads)
-        out["force_n"].append(float(force))
-        out["gap_mm"].append(gap * 1e3)
-        out["compression_mm"].append(size_along_y_mm - gap * 1e3)
-        out["force_plus_n"].append(fp)
-        out["force_minus_n"].append(fm)
-        out["flex_force_plus_n"].append(sum(f for g, _, f in flex if g == pads[0]))
-        out["flex_force_minus_n"].append(sum(f for g, _, f in flex if g == pads[1]))
-        out["settle_s"].append(n * timestep_s)
-        out["settled"].append(settled)
-        out["center_drift_mm"].append((y_plus + y_minus) / 2 * 1e3)
-    wall = time.perf_counter() - t0
-    out["ms_per_step"] = wall / max(steps, 1) * 1e3
-    out["steps"] = steps
-    out["nv"] = int(model.nv)
+        row = rig.reading(size_along_y_mm)
+        row.update(force_n=float(force), settle_s=n * timestep_s, settled=settled)
+        for k in _CURVE_KEYS:
+            out[k].append(row[k])
+    wall_ms = (time.perf_counter() - t0) * 1e3
+    out.update(ms_per_step=wall_ms / max(steps, 1), steps=steps, nv=int(rig.model.nv))
     if keep_model:
-        out["model"], out["data"], out["pad_geom_ids"] = model, data, pads
+        out["model"], out["data"], out["pad_geom_ids"] = rig.model, rig.data, rig.pads
     return out
+
+
+_CURVE_KEYS = (
+    "force_n",
+    "gap_mm",
+    "compression_mm",
+    "force_plus_n",
+    "force_minus_n",
+    "flex_force_plus_n",
+    "flex_force_minus_n",
+    "settle_s",
+    "settled",
+    "center_drift_mm",
+)
+
+
+class _PadRig:
+    """The two pads of :func:`squeeze_curve` on their slide joints, and their readings."""
+
+    def __init__(self, model, half_gap_m: float) -> None:
+        self.model, self.data = model, mujoco.MjData(model)
+        sides = ("plus", "minus")
+        self.pads = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"pad_{s}") for s in sides]
+        self.qadr = [model.jnt_qposadr[model.joint(f"pad_{s}").id] for s in sides]
+        self.vadr = [model.jnt_dofadr[model.joint(f"pad_{s}").id] for s in sides]
+        hy = PAD_HALF_SIZE_M[1]
+        self.y0 = [half_gap_m + hy, -(half_gap_m + hy)]
+
+    def settle(self, min_steps: int, max_steps: int, tol_m_s: float) -> tuple[int, bool]:
+        """Step at least ``min_steps`` and until both pads are slower than ``tol_m_s``."""
+        n = 0
+        while n < max_steps:
+            mujoco.mj_step(self.model, self.data)
+            n += 1
+            if n >= min_steps and max(abs(self.data.qvel[v]) for v in self.vadr) < tol_m_s:
+                return n, True
+        return n, False
+
+    def reading(self, size_along_y_mm: float) -> dict:
+        hy = PAD_HALF_SIZE_M[1]
+        y_plus = self.y0[0] + self.data.qpos[self.qadr[0]]
+        y_minus = self.y0[1] + self.data.qpos[self.qadr[1]]
+        gap = (y_plus - hy) - (y_minus + hy)
+        fp, fm = pad_normal_forces(self.model, self.data, self.pads)
+        flex = flex_contact_forces(self.model, self.data, self.pads)
+        return {
+            "gap_mm": gap * 1e3,
+            "compression_mm": size_along_y_mm - gap * 1e3,
+            "force_plus_n": fp,
+            "force_minus_n": fm,
+            "flex_force_plus_n": sum(f for g, _, f in flex if g == self.pads[0]),
+            "flex_force_minus_n": sum(f for g, _, f in flex if g == self.pads[1]),
+            "center_drift_mm": (y_plus + y_minus) / 2 * 1e3,
+        }
 
 
 def load_reference_curves(path: str | Path = REFERENCE_CURVES_PATH) -> dict:
