@@ -34,6 +34,18 @@ def learned_features_of_trace(
     return np.asarray(rows)
 
 
+def _prepare(x, y, who: str):
+    """Labels, the features' mean and spread, the standardised features and the class
+    weights (each class weighs half)."""
+    x = np.asarray(x, float)
+    y = np.asarray(y, float)
+    if x.ndim != 2 or len(x) != len(y) or len(np.unique(y)) < 2:
+        raise ConfigError(f"{who} needs (n, d) features and labels of both classes")
+    mean, std = x.mean(axis=0), x.std(axis=0) + 1e-6
+    pos = y.mean()
+    return y, mean, std, (x - mean) / std, np.where(y > 0.5, 0.5 / pos, 0.5 / (1 - pos))
+
+
 def train_logistic(
     x: np.ndarray,
     y: np.ndarray,
@@ -44,14 +56,7 @@ def train_logistic(
     threshold: float = 0.0,
 ) -> LogisticModel:
     """Fit a class-balanced logistic regression by full-batch gradient descent."""
-    x = np.asarray(x, float)
-    y = np.asarray(y, float)
-    if x.ndim != 2 or len(x) != len(y) or len(np.unique(y)) < 2:
-        raise ConfigError("train_logistic needs (n, d) features and labels of both classes")
-    mean, std = x.mean(axis=0), x.std(axis=0) + 1e-6
-    z = (x - mean) / std
-    pos = y.mean()
-    w_sample = np.where(y > 0.5, 0.5 / pos, 0.5 / (1 - pos))
+    y, mean, std, z, w_sample = _prepare(x, y, "train_logistic")
     w = np.zeros(x.shape[1])
     b = 0.0
     for _ in range(epochs):
@@ -74,15 +79,9 @@ def train_mlp(
     threshold: float = 0.0,
 ) -> LogisticModel:
     """Fit a class-balanced one-hidden-layer (tanh) classifier with Adam, full batch."""
-    x = np.asarray(x, float)
-    y = np.asarray(y, float)
-    if x.ndim != 2 or len(x) != len(y) or len(np.unique(y)) < 2:
-        raise ConfigError("train_mlp needs (n, d) features and labels of both classes")
+    y, mean, std, z, w_sample = _prepare(x, y, "train_mlp")
+    w_sample = w_sample / len(y)
     rng = np.random.default_rng(seed)
-    mean, std = x.mean(axis=0), x.std(axis=0) + 1e-6
-    z = (x - mean) / std
-    pos = y.mean()
-    w_sample = np.where(y > 0.5, 0.5 / pos, 0.5 / (1 - pos)) / len(y)
     params = [
         rng.standard_normal((z.shape[1], hidden)) / math.sqrt(z.shape[1]),
         np.zeros(hidden),
