@@ -5,10 +5,13 @@ import json
 import numpy as np
 import pytest
 
-from slipkit.core.config import to_dict
 from slipkit.core.executor import ExecutorConfig
-from slipkit.hand.experiments.hold import HoldConfig, roc_curve, run_hold, run_trial, trial_metrics
-from slipkit.hand.experiments.hold_report import report_from_run
+from slipkit.core.registry import config_document, get_task
+from slipkit.core.runs import write_json
+from slipkit.hand.experiments import tasks  # noqa: F401  (registers the hand's tasks)
+from slipkit.hand.experiments.hold import HoldConfig, report_from_run, run_hold
+from slipkit.hand.experiments.hold_metrics import roc_curve, trial_metrics
+from slipkit.hand.experiments.hold_trial import HoldTrialSpec, run_trial
 from slipkit.hand.objects import DEFAULT_HAND_OBJECTS
 
 DT = 0.004
@@ -43,19 +46,19 @@ def test_roc_auc_perfect_and_chance():
 
 def _cylinder_trial(threshold):
     obj = DEFAULT_HAND_OBJECTS[0]
-    task = {
-        "kind": "closed",
-        "object": to_dict(obj),
-        "object_name": obj.name,
-        "roll": 90.0,
-        "disturbance": "gravity",
-        "seed": 100000,
-        "detector": "threshold",
-        "grip": "paper",
-        "method": "threshold+paper",
-        "threshold": threshold,
-    }
-    return run_trial(task)
+    spec = HoldTrialSpec(
+        "closed",
+        obj,
+        obj.name,
+        90.0,
+        "gravity",
+        100000,
+        detector="threshold",
+        grip="paper",
+        method="threshold+paper",
+        threshold=threshold,
+    )
+    return run_trial(spec).record()
 
 
 def test_slip_prevention_holds_the_cylinder_that_a_touch_grip_loses():
@@ -74,8 +77,12 @@ def test_miniature_hold_run_writes_trials_report_and_plots(tmp_path):
         trials=1,
         levels_rad=(0.0, 0.3, 0.7),
         squeeze_levels_rad=(0.3, 1.5),
+        objects=(DEFAULT_HAND_OBJECTS[1],),
     )
-    run = run_hold(cfg, [DEFAULT_HAND_OBJECTS[1]], tmp_path, ExecutorConfig(kind="serial"))
+    run = tmp_path / "run"
+    run.mkdir()
+    write_json(run / "config.json", config_document(get_task("evaluate", "hold"), cfg))
+    run_hold(cfg, run, ExecutorConfig(kind="serial"))
     lines = (run / "trials.jsonl").read_text().splitlines()
     # 3 levels + 1 tightening recording, 2 squeeze-out recordings, 8 methods (oracle, low T)
     assert len(lines) == 4 + 2 + 8
@@ -89,3 +96,25 @@ def test_miniature_hold_run_writes_trials_report_and_plots(tmp_path):
     (run / "report.md").unlink()
     report_from_run(run)
     assert (run / "report.md").read_text() == report
+
+
+def test_task_configs_round_trip_through_config_json(tmp_path):
+    """config.json of a hold, rigidity or calibrate-rigidity run, read back with --config,
+    gives the same config (objects inline), and --quick is the config's own preset."""
+    from slipkit.core.registry import build_config
+
+    for command, name in (
+        ("evaluate", "hold"),
+        ("evaluate", "rigidity"),
+        ("calibrate-rigidity", "rigidity"),
+    ):
+        spec = get_task(command, name)
+        cfg = build_config(spec, quick=True, overrides={"seed": 3, "trials": 2})
+        path = tmp_path / f"{command}-{name}.json"
+        write_json(path, config_document(spec, cfg))
+        assert build_config(spec, path) == cfg
+        assert cfg.seed == 3
+    hold = build_config(get_task("evaluate", "hold"), quick=True)
+    assert hold.rolls_deg == (90.0,) and hold.mlp_epochs == 150 and len(hold.objects) == 4
+    rig = build_config(get_task("evaluate", "rigidity"), quick=True)
+    assert len(rig.test_objects) == (len(spec.config().test_objects) + 1) // 2

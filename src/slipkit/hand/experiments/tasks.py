@@ -1,0 +1,59 @@
+"""The hand's runnable tasks (paper 001), registered with :func:`slipkit.core.registry.task`.
+
+* ``slipkit evaluate --task hold`` (:class:`~.hold.HoldConfig`): touch, slip detection and
+  grip stabilisation;
+* ``slipkit evaluate --task rigidity`` (:class:`~.rigidity.RigidityConfig`): rigid or
+  deformable, the stiffness estimate and the class-aware grip;
+* ``slipkit calibrate-rigidity`` (task ``rigidity``, the same config): the classifiers'
+  thresholds and the grip loads from labelled grasps.
+
+The CLI makes the run folder, writes ``config.json`` and calls the runner with it.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from slipkit.core.executor import ExecutorConfig
+from slipkit.core.registry import task
+from slipkit.hand.experiments.hold import HoldConfig, run_hold
+from slipkit.hand.experiments.rigidity import RigidityConfig, calibrate_rigidity, run_rigidity
+
+__all__ = ["hold", "rigidity", "calibrate"]
+
+
+@task(
+    "hold",
+    config=HoldConfig,
+    help="touch, slip detection and grip stabilisation of the barometric hand (paper 001)",
+    flags={"seed": "seed", "trials": "trials", "objects": "objects"},
+)
+def hold(cfg: HoldConfig, run_dir: Path, executor: ExecutorConfig) -> None:
+    run_hold(cfg, run_dir, executor)
+
+
+@task(
+    "rigidity",
+    config=RigidityConfig,
+    help="rigid or deformable: the paper's classifier, the stiffness estimate, the grip study",
+    flags={
+        "seed": "seed",
+        "trials": "grasps",
+        "objects": "test_objects",
+        "calibration": "calibration",
+        "calibration_objects": "calibration_objects",
+    },
+)
+def rigidity(cfg: RigidityConfig, run_dir: Path, executor: ExecutorConfig) -> None:
+    run_rigidity(cfg, run_dir, executor)
+
+
+@task(
+    "rigidity",
+    config=RigidityConfig,
+    command="calibrate-rigidity",
+    help="choose the rigidity classifiers' thresholds and grip loads from labelled grasps",
+    flags={"seed": "seed", "trials": "grasps", "objects": "calibration_objects"},
+)
+def calibrate(cfg: RigidityConfig, run_dir: Path, executor: ExecutorConfig) -> None:
+    calibrate_rigidity(cfg, run_dir, executor)
