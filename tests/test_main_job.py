@@ -17,9 +17,10 @@ def quick_run(tmp_path_factory):
 
 
 def test_run_folder_holds_config_report_and_plots(quick_run):
-    cfg = json.loads((quick_run / "config.json").read_text())
+    doc = json.loads((quick_run / "config.json").read_text())
+    assert (doc["command"], doc["task"]) == ("demo", "pivot")
+    cfg = doc["config"]
     for key in (
-        "job",
         "world",
         "demonstrations",
         "dataset",
@@ -82,7 +83,7 @@ def test_the_model_controllers_beat_the_baselines_even_at_quick_size(quick_run):
 
 
 def test_corrective_corrects_only_short_of_the_target_and_lands_closer(quick_run):
-    cfg = json.loads((quick_run / "config.json").read_text())["evaluation"]["corrective"]
+    cfg = json.loads((quick_run / "config.json").read_text())["config"]["evaluation"]["corrective"]
     rows = [
         json.loads(line)
         for line in (quick_run / "evaluation" / "trials.jsonl").read_text().splitlines()
