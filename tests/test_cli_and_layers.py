@@ -65,9 +65,20 @@ def test_check_objects_knows_both_robots(capsys, tmp_path):
     assert "as pivot objects" in capsys.readouterr().out
     bad = tmp_path / "bad.yaml"
     bad.write_text("objects:\n  - {name: x, shape: sphere, mass_kg: 50}\n")
-    assert main(["check-objects", str(bad)]) == 2
+    assert main(["check-objects", str(bad)]) == 2  # a sphere: only the hand has spheres
     err = capsys.readouterr().err
-    assert "as pivot objects" in err and "as hand objects" in err and "mass_kg" in err
+    assert "mass_kg = 50" in err and "[0.01," in err and err.count("\n") == 1
+    ambiguous = tmp_path / "amb.yaml"
+    ambiguous.write_text("name: y\nshape: box\n")
+    assert main(["check-objects", str(ambiguous)]) == 2
+    assert "pivot and hand" in capsys.readouterr().err
+    assert main(["check-objects", str(ambiguous), "--robot", "pivot"]) == 0
+    capsys.readouterr()
+    broken = tmp_path / "broken.yaml"
+    broken.write_text("objects: [ {name: x\n  mass_kg: : 3\n")
+    assert main(["check-objects", str(broken)]) == 2
+    err = capsys.readouterr().err
+    assert "could not be parsed" in err and err.count("\n") == 1
 
 
 def test_import_linter_contracts_hold():

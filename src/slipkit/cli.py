@@ -22,32 +22,26 @@ from pathlib import Path
 from typing import Any
 
 from slipkit import registry
-from slipkit.core.config import ConfigError, describe, field_info, to_dict
+from slipkit.core.config import ConfigError, describe, field_info, load_mapping, to_dict
 from slipkit.core.executor import ExecutorConfig
 from slipkit.core.objects import load_spec_set
 from slipkit.core.registry import TaskSpec, build_config, config_document
 from slipkit.core.runs import make_run_dir, write_json
-from slipkit.hand.objects import HandObjectSpec
-from slipkit.hand.world import HandWorldConfig
-from slipkit.pivot.objects import ObjectSpec
-from slipkit.pivot.world import PivotWorldConfig
 
 __all__ = ["main", "executor_config"]
 
-_COMMAND_HELP = {
-    "demo": "the main job: collect, train, evaluate, transport, report",
-    "slip": "hold, open slightly, re-close at a chosen angle (one scripted slip)",
-    "collect": "record demonstrations into a LeRobot v3 dataset (resumable)",
-    "train": "train the deep predictive model, export it, evaluate it",
-    "search": "grid search over the network structure",
-    "evaluate": "run an evaluation task",
-    "calibrate-rigidity": "choose the rigidity thresholds and grip loads from labelled grasps",
-}
+_EXECUTOR_OPTIONS = {"kind": "--executor", "workers": "--workers", "ray_address": "--ray-address"}
 
 
 def executor_config(args: argparse.Namespace) -> ExecutorConfig:
     """The executor of ``--executor / --workers / --ray-address`` (the one place)."""
-    return ExecutorConfig(kind=args.executor, workers=args.workers, ray_address=args.ray_address)
+    try:
+        return ExecutorConfig(
+            kind=args.executor, workers=args.workers, ray_address=args.ray_address
+        )
+    except ConfigError as err:
+        field = str(err).split(" ", 1)[0]
+        raise ConfigError(f"{_EXECUTOR_OPTIONS.get(field, '--executor')}: {err}") from None
 
 
 # ----------------------------------------------------------------------------- options
@@ -95,27 +89,32 @@ def _add_task_options(sp: argparse.ArgumentParser, specs: dict[str, TaskSpec]) -
     for flag, owners in seen.items():
         kwargs = _option_kwargs(specs[owners[0]], flag)
         if len(specs) > 1:
-            kwargs["help"] = f"{kwargs['help']} [tasks: {', '.join(owners)}]"
+            helps = {name: _option_kwargs(specs[name], flag)["help"] for name in owners}
+            if len(set(helps.values())) == 1:
+                kwargs["help"] = f"{kwargs['help']} [tasks: {', '.join(owners)}]"
+            else:
+                kwargs["help"] = "; ".join(f"{name}: {h}" for name, h in helps.items())
         sp.add_argument("--" + flag.replace("_", "-"), dest=flag, default=None, **kwargs)
 
 
 def _add_command(sub, command: str, specs: dict[str, TaskSpec]) -> None:
-    sp = sub.add_parser(command, help=_COMMAND_HELP.get(command, command))
     names = list(specs)
-    if len(names) > 1:
+    single = len(names) == 1
+    sp = sub.add_parser(
+        command, help=specs[names[0]].help if single else "run a task: " + ", ".join(names)
+    )
+    if single:
+        sp.set_defaults(task=names[0])
+    else:
         listing = "; ".join(f"{n}: {s.help}" for n, s in specs.items())
         sp.add_argument("--task", required=True, choices=names, help=listing)
-    else:
-        sp.set_defaults(task=names[0])
     sp.add_argument("--config", help="a run's config.json (or a mapping of the task config)")
     if any(hasattr(s.config, "quick") for s in specs.values()):
         sp.add_argument("--quick", action="store_true", help="a small, fast version")
-    outs = {s.default_out for s in specs.values()}
-    sp.add_argument(
-        "--out",
-        default=outs.pop() if len(outs) == 1 else "runs",
-        help="folder for run folders (collect: the dataset folder)",
-    )
+    if all(s.output_field for s in specs.values()):
+        sp.add_argument("--out", default=None, help="the output folder (default: the config's)")
+    else:
+        sp.add_argument("--out", default="runs", help="folder for run folders")
     sp.add_argument("--executor", default="local", help="local (process pool), serial or ray")
     sp.add_argument("--workers", type=int, default=0, help="worker processes (0 = CPU cores)")
     sp.add_argument("--ray-address", default="", help="Ray cluster address (with --executor ray)")
@@ -128,9 +127,9 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
     for command, specs in registry.commands().items():
         _add_command(sub, command, specs)
-    c = sub.add_parser("check-objects", help="validate an object (set) file of either robot")
+    c = sub.add_parser("check-objects", help="validate an object (set) file of any robot")
     c.add_argument("file")
-    c.add_argument("--robot", choices=("pivot", "hand"), help="the schema (default: detect)")
+    c.add_argument("--robot", choices=list(registry.robots()), help="the schema (default: detect)")
     c.set_defaults(func=_cmd_check_objects)
     k = sub.add_parser("config", help="list config fields with default, range and doc")
     k.add_argument("--command", dest="of_command", help="a command (with --task): its config")
@@ -158,59 +157,98 @@ def _run_task(args: argparse.Namespace) -> int:
         flag = sorted(others)[0].replace("_", "-")
         raise ConfigError(f"--{flag} does not apply to task {spec.name!r}")
     quick = bool(getattr(args, "quick", False))
-    cfg = build_config(spec, args.config, quick, overrides)
     executor = executor_config(args)
-    if spec.run_folder:
-        run = make_run_dir(args.out, _run_name(spec, quick))
+    cfg = build_config(spec, args.config, quick, overrides)
+    if spec.output_field and args.out is not None:
+        cfg = dataclasses.replace(cfg, **{spec.output_field: str(args.out)})
+    if hasattr(cfg, "check"):
+        cfg.check()  # refuse before any folder is made
+    document = {**config_document(spec, cfg), "executor": to_dict(executor)}
+    if spec.output_field:  # an existing folder (a dataset): config.json once the run is done
+        run = Path(getattr(cfg, spec.output_field))
+        spec.run(cfg, run, executor)
+        write_json(run / "config.json", document)
     else:
-        run = Path(args.out)
-        run.mkdir(parents=True, exist_ok=True)
-    document = config_document(spec, cfg)
-    write_json(run / "config.json", {**document, "executor": to_dict(executor)})
-    spec.run(cfg, run, executor)
+        run = make_run_dir(args.out, _run_name(spec, quick))
+        write_json(run / "config.json", document)
+        spec.run(cfg, run, executor)
     print(f"run folder: {run}")
     return 0
 
 
-#: The object schema of each robot (``slipkit check-objects``).
-OBJECT_SCHEMAS: dict[str, type] = {"pivot": ObjectSpec, "hand": HandObjectSpec}
+def _object_items(path: str) -> list[dict]:
+    data = load_mapping(path)
+    items = data.get("objects", [data]) if isinstance(data, dict) else []
+    if not isinstance(items, list) or not items:
+        raise ConfigError(f"file {Path(path).name!r}: objects must be a non-empty list")
+    for i, item in enumerate(items):
+        if not isinstance(item, dict) or not (set(item) - {"name"}):
+            raise ConfigError(f"file {Path(path).name!r}: object {i} has no fields to check")
+    return items
+
+
+def _fits(cls: type, items: list[dict]) -> bool:
+    """Whether every field and shape the file uses exists in schema ``cls``."""
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    for item in items:
+        if set(item) - set(fields):
+            return False
+        shapes = fields["shape"].metadata.get("choices") if "shape" in fields else None
+        if "shape" in item and shapes and item["shape"] not in shapes:
+            return False
+    return True
 
 
 def _cmd_check_objects(args: argparse.Namespace) -> int:
-    """Validate against one robot's schema (``--robot``) or every schema: OK if one fits."""
-    robots = [args.robot] if args.robot else list(OBJECT_SCHEMAS)
-    errors, fits = {}, []
-    for robot in robots:
-        cls = OBJECT_SCHEMAS[robot]
-        try:
-            specs = load_spec_set(cls, args.file)
-        except ConfigError as err:
-            errors[robot] = str(err)
-            continue
-        fits.append(robot)
-        for s in specs:
-            fields = ", ".join(f"{k}={v}" for k, v in to_dict(s).items() if k != "name")
-            print(f"{s.name}: {fields}")
-        print(f"{len(specs)} object(s) OK as {robot} objects ({cls.__module__}.{cls.__name__})")
-    if not fits:
-        raise ConfigError("; ".join(f"as {r} objects: {e}" for r, e in errors.items()))
+    """Validate against one robot's schema (``--robot``) or the one the file's fields fit."""
+    schemas = {name: r.object_spec for name, r in registry.robots().items()}
+    if args.robot:
+        robot = args.robot
+    else:
+        items = _object_items(args.file)
+        fits = [name for name, cls in schemas.items() if _fits(cls, items)]
+        if not fits:
+            raise ConfigError(
+                f"file {Path(args.file).name!r}: its fields fit no robot's object schema "
+                f"({', '.join(schemas)}); pass --robot to see which fields are wrong"
+            )
+        if len(fits) > 1:
+            raise ConfigError(
+                f"file {Path(args.file).name!r}: its fields fit the object schemas of "
+                f"{' and '.join(fits)}; pass --robot {fits[0]} (or another) to check it"
+            )
+        robot = fits[0]
+    cls = schemas[robot]
+    specs = load_spec_set(cls, args.file)
+    for s in specs:
+        fields = ", ".join(f"{k}={v}" for k, v in to_dict(s).items() if k != "name")
+        print(f"{s.name}: {fields}")
+    print(f"{len(specs)} object(s) OK as {robot} objects ({cls.__module__}.{cls.__name__})")
     return 0
 
 
-def _cmd_config(args: argparse.Namespace) -> int:
-    if args.of_command:
-        specs = registry.tasks(args.of_command)
-        if not specs:
+def _config_sections(of_command: str | None, name: str | None) -> dict[str, type]:
+    if not of_command and not name:
+        return {f"{r} world": robot.world_config for r, robot in registry.robots().items()}
+    if not of_command:  # the command of a task name, if only one command has it
+        owners = [c for c, specs in registry.commands().items() if name in specs]
+        if len(owners) != 1:
             raise ConfigError(
-                f"--command {args.of_command!r}: allowed {sorted(registry.commands())}"
+                f"--task {name!r} needs --command (one of: {', '.join(owners or registry.commands())})"
             )
-        name = args.task or (next(iter(specs)) if len(specs) == 1 else None)
-        if name is None:
+        of_command = owners[0]
+    specs = registry.tasks(of_command)
+    if not specs:
+        raise ConfigError(f"--command {of_command!r}: allowed {', '.join(registry.commands())}")
+    if name is None:
+        if len(specs) != 1:
             raise ConfigError(f"--task: choose one of {', '.join(specs)}")
-        sections = {f"{args.of_command} --task {name}": registry.get(args.of_command, name).config}
-    else:
-        sections = {"pivot world": PivotWorldConfig, "hand world": HandWorldConfig}
-    for title, cls in sections.items():
+        name = next(iter(specs))
+    return {f"{of_command} --task {name}": registry.get(of_command, name).config}
+
+
+def _cmd_config(args: argparse.Namespace) -> int:
+    for title, cls in _config_sections(args.of_command, args.task).items():
         print(f"# {title} ({cls.__name__})")
         for field, default, allowed, doc in describe(cls):
             print(f"{field:42s} {default:>12s}  {allowed:28s} {doc}")

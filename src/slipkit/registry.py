@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import importlib
 
-from slipkit.core.registry import TaskSpec, command_names, get_task, tasks_of
+from slipkit.core.registry import Robot, TaskSpec, command_names, get_task, tasks_of
+from slipkit.core.registry import robots as declared_robots
 
-__all__ = ["TASK_MODULES", "commands", "tasks", "get"]
+__all__ = ["TASK_MODULES", "commands", "tasks", "get", "robots"]
 
 #: One task module per robot package.
 TASK_MODULES: tuple[str, ...] = (
@@ -45,3 +46,9 @@ def commands() -> dict[str, dict[str, TaskSpec]]:
 def get(command: str, name: str) -> TaskSpec:
     _load()
     return get_task(command, name)
+
+
+def robots() -> dict[str, Robot]:
+    """The robots their task modules declared (object schema, world config)."""
+    _load()
+    return declared_robots()

@@ -209,7 +209,8 @@ def load_mapping(path: str | Path) -> dict[str, Any]:
     except ConfigError:
         raise
     except Exception as err:  # parse errors of either format
-        raise ConfigError(f"file {p.name!r} could not be parsed: {err}") from None
+        detail = " ".join(str(err).split())  # one line, whatever the parser printed
+        raise ConfigError(f"file {p.name!r} could not be parsed: {detail}") from None
     if not isinstance(data, dict):
         raise ConfigError(f"file {p.name!r} must hold a mapping at the top level")
     return data

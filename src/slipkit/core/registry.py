@@ -29,6 +29,9 @@ from slipkit.core.objects import load_spec, load_spec_set
 
 __all__ = [
     "TaskSpec",
+    "Robot",
+    "declare_robot",
+    "robots",
     "task",
     "tasks_of",
     "command_names",
@@ -52,14 +55,23 @@ class TaskSpec:
     run: Callable[..., Any]
     help: str = ""
     flags: Mapping[str, Override] = field(default_factory=dict)
-    #: True: the CLI makes a new time-stamped run folder under ``--out``; False: ``--out`` is
-    #: the folder itself (a resumable dataset of ``collect``).
-    run_folder: bool = True
-    #: Default of ``--out``: the folder that holds run folders (or the dataset folder).
-    default_out: str = "runs"
+    #: "" : the CLI makes a new time-stamped run folder under ``--out`` (default ``runs``).
+    #: A field name: the run's folder is that (string) field of the config, which ``--out``
+    #: sets (a resumable dataset of ``collect``), so ``config.json`` records it.
+    output_field: str = ""
+
+
+@dataclass(frozen=True)
+class Robot:
+    """A robot package's declarations that the CLI reads besides its tasks."""
+
+    name: str
+    object_spec: type
+    world_config: type
 
 
 _TASKS: dict[tuple[str, str], TaskSpec] = {}
+_ROBOTS: dict[str, Robot] = {}
 
 
 def task(
@@ -69,23 +81,34 @@ def task(
     command: str = "evaluate",
     help: str = "",
     flags: Mapping[str, Override] | None = None,
-    run_folder: bool = True,
-    default_out: str = "runs",
+    output_field: str = "",
 ) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
     """Register ``fn(cfg, run_dir, executor_config)`` as task ``name`` of ``command``."""
     if not dataclasses.is_dataclass(config):
         raise TypeError(f"task {name!r}: config must be a dataclass")
+    if output_field and output_field not in {f.name for f in dataclasses.fields(config)}:
+        raise TypeError(f"task {name!r}: output_field {output_field!r} is not a config field")
 
     def deco(fn: Callable[..., Any]) -> Callable[..., Any]:
         key = (command, name)
         if key in _TASKS and _TASKS[key].run is not fn:
             raise ValueError(f"task {command} {name!r} is registered twice")
-        _TASKS[key] = TaskSpec(
-            name, command, config, fn, help, dict(flags or {}), run_folder, default_out
-        )
+        _TASKS[key] = TaskSpec(name, command, config, fn, help, dict(flags or {}), output_field)
         return fn
 
     return deco
+
+
+def declare_robot(name: str, *, object_spec: type, world_config: type) -> Robot:
+    """Declare a robot: its object schema (``check-objects``) and world config (``config``)."""
+    robot = Robot(name, object_spec, world_config)
+    _ROBOTS[name] = robot
+    return robot
+
+
+def robots() -> dict[str, Robot]:
+    """The declared robots, by name (in declaration order)."""
+    return dict(_ROBOTS)
 
 
 def tasks_of(command: str) -> dict[str, TaskSpec]:
@@ -134,7 +157,9 @@ def set_field(cfg: Any, dotted: str, value: Any) -> Any:
     if rest:
         try:
             inner = set_field(getattr(cfg, head), rest, value)
-        except ConfigError as err:  # name the field by its full path
+        except ConfigError as err:  # a field's own message: name it by its full path
+            if not str(err).startswith(rest.partition(".")[0]):
+                raise
             raise ConfigError(f"{head}.{err}") from None
         return dataclasses.replace(cfg, **{head: inner})
     return dataclasses.replace(cfg, **{head: _convert(dotted, value, hint)})
@@ -158,10 +183,14 @@ def build_config(
     for flag, value in (overrides or {}).items():
         if value is None:
             continue
+        option = "--" + flag.replace("_", "-")
         target = spec.flags.get(flag)
         if target is None:
-            raise ConfigError(f"--{flag.replace('_', '-')} does not apply to task {spec.name!r}")
-        cfg = target(cfg, value) if callable(target) else set_field(cfg, target, value)
+            raise ConfigError(f"{option} does not apply to task {spec.name!r}")
+        try:
+            cfg = target(cfg, value) if callable(target) else set_field(cfg, target, value)
+        except ConfigError as err:
+            raise ConfigError(f"{option}: {err}") from None
     return cfg
 
 

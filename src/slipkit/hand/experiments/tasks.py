@@ -15,11 +15,15 @@ from __future__ import annotations
 from pathlib import Path
 
 from slipkit.core.executor import ExecutorConfig
-from slipkit.core.registry import task
+from slipkit.core.registry import declare_robot, task
 from slipkit.hand.experiments.hold import HoldConfig, run_hold
 from slipkit.hand.experiments.rigidity import RigidityConfig, calibrate_rigidity, run_rigidity
+from slipkit.hand.objects import HandObjectSpec
+from slipkit.hand.world import HandWorldConfig
 
 __all__ = ["hold", "rigidity", "calibrate"]
+
+declare_robot("hand", object_spec=HandObjectSpec, world_config=HandWorldConfig)
 
 
 @task(

@@ -26,7 +26,7 @@ from pathlib import Path
 
 from slipkit.core.config import ConfigError, param, validate
 from slipkit.core.executor import ExecutorConfig, make_executor
-from slipkit.core.registry import task
+from slipkit.core.registry import declare_robot, task
 from slipkit.core.runs import write_json
 from slipkit.pivot.data.dataset import DatasetConfig
 from slipkit.pivot.experiments.demonstrations import DemoConfig, collect
@@ -65,6 +65,8 @@ __all__ = [
 ]
 
 DEFAULT_DATASET = "data/pivot-demos"
+
+declare_robot("pivot", object_spec=ObjectSpec, world_config=PivotWorldConfig)
 _IN_RANGE = bundled_object_set("pivot_in_range")
 
 
@@ -156,6 +158,7 @@ class CollectTaskConfig:
 
     world: PivotWorldConfig = param(PivotWorldConfig(), doc="The simulated robot and object.")
     demonstrations: DemoConfig = param(DemoConfig(), doc="The demonstration protocol.")
+    out: str = param(DEFAULT_DATASET, doc="Dataset folder (LeRobot v3; resumable).")
 
     def __post_init__(self) -> None:
         validate(self)
@@ -176,8 +179,7 @@ class CollectTaskConfig:
         "seed": "demonstrations.seed",
         "object": "world.object",
     },
-    run_folder=False,
-    default_out=DEFAULT_DATASET,
+    output_field="out",
 )
 def run_collect(
     cfg: CollectTaskConfig, run_dir: Path, executor: ExecutorConfig | None = None
@@ -289,6 +291,10 @@ class PivotTaskConfig:
     def __post_init__(self) -> None:
         validate(self)
 
+    def check(self) -> None:
+        """Before the run: the model and the dataset exist."""
+        _check_model_and_data(self.model, self.data)
+
     def quick(self) -> PivotTaskConfig:
         ev = dataclasses.replace(self.evaluation, trials_per_target=4, calibration_trials=16)
         return dataclasses.replace(self, evaluation=ev)
@@ -339,6 +345,10 @@ class TransportTaskConfig:
 
     def __post_init__(self) -> None:
         validate(self)
+
+    def check(self) -> None:
+        """Before the run: the model and the dataset exist."""
+        _check_model_and_data(self.model, self.data)
 
     def quick(self) -> TransportTaskConfig:
         r = dataclasses.replace
