@@ -79,6 +79,17 @@ def _check_model_and_data(model: str, data: str | None) -> None:
         raise ConfigError(f"--data {data!r}: not a dataset (slipkit collect)")
 
 
+class _NeedsModel:
+    """A task that runs a trained model on a dataset's demonstrations."""
+
+    model: str
+    data: str
+
+    def check(self) -> None:
+        """Before the run (and before its folder is made): the model and the dataset exist."""
+        _check_model_and_data(self.model, self.data)
+
+
 # ----------------------------------------------------------------------------- demo
 def _demo_seed(cfg: MainJobConfig, seed: int) -> MainJobConfig:
     """Seed of everything (demonstrations, split, training, trials)."""
@@ -276,7 +287,7 @@ def run_search(
 
 # ----------------------------------------------------------------------------- evaluate
 @dataclass(frozen=True)
-class PivotTaskConfig:
+class PivotTaskConfig(_NeedsModel):
     """Every controller at the target angles, per object set, after the calibration."""
 
     world: PivotWorldConfig = param(PivotWorldConfig(), doc="The simulated robot.")
@@ -290,10 +301,6 @@ class PivotTaskConfig:
 
     def __post_init__(self) -> None:
         validate(self)
-
-    def check(self) -> None:
-        """Before the run: the model and the dataset exist."""
-        _check_model_and_data(self.model, self.data)
 
     def quick(self) -> PivotTaskConfig:
         ev = dataclasses.replace(self.evaluation, trials_per_target=4, calibration_trials=16)
@@ -328,7 +335,7 @@ def run_pivot(cfg: PivotTaskConfig, run_dir: Path, executor: ExecutorConfig | No
 
 
 @dataclass(frozen=True)
-class TransportTaskConfig:
+class TransportTaskConfig(_NeedsModel):
     """The transport task, after the look-ahead calibration."""
 
     world: PivotWorldConfig = param(PivotWorldConfig(), doc="The simulated robot.")
@@ -345,10 +352,6 @@ class TransportTaskConfig:
 
     def __post_init__(self) -> None:
         validate(self)
-
-    def check(self) -> None:
-        """Before the run: the model and the dataset exist."""
-        _check_model_and_data(self.model, self.data)
 
     def quick(self) -> TransportTaskConfig:
         r = dataclasses.replace
