@@ -462,11 +462,13 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
         return local[:, 0] * 1e3, local[:, 2] * 1e3
 
     # ------------------------------------------------------------------ helpers
-    def closing_for_force(self, force_n: float) -> int:
+    def closing_for_force(self, force_n: float, obj: ObjectSpec | None = None) -> int:
         """The closing value g whose servo target gives about ``force_n`` of grip force
-        on the current object (contact position + force / servo stiffness)."""
+        on ``obj`` (default: the current object): contact position + force / servo
+        stiffness. It knows the object's size: for recording protocols and tests, never
+        for a controller (which opens by touch, see ``experiments.episode.touch_opening``)."""
         g = self.config.gripper
-        contact_mm = g.stroke_mm - self.object.thickness_mm
+        contact_mm = g.stroke_mm - (obj or self.object).thickness_mm
         target_mm = contact_mm + force_n / g.servo_stiffness_n_m * 1e3
         return int(np.clip(round(target_mm / g.mm_per_count), CLOSING_OPEN, CLOSING_MAX))
 

@@ -2,7 +2,10 @@
 
 Protocol (section III): the gripper holds the object; the end-effector is given an initial
 rotation of 10 degrees; the gripper opens slightly so the object slips under gravity;
-recording at 100 Hz ends as soon as the object has rotated more than 180 degrees. Labels
+recording at 100 Hz ends as soon as the object has rotated more than 180 degrees. The
+protocol runs as a scripted controller (:class:`Demonstrator`) through the pivot task's
+one episode runner (:func:`~slipkit.pivot.experiments.episode.run_episode`), whose frame
+callback records the frames. Labels
 are the object's absolute rotation mapped from its accelerometer (the true angle is kept
 too). Samples with a label below 0 or above 180 degrees are removed when the dataset is
 loaded (:mod:`slipkit.pivot.data.dataset`), not here, so the raw record stays complete.
@@ -17,6 +20,7 @@ would repeat it; the number of attempts is kept in the episode's metadata.
 from __future__ import annotations
 
 import json
+import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,14 +28,22 @@ from pathlib import Path
 import numpy as np
 
 from slipkit.core.config import ConfigError, param, to_dict, validate
+from slipkit.core.control import Action, Done
 from slipkit.core.executor import make_executor
+from slipkit.pivot.control.protocol import Opened, PivotDiagnostics
 from slipkit.pivot.data.lerobot import Stager, finalize
-from slipkit.pivot.experiments.episode import reset_trial
-from slipkit.pivot.interface import PivotCommand
+from slipkit.pivot.experiments.episode import EndRules, TrialSpec, run_episode
 from slipkit.pivot.objects import ObjectSpec
 from slipkit.pivot.world import PivotWorld
 
-__all__ = ["DemoConfig", "record_demonstration", "demo_task", "collect"]
+__all__ = [
+    "DemoConfig",
+    "Demonstrator",
+    "DemoDiagnostics",
+    "record_demonstration",
+    "demo_task",
+    "collect",
+]
 
 TASK = "rotate the grasped bar by a gravity-driven slip from 10 to 180 degrees"
 
@@ -109,40 +121,124 @@ class DemoConfig:
         )
 
 
+@dataclass(frozen=True)
+class DemoDiagnostics(PivotDiagnostics):
+    """The demonstrator's diagnostics; ``commanded`` is the closing value in force while
+    the frame was sensed (before this step's command): the dataset's ``command``."""
+
+    commanded: int = 0
+
+
+class Demonstrator:
+    """The demonstration protocol as a scripted controller (a
+    :class:`~slipkit.pivot.control.protocol.PivotController`-protocol object).
+
+    A demonstration is teleoperation-like: labelled data collection, not a controller
+    under evaluation. The demonstrator holds for ``hold_frames`` frames, then opens to the
+    ``open_position`` the recording protocol gives it (through
+    :attr:`~slipkit.pivot.experiments.episode.TrialSpec.open_position`: the closing value
+    of the drawn grip force on the drawn object, as the experimenter sets it) with
+    :class:`~slipkit.pivot.control.protocol.Opened` and
+    :class:`~slipkit.core.control.Done`: it commands nothing more; the runner's recording
+    rule (:attr:`~slipkit.pivot.experiments.episode.EndRules.end_angle_deg`), a drop or the
+    step cap end the recording.
+    """
+
+    name = "demonstrator"
+
+    def __init__(self, hold_position: int, hold_frames: int) -> None:
+        self.hold_position = int(hold_position)
+        self.hold_frames = int(hold_frames)
+        self.reset(0.0, 0.0, self.hold_position)
+
+    def reset(self, target_deg: float, initial_deg: float, open_position: int) -> None:
+        self.open_position = int(open_position)
+        self.frame = 0
+        self.sent = self.commanded = self.hold_position
+        self.t_open = math.nan
+
+    def step(self, obs) -> Action[int]:
+        self.commanded = self.sent  # in force while this frame was sensed
+        frame, self.frame = self.frame, self.frame + 1
+        if frame != self.hold_frames:
+            return Action()
+        self.sent, self.t_open = self.open_position, obs.time_s
+        t = obs.time_s
+        return Action(self.open_position, (Opened(t, self.open_position), Done(t)))
+
+    def diagnostics(self) -> DemoDiagnostics:
+        return DemoDiagnostics(
+            phase="hold" if math.isnan(self.t_open) else "slip",
+            estimate_deg=math.nan,
+            t_open=self.t_open,
+            t_close=math.nan,
+            angle_at_close_deg=math.nan,
+            extra_counts=0,
+            response_delay_s=math.nan,
+            commanded=self.commanded,
+        )
+
+
+def _outcome(truth, cfg: DemoConfig) -> str:
+    """How a recording ended, from its last frame's truth (the runner's end rules)."""
+    if truth.dropped:
+        return "dropped"
+    return "done" if truth.angle_deg > cfg.end_angle_deg else "timeout"
+
+
+def _demo_spec(world, cfg: DemoConfig, seed: int, obj: ObjectSpec, force_n: float, opening: int):
+    return TrialSpec(
+        seed=seed,
+        object=obj,
+        object_set="demonstrations",
+        target_deg=cfg.end_angle_deg,
+        open_force_n=force_n,
+        command_latency_s=world.config.gripper.command_latency_s,
+        sensing_delay_steps=world.config.sensing_delay_steps,
+        initial_deg=cfg.initial_rotation_deg,
+        known_start_deg=cfg.initial_rotation_deg,
+        open_position=opening,
+    )
+
+
+def _record(world, demonstrator: Demonstrator, spec: TrialSpec, rules: EndRules) -> list:
+    """One attempt's frames: (observation, truth, command in force) per frame."""
+    frames: list[tuple] = []
+    run_episode(
+        world,
+        demonstrator,
+        spec,
+        rules,
+        on_frame=lambda o, t, d: frames.append((o, t, d.commanded)),
+    )
+    return frames
+
+
 def record_demonstration(world, cfg: DemoConfig, episode: int) -> dict:
     """Record demonstration ``episode`` (deterministic in ``cfg.seed`` and ``episode``).
 
+    Each attempt is one :func:`~slipkit.pivot.experiments.episode.run_episode` of a
+    :class:`Demonstrator`; its frame callback records the frames.
     Returns a dict of per-frame arrays (``static`` (T, 56), ``dynamic`` (T, 2),
     ``ee_angle`` (T,), ``grip_closing`` (T,), ``accelerometer`` (T, 3), ``command`` (T,),
     ``accel_angle`` (T,), ``true_angle`` (T,), ``timestamp`` (T,)) and ``meta``.
     """
     base = world.config.object
+    n_hold = int(round(cfg.hold_s / world.control_dt_s))
+    rules = EndRules(
+        max_steps=int(round(cfg.max_s / world.control_dt_s)) + n_hold,
+        end_angle_deg=cfg.end_angle_deg,
+    )
     for attempt in range(cfg.max_attempts):
         seed = cfg.seed * 1_000_000 + episode * 100 + attempt
         rng = np.random.default_rng(seed)
         obj = cfg.draw_object(rng, base)
         open_force = float(rng.uniform(*cfg.open_force_n))
-        obs = reset_trial(world, seed, cfg.initial_rotation_deg, obj)
-        hold = world.closing_for_force(world.config.hold_force_n)
-        opening = world.closing_for_force(open_force)
-        frames = []
-        command = hold
-        outcome = "timeout"
-        n_hold = int(round(cfg.hold_s / world.control_dt_s))
-        for i in range(int(round(cfg.max_s / world.control_dt_s)) + n_hold):
-            truth = world.ground_truth()
-            frames.append((obs, truth, command))
-            if truth.dropped:
-                outcome = "dropped"
-                break
-            if truth.angle_deg > cfg.end_angle_deg:
-                outcome = "done"
-                break
-            cmd = None
-            if i == n_hold:
-                command = opening
-                cmd = PivotCommand(grip_position=opening)
-            obs = world.step(cmd)
+        hold = world.closing_for_force(world.config.hold_force_n, obj)
+        opening = world.closing_for_force(open_force, obj)
+        spec = _demo_spec(world, cfg, seed, obj, open_force, opening)
+        frames = _record(world, Demonstrator(hold, n_hold), spec, rules)
+        outcome = _outcome(frames[-1][1], cfg)
         if outcome == "done":
             break
     meta = {
@@ -155,6 +251,10 @@ def record_demonstration(world, cfg: DemoConfig, episode: int) -> dict:
         "open_closing": opening,
         "hold_closing": hold,
     }
+    return _episode_arrays(frames, world.control_dt_s, meta)
+
+
+def _episode_arrays(frames: list[tuple], dt_s: float, meta: dict) -> dict:
     return {
         "static": np.stack([f[0].taxels_kpa.reshape(-1) for f in frames]).astype(np.float32),
         "dynamic": np.stack([f[0].dynamic for f in frames]).astype(np.float32),
@@ -166,7 +266,7 @@ def record_demonstration(world, cfg: DemoConfig, episode: int) -> dict:
         "true_angle": np.array([f[1].angle_deg for f in frames], np.float32),
         # the recording clock (frame index / 100 Hz); each observation arrives
         # ``sensing_delay_steps`` after it was measured, as on the robot
-        "timestamp": (np.arange(len(frames)) * world.control_dt_s).astype(np.float32),
+        "timestamp": (np.arange(len(frames)) * dt_s).astype(np.float32),
         "meta": meta,
     }
 

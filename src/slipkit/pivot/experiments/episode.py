@@ -5,13 +5,18 @@ The task: the gripper holds the object firmly at the start angle
 fingers' position at the hold plus the force over the servo stiffness
 (:func:`touch_opening`); the trial ends :attr:`EndRules.rest_s` after the last re-close
 once the controller has said :class:`~slipkit.core.control.Done`, when the object drops,
-or at the step cap :attr:`EndRules.max_steps` (flagged ``truncated``).
+or at the step cap :attr:`EndRules.max_steps` (flagged ``truncated``). A
+:class:`~slipkit.core.control.Fault` event ends the trial with the safe action: the
+runner stops stepping the controller, closes the gripper (the action's
+:class:`~slipkit.pivot.control.protocol.Reclosed` position, or fully closed without one)
+and ends :attr:`EndRules.rest_s` later; the reason is kept in :attr:`TrialResult.fault`.
 
 :func:`run_episode` drives a controller through the protocol's
 :class:`~slipkit.core.control.Action` (command and events) and reads its
 :meth:`diagnostics`, never its attributes; it serves the evaluations (pivot, transport,
-calibration), the scripted slip and, through :func:`reset_trial` and :class:`EndRules`,
-the Gymnasium environment. Trial specs and results are dataclasses.
+calibration), the demonstrations (a scripted demonstrator, ended by the recording rule
+:attr:`EndRules.end_angle_deg`), the scripted slip and, through :func:`reset_trial` and
+:class:`EndRules`, the Gymnasium environment. Trial specs and results are dataclasses.
 """
 
 from __future__ import annotations
@@ -24,9 +29,14 @@ from typing import Any
 
 import numpy as np
 
-from slipkit.core.control import Done, first_event
+from slipkit.core.control import Action, Done, Fault, first_event
 from slipkit.pivot.control.protocol import Opened, PivotController, Reclosed
-from slipkit.pivot.interface import PivotCommand, PivotGroundTruth, PivotObservation
+from slipkit.pivot.interface import (
+    CLOSING_MAX,
+    PivotCommand,
+    PivotGroundTruth,
+    PivotObservation,
+)
 from slipkit.pivot.objects import ObjectSpec
 from slipkit.pivot.sensors.accelerometer import accel_angle_deg
 from slipkit.pivot.world import PivotWorld, PivotWorldConfig
@@ -50,8 +60,14 @@ START_DEG = 10.0
 class EndRules:
     """When a pivot trial ends (besides a drop, which always ends it)."""
 
-    rest_s: float = 0.8  # after the last re-close, once the controller is done
+    rest_s: float = 0.8  # after the last re-close (or a fault), once the controller is done
     max_steps: int = 2000  # 20 s at 100 Hz: the cap ends the trial, flagged truncated
+    #: a recording rule (the demonstrations'): the trial ends at the first frame whose true
+    #: angle exceeds this. Truth ends a recording here, never a controller's decision.
+    end_angle_deg: float | None = None
+
+    def past_end_angle(self, truth: PivotGroundTruth) -> bool:
+        return self.end_angle_deg is not None and truth.angle_deg > self.end_angle_deg
 
 
 @dataclass(frozen=True)
@@ -61,6 +77,10 @@ class TrialSpec:
     ``known_start_deg`` is the start angle the controller is told; ``initial_deg`` the
     end-effector's true start. ``arm_accel_m_s2`` and ``move_distance_m`` (transport
     only): the arm carries the object this far towards -x, starting with the opening.
+    ``open_position``: the slight opening's closing value set by a recording protocol
+    (the demonstrations: teleoperation-like labelled data collection, not a controller
+    under evaluation); None, as in every evaluation: the touch opening of
+    ``open_force_n`` (:func:`touch_opening`).
     """
 
     seed: int
@@ -74,6 +94,7 @@ class TrialSpec:
     known_start_deg: float = START_DEG
     arm_accel_m_s2: float | None = None
     move_distance_m: float | None = None
+    open_position: int | None = None
 
 
 @dataclass(frozen=True)
@@ -97,6 +118,8 @@ class TrialResult:
     truncated: bool
     t_close: float
     time_to_rest_s: float
+    #: the reason of the controller's Fault event ("" when none): the trial ended closed
+    fault: str = ""
     #: (time s, true angle deg, touch estimate deg, dropped) per frame, if asked for
     trace: tuple[tuple[float, float, float, float], ...] = field(default=(), repr=False)
 
@@ -157,6 +180,39 @@ def _move_target(world: PivotWorld, spec: TrialSpec) -> tuple[float, float, floa
 FrameHook = Callable[[PivotObservation, PivotGroundTruth, Any], None]
 
 
+@dataclass
+class _Progress:
+    """What the runner has read from the controller's events so far."""
+
+    rows: list[tuple[float, float, float, float]] = field(default_factory=list)
+    v_at_close: list[float] | None = None
+    closed: bool = False
+    end_time: float | None = None
+    done: bool = False
+    fault: str = ""
+
+    def read(self, action: Action, t: float, rest_s: float) -> int | None:
+        """Take in one action's events; the command to send (the safe close on a fault)."""
+        reclosed = first_event(action.events, Reclosed)
+        if reclosed is not None:
+            # a corrective controller may re-close more than once: the trial ends rest_s
+            # after the last one, once the controller is done
+            if not self.closed:
+                self.closed = True
+                self.v_at_close = None if reclosed.prediction is None else list(reclosed.prediction)
+            self.end_time = t + rest_s
+        self.done = self.done or action.has(Done)
+        fault = first_event(action.events, Fault)
+        if fault is None or self.fault:
+            return action.command
+        self.fault = fault.reason or type(fault).__name__
+        self.done, self.end_time = True, t + rest_s
+        return reclosed.position if reclosed is not None else CLOSING_MAX
+
+    def finished(self, t: float) -> bool:
+        return self.end_time is not None and t >= self.end_time and self.done
+
+
 def run_episode(
     world: PivotWorld,
     controller: PivotController,
@@ -167,49 +223,40 @@ def run_episode(
 ) -> TrialResult:
     """One trial. The controller sees observations only; truth is recorded for the metrics.
 
-    ``on_frame(obs, truth, diagnostics)`` is called for every frame the controller saw.
+    ``on_frame(obs, truth, diagnostics)`` is called for every frame the controller saw
+    (after a fault: every frame of the safe close, with the last diagnostics).
     """
     obs = reset_trial(world, spec.seed, spec.initial_deg, spec.object)
-    controller.reset(
-        spec.target_deg,
-        initial_deg=spec.known_start_deg,
-        open_position=touch_opening(obs, world.config, spec.open_force_n),
-    )
+    opening = spec.open_position
+    if opening is None:
+        opening = touch_opening(obs, world.config, spec.open_force_n)
+    controller.reset(spec.target_deg, initial_deg=spec.known_start_deg, open_position=opening)
     move_to = _move_target(world, spec)
-    rows = []
-    v_at_close: list[float] | None = None
-    first_close = end_time = None
-    done = truncated = False
+    run = _Progress()
+    truncated = False
     for _ in range(rules.max_steps):
         truth = world.ground_truth()
-        action = controller.step(obs)
+        # after a fault the controller is out: the runner holds the safe close
+        action = Action() if run.fault else controller.step(obs)
         diag = controller.diagnostics()
-        rows.append((obs.time_s, truth.angle_deg, diag.estimate_deg, float(truth.dropped)))
+        run.rows.append((obs.time_s, truth.angle_deg, diag.estimate_deg, float(truth.dropped)))
         if on_frame is not None:
             on_frame(obs, truth, diag)
+        command = run.read(action, obs.time_s, rules.rest_s)
         kwargs: dict[str, Any] = {}
-        if action.command is not None:
-            kwargs.update(grip_position=int(action.command), grip_speed=255)
-        reclosed = first_event(action.events, Reclosed)
-        if reclosed is not None:
-            # a corrective controller may re-close more than once: the trial ends rest_s
-            # after the last one, once the controller is done
-            if first_close is None:
-                first_close = reclosed
-                v_at_close = None if reclosed.prediction is None else list(reclosed.prediction)
-            end_time = obs.time_s + rules.rest_s
-        done = done or action.has(Done)
+        if command is not None:
+            kwargs.update(grip_position=int(command), grip_speed=CLOSING_MAX)
         if move_to is not None and action.has(Opened):
             kwargs["ee_position_m"] = move_to  # the transport starts with the opening
         obs = world.step(PivotCommand(**kwargs) if kwargs else None)
-        if truth.dropped or (end_time is not None and obs.time_s >= end_time and done):
+        if truth.dropped or rules.past_end_angle(truth) or run.finished(obs.time_s):
             break
     else:
         truncated = True  # the step cap ended the trial, not the protocol
-    return _result(world, controller, spec, obs, v_at_close, truncated, rows, keep_trace)
+    return _result(world, controller, spec, obs, run, truncated, keep_trace)
 
 
-def _result(world, controller, spec, obs, v_at_close, truncated, rows, keep_trace) -> TrialResult:
+def _result(world, controller, spec, obs, run: _Progress, truncated, keep_trace) -> TrialResult:
     truth = world.ground_truth()
     d = controller.diagnostics()
     closed = math.isfinite(d.t_close)
@@ -220,7 +267,7 @@ def _result(world, controller, spec, obs, v_at_close, truncated, rows, keep_trac
         closed_at_s=d.t_close - d.t_open if closed else math.nan,
         estimate_at_close_deg=d.angle_at_close_deg,
         rest_accel_deg=accel_angle_deg(obs.accelerometer_m_s2),
-        v_at_close=v_at_close,
+        v_at_close=run.v_at_close,
         extra_counts=d.extra_counts,
         response_delay_s=d.response_delay_s,
         corrections=d.corrections,
@@ -230,6 +277,7 @@ def _result(world, controller, spec, obs, v_at_close, truncated, rows, keep_trac
         open_to_end_s=obs.time_s - d.t_open,
         truncated=truncated,
         t_close=d.t_close,
-        time_to_rest_s=_time_to_rest(rows, d.t_close),
-        trace=tuple(rows) if keep_trace else (),
+        time_to_rest_s=_time_to_rest(run.rows, d.t_close),
+        fault=run.fault,
+        trace=tuple(run.rows) if keep_trace else (),
     )
