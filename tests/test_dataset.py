@@ -1,6 +1,7 @@
 """Demonstrations on disk: LeRobot v3 layout, episode boundaries, resume after Ctrl-C."""
 
 import json
+from types import SimpleNamespace
 
 import numpy as np
 import pyarrow as pa
@@ -8,10 +9,12 @@ import pyarrow.parquet as pq
 import pytest
 
 from slipkit.core.config import ConfigError
+from slipkit.core.control import Done
 from slipkit.core.executor import ExecutorConfig
+from slipkit.pivot.control.protocol import Opened
 from slipkit.pivot.data.dataset import DatasetConfig, Normalizer, build_samples, split_samples
 from slipkit.pivot.data.lerobot import FEATURES, STAT_NAMES, DatasetEpisode, read_dataset
-from slipkit.pivot.experiments.demonstrations import DemoConfig, collect
+from slipkit.pivot.experiments.demonstrations import DemoConfig, Demonstrator, collect
 from slipkit.pivot.world import PivotWorldConfig
 
 SERIAL = ExecutorConfig(kind="serial")
@@ -227,3 +230,17 @@ def test_label_median_filter_removes_spikes_without_lag():
     eps = [_fake_episode(0, list(spiky))]
     s = build_samples(eps, DatasetConfig(label_median_frames=9))
     assert np.max(np.abs(s.label - ramp[s.frame])[5:-5]) <= step + 1e-4
+
+
+def test_the_demonstrator_opens_once_after_the_hold_and_reports_the_command_in_force():
+    d = Demonstrator(hold_position=214, hold_frames=5)
+    d.reset(180.0, 10.0, open_position=203)
+    actions, commanded = [], []
+    for k in range(9):
+        actions.append(d.step(SimpleNamespace(time_s=0.01 * k)))
+        commanded.append(d.diagnostics().commanded)
+    assert [a.command for a in actions] == [None] * 5 + [203] + [None] * 3
+    assert [type(e) for e in actions[5].events] == [Opened, Done]
+    # the frame of the opening was sensed under the hold; the next ones under the opening
+    assert commanded == [214] * 6 + [203] * 3
+    assert d.diagnostics().t_open == pytest.approx(0.05)

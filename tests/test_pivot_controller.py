@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from slipkit.core.config import ConfigError
-from slipkit.core.control import Action, Done
+from slipkit.core.control import Action, Done, Fault
 from slipkit.pivot.control.baselines import OpenLoopTiming, ReactiveClose
 from slipkit.pivot.control.catalog import CONTROLLER_NAMES, CONTROLLERS, ControllerSpec
 from slipkit.pivot.control.corrective import CorrectiveConfig, CorrectiveLookahead
@@ -400,3 +400,39 @@ def test_one_table_of_controller_names_builds_every_controller():
         assert spec.record()["kind"] == spec.kind
     with pytest.raises(ConfigError, match="not known"):
         ControllerSpec("bang_bang")
+
+
+class NanAfter:
+    """A fake model: predictions that never reach the target, NaN from call ``n`` on."""
+
+    def __init__(self, n):
+        self.n = n
+        self.calls = 0
+
+    def predict(self, x):
+        self.calls += 1
+        return np.full(20, np.nan if self.calls > self.n else 20.0, np.float32)
+
+
+@pytest.mark.parametrize("kind", ["fixed", "corrective"])
+def test_a_non_finite_prediction_is_a_fault_and_the_controller_recloses(kind):
+    protocol = PivotProtocol(hold_s=0.1)
+    if kind == "fixed":
+        c = FixedLookahead(NanAfter(15), lookahead_steps=10, protocol=protocol)
+    else:
+        c = CorrectiveLookahead(NanAfter(15), _toy_fit(), CorrectiveConfig(), protocol)
+    actions = []
+    angles = np.concatenate([np.full(10, 10.0), np.linspace(10, 60, 60)])
+    _drive(c, angles, actions=actions)  # no exception
+    faulted = [a for a in actions if a.has(Fault)]
+    assert len(faulted) == 1
+    (a,) = faulted
+    # the safe action: re-close to the protocol's close position, then nothing more
+    assert a.command == protocol.close_position
+    assert [type(e) for e in a.events] == [Reclosed, Fault, Done]
+    assert "not finite" in a.events[1].reason and a.events[0].prediction is None
+    # opened at 0.1 s; 15 finite predictions (0.11 .. 0.25 s), the 16th is NaN
+    assert a.events[1].time_s == pytest.approx(0.26)
+    after = actions[actions.index(a) + 1 :]
+    assert after and all(b.command is None and not b.events for b in after)
+    assert c.diagnostics().phase == "fault"

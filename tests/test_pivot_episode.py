@@ -1,11 +1,14 @@
 """The pivot task's one episode runner: it reads events and diagnostics (MuJoCo world)."""
 
+import dataclasses
 import math
 
+import numpy as np
 import pytest
 
-from slipkit.core.control import Action, Done
+from slipkit.core.control import Action, Done, Fault
 from slipkit.pivot.control.baselines import ReactiveClose
+from slipkit.pivot.control.lookahead import FixedLookahead
 from slipkit.pivot.control.protocol import Opened, PivotDiagnostics, Reclosed
 from slipkit.pivot.experiments.episode import (
     EndRules,
@@ -87,3 +90,63 @@ def test_reactive_trial_overshoots_the_target_and_records_the_trace():
     assert r.trace and r.trace[-1][0] == pytest.approx(r.t_close + 0.8, abs=0.011)
     row = r.record()
     assert "trace" not in row and row["final_deg"] == r.final_deg
+
+
+class NanAfter:
+    """A fake model: predictions short of any target, NaN from call ``n`` on."""
+
+    def __init__(self, n):
+        self.n = n
+        self.calls = 0
+
+    def predict(self, x):
+        self.calls += 1
+        return np.full(20, np.nan if self.calls > self.n else 20.0, np.float32)
+
+
+def _frames(world, controller, spec, rules):
+    frames = []
+    r = run_episode(world, controller, spec, rules, on_frame=lambda o, t, d: frames.append((o, t)))
+    return r, frames
+
+
+def test_a_nan_prediction_ends_the_trial_closed_with_the_fault_recorded():
+    spec = dataclasses.replace(_spec(120.0), open_force_n=0.5)  # a slip that starts at once
+    world = trial_world(PivotWorldConfig(), spec)
+    c = FixedLookahead(NanAfter(40), lookahead_steps=10)  # opens at 0.2 s, NaN at 0.61 s
+    r, frames = _frames(world, c, spec, EndRules(rest_s=0.8))
+    assert "not finite" in r.fault and r.record()["fault"] == r.fault
+    assert not r.dropped and not r.truncated and r.v_at_close is None
+    assert r.closed_at_s == pytest.approx(0.41, abs=1e-6)
+    assert r.open_to_end_s == pytest.approx(0.41 + 0.8, abs=0.011)
+    # the bar was turning when the fault struck; the re-close stops it within 2 deg
+    at_fault = [t.angle_deg for o, t in frames if o.time_s <= r.t_close + 1e-9][-1]
+    assert at_fault > 15.0 and abs(r.final_deg - at_fault) < 2.0
+    # the fingers end tighter than during the slip, and the bar is at rest
+    assert frames[-1][0].grip_closing > min(o.grip_closing for o, _ in frames) + 1.0
+    assert np.ptp([t.angle_deg for _, t in frames[-20:]]) < 0.5
+
+
+class FaultyScript(Scripted):
+    """Opens at 0.2 s and reports a bare Fault (no command) at 0.4 s; notes what it saw."""
+
+    def reset(self, target_deg, initial_deg, open_position):
+        super().reset(target_deg, initial_deg, open_position)
+        self.last_seen_s = math.nan
+
+    def step(self, obs):
+        t = self.last_seen_s = round(obs.time_s, 6)
+        if t == 0.4:
+            return Action(None, (Fault(t, "sensor timeout"),))
+        return super().step(obs)
+
+
+def test_a_bare_fault_closes_fully_and_the_controller_is_not_stepped_again():
+    spec = _spec()
+    world = trial_world(PivotWorldConfig(), spec)
+    c = FaultyScript(done_at=None)
+    r, frames = _frames(world, c, spec, EndRules(rest_s=0.5))
+    assert r.fault == "sensor timeout" and not r.dropped and not r.truncated
+    assert c.last_seen_s == 0.4  # the runner holds the safe close after the fault
+    assert frames[-1][0].time_s == pytest.approx(0.9, abs=0.011)  # 0.5 s after the fault
+    assert frames[-1][0].grip_closing > frames[0][0].grip_closing  # closed harder than the hold

@@ -182,6 +182,8 @@ class CorrectiveLookahead(AdaptiveLookahead):
     def should_close(self, obs, t_since_open: float) -> bool:
         """Stage 1: the adaptive rule, aimed short by the larger of the two margins."""
         v = self.predict(obs)
+        if v is None:
+            return True  # a fault: re-close now (ModelController.step reports it)
         speed = predicted_speed_deg_s(v)
         c = self.config
         self.target_deg = self.final_target_deg - max(

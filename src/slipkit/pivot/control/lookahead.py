@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from slipkit.core.control import Action, Done, Fault
 from slipkit.pivot.control.protocol import PivotController, PivotProtocol
 from slipkit.pivot.interface import CONTROL_DT_S
 
@@ -98,18 +99,47 @@ class LookaheadFit:
 
 
 class ModelController(PivotController):
-    """A controller that asks the model for the next 20 angles every slip step."""
+    """A controller that asks the model for the next 20 angles every slip step.
+
+    A prediction that is not finite (NaN or inf) is a fault, not an exception: the
+    controller re-closes at once (the safe action, the protocol's ``close_position``) and
+    says :class:`~slipkit.pivot.control.protocol.Reclosed`,
+    :class:`~slipkit.core.control.Fault` and :class:`~slipkit.core.control.Done`; its
+    phase becomes ``fault`` and it commands nothing more.
+    """
 
     def __init__(self, model, protocol: PivotProtocol | None = None) -> None:
         super().__init__(protocol)
         self.model = model
 
-    def predict(self, obs) -> np.ndarray:
+    def reset(self, target_deg: float, initial_deg: float, open_position: int) -> None:
+        super().reset(target_deg, initial_deg, open_position)
+        self.fault_reason = ""
+
+    def predict(self, obs) -> np.ndarray | None:
+        """The model's prediction, or None (and a fault to report) if it is not finite."""
         x = np.concatenate(
             [obs.taxels_kpa.ravel(), obs.dynamic, [obs.ee_angle_deg, obs.grip_closing]]
         ).astype(np.float32)
-        self.last_prediction = self.model.predict(x)
-        return self.last_prediction
+        v = np.asarray(self.model.predict(x))
+        if not np.all(np.isfinite(v)):
+            self.fault_reason = f"the model's prediction is not finite at t = {obs.time_s:.2f} s"
+            self.last_prediction = None
+            return None
+        self.last_prediction = v
+        return v
+
+    def step(self, obs) -> Action[int]:
+        if self.phase == "fault":
+            return Action()
+        action = super().step(obs)
+        if not self.fault_reason:
+            return action
+        # should_close said yes on the bad prediction: the re-close is the safe action
+        self.phase = "fault"
+        t = obs.time_s
+        fault = Fault(t, self.fault_reason)
+        return Action(self.protocol.close_position, (self._reclosed(t), fault, Done(t)))
 
 
 class FixedLookahead(ModelController):
@@ -125,7 +155,7 @@ class FixedLookahead(ModelController):
 
     def should_close(self, obs, t_since_open: float) -> bool:
         v = self.predict(obs)
-        return predicted_crossing_step(v, self.target_deg) <= self.lookahead_steps
+        return v is None or predicted_crossing_step(v, self.target_deg) <= self.lookahead_steps
 
 
 class AdaptiveLookahead(ModelController):
@@ -144,7 +174,7 @@ class AdaptiveLookahead(ModelController):
 
     def should_close(self, obs, t_since_open: float) -> bool:
         v = self.predict(obs)
-        return self.crosses(v, predicted_speed_deg_s(v))
+        return v is None or self.crosses(v, predicted_speed_deg_s(v))
 
 
 def _prior_fit(ks: np.ndarray, n_delays: int, mean_delay: float) -> LookaheadFit:

@@ -6,7 +6,9 @@ rule (:meth:`PivotController.should_close`) says the object will come to rest at
 target. :meth:`PivotController.step` returns a :class:`~slipkit.core.control.Action`
 whose command is the gripper closing value (or None: unchanged) and whose events say
 what happened: :class:`Opened`, :class:`Loosened`, :class:`Reclosed`,
-:class:`CorrectionStarted`, :class:`~slipkit.core.control.Done`.
+:class:`CorrectionStarted`, :class:`~slipkit.core.control.Done`, and
+:class:`~slipkit.core.control.Fault` when a controller cannot act normally (the model
+controllers on a non-finite prediction: they re-close, the safe action).
 :meth:`PivotController.diagnostics` returns a :class:`PivotDiagnostics` for the record.
 
 Observations are :class:`~slipkit.pivot.interface.PivotObservation`-like objects
@@ -142,7 +144,8 @@ class PivotController:
     """Base: the protocol; subclasses implement :meth:`should_close`.
 
     Phases: ``hold`` -> ``slip`` (after :class:`Opened`) -> ``closed`` (after
-    :class:`Reclosed` and :class:`~slipkit.core.control.Done`).
+    :class:`Reclosed` and :class:`~slipkit.core.control.Done`), or ``fault`` (a model
+    controller's re-close with :class:`~slipkit.core.control.Fault`).
     """
 
     name = "base"
