@@ -7,6 +7,15 @@ episode runner (touch-only opening, the trial ends ``after_s`` after the re-clos
 drop or the step cap).
 This is the first main job of slipkit and the simplest form of the paper's controller,
 with no look-ahead: the object overshoots by what turns during the latency.
+
+The slight opening is the task's touch opening
+(:func:`~slipkit.pivot.experiments.episode.touch_opening`: the fingers' position at the
+hold plus the force over the servo stiffness), as for every controller: a controller
+must not know the object's size. Before the refactor this protocol opened to the
+closing value computed from the object's true thickness
+(:meth:`~slipkit.pivot.world.PivotWorld.closing_for_force`), which can differ from it,
+so its results differ from those of earlier versions. The re-close goes to the hold's
+closing value, set by the experimenter for the object, as before.
 """
 
 from __future__ import annotations
