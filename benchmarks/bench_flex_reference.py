@@ -1,4 +1,4 @@
-"""Flex reference objects (worlds/flex_reference.py): force-compression curves and speed.
+"""Flex reference objects (slipkit.hand.flex_reference): force-compression curves and speed.
 
 Squeezes the three reference shapes (cylinder 50 mm diameter x 100 mm, sphere 56 mm,
 box 40 x 64 x 80 mm with 64 mm along y) between two proximal-link-sized pads at
@@ -8,7 +8,7 @@ integrator, 1 ms step); the same at cellcount 3 (refinement check) and the rigid
 (the same shapes as rigid geoms: contact softness alone). Fits the secant stiffness at
 10 N to k = c_shape * E * L_ref (L_ref = 50 mm).
 
-Writes src/slipkit/worlds/flex_reference_curves.json (the raw table the tests compare
+Writes src/slipkit/hand/flex_reference_curves.json (the raw table the tests compare
 against) and benchmarks/results/flex_reference.json, and prints markdown tables.
 Usage: python benchmarks/bench_flex_reference.py [--quick]
 """

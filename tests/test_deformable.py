@@ -1,7 +1,7 @@
-"""The reduced deformable model (worlds/deformable.py) against the flex reference, and the
+"""The reduced deformable model (slipkit.hand.deformable) against the flex reference, and the
 hand's response to deformable objects.
 
-The flex curves are the stored reference table (worlds/flex_reference_curves.json,
+The flex curves are the stored reference table (src/slipkit/hand/flex_reference_curves.json,
 re-measured by benchmarks/bench_flex_reference.py and reproduced in
 tests/test_flex_reference.py); the reduced model is squeezed in the same harness with the
 same integrator and pads, so the comparison is like for like.

@@ -1,4 +1,4 @@
-"""Flex reference objects and the squeeze harness (worlds/flex_reference.py).
+"""Flex reference objects and the squeeze harness (slipkit.hand.flex_reference).
 
 MuJoCo is deterministic on one thread, so the numbers below are reproducible; the
 bounds are physical facts with margins, not snapshots (except the check that the stored

@@ -1,10 +1,10 @@
 """Deformable hand objects: the reduced model used at evaluation scale.
 
-MuJoCo's flex bodies model a soft object properly but cost 0.25-0.9 ms per 1 ms physics
-step on their own, between two pads (:mod:`slipkit.hand.flex_reference`,
-``docs/deformable/flex_reference.md``), against 0.01 ms for a rigid object, they need the
-``discrete`` integrator (the hand world uses ``implicitfast``) and their contacts are
-invisible to MuJoCo's tactile sensor. The reduced model keeps the two things a grasp feels of a soft object:
+MuJoCo's flex bodies model a soft object properly but cost far more per physics step than
+a rigid object (:mod:`slipkit.hand.flex_reference`; timings in
+``docs/deformable/flex_reference.md``), they need the ``discrete`` integrator (the hand
+world uses ``implicitfast``) and their contacts are invisible to MuJoCo's tactile sensor.
+The reduced model keeps the two things a grasp feels of a soft object:
 
 1. **Compliance along the grasp axis.** The object is a rigid *core* (mass, free joint,
    touching the palm and the table) with two *skins*, copies of its shape on slide joints
@@ -50,23 +50,21 @@ SKIN_NAMES = ("skin_p", "skin_m")
 #: Collision bits of the deformable case: fingers 0 and 1 (+y) and finger 2 (-y).
 PLUS_BIT, MINUS_BIT = 16, 32
 #: The skins' contacts: a harder impedance than the fingers' default (solimp 0.97-0.99,
-#: weighted in by solmix), so a skin contact adds 0.035-0.11 mm/N of its own (box, cylinder,
-#: sphere; measured in the squeeze harness) instead of 0.09-0.2. A fully hard one (0.99,
-#: priority) let a soft can creep out of the V between the proximal links in the hand.
+#: weighted in by solmix), so a skin contact adds less compliance of its own than a finger
+#: contact (docs/rigidity_evaluation/NOTES.md).
 SKIN_CONTACT = 'solimp="0.97 0.99 0.001" solmix="100"'
 #: Spring of the object's body between two finger links, per shape:
 #: ``k = K_1E5 * (E / 100 kPa) ** EXPONENT`` N/mm. Fitted to the flex reference
-#: (docs/deformable/flex_reference.md) at 3e4-1e6 Pa, worst error 3%: secant stiffness at
+#: (docs/deformable/flex_reference.md) at 3e4-1e6 Pa: secant stiffness at
 #: 5-10 N, geometric mean of the 2- and 3-cell trilinear flex meshes, less the skin
 #: contact's own compliance (the simulator adds that back, as it does to the flex). Not
 #: linear in E: a curved surface's contact patch grows as it is pressed.
 SQUEEZE_LAW = {"cylinder": (2.361, 0.863), "sphere": (1.387, 0.836), "box": (3.118, 0.995)}
 #: Skin mass as a share of the object's mass (each).
 SKIN_MASS_SHARE = 0.05
-#: The skin's slide joint is given armature so its own frequency stays below this. At
-#: 600 rad/s the skin chattered against the hard skin contact and a soft can crept out of
-#: the fingers' V at 2.5 mm/s while held still; at 200 rad/s it holds (0.3 mm). The static
-#: force-compression curve does not depend on it.
+#: The skin's slide joint is given armature so its own frequency stays below this (a
+#: faster skin chatters against the skin contact; docs/rigidity_evaluation/NOTES.md). The
+#: static force-compression curve does not depend on it.
 MAX_SKIN_OMEGA_RAD_S = 200.0
 #: Travel limit of a skin as a share of the object's half size along the grasp axis.
 MAX_COMPRESSION_SHARE = 0.4

@@ -10,14 +10,12 @@ Frames: every object is centred at the origin; y is the squeezed axis. A cylinde
 its diameter along y and its axis (length) along z; a sphere has a diameter; a box has
 its width along x, its height along y and its length along z.
 
-Chosen flex settings (measured, see ``docs/deformable/flex_reference.md``):
+Flex settings (why these, with the measurements: ``docs/deformable/flex_reference.md``):
 ``dof="trilinear"`` with ``cellcount="2 2 2"`` (27 interpolation nodes, 81 dofs), 13
 surface points along the longest axis, 1 mm collision radius, the flexcomp primitive of
 the shape (``type="cylinder" | "ellipsoid" | "box"``: a surface fan of tetrahedra around
 the centre), ``integrator="discrete"`` at 1 ms (``implicit``/``implicitfast`` refuse flex
-elasticity in MuJoCo 4.0.x; ``Euler`` is unstable at 1 ms for E >= 1e6 Pa). About
-0.25-0.9 ms per step. ``dof="full"`` lets the pads pass through a soft box at 20 N;
-trilinear ``cellcount=1`` is uniform strain only (about 2x too stiff under a narrow pad).
+elasticity in MuJoCo 4.0.x).
 
 Functions:
 
@@ -58,7 +56,7 @@ __all__ = [
 #: The hand's proximal link as a pad: half-sizes along x (link length), y (thickness,
 #: the squeeze axis) and z (link width), metres.
 PAD_HALF_SIZE_M = (0.031, 0.006, 0.010)
-#: Contact parameters of the hand (worlds/hand.py) with a 4 ms contact time constant.
+#: Contact parameters of the hand (slipkit.hand.world) with a 4 ms contact time constant.
 HAND_CONTACT = 'condim="4" friction="0.8 0.003 0.0001" solref="0.004 1"'
 #: Raw curves measured by benchmarks/bench_flex_reference.py.
 REFERENCE_CURVES_PATH = Path(__file__).with_name("flex_reference_curves.json")

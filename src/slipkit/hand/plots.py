@@ -13,6 +13,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from slipkit.hand.interface import GRASP_FINGERS, N_PROXIMAL  # noqa: E402
+
 __all__ = ["plot_sensor_traces", "plot_roc", "plot_slip_per_object", "rigidity_plots"]
 
 
@@ -25,10 +27,10 @@ def plot_sensor_traces(trials: list[dict], path: str | Path, dt: float = 0.004) 
         tr = trial["trace"]
         t = np.arange(len(tr["label"])) * dt
         p = np.asarray(tr["pressure"], float)
-        for k, style in ((0, "-"), (2, "--")):
-            for i in range(5):
-                ax.plot(t, p[:, k, i], style, lw=0.8, color=plt.cm.viridis(i / 4))
-        top = max(5.0, float(p[:, [0, 2], :5].max()) * 1.1)
+        for k, style in zip(GRASP_FINGERS, ("-", "--"), strict=True):
+            for i in range(N_PROXIMAL):
+                ax.plot(t, p[:, k, i], style, lw=0.8, color=plt.cm.viridis(i / (N_PROXIMAL - 1)))
+        top = max(5.0, float(p[:, list(GRASP_FINGERS), :N_PROXIMAL].max()) * 1.1)
         ax.fill_between(
             t, 0, top, where=tr["label"] > 0.5, color="0.8", step="mid", label="true slip"
         )
@@ -45,7 +47,8 @@ def plot_sensor_traces(trials: list[dict], path: str | Path, dt: float = 0.004) 
             fontsize=9,
         )
     axes[0, 0].legend(loc="upper left", fontsize=7)
-    axes[-1, 0].set_xlabel("time from release (s); solid: finger 0, dashed: finger 2")
+    solid, dashed = GRASP_FINGERS
+    axes[-1, 0].set_xlabel(f"time from release (s); solid: finger {solid}, dashed: finger {dashed}")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)

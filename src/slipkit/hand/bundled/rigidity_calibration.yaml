@@ -2,7 +2,7 @@
 # the paper's shapes on which its motor-load classifier works (cylinders and spheres), rigid
 # and deformable, up to the stiffest deformable class to be told apart (600 kPa: hard
 # rubber). youngs_modulus_kpa: 0 = rigid; deformable objects use the reduced model
-# of slipkit.worlds.deformable (squeeze stiffness in the report).
+# of slipkit.hand.deformable (squeeze stiffness in the report).
 objects:
   - {name: can, shape: cylinder, diameter_mm: 50, length_mm: 100, mass_kg: 0.3}
   - {name: ball, shape: sphere, diameter_mm: 56, mass_kg: 0.25, grasp_depth_mm: 40}

@@ -213,10 +213,7 @@ def _calibrate(cfg: HoldConfig, recordings: list[dict], run_dir: Path) -> _Calib
     dt = CONTROL_DT_S
     train = [r["trace"] for r in recordings if r["split"] == "train"]
     test = [r["trace"] for r in recordings if r["split"] == "test"]
-    models = {
-        "learned": train_detector(train),
-        "mlp": train_detector(train, mlp=True, epochs=cfg.mlp_epochs),
-    }
+    models = {name: train_detector(train, name, cfg.mlp_epochs) for name in LEARNED_DETECTORS}
     for name, model in models.items():
         model.to_json(run_dir / f"{name}_detector.json")
     thresholds, roc = {}, {}

@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from slipkit.core.config import ConfigError
-from slipkit.hand.control.slip_detection import LogisticModel, make_detector
+from slipkit.hand.control.slip_detection import LEARNED_DETECTORS, LogisticModel, make_detector
 from slipkit.hand.learn.slip_detector import learned_features_of_trace, train_logistic, train_mlp
 
 __all__ = [
@@ -174,9 +174,20 @@ def calibrate_detector(
     return thr, scores
 
 
-def train_detector(traces: list[dict], mlp: bool = False, epochs: int = 300) -> LogisticModel:
-    """The learned (logistic, or ``mlp``) detector trained on recordings' slip and quiet
-    samples."""
+def _fit(name: str, x: np.ndarray, y: np.ndarray, epochs: int) -> LogisticModel:
+    """Fit learned detector ``name``: the first of :data:`LEARNED_DETECTORS` is the
+    logistic model, the second the mlp (trained for ``epochs``)."""
+    logistic, mlp = LEARNED_DETECTORS
+    if name == logistic:
+        return train_logistic(x, y)
+    if name == mlp:
+        return train_mlp(x, y, epochs=epochs)
+    raise ConfigError(f"detector {name!r} is not learned; learned: {', '.join(LEARNED_DETECTORS)}")
+
+
+def train_detector(traces: list[dict], name: str, epochs: int = 300) -> LogisticModel:
+    """Learned detector ``name`` (one of :data:`LEARNED_DETECTORS`) trained on recordings'
+    slip and quiet samples."""
     xs, ys = [], []
     for tr in traces:
         x = learned_features_of_trace(tr["pressure"].astype(float), tr["tight"])
@@ -188,4 +199,4 @@ def train_detector(traces: list[dict], mlp: bool = False, epochs: int = 300) -> 
     x, y = np.concatenate(xs), np.concatenate(ys)
     if len(np.unique(y)) < 2:
         raise ConfigError("the recordings hold no slip (or no quiet) samples to train on")
-    return train_mlp(x, y, epochs=epochs) if mlp else train_logistic(x, y)
+    return _fit(name, x, y, epochs)

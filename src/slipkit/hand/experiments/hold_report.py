@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from slipkit.core.report import join_sections, markdown_table, num
+from slipkit.core.report import join_sections, markdown_table, num, pct
 from slipkit.core.runs import write_json, write_text
 from slipkit.hand.control.slip_detection import DETECTOR_NAMES
 from slipkit.hand.experiments.hold_trial import ORACLE
@@ -286,11 +286,6 @@ def minimum_table(recs: list[dict], held_slip_mm: float) -> dict[str, dict]:
 
 
 # ---------------------------------------------------------------------- report
-def _pct(x: float) -> str:
-    """A share as a whole percentage, as the report has always shown it ('-%' for NaN)."""
-    return f"{num(100 * x, '.0f')}%"
-
-
 def _plots(run: Path, data: HoldRunData, closed: list[dict]) -> list[Path]:
     plots = []
     roc = data.roc
@@ -374,9 +369,9 @@ def _side_row(m: str, v: MethodSummary) -> list[str]:
     return [
         m,
         str(v.trials),
-        f"{_pct(v.held_share_reachable)} ({v.reachable_trials})",
-        f"{_pct(v.held_share_holdable)} ({v.holdable_trials})",
-        _pct(v.held_share_all),
+        f"{pct(v.held_share_reachable)} ({v.reachable_trials})",
+        f"{pct(v.held_share_holdable)} ({v.holdable_trials})",
+        pct(v.held_share_all),
         num(v.median_slip_mm),
         f"{num(v.median_latency_ms, '.0f')} / {num(v.p90_latency_ms, '.0f')}",
         f"{v.missed_events}/{v.events}",
@@ -406,7 +401,7 @@ def _side_by_side(s: HoldSummary) -> str:
 
 def _held_latency_missed(v: MethodSummary) -> str:
     return (
-        f"{_pct(v.held_share_reachable)} / {num(v.median_latency_ms, '.0f')} / "
+        f"{pct(v.held_share_reachable)} / {num(v.median_latency_ms, '.0f')} / "
         f"{v.missed_events}/{v.events}"
     )
 
@@ -428,7 +423,7 @@ def _per_object(s: HoldSummary) -> str:
             return "-"
         v = per[o]
         return (
-            f"{_pct(v.held_share_reachable)} / {num(v.median_slip_mm)} / "
+            f"{pct(v.held_share_reachable)} / {num(v.median_slip_mm)} / "
             f"{num(v.median_latency_ms, '.0f')}"
         )
 
@@ -556,8 +551,8 @@ def _done_when(s: HoldSummary) -> str:
         ok_lat = v.median_latency_ms <= _LATENCY_TARGET_MS
         ok_fa = v.false_alarms_steady == 0
         lines.append(
-            f"- {m}: held {_pct(v.held_share_reachable)} of reachable trials "
-            f"({_pct(v.held_share_holdable)} of fixed-grip holdable ones) "
+            f"- {m}: held {pct(v.held_share_reachable)} of reachable trials "
+            f"({pct(v.held_share_holdable)} of fixed-grip holdable ones) "
             f"({'meets' if ok_hold else 'misses'} >= {_HELD_TARGET:.0%}), median latency "
             f"{num(v.median_latency_ms, '.0f')} ms ({'meets' if ok_lat else 'misses'} <= "
             f"{_LATENCY_TARGET_MS:g} ms), {v.false_alarms_steady} false alarms in "

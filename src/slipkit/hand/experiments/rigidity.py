@@ -130,7 +130,7 @@ class RigidityConfig:
             grip_loads_n=(6.0, 15.0, 25.0),
             sweep_kpa=(200.0, 2000.0),
             sweep_grasps=1,
-            test_objects=bundled_object_set("rigidity_test")[::2],
+            test_objects=self.test_objects[::2],
         )
 
 

@@ -67,8 +67,8 @@ class BarometerConfig:
         unit="s",
         ge=0.0,
         le=0.1,
-        doc="First-order lag of the rubber and the barometer's filter (0 = none). Measured: "
-        "6 ms smooths MuJoCo's contact flicker but doubles every detector's latency.",
+        doc="First-order lag of the rubber and the barometer's filter (0 = none); it smooths "
+        "MuJoCo's contact flicker and delays every detector (docs/hold_evaluation/NOTES.md).",
     )
 
     def __post_init__(self) -> None:
