@@ -477,14 +477,23 @@ LEARNED_DETECTORS: tuple[str, ...] = ("learned", "mlp")
 DETECTOR_NAMES: tuple[str, ...] = (*DETECTORS, *LEARNED_DETECTORS)
 
 
-def make_detector(name: str, config=None, model: LogisticModel | None = None) -> SlipDetector:
-    """A detector by name (one of :data:`DETECTOR_NAMES`); a learned one needs its model."""
+def make_detector(
+    name: str,
+    config=None,
+    model: LogisticModel | None = None,
+    threshold: float | None = None,
+) -> SlipDetector:
+    """A detector by name (one of :data:`DETECTOR_NAMES`); a learned one needs its model.
+    ``threshold`` (e.g. a calibrated one) replaces the config's or the model's."""
     if name in DETECTORS:
-        return DETECTORS[name](config)
-    if name in LEARNED_DETECTORS:
+        det = DETECTORS[name](config)
+    elif name in LEARNED_DETECTORS:
         if model is None:
             raise ConfigError(f"detector {name!r} needs a trained model (slipkit.hand.learn)")
         det = LearnedDetector(model)
         det.name = name
-        return det
-    raise ConfigError(f"detector {name!r} is not known; allowed: {', '.join(DETECTOR_NAMES)}")
+    else:
+        raise ConfigError(f"detector {name!r} is not known; allowed: {', '.join(DETECTOR_NAMES)}")
+    if threshold is not None:
+        det.threshold = float(threshold)
+    return det

@@ -4,8 +4,8 @@
 runner (:mod:`.episode`) and returns a :class:`HoldTrialResult`, whose :meth:`~HoldTrialResult.record`
 is one line of ``trials.jsonl``. The closed loop is a
 :class:`~slipkit.hand.control.hold.HoldController`; the *oracle* detector
-(:class:`OracleDetector`) is fed the true slip label by the runner, so it lives here and
-not among the controllers.
+(:class:`OracleHold`, a :class:`~.episode.TruthObserver`) is given the true slip label
+by the episode runner, so it lives here and not among the controllers.
 """
 
 from __future__ import annotations
@@ -22,14 +22,34 @@ from slipkit.hand.control.grip import make_grip
 from slipkit.hand.control.hold import HoldController, HoldDiagnostics
 from slipkit.hand.control.slip_detection import LogisticModel, SlipDetector, make_detector
 from slipkit.hand.control.touch import TouchCloser, TouchConfig
-from slipkit.hand.experiments.episode import command, drive, hold_targets, start_episode
+from slipkit.hand.experiments.episode import (
+    Frame,
+    HoldTargets,
+    Phase,
+    command,
+    run_episode,
+    start_episode,
+)
 from slipkit.hand.experiments.hold_metrics import trial_metrics
-from slipkit.hand.interface import GRASP_FINGERS, N_FINGERS, N_SENSORS, HandObservation
+from slipkit.hand.interface import (
+    GRASP_FINGERS,
+    N_FINGERS,
+    N_SENSORS,
+    HandGroundTruth,
+    HandObservation,
+)
 from slipkit.hand.movement import lift_hold_carry
 from slipkit.hand.objects import HandObjectSpec
 from slipkit.hand.world import HandWorld, HandWorldConfig
 
-__all__ = ["HoldTrialSpec", "HoldTrialResult", "OracleDetector", "run_trial", "ORACLE"]
+__all__ = [
+    "HoldTrialSpec",
+    "HoldTrialResult",
+    "OracleDetector",
+    "OracleHold",
+    "run_trial",
+    "ORACLE",
+]
 
 ORACLE = "oracle"
 _GRASP = list(GRASP_FINGERS)
@@ -113,21 +133,38 @@ class HoldTrialResult:
 
 
 class OracleDetector(SlipDetector):
-    """The physics bound: the true slip label (set by the runner each period), no delay."""
+    """The physics bound: the true slip label, no delay (evaluation only)."""
 
     name = ORACLE
 
     def __init__(self) -> None:
         super().__init__()
         self.threshold = 0.5
-        self.label = False
+        self._slipping = False
 
     def reset(self) -> None:
         self._recent.clear()
         self.score = 0.0
 
+    def observe(self, slipping: bool) -> None:
+        """The true slip label of the state the next pressure reading shows."""
+        self._slipping = bool(slipping)
+
     def _score(self, pressure, motor_load_n, tightening) -> float:
-        return float(self.label)
+        return float(self._slipping)
+
+
+class OracleHold(HoldController):
+    """Evaluation only: the paper's hold loop driven by the true slip label. The episode
+    runner passes the ground truth in through :meth:`observe_truth` (it is a
+    :class:`~.episode.TruthObserver`)."""
+
+    def __init__(self, grip, dt_s: float) -> None:
+        self._oracle = OracleDetector()
+        super().__init__(self._oracle, grip, dt_s)
+
+    def observe_truth(self, truth: HandGroundTruth) -> None:
+        self._oracle.observe(truth.slipping)
 
 
 class _FixedSqueeze:
@@ -155,17 +192,67 @@ class _FixedSqueeze:
         return HoldDiagnostics("none", self.name, 0.0, False, self._tightening, targets)
 
 
-def _closed_loop(spec: HoldTrialSpec, targets, dt: float):
-    """The trial's controller and, for the oracle, the detector the runner feeds."""
-    oracle = OracleDetector() if spec.detector == ORACLE else None
-    if oracle is not None:
-        detector: SlipDetector = oracle
+def _closed_loop(spec: HoldTrialSpec, targets, dt: float) -> HoldController:
+    """The trial's hold controller, started from the touch grip ``targets``."""
+    grip = make_grip(spec.grip)
+    if spec.detector == ORACLE:
+        ctrl: HoldController = OracleHold(grip, dt)
     else:
-        detector = make_detector(spec.detector, model=spec.model)
-        detector.threshold = float(spec.threshold)
-    ctrl = HoldController(detector, make_grip(spec.grip), dt)
+        detector = make_detector(spec.detector, model=spec.model, threshold=spec.threshold)
+        ctrl = HoldController(detector, grip, dt)
     ctrl.reset(targets)
-    return ctrl, oracle
+    return ctrl
+
+
+class _HoldTrace:
+    """Collects a hold phase's frames: the trace of :data:`_TRACE_KEYS`, the pressures and
+    the last motor targets."""
+
+    def __init__(self, ctrl) -> None:
+        self._ctrl = ctrl
+        self.rows: dict[str, list] = {k: [] for k in _TRACE_KEYS}
+        self.pressures: list[np.ndarray] = []
+        self.last = None
+
+    def __call__(self, frame: Frame) -> None:
+        obs, truth, action, rec = frame.obs, frame.truth, frame.action, self.rows
+        self.pressures.append(obs.pressure)
+        rec["det"].append(action.has(SlipDetected))
+        rec["tight"].append(action.has(Tightened))
+        rec["score"].append(self._ctrl.diagnostics().score)
+        self.last = action.command.motor_position_rad
+        rec["label"].append(truth.slipping)
+        rec["slip_mm"].append(truth.slip_mm)
+        rec["speed"].append(truth.slip_speed_mm_s)
+        rec["grip"].append(float(truth.grip_force_n[_GRASP].mean()))
+        rec["moving"].append(obs.arm_moving)
+        rec["pull"].append(truth.pull_n)
+
+    def arrays(self) -> tuple[dict[str, np.ndarray], np.ndarray]:
+        rec = {k: np.asarray(v, dtype=float) for k, v in self.rows.items()}
+        return rec, np.asarray(self.pressures, dtype=np.int16).reshape(-1, N_FINGERS, N_SENSORS)
+
+
+def _touch(world: HandWorld, obs, result: HoldTrialResult, dt: float):
+    """Close until touch and let the grip settle; the touch targets, or None (failed)."""
+    ep = run_episode(
+        world,
+        obs,
+        [
+            Phase(TouchCloser(TouchConfig(), dt), _TOUCH_MAX_STEPS, needs_done=True),
+            Phase(HoldTargets(), _TOUCH_SETTLE_STEPS),
+        ],
+    )
+    if not ep.completed:
+        return None, obs
+    result.touch_time_s = ep.phases[0].steps * dt
+    truth = world.ground_truth()
+    result.touch_grip_n = float(truth.grip_force_n[_GRASP].mean())
+    to_sensor = truth.contact_to_sensor_mm[_GRASP]
+    result.contact_to_sensor_mm = (
+        float(np.nanmean(to_sensor)) if np.isfinite(to_sensor).any() else math.nan
+    )
+    return np.asarray(ep.command.motor_position_rad, float), ep.obs
 
 
 def run_trial(spec: HoldTrialSpec) -> HoldTrialResult:
@@ -184,62 +271,28 @@ def run_trial(spec: HoldTrialSpec) -> HoldTrialResult:
     )
     dt = world.control_dt_s
     result = HoldTrialResult(spec, obj.mass_kg, obj.grasp_depth_mm)
-    touch = drive(world, obs, TouchCloser(TouchConfig(), dt), _TOUCH_MAX_STEPS)
-    if touch.done is None:
+    targets, obs = _touch(world, obs, result, dt)
+    if targets is None:
         result.touch_failed = True
         return result
-    result.touch_time_s = touch.steps * dt
-    targets = np.asarray(touch.command.motor_position_rad, float)
-    hold_targets(world, targets, _TOUCH_SETTLE_STEPS)
-    truth = world.ground_truth()
-    result.touch_grip_n = float(truth.grip_force_n[_GRASP].mean())
-    to_sensor = truth.contact_to_sensor_mm[_GRASP]
-    result.contact_to_sensor_mm = (
-        float(np.nanmean(to_sensor)) if np.isfinite(to_sensor).any() else math.nan
-    )
-    oracle = None
+    phases = []
     if spec.kind == "closed":
-        ctrl, oracle = _closed_loop(spec, targets, dt)
+        ctrl = _closed_loop(spec, targets, dt)
     else:
         targets[_GRASP] += spec.level
-        hold_targets(world, targets, _SQUEEZE_SETTLE_STEPS)
+        phases.append(Phase(HoldTargets(targets), _SQUEEZE_SETTLE_STEPS))
         ctrl = _FixedSqueeze(targets, bool(spec.ramp), dt)
-    obs = world.step(command(targets, play_movement=True))
+    trace = _HoldTrace(ctrl)
     n = int(round((movement.duration_s + 0.2) / dt))
-    rec, pressures, dropped, last = _hold_loop(world, obs, ctrl, oracle, n)
-    result.metrics = trial_metrics(rec, dt, dropped, spec.pull_rate)
-    result.final_targets_rad = np.asarray(last, float)[_GRASP].tolist()
+    phases += [
+        Phase(HoldTargets(targets), 1, start_movement=True),
+        Phase(ctrl, n, on_frame=trace, stop_on_drop=True),
+    ]
+    ep = run_episode(world, obs, phases)
+    rec, pressures = trace.arrays()
+    result.metrics = trial_metrics(rec, dt, ep.phases[-1].dropped, spec.pull_rate)
+    result.final_targets_rad = np.asarray(trace.last, float)[_GRASP].tolist()
     if spec.record:
         result.trace = {k: v.astype(np.float32) for k, v in rec.items()}
         result.trace["pressure"] = pressures
     return result
-
-
-def _hold_loop(world: HandWorld, obs, ctrl, oracle: OracleDetector | None, n: int):
-    """Play the movement with controller ``ctrl`` (the oracle, if any, fed the true slip):
-    the trace, pressures, dropped, last motor targets."""
-    truth = world.ground_truth()
-    rec = {k: np.zeros(n) for k in _TRACE_KEYS}
-    pressures = np.zeros((n, N_FINGERS, N_SENSORS), dtype=np.int16)
-    length, last = n, None
-    for t in range(n):
-        pressures[t] = obs.pressure
-        if oracle is not None:
-            oracle.label = bool(truth.slipping)
-        action = ctrl.step(obs)
-        rec["det"][t] = action.has(SlipDetected)
-        rec["tight"][t] = action.has(Tightened)
-        rec["score"][t] = ctrl.diagnostics().score
-        last = action.command.motor_position_rad
-        rec["label"][t] = truth.slipping
-        rec["slip_mm"][t] = truth.slip_mm
-        rec["speed"][t] = truth.slip_speed_mm_s
-        rec["grip"][t] = float(truth.grip_force_n[_GRASP].mean())
-        rec["moving"][t] = obs.arm_moving
-        rec["pull"][t] = truth.pull_n
-        if truth.dropped:
-            length = t + 1
-            break
-        obs = world.step(action.command)
-        truth = world.ground_truth()
-    return {k: v[:length] for k, v in rec.items()}, pressures[:length], truth.dropped, last

@@ -29,7 +29,7 @@ from slipkit.hand.control.rigidity import (
     StiffnessEstimate,
     StiffnessEstimator,
 )
-from slipkit.hand.experiments.episode import command, drive, start_episode
+from slipkit.hand.experiments.episode import Frame, HoldTargets, Phase, run_episode, start_episode
 from slipkit.hand.interface import GRASP_FINGERS
 from slipkit.hand.movement import lift_hold_carry
 from slipkit.hand.objects import HandObjectSpec
@@ -141,7 +141,7 @@ def rigidity_trial(spec: GraspSpec) -> GraspResult:
     )
     dt = world.control_dt_s
     probe = RigidityProbe(spec.probe, dt)
-    run = drive(world, obs, probe, _PROBE_MAX_STEPS)
+    run = run_episode(world, obs, [Phase(probe, _PROBE_MAX_STEPS)])
     rec = probe.diagnostics().record
     result = GraspResult(
         spec,
@@ -152,7 +152,7 @@ def rigidity_trial(spec: GraspSpec) -> GraspResult:
             "true_stiffness_n_mm": obj.squeeze_stiffness_n_mm if obj.deformable else None,
             "mass_kg": obj.mass_kg,
             "grasp_depth_mm": obj.grasp_depth_mm,
-            "probe_time_s": run.steps * dt,
+            "probe_time_s": run.phases[0].steps * dt,
             "touch_failed": bool(rec.touch_failed),
         },
     )
@@ -188,46 +188,54 @@ def _grip(spec: GraspSpec, est: StiffnessEstimate, finger: FingerModel, out: dic
     )
 
 
-def _drive_grip(world: HandWorld, obs, grip: LoadGrip, steps: int, until_set: bool = False):
-    """Step the load grip ``steps`` periods (``until_set``: stop once no finger closes)."""
-    for _ in range(steps):
-        action = grip.step(obs)
-        obs = world.step(action.command)
-        if until_set and not action.has(Tightened):
-            break
-    return obs
+class _HoldMeter:
+    """The hold's measurements after every world step: compression, grip force, slip."""
+
+    def __init__(self) -> None:
+        self.comp: list[float] = []
+        self.force: list[float] = []
+        self.slip = 0.0
+        self.dropped = False
+
+    def __call__(self, frame: Frame) -> None:
+        truth = frame.next_truth
+        self.comp.append(float(truth.compression_mm.sum()))
+        self.force.append(float(truth.grip_force_n[_GRASP].mean()))
+        self.slip = max(self.slip, truth.slip_mm)
+        self.dropped = bool(truth.dropped)
 
 
-def _hold(world: HandWorld, obs, grip: LoadGrip, touch_targets, n: int, spec: GraspSpec) -> dict:
+def _hold_phases(grip: LoadGrip, touch_targets, n: int, meter: _HoldMeter) -> list[Phase]:
     """Release the probe's squeeze back to the touch grip (the distal links uncurl), close
     to the grip's load, let it settle, then hold through the movement."""
     dt = grip.dt_s
     load = grip.diagnostics().target_load_n
-    release = command(touch_targets)
-    for k in range(int(round(_RELEASE_S[1] / dt))):
-        obs = world.step(release)
-        if k * dt >= _RELEASE_S[0] and obs.motor_load_n[_GRASP].max() < _RELEASED_LOAD_SHARE * load:
-            break
+
+    def released(f: Frame) -> bool:
+        loads = f.next_obs.motor_load_n[_GRASP]
+        return f.step * dt >= _RELEASE_S[0] and loads.max() < _RELEASED_LOAD_SHARE * load
+
+    return [
+        Phase(HoldTargets(touch_targets), int(round(_RELEASE_S[1] / dt)), until=released),
+        Phase(grip, int(round(_CLOSE_MAX_S / dt)), until=lambda f: not f.action.has(Tightened)),
+        Phase(grip, int(round(_SETTLE_S / dt))),
+        Phase(grip, 1, start_movement=True),
+        Phase(grip, n, until=lambda f: f.next_truth.dropped, on_frame=meter),
+    ]
+
+
+def _hold(world: HandWorld, obs, grip: LoadGrip, touch_targets, n: int, spec: GraspSpec) -> dict:
+    """The hold after the probe (:func:`_hold_phases`) and what it measured."""
+    load = grip.diagnostics().target_load_n
     grip.reset(touch_targets)
-    obs = _drive_grip(world, obs, grip, int(round(_CLOSE_MAX_S / dt)), until_set=True)
-    obs = _drive_grip(world, obs, grip, int(round(_SETTLE_S / dt)))
-    action = grip.step(obs)
-    obs = world.step(command(action.command.motor_position_rad, play_movement=True))
-    comp, force, slip = [], [], 0.0
-    truth = world.ground_truth()
-    for _ in range(n):
-        obs = world.step(grip.step(obs).command)
-        truth = world.ground_truth()
-        comp.append(float(truth.compression_mm.sum()))
-        force.append(float(truth.grip_force_n[_GRASP].mean()))
-        slip = max(slip, truth.slip_mm)
-        if truth.dropped:
-            break
+    meter = _HoldMeter()
+    run_episode(world, obs, _hold_phases(grip, touch_targets, n, meter))
+    comp, force, slip = meter.comp, meter.force, meter.slip
     return {
         "load_n": float(load),
-        "dropped": bool(truth.dropped),
+        "dropped": meter.dropped,
         "max_slip_mm": float(slip),
-        "held": bool(not truth.dropped and slip < spec.held_slip_mm),
+        "held": bool(not meter.dropped and slip < spec.held_slip_mm),
         "hold_compression_mm": float(np.mean(comp)) if comp else 0.0,
         "max_compression_mm": float(np.max(comp)) if comp else 0.0,
         "hold_grip_n": float(np.median(force)) if force else 0.0,
