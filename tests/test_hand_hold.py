@@ -11,7 +11,7 @@ from slipkit.core.runs import write_json
 from slipkit.hand.experiments import tasks  # noqa: F401  (registers the hand's tasks)
 from slipkit.hand.experiments.hold import HoldConfig, report_from_run, run_hold
 from slipkit.hand.experiments.hold_metrics import roc_curve, trial_metrics
-from slipkit.hand.experiments.hold_trial import HoldTrialSpec, run_trial
+from slipkit.hand.experiments.hold_trial import ClosedLoopSpec, run_trial
 from slipkit.hand.objects import DEFAULT_HAND_OBJECTS
 
 DT = 0.004
@@ -46,8 +46,7 @@ def test_roc_auc_perfect_and_chance():
 
 def _cylinder_trial(threshold):
     obj = DEFAULT_HAND_OBJECTS[0]
-    spec = HoldTrialSpec(
-        "closed",
+    spec = ClosedLoopSpec(
         obj,
         obj.name,
         90.0,

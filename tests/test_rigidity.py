@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,6 +21,8 @@ from slipkit.hand.control.rigidity import (
     StiffnessEstimator,
     calibrate_threshold,
 )
+from slipkit.hand.experiments.rigidity import RigidityConfig
+from slipkit.hand.experiments.rigidity_calibration import RigidityCalibration
 from slipkit.hand.experiments.rigidity_report import confusion
 from slipkit.hand.experiments.rigidity_trial import GraspSpec, rigidity_trial
 from slipkit.hand.interface import HandObservation
@@ -250,3 +253,23 @@ def test_quick_rigidity_calibration_then_evaluation(tmp_path):
     bad.write_text('{"paper_threshold_n": "high"}')
     with pytest.raises(ConfigError, match="paper_threshold_n"):
         _run_task("evaluate", tmp_path / "bad", calibration=str(bad))
+
+
+def test_calibration_document_round_trips_key_for_key():
+    doc_path = Path(__file__).parents[1] / "docs" / "rigidity_evaluation" / "calibration.json"
+    doc = json.loads(doc_path.read_text())
+    cal = RigidityCalibration.from_dict(doc)
+    assert cal.grip_loads is not None and cal.grip_loads.fixed_load_n == doc["fixed_load_n"]
+    back = cal.to_dict()
+    assert list(back) == list(doc) and json.dumps(back) == json.dumps(doc)
+    with pytest.raises(ConfigError, match="compliance_threshold_mm_n"):
+        RigidityCalibration.from_dict({"paper_threshold_n": 40.0})
+
+
+def test_quick_keeps_every_other_of_the_users_test_objects():
+    objs = tuple(
+        HandObjectSpec(name=f"can{i}", shape="cylinder", diameter_mm=50, mass_kg=0.2)
+        for i in range(5)
+    )
+    quick = RigidityConfig(test_objects=objs).quick()
+    assert [o.name for o in quick.test_objects] == ["can0", "can2", "can4"]

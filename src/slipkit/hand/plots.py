@@ -104,12 +104,12 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
-def _scores(run: Path, cal: dict, rows: list[dict], shapes: list[str]) -> Path:
+def _scores(run: Path, cal, rows: list[dict], shapes: list[str]) -> Path:
     """Scores per shape, both classifiers, with the thresholds."""
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     panels = (
-        ("paper_score_n", cal["paper_threshold_n"], "motor load change N (paper)"),
-        ("compliance_mm_n", cal["compliance_threshold_mm_n"], "compliance mm/N (stiffness)"),
+        ("paper_score_n", cal.paper_threshold_n, "motor load change N (paper)"),
+        ("compliance_mm_n", cal.compliance_threshold_mm_n, "compliance mm/N (stiffness)"),
     )
     for ax, (key, thr, label) in zip(axes, panels, strict=True):
         for i, sh in enumerate(shapes):
@@ -179,7 +179,7 @@ def _stiffness(run: Path, soft: list[dict]) -> Path:
     return _save(fig, run / "stiffness_estimate.png")
 
 
-def _detection(run: Path, cal: dict, sweep: list[dict]) -> Path:
+def _detection(run: Path, cal, sweep: list[dict]) -> Path:
     """Share called deformable against the true stiffness (the sweep)."""
     fig, ax = plt.subplots(figsize=(6, 4))
     for sh, mk in _MARKS:
@@ -203,9 +203,7 @@ def _detection(run: Path, cal: dict, sweep: list[dict]) -> Path:
             alpha=0.6,
             label=f"paper: {sh}",
         )
-    ax.axvline(
-        1.0 / cal["compliance_threshold_mm_n"], color="k", ls="--", lw=1, label="1 / threshold"
-    )
+    ax.axvline(1.0 / cal.compliance_threshold_mm_n, color="k", ls="--", lw=1, label="1 / threshold")
     ax.set_xscale("log")
     ax.set_xlabel("true squeeze stiffness N/mm (deformable objects)")
     ax.set_ylabel("share called deformable")
@@ -239,7 +237,7 @@ def _grip_deformation(run: Path, g: list[dict]) -> Path:
 
 def rigidity_plots(
     run: Path,
-    cal: dict,
+    cal,
     rows: list[dict],
     grip_rows: list[dict],
     sweep: list[dict],

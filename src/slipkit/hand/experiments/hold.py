@@ -53,7 +53,7 @@ from slipkit.hand.experiments.hold_metrics import (
     train_detector,
 )
 from slipkit.hand.experiments.hold_report import HoldRunData, minimum_table, write_report
-from slipkit.hand.experiments.hold_trial import ORACLE, HoldTrialSpec, run_trial
+from slipkit.hand.experiments.hold_trial import ORACLE, ClosedLoopSpec, RecordingSpec, run_trial
 from slipkit.hand.interface import CONTROL_DT_S
 from slipkit.hand.objects import DEFAULT_HAND_OBJECTS, HandObjectSpec
 
@@ -149,7 +149,7 @@ class HoldConfig:
 
 
 # ---------------------------------------------------------------------- trial lists
-def _recording_specs(cfg: HoldConfig) -> list[HoldTrialSpec]:
+def _recording_specs(cfg: HoldConfig) -> list[RecordingSpec]:
     """Per condition: one recording per fixed squeeze level, plus one that tightens."""
     specs = []
     variants = [(lv, False) for lv in cfg.levels_rad] + [(0.05, True)]
@@ -158,8 +158,7 @@ def _recording_specs(cfg: HoldConfig) -> list[HoldTrialSpec]:
             for dist in cfg.disturbances:
                 for i, (lv, ramp) in enumerate(variants):
                     specs.append(
-                        HoldTrialSpec(
-                            "fixed",
+                        RecordingSpec(
                             obj,
                             obj.name,
                             roll,
@@ -175,7 +174,7 @@ def _recording_specs(cfg: HoldConfig) -> list[HoldTrialSpec]:
     return specs
 
 
-def _squeeze_specs(cfg: HoldConfig) -> list[HoldTrialSpec]:
+def _squeeze_specs(cfg: HoldConfig) -> list[RecordingSpec]:
     """The squeeze-out study: the (first) sphere held far out, fingers horizontal."""
     sphere = next((o for o in cfg.objects if o.shape == "sphere"), None)
     if sphere is None:
@@ -183,8 +182,7 @@ def _squeeze_specs(cfg: HoldConfig) -> list[HoldTrialSpec]:
     far = sphere.with_(grasp_depth_mm=cfg.squeeze_depth_mm)
     name = f"{sphere.name}@{cfg.squeeze_depth_mm:g}mm"
     return [
-        HoldTrialSpec(
-            "fixed",
+        RecordingSpec(
             far,
             name,
             90.0,
@@ -236,7 +234,7 @@ def _calibrate(cfg: HoldConfig, recordings: list[dict], run_dir: Path) -> _Calib
     return _Calibration(thresholds, models, roc, best)
 
 
-def _closed_specs(cfg: HoldConfig, cal: _Calibration) -> list[HoldTrialSpec]:
+def _closed_specs(cfg: HoldConfig, cal: _Calibration) -> list[ClosedLoopSpec]:
     """Every detector with the paper's grip, the best with the stabiliser, the oracle, and
     the paper's detector at a fixed low T."""
     methods = [(d, _PAPER_GRIP) for d in DETECTOR_NAMES]
@@ -254,8 +252,7 @@ def _closed_specs(cfg: HoldConfig, cal: _Calibration) -> list[HoldTrialSpec]:
                     )
                     for det, grip in methods:
                         specs.append(
-                            HoldTrialSpec(
-                                "closed",
+                            ClosedLoopSpec(
                                 obj,
                                 obj.name,
                                 roll,
@@ -264,7 +261,7 @@ def _closed_specs(cfg: HoldConfig, cal: _Calibration) -> list[HoldTrialSpec]:
                                 detector=det.split("(")[0],
                                 grip=grip,
                                 method=f"{det}+{grip}",
-                                threshold=cal.thresholds.get(det, 0.5),
+                                threshold=cal.thresholds.get(det),
                                 model=cal.models.get(det),
                                 mass_spread=cfg.mass_spread,
                                 slip_vibration=cfg.slip_vibration,

@@ -9,6 +9,7 @@ A trial's trace is a mapping of per-sample arrays (``det``, ``score``, ``label``
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -17,6 +18,7 @@ from slipkit.hand.control.slip_detection import LEARNED_DETECTORS, LogisticModel
 from slipkit.hand.learn.slip_detector import learned_features_of_trace, train_logistic, train_mlp
 
 __all__ = [
+    "HoldMetrics",
     "slip_events",
     "quiet_mask",
     "grip_change_mask",
@@ -76,9 +78,29 @@ def grip_change_mask(tight: np.ndarray, dt: float) -> np.ndarray:
     return out
 
 
+@dataclass(frozen=True)
+class HoldMetrics:
+    """What one hold (a recording or a closed loop) measured, from its trace."""
+
+    held: bool
+    max_slip_mm: float
+    final_slip_mm: float
+    n_events: int
+    event_onsets_s: list[float]
+    latencies_ms: list[float]
+    false_alarms_steady: int
+    false_alarms_motion: int
+    steady_s: float
+    motion_s: float
+    peak_grip_n: float
+    final_grip_n: float
+    median_grip_n: float
+    duration_s: float
+
+
 def trial_metrics(
     rec: dict[str, np.ndarray], dt: float, dropped: bool, pull_rate: float = 4.0
-) -> dict:
+) -> HoldMetrics:
     label, slip, det = rec["label"], rec["slip_mm"], rec["det"]
     events = slip_events(label, slip, dt)
     latencies = []
@@ -101,22 +123,22 @@ def trial_metrics(
         if len(rec["grip"]) >= k
         else rec["grip"]
     )
-    return {
-        "held": not dropped,
-        "max_slip_mm": float(slip.max()) if len(slip) else 0.0,
-        "final_slip_mm": float(slip[-1]) if len(slip) else 0.0,
-        "n_events": len(events),
-        "event_onsets_s": [a * dt for a, _ in events],
-        "latencies_ms": latencies,
-        "false_alarms_steady": fa_steady,
-        "false_alarms_motion": fa_motion,
-        "steady_s": float((steady & quiet).sum() * dt),
-        "motion_s": float((moving & quiet).sum() * dt),
-        "peak_grip_n": float(grip_smooth.max()) if len(grip_smooth) else 0.0,
-        "final_grip_n": float(np.median(rec["grip"][-25:])) if len(rec["grip"]) else 0.0,
-        "median_grip_n": float(np.median(rec["grip"])) if len(rec["grip"]) else 0.0,
-        "duration_s": len(label) * dt,
-    }
+    return HoldMetrics(
+        held=not dropped,
+        max_slip_mm=float(slip.max()) if len(slip) else 0.0,
+        final_slip_mm=float(slip[-1]) if len(slip) else 0.0,
+        n_events=len(events),
+        event_onsets_s=[a * dt for a, _ in events],
+        latencies_ms=latencies,
+        false_alarms_steady=fa_steady,
+        false_alarms_motion=fa_motion,
+        steady_s=float((steady & quiet).sum() * dt),
+        motion_s=float((moving & quiet).sum() * dt),
+        peak_grip_n=float(grip_smooth.max()) if len(grip_smooth) else 0.0,
+        final_grip_n=float(np.median(rec["grip"][-25:])) if len(rec["grip"]) else 0.0,
+        median_grip_n=float(np.median(rec["grip"])) if len(rec["grip"]) else 0.0,
+        duration_s=len(label) * dt,
+    )
 
 
 def roc_curve(scores: np.ndarray, positive: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:

@@ -1,6 +1,6 @@
 """One trial of the hold evaluation (paper 001): touch, then a fixed squeeze or a closed loop.
 
-:class:`HoldTrialSpec` says what to run; :func:`run_trial` runs it through the episode
+:class:`RecordingSpec` (a fixed squeeze) or :class:`ClosedLoopSpec` says what to run; :func:`run_trial` runs it through the episode
 runner (:mod:`.episode`) and returns a :class:`HoldTrialResult`, whose :meth:`~HoldTrialResult.record`
 is one line of ``trials.jsonl``. The closed loop is a
 :class:`~slipkit.hand.control.hold.HoldController`; the *oracle* detector
@@ -10,12 +10,14 @@ by the episode runner, so it lives here and not among the controllers.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
+from slipkit.core.config import ConfigError
 from slipkit.core.control import Action
 from slipkit.hand.control.events import SlipDetected, Tightened
 from slipkit.hand.control.grip import make_grip
@@ -30,7 +32,7 @@ from slipkit.hand.experiments.episode import (
     run_episode,
     start_episode,
 )
-from slipkit.hand.experiments.hold_metrics import trial_metrics
+from slipkit.hand.experiments.hold_metrics import HoldMetrics, trial_metrics
 from slipkit.hand.interface import (
     GRASP_FINGERS,
     N_FINGERS,
@@ -44,6 +46,8 @@ from slipkit.hand.world import HandWorld, HandWorldConfig
 
 __all__ = [
     "HoldTrialSpec",
+    "RecordingSpec",
+    "ClosedLoopSpec",
     "HoldTrialResult",
     "OracleDetector",
     "OracleHold",
@@ -64,41 +68,89 @@ _RAMP_STEP_RAD = 0.01
 
 @dataclass(frozen=True)
 class HoldTrialSpec:
-    """One trial: a recording at a fixed squeeze (``kind="fixed"``) or a closed loop."""
+    """What every hold trial shares: the object, the hand's orientation, the disturbance,
+    the seed and the randomisation; :class:`RecordingSpec` and :class:`ClosedLoopSpec` say
+    what runs after touch."""
 
-    kind: str
     object: HandObjectSpec
     object_name: str
     roll: float
     disturbance: str
     seed: int
-    level: float | None = None
-    ramp: bool | None = None
-    detector: str | None = None
-    grip: str | None = None
-    method: str | None = None
     split: str | None = None
-    threshold: float = 0.5
-    model: LogisticModel | None = None
     mass_spread: float = 0.0
     depth_jitter_mm: float = 0.0
     slip_vibration: float = 0.08
     pull_rate: float = 4.0
     record: bool = False
 
+    kind: ClassVar[str] = ""
+
+    def _fields(self) -> dict[str, Any]:
+        """The record's level, ramp, detector, grip and method (None where not used)."""
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class RecordingSpec(HoldTrialSpec):
+    """An open-loop recording at a fixed squeeze of ``level`` rad beyond touch; ``ramp``:
+    the grip is tightened during the hold."""
+
+    level: float = 0.0
+    ramp: bool = False
+
+    kind: ClassVar[str] = "fixed"
+
+    def _fields(self) -> dict[str, Any]:
+        return {
+            "level": self.level,
+            "ramp": self.ramp,
+            "detector": None,
+            "grip": None,
+            "method": None,
+        }
+
+
+@dataclass(frozen=True)
+class ClosedLoopSpec(HoldTrialSpec):
+    """A closed loop: ``detector`` (a name of ``DETECTOR_NAMES`` or ``oracle``) driving the
+    grip rule ``grip``; ``threshold`` (None: the detector's own) and the trained ``model`` of
+    a learned detector."""
+
+    detector: str = ""
+    grip: str = ""
+    method: str = ""
+    threshold: float | None = None
+    model: LogisticModel | None = None
+
+    kind: ClassVar[str] = "closed"
+
+    def __post_init__(self) -> None:
+        if not self.detector or not self.grip:
+            raise ConfigError("a closed-loop trial needs a detector and a grip")
+
+    def _fields(self) -> dict[str, Any]:
+        return {
+            "level": None,
+            "ramp": None,
+            "detector": self.detector,
+            "grip": self.grip,
+            "method": self.method,
+        }
+
 
 @dataclass
 class HoldTrialResult:
     """What one trial measured; ``touch_failed`` trials carry the spec's part only."""
 
-    spec: HoldTrialSpec
+    spec: RecordingSpec | ClosedLoopSpec
     mass_kg: float
     grasp_depth_mm: float
     touch_failed: bool = False
     touch_time_s: float = math.nan
     touch_grip_n: float = math.nan
     contact_to_sensor_mm: float = math.nan
-    metrics: dict[str, Any] = field(default_factory=dict)
+    metrics: HoldMetrics | None = None
     final_targets_rad: list[float] = field(default_factory=list)
     trace: dict[str, np.ndarray] | None = None
 
@@ -111,11 +163,7 @@ class HoldTrialResult:
             "roll": s.roll,
             "disturbance": s.disturbance,
             "seed": s.seed,
-            "level": s.level,
-            "ramp": s.ramp,
-            "detector": s.detector,
-            "grip": s.grip,
-            "method": s.method,
+            **s._fields(),
             "split": s.split,
             "mass_kg": self.mass_kg,
             "grasp_depth_mm": self.grasp_depth_mm,
@@ -125,7 +173,8 @@ class HoldTrialResult:
         out["touch_time_s"] = self.touch_time_s
         out["touch_grip_n"] = self.touch_grip_n
         out["contact_to_sensor_mm"] = self.contact_to_sensor_mm
-        out.update(self.metrics)
+        if self.metrics is not None:
+            out.update(dataclasses.asdict(self.metrics))
         out["final_targets_rad"] = self.final_targets_rad
         if self.trace is not None:
             out["trace"] = self.trace
@@ -192,7 +241,7 @@ class _FixedSqueeze:
         return HoldDiagnostics("none", self.name, 0.0, False, self._tightening, targets)
 
 
-def _closed_loop(spec: HoldTrialSpec, targets, dt: float) -> HoldController:
+def _closed_loop(spec: ClosedLoopSpec, targets, dt: float) -> HoldController:
     """The trial's hold controller, started from the touch grip ``targets``."""
     grip = make_grip(spec.grip)
     if spec.detector == ORACLE:
@@ -213,6 +262,7 @@ class _HoldTrace:
         self.rows: dict[str, list] = {k: [] for k in _TRACE_KEYS}
         self.pressures: list[np.ndarray] = []
         self.last = None
+        self.dropped = False
 
     def __call__(self, frame: Frame) -> None:
         obs, truth, action, rec = frame.obs, frame.truth, frame.action, self.rows
@@ -227,6 +277,8 @@ class _HoldTrace:
         rec["grip"].append(float(truth.grip_force_n[_GRASP].mean()))
         rec["moving"].append(obs.arm_moving)
         rec["pull"].append(truth.pull_n)
+        after = truth if frame.next_truth is None else frame.next_truth
+        self.dropped = bool(after.dropped)
 
     def arrays(self) -> tuple[dict[str, np.ndarray], np.ndarray]:
         rec = {k: np.asarray(v, dtype=float) for k, v in self.rows.items()}
@@ -255,7 +307,7 @@ def _touch(world: HandWorld, obs, result: HoldTrialResult, dt: float):
     return np.asarray(ep.command.motor_position_rad, float), ep.obs
 
 
-def run_trial(spec: HoldTrialSpec) -> HoldTrialResult:
+def run_trial(spec: RecordingSpec | ClosedLoopSpec) -> HoldTrialResult:
     """One trial (a module-level function, so any executor can run it)."""
     world = HandWorld(HandWorldConfig(slip_vibration=spec.slip_vibration))
     movement = lift_hold_carry(spec.roll)
@@ -276,7 +328,7 @@ def run_trial(spec: HoldTrialSpec) -> HoldTrialResult:
         result.touch_failed = True
         return result
     phases = []
-    if spec.kind == "closed":
+    if isinstance(spec, ClosedLoopSpec):
         ctrl = _closed_loop(spec, targets, dt)
     else:
         targets[_GRASP] += spec.level
@@ -288,9 +340,9 @@ def run_trial(spec: HoldTrialSpec) -> HoldTrialResult:
         Phase(HoldTargets(targets), 1, start_movement=True),
         Phase(ctrl, n, on_frame=trace, stop_on_drop=True),
     ]
-    ep = run_episode(world, obs, phases)
+    run_episode(world, obs, phases)
     rec, pressures = trace.arrays()
-    result.metrics = trial_metrics(rec, dt, ep.phases[-1].dropped, spec.pull_rate)
+    result.metrics = trial_metrics(rec, dt, trace.dropped, spec.pull_rate)
     result.final_targets_rad = np.asarray(trace.last, float)[_GRASP].tolist()
     if spec.record:
         result.trace = {k: v.astype(np.float32) for k, v in rec.items()}

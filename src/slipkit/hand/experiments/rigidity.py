@@ -32,13 +32,13 @@ import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
-from slipkit.core.config import ConfigError, from_dict, param, to_dict, validate
+from slipkit.core.config import ConfigError, from_dict, param, validate
 from slipkit.core.executor import ExecutorConfig, make_executor
 from slipkit.core.runs import jsonl_sink, write_json
 from slipkit.hand.control.rigidity import RigidityProbeConfig, calibrate_threshold
 from slipkit.hand.experiments.episode import run_records
+from slipkit.hand.experiments.rigidity_calibration import GripLoads, RigidityCalibration
 from slipkit.hand.experiments.rigidity_report import RigidityRunData, write_report
 from slipkit.hand.experiments.rigidity_trial import CLASS_AWARE, GraspSpec, rigidity_trial
 from slipkit.hand.objects import HandObjectSpec, bundled_object_set
@@ -166,7 +166,7 @@ def _least_holding_load(rows: list[dict]) -> float | None:
     return out
 
 
-def _thresholds(rows: list[dict], objects) -> dict[str, Any]:
+def _thresholds(rows: list[dict], objects) -> RigidityCalibration:
     """Both classifiers' thresholds from the labelled calibration grasps."""
     if not rows or len({r["deformable"] for r in rows}) < 2:
         raise ConfigError(
@@ -178,18 +178,17 @@ def _thresholds(rows: list[dict], objects) -> dict[str, Any]:
     comp_thr, comp_acc = calibrate_threshold(
         [r["compliance_mm_n"] for r in known], [r["deformable"] for r in known], log=True
     )
-    return {
-        "paper_threshold_n": paper_thr,
-        "paper_calibration_accuracy": paper_acc,
-        "accuracy_kind": "balanced (mean of the rigid and the deformable recall)",
-        "compliance_threshold_mm_n": comp_thr,
-        "stiffness_calibration_accuracy": comp_acc,
-        "calibration_grasps": len(rows),
-        "calibration_objects": [to_dict(o) for o in objects],
-    }
+    return RigidityCalibration(
+        paper_threshold_n=paper_thr,
+        paper_calibration_accuracy=paper_acc,
+        compliance_threshold_mm_n=comp_thr,
+        stiffness_calibration_accuracy=comp_acc,
+        calibration_grasps=len(rows),
+        calibration_objects=tuple(objects),
+    )
 
 
-def _grip_loads(cfg: RigidityConfig, ex, log) -> dict[str, Any]:
+def _grip_loads(cfg: RigidityConfig, ex, log) -> GripLoads:
     """The least holding load of every calibration object; the fixed and the deformable
     grip loads from them (times the margin)."""
     objects = cfg.calibration_objects
@@ -216,49 +215,37 @@ def _grip_loads(cfg: RigidityConfig, ex, log) -> dict[str, Any]:
     rigid = [v for o, v in loads if not o.deformable]
     soft = [v for o, v in loads if o.deformable]
     fixed = cfg.grip_margin * max(rigid + soft)
-    return {
-        "least_holding_load_n": least,
-        "rigid_load_n": min(fixed, _MAX_LOAD_N),
-        "fixed_load_n": min(fixed, _MAX_LOAD_N),
-        "deformable_load_n": min(cfg.grip_margin * max(soft), _MAX_LOAD_N) if soft else fixed,
-    }
+    return GripLoads(
+        least_holding_load_n=least,
+        rigid_load_n=min(fixed, _MAX_LOAD_N),
+        fixed_load_n=min(fixed, _MAX_LOAD_N),
+        deformable_load_n=min(cfg.grip_margin * max(soft), _MAX_LOAD_N) if soft else fixed,
+    )
 
 
-def _calibrate(cfg: RigidityConfig, ex, log) -> dict[str, Any]:
+def _calibrate(cfg: RigidityConfig, ex, log) -> RigidityCalibration:
     """Stage 1: thresholds from labelled grasps, grip loads from a load grid."""
     specs = _probe_specs(cfg, cfg.calibration_objects, "calibration", cfg.seed)
     print(f"[slipkit] rigidity: {len(specs)} calibration grasps ...", flush=True)
     rows = run_records(ex, rigidity_trial, specs, log, "calibration", [])
     cal = _thresholds([r for r in rows if not r.get("probe_failed")], cfg.calibration_objects)
     if cfg.hold_trials > 0:
-        cal.update(_grip_loads(cfg, ex, log))
+        cal = dataclasses.replace(cal, grip_loads=_grip_loads(cfg, ex, log))
     return cal
 
 
-def _print_calibration(cal: dict) -> None:
+def _print_calibration(cal: RigidityCalibration) -> None:
     print(
-        f"  paper threshold: load change > {cal['paper_threshold_n']:.1f} N "
-        f"({cal['paper_calibration_accuracy']:.0%} on the calibration grasps); compliance "
-        f"threshold {cal['compliance_threshold_mm_n']:.3f} mm/N "
-        f"({cal['stiffness_calibration_accuracy']:.0%})"
+        f"  paper threshold: load change > {cal.paper_threshold_n:.1f} N "
+        f"({cal.paper_calibration_accuracy:.0%} on the calibration grasps); compliance "
+        f"threshold {cal.compliance_threshold_mm_n:.3f} mm/N "
+        f"({cal.stiffness_calibration_accuracy:.0%})"
     )
-    if "fixed_load_n" in cal:
+    if cal.grip_loads is not None:
         print(
-            f"  grip loads: fixed {cal['fixed_load_n']:.1f} N, class-aware deformable "
-            f"{cal['deformable_load_n']:.1f} N"
+            f"  grip loads: fixed {cal.grip_loads.fixed_load_n:.1f} N, class-aware deformable "
+            f"{cal.grip_loads.deformable_load_n:.1f} N"
         )
-
-
-def _load_calibration(path: str) -> dict[str, Any]:
-    """A calibration.json of calibrate-rigidity, its thresholds checked."""
-    p = Path(path)
-    if not p.is_file():
-        raise ConfigError(f"calibration {str(p)!r} does not exist")
-    cal = json.loads(p.read_text(encoding="utf-8"))
-    for key in ("paper_threshold_n", "compliance_threshold_mm_n"):
-        if not isinstance(cal.get(key), (int, float)):
-            raise ConfigError(f"calibration {p.name!r}: field {key!r} is missing or not a number")
-    return cal
 
 
 def calibrate_rigidity(
@@ -271,7 +258,7 @@ def calibrate_rigidity(
         make_executor(executor_config) as ex,
     ):
         cal = _calibrate(cfg, ex, jsonl_sink(fh))
-    write_json(run_dir / "calibration.json", cal)
+    write_json(run_dir / "calibration.json", cal.to_dict())
     _print_calibration(cal)
     print(f"run folder: {run_dir}")
     return run_dir
@@ -286,16 +273,16 @@ def _sweep_specs(cfg: RigidityConfig) -> list[GraspSpec]:
     return _probe_specs(cfg, objects, "sweep", cfg.seed + 30_000, grasps=cfg.sweep_grasps)
 
 
-def _grip_specs(cfg: RigidityConfig, cal: dict) -> list[GraspSpec]:
+def _grip_specs(cfg: RigidityConfig, cal: RigidityCalibration, loads: GripLoads) -> list[GraspSpec]:
     return [
         dataclasses.replace(
             t,
             grip=grip,
             method=grip,
-            load_n=cal["fixed_load_n"],
-            rigid_load_n=cal["rigid_load_n"],
-            deformable_load_n=cal["deformable_load_n"],
-            stiffness_threshold=cal["compliance_threshold_mm_n"],
+            load_n=loads.fixed_load_n,
+            rigid_load_n=loads.rigid_load_n,
+            deformable_load_n=loads.deformable_load_n,
+            stiffness_threshold=cal.compliance_threshold_mm_n,
             held_slip_mm=cfg.held_slip_mm,
         )
         for t in _probe_specs(
@@ -308,7 +295,7 @@ def _grip_specs(cfg: RigidityConfig, cal: dict) -> list[GraspSpec]:
 def _stages(cfg: RigidityConfig, run_dir: Path, ex, log, data: RigidityRunData) -> None:
     if data.cal is None:
         data.cal = _calibrate(cfg, ex, log)
-    write_json(run_dir / "calibration.json", data.cal)
+    write_json(run_dir / "calibration.json", data.cal.to_dict())
     _print_calibration(data.cal)
     specs = _probe_specs(cfg, cfg.test_objects, "test", cfg.seed + 10_000)
     print(f"[slipkit] rigidity: {len(specs)} test grasps ...", flush=True)
@@ -317,8 +304,8 @@ def _stages(cfg: RigidityConfig, run_dir: Path, ex, log, data: RigidityRunData) 
     if sweep:
         print(f"[slipkit] rigidity: {len(sweep)} sweep grasps ...", flush=True)
         run_records(ex, rigidity_trial, sweep, log, "sweep", data.sweep)
-    if cfg.hold_trials > 0 and "fixed_load_n" in data.cal:
-        specs = _grip_specs(cfg, data.cal)
+    if cfg.hold_trials > 0 and data.cal.grip_loads is not None:
+        specs = _grip_specs(cfg, data.cal, data.cal.grip_loads)
         print(f"[slipkit] rigidity: {len(specs)} grip-study holds ...", flush=True)
         run_records(ex, rigidity_trial, specs, log, "grip study", data.grip)
 
@@ -333,7 +320,7 @@ def run_rigidity(
     """The whole evaluation into the run folder ``run_dir`` (made by the caller)."""
     run_dir = Path(run_dir)
     data = _run_data(cfg)
-    data.cal = _load_calibration(cfg.calibration) if cfg.calibration else None
+    data.cal = RigidityCalibration.load(cfg.calibration) if cfg.calibration else None
     t0 = time.perf_counter()
     with (run_dir / "trials.jsonl").open("a", encoding="utf-8") as fh:
         try:
@@ -359,7 +346,7 @@ def report_from_run(run: str | Path) -> Path:
             raise ConfigError(f"run folder {str(run)!r} has no {name}")
     cfg = from_dict(RigidityConfig, json.loads((run / "config.json").read_text())["config"])
     data = _run_data(cfg)
-    data.cal = json.loads((run / "calibration.json").read_text())
+    data.cal = RigidityCalibration.load(run / "calibration.json")
     rows = [json.loads(line) for line in (run / "trials.jsonl").read_text().splitlines() if line]
     data.test, data.grip, data.sweep = (
         [r for r in rows if r.get("split") == k] for k in ("test", "grip", "sweep")

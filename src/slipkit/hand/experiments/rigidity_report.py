@@ -28,6 +28,7 @@ from slipkit.hand.control.rigidity import (
     StiffnessClassifier,
     calibrate_threshold,
 )
+from slipkit.hand.experiments.rigidity_calibration import RigidityCalibration
 from slipkit.hand.interface import GRASP_FINGERS
 from slipkit.hand.plots import rigidity_plots
 from slipkit.hand.sensors.barometer import BarometerConfig
@@ -62,7 +63,7 @@ class RigidityRunData:
     mass_spread: float
     depth_jitter_mm: float
     probe: RigidityProbeConfig = field(default_factory=RigidityProbeConfig)
-    cal: dict[str, Any] | None = None
+    cal: RigidityCalibration | None = None
     test: list[dict] = field(default_factory=list)
     grip: list[dict] = field(default_factory=list)
     sweep: list[dict] = field(default_factory=list)
@@ -91,10 +92,10 @@ def confusion(rows: list[dict], called: str) -> dict[str, Any]:
     }
 
 
-def classify(rows: list[dict], cal: dict) -> None:
+def classify(rows: list[dict], cal: RigidityCalibration) -> None:
     """Both classifiers' decisions on recorded grasps, with the calibrated thresholds."""
-    paper = PaperRigidityClassifier(threshold_n=cal["paper_threshold_n"], fingers=GRASP_FINGERS)
-    stiff = StiffnessClassifier(cal["compliance_threshold_mm_n"])
+    paper = PaperRigidityClassifier(threshold_n=cal.paper_threshold_n, fingers=GRASP_FINGERS)
+    stiff = StiffnessClassifier(cal.compliance_threshold_mm_n)
     for r in rows:
         if r.get("probe_failed"):
             continue
@@ -132,7 +133,7 @@ def _round_rigid_curl(rows: list[dict]) -> dict:
     }
 
 
-def _sweep(cal: dict, sweep_rows: list[dict]) -> list[dict]:
+def _sweep(cal: RigidityCalibration, sweep_rows: list[dict]) -> list[dict]:
     rows = [r for r in sweep_rows if not r.get("probe_failed")]
     classify(rows, cal)
     out = []
@@ -184,24 +185,47 @@ def _classifier(rows: list[dict], key: str) -> ClassifierSummary:
     )
 
 
+@dataclass(frozen=True)
+class GripStudyCell:
+    """One class and grip of the grip study: trials, share held, compression, grip, load."""
+
+    trials: int
+    held: float
+    mean_compression_mm: float
+    median_grip_n: float
+    mean_load_n: float
+
+
+@dataclass(frozen=True)
+class EstimateSummary:
+    """The compliance estimate against the true stiffness on deformable test grasps;
+    ``per_object``: name -> ``true_n_mm``, ``estimate_median_n_mm``."""
+
+    grasps: int
+    median_abs_rel_error: float | None
+    p90_abs_rel_error: float | None
+    median_rel_error: float | None
+    per_object: dict[str, dict[str, float]]
+
+
 @dataclass
 class RigiditySummary:
     """``summary.json`` of the rigidity evaluation (None sections are left out)."""
 
     grasps: int
     probe_failed: int
-    calibration: dict
+    calibration: dict[str, Any]
     paper: ClassifierSummary
     stiffness: ClassifierSummary
-    sweep: list[dict]
+    sweep: list[dict[str, Any]]
     deformable_without_estimate: int
-    grip_study: dict[str, dict]
+    grip_study: dict[str, GripStudyCell]
     paper_best_threshold: dict | None = None
     paper_best_threshold_round: dict | None = None
     round_rigid_curl: dict | None = None
     paper_round_rigid_vs_sponge: dict | None = None
     paper_groups: dict | None = None
-    stiffness_estimate: dict | None = None
+    stiffness_estimate: EstimateSummary | None = None
     rigid_compliance_mm_n: dict | None = None
     wall_time_s: float = 0.0
 
@@ -243,7 +267,7 @@ def _paper_sections(s: RigiditySummary, rows: list[dict]) -> None:
     s.paper_groups = _paper_groups(rows)
 
 
-def _stiffness_estimate(soft: list[dict]) -> dict:
+def _stiffness_estimate(soft: list[dict]) -> EstimateSummary:
     est = np.array(
         [1.0 / r["compliance_mm_n"] if r["compliance_mm_n"] > 0 else math.inf for r in soft]
     )
@@ -258,16 +282,16 @@ def _stiffness_estimate(soft: list[dict]) -> dict:
             "true_n_mm": float(np.mean([r["true_stiffness_n_mm"] for r in mine])),
             "estimate_median_n_mm": float(np.median([1.0 / r["compliance_mm_n"] for r in mine])),
         }
-    return {
-        "grasps": len(soft),
-        "median_abs_rel_error": float(np.median(a)) if finite.any() else None,
-        "p90_abs_rel_error": float(np.quantile(a, 0.9)) if finite.any() else None,
-        "median_rel_error": float(np.median(rel[finite])) if finite.any() else None,
-        "per_object": per_object,
-    }
+    return EstimateSummary(
+        grasps=len(soft),
+        median_abs_rel_error=float(np.median(a)) if finite.any() else None,
+        p90_abs_rel_error=float(np.quantile(a, 0.9)) if finite.any() else None,
+        median_rel_error=float(np.median(rel[finite])) if finite.any() else None,
+        per_object=per_object,
+    )
 
 
-def _grip_study(grip_rows: list[dict]) -> dict[str, dict]:
+def _grip_study(grip_rows: list[dict]) -> dict[str, GripStudyCell]:
     grips: dict = {}
     for r in grip_rows:
         if r.get("probe_failed"):
@@ -282,26 +306,29 @@ def _grip_study(grip_rows: list[dict]) -> dict[str, dict]:
         g["grip"].append(r["hold_grip_n"])
         g["load"].append(r["load_n"])
     return {
-        k: {
-            "trials": v["n"],
-            "held": v["held"] / v["n"],
-            "mean_compression_mm": float(np.mean(v["comp"])),
-            "median_grip_n": float(np.median(v["grip"])),
-            "mean_load_n": float(np.mean(v["load"])),
-        }
+        k: GripStudyCell(
+            trials=v["n"],
+            held=v["held"] / v["n"],
+            mean_compression_mm=float(np.mean(v["comp"])),
+            median_grip_n=float(np.median(v["grip"])),
+            mean_load_n=float(np.mean(v["load"])),
+        )
         for k, v in sorted(grips.items())
     }
 
 
 def summarise(
-    cal: dict, test_rows: list[dict], grip_rows: list[dict], sweep_rows: list[dict] | None = None
+    cal: RigidityCalibration,
+    test_rows: list[dict],
+    grip_rows: list[dict],
+    sweep_rows: list[dict] | None = None,
 ) -> RigiditySummary:
     rows = [r for r in test_rows if not r.get("probe_failed")]
     classify(rows, cal)
     s = RigiditySummary(
         grasps=len(test_rows),
         probe_failed=len(test_rows) - len(rows),
-        calibration={k: v for k, v in cal.items() if k != "calibration_objects"},
+        calibration=cal.summary(),
         paper=_classifier(rows, "paper_deformable"),
         stiffness=_classifier(rows, "stiffness_deformable"),
         sweep=_sweep(cal, sweep_rows or []),
@@ -380,7 +407,7 @@ def _header(s: RigiditySummary, data: RigidityRunData) -> str:
         f"mujoco {_mujoco_version()}, {data.wall_s:.0f} s -->\n"
         "# Rigid or deformable (paper 001, III.B / IV.C)\n\n"
         f"{s.grasps} test grasps ({s.probe_failed} without touch), "
-        f"{cal.get('calibration_grasps', '?')} calibration grasps; {data.grasps} grasps per "
+        f"{cal.calibration_grasps} calibration grasps; {data.grasps} grasps per "
         f"object, each with its own seed (sensor gains, noise), mass "
         f"(+-{data.mass_spread:.0%}) and grasp depth (+-{data.depth_jitter_mm:g} mm). "
         "Thresholds maximise the balanced accuracy (mean of the rigid and the deformable "
@@ -388,10 +415,10 @@ def _header(s: RigiditySummary, data: RigidityRunData) -> str:
         f"The paper's grasp: close until a proximal sensor > {p.touch_threshold:.1f}, record "
         f"the motor loads, close until {p.firm_threshold:.1f}, record them again. Paper's "
         "rule: deformable when the mean load change of the two fingers exceeds "
-        f"**{cal['paper_threshold_n']:.1f} N** (chosen on the labelled calibration grasps, "
+        f"**{cal.paper_threshold_n:.1f} N** (chosen on the labelled calibration grasps, "
         "the paper's 'trial-and-error'). Stiffness classifier: the object's compliance "
         "between the fingers from motor load against proximal closing; deformable above "
-        f"**{cal['compliance_threshold_mm_n']:.3f} mm/N**."
+        f"**{cal.compliance_threshold_mm_n:.3f} mm/N**."
     )
 
 
@@ -534,21 +561,21 @@ def _estimate_section(s: RigiditySummary) -> str:
     rc = s.rigid_compliance_mm_n
     rows = [
         [obj, f"{v['true_n_mm']:.2f}", f"{v['estimate_median_n_mm']:.2f}"]
-        for obj, v in e["per_object"].items()
+        for obj, v in e.per_object.items()
     ]
     return (
         "## Continuous stiffness estimate\n\n"
-        f"Deformable test grasps with an estimate: {e['grasps']} (without: "
+        f"Deformable test grasps with an estimate: {e.grasps} (without: "
         f"{s.deformable_without_estimate}); |relative error| median "
-        f"{e['median_abs_rel_error']:.0%}, p90 {e['p90_abs_rel_error']:.0%} (signed median "
-        f"{e['median_rel_error']:+.0%}). Rigid objects: compliance median "
+        f"{e.median_abs_rel_error:.0%}, p90 {e.p90_abs_rel_error:.0%} (signed median "
+        f"{e.median_rel_error:+.0%}). Rigid objects: compliance median "
         f"{rc['median']:.4f} mm/N, p95 |c| {rc['p95_abs']:.4f} mm/N (the contacts' own "
         "softness and the encoders' noise).\n\n"
         + markdown_table(["object", "true squeeze stiffness N/mm", "estimate (median) N/mm"], rows)
     )
 
 
-def _detection_limit(s: RigiditySummary, cal: dict) -> str:
+def _detection_limit(s: RigiditySummary, cal: RigidityCalibration) -> str:
     if not s.sweep:
         return ""
     header = [
@@ -587,11 +614,11 @@ def _detection_limit(s: RigiditySummary, cal: dict) -> str:
     return text + (
         f"\n\nRigid objects read up to {p95:.3f} mm/N (p95): the contacts' own softness and "
         "the encoders' noise. A deformable object much stiffer than 1 / threshold "
-        f"({1.0 / cal['compliance_threshold_mm_n']:.1f} N/mm) looks rigid to this hand."
+        f"({1.0 / cal.compliance_threshold_mm_n:.1f} N/mm) looks rigid to this hand."
     )
 
 
-def _grip_section(s: RigiditySummary, cal: dict) -> str:
+def _grip_section(s: RigiditySummary, cal: RigidityCalibration) -> str:
     if not s.grip_study:
         return ""
     header = [
@@ -610,18 +637,18 @@ def _grip_section(s: RigiditySummary, cal: dict) -> str:
             [
                 cls,
                 method,
-                v["trials"],
-                f"{v['held']:.0%}",
-                f"{v['mean_compression_mm']:.2f}",
-                f"{v['median_grip_n']:.2f}",
-                f"{v['mean_load_n']:.1f}",
+                v.trials,
+                f"{v.held:.0%}",
+                f"{v.mean_compression_mm:.2f}",
+                f"{v.median_grip_n:.2f}",
+                f"{v.mean_load_n:.1f}",
             ]
         )
     return (
         "## Grip study: the class in the grip controller\n\n"
-        f"Fixed grip: every object held at motor load {cal['fixed_load_n']:.1f} N (the least "
+        f"Fixed grip: every object held at motor load {cal.grip_loads.fixed_load_n:.1f} N (the least "
         "load that held every calibration object, x margin). Class-aware: objects the "
-        f"stiffness classifier calls deformable are held at {cal['deformable_load_n']:.1f} N "
+        f"stiffness classifier calls deformable are held at {cal.grip_loads.deformable_load_n:.1f} N "
         "(the same rule over the deformable calibration objects, which are lighter: "
         "the lower load is calibrated, not assumed). Objects called rigid get the fixed "
         "load under both grips, so the rigid rows differ only where an object was called "
