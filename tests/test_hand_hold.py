@@ -33,8 +33,8 @@ def test_metrics_latency_and_false_alarms():
     rec["det"][205:210] = 1  # 5 samples = 20 ms after the onset
     rec["det"][400] = 1  # far from any slip, arm at rest: a false alarm in a steady hold
     m = trial_metrics(rec, DT, dropped=False)
-    assert m["n_events"] == 1 and m["latencies_ms"] == [pytest.approx(20.0)]
-    assert m["false_alarms_steady"] == 1 and m["false_alarms_motion"] == 0
+    assert m.n_events == 1 and m.latencies_ms == [pytest.approx(20.0)]
+    assert m.false_alarms_steady == 1 and m.false_alarms_motion == 0
 
 
 def test_roc_auc_perfect_and_chance():
