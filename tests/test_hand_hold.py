@@ -11,7 +11,7 @@ from slipkit.core.runs import write_json
 from slipkit.hand.experiments import tasks  # noqa: F401  (registers the hand's tasks)
 from slipkit.hand.experiments.hold import HoldConfig, report_from_run, run_hold
 from slipkit.hand.experiments.hold_metrics import roc_curve, trial_metrics
-from slipkit.hand.experiments.hold_trial import HoldTrialSpec, run_trial
+from slipkit.hand.experiments.hold_trial import ClosedLoopSpec, run_trial
 from slipkit.hand.objects import DEFAULT_HAND_OBJECTS
 
 DT = 0.004
@@ -33,8 +33,8 @@ def test_metrics_latency_and_false_alarms():
     rec["det"][205:210] = 1  # 5 samples = 20 ms after the onset
     rec["det"][400] = 1  # far from any slip, arm at rest: a false alarm in a steady hold
     m = trial_metrics(rec, DT, dropped=False)
-    assert m["n_events"] == 1 and m["latencies_ms"] == [pytest.approx(20.0)]
-    assert m["false_alarms_steady"] == 1 and m["false_alarms_motion"] == 0
+    assert m.n_events == 1 and m.latencies_ms == [pytest.approx(20.0)]
+    assert m.false_alarms_steady == 1 and m.false_alarms_motion == 0
 
 
 def test_roc_auc_perfect_and_chance():
@@ -46,8 +46,7 @@ def test_roc_auc_perfect_and_chance():
 
 def _cylinder_trial(threshold):
     obj = DEFAULT_HAND_OBJECTS[0]
-    spec = HoldTrialSpec(
-        "closed",
+    spec = ClosedLoopSpec(
         obj,
         obj.name,
         90.0,

@@ -13,6 +13,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from slipkit.hand.interface import GRASP_FINGERS, N_PROXIMAL  # noqa: E402
+
 __all__ = ["plot_sensor_traces", "plot_roc", "plot_slip_per_object", "rigidity_plots"]
 
 
@@ -25,10 +27,10 @@ def plot_sensor_traces(trials: list[dict], path: str | Path, dt: float = 0.004) 
         tr = trial["trace"]
         t = np.arange(len(tr["label"])) * dt
         p = np.asarray(tr["pressure"], float)
-        for k, style in ((0, "-"), (2, "--")):
-            for i in range(5):
-                ax.plot(t, p[:, k, i], style, lw=0.8, color=plt.cm.viridis(i / 4))
-        top = max(5.0, float(p[:, [0, 2], :5].max()) * 1.1)
+        for k, style in zip(GRASP_FINGERS, ("-", "--"), strict=True):
+            for i in range(N_PROXIMAL):
+                ax.plot(t, p[:, k, i], style, lw=0.8, color=plt.cm.viridis(i / (N_PROXIMAL - 1)))
+        top = max(5.0, float(p[:, list(GRASP_FINGERS), :N_PROXIMAL].max()) * 1.1)
         ax.fill_between(
             t, 0, top, where=tr["label"] > 0.5, color="0.8", step="mid", label="true slip"
         )
@@ -45,7 +47,8 @@ def plot_sensor_traces(trials: list[dict], path: str | Path, dt: float = 0.004) 
             fontsize=9,
         )
     axes[0, 0].legend(loc="upper left", fontsize=7)
-    axes[-1, 0].set_xlabel("time from release (s); solid: finger 0, dashed: finger 2")
+    solid, dashed = GRASP_FINGERS
+    axes[-1, 0].set_xlabel(f"time from release (s); solid: finger {solid}, dashed: finger {dashed}")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
@@ -101,12 +104,12 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
-def _scores(run: Path, cal: dict, rows: list[dict], shapes: list[str]) -> Path:
+def _scores(run: Path, cal, rows: list[dict], shapes: list[str]) -> Path:
     """Scores per shape, both classifiers, with the thresholds."""
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     panels = (
-        ("paper_score_n", cal["paper_threshold_n"], "motor load change N (paper)"),
-        ("compliance_mm_n", cal["compliance_threshold_mm_n"], "compliance mm/N (stiffness)"),
+        ("paper_score_n", cal.paper_threshold_n, "motor load change N (paper)"),
+        ("compliance_mm_n", cal.compliance_threshold_mm_n, "compliance mm/N (stiffness)"),
     )
     for ax, (key, thr, label) in zip(axes, panels, strict=True):
         for i, sh in enumerate(shapes):
@@ -176,7 +179,7 @@ def _stiffness(run: Path, soft: list[dict]) -> Path:
     return _save(fig, run / "stiffness_estimate.png")
 
 
-def _detection(run: Path, cal: dict, sweep: list[dict]) -> Path:
+def _detection(run: Path, cal, sweep: list[dict]) -> Path:
     """Share called deformable against the true stiffness (the sweep)."""
     fig, ax = plt.subplots(figsize=(6, 4))
     for sh, mk in _MARKS:
@@ -200,9 +203,7 @@ def _detection(run: Path, cal: dict, sweep: list[dict]) -> Path:
             alpha=0.6,
             label=f"paper: {sh}",
         )
-    ax.axvline(
-        1.0 / cal["compliance_threshold_mm_n"], color="k", ls="--", lw=1, label="1 / threshold"
-    )
+    ax.axvline(1.0 / cal.compliance_threshold_mm_n, color="k", ls="--", lw=1, label="1 / threshold")
     ax.set_xscale("log")
     ax.set_xlabel("true squeeze stiffness N/mm (deformable objects)")
     ax.set_ylabel("share called deformable")
@@ -236,7 +237,7 @@ def _grip_deformation(run: Path, g: list[dict]) -> Path:
 
 def rigidity_plots(
     run: Path,
-    cal: dict,
+    cal,
     rows: list[dict],
     grip_rows: list[dict],
     sweep: list[dict],

@@ -1,35 +1,59 @@
 """One trial of the hold evaluation (paper 001): touch, then a fixed squeeze or a closed loop.
 
-:class:`HoldTrialSpec` says what to run; :func:`run_trial` runs it through the episode
+:class:`RecordingSpec` (a fixed squeeze) or :class:`ClosedLoopSpec` says what to run; :func:`run_trial` runs it through the episode
 runner (:mod:`.episode`) and returns a :class:`HoldTrialResult`, whose :meth:`~HoldTrialResult.record`
 is one line of ``trials.jsonl``. The closed loop is a
 :class:`~slipkit.hand.control.hold.HoldController`; the *oracle* detector
-(:class:`OracleDetector`) is fed the true slip label by the runner, so it lives here and
-not among the controllers.
+(:class:`OracleHold`, a :class:`~.episode.TruthObserver`) is given the true slip label
+by the episode runner, so it lives here and not among the controllers.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
+from slipkit.core.config import ConfigError
 from slipkit.core.control import Action
 from slipkit.hand.control.events import SlipDetected, Tightened
 from slipkit.hand.control.grip import make_grip
 from slipkit.hand.control.hold import HoldController, HoldDiagnostics
 from slipkit.hand.control.slip_detection import LogisticModel, SlipDetector, make_detector
 from slipkit.hand.control.touch import TouchCloser, TouchConfig
-from slipkit.hand.experiments.episode import command, drive, hold_targets, start_episode
-from slipkit.hand.experiments.hold_metrics import trial_metrics
-from slipkit.hand.interface import GRASP_FINGERS, N_FINGERS, N_SENSORS, HandObservation
+from slipkit.hand.experiments.episode import (
+    Frame,
+    HoldTargets,
+    Phase,
+    command,
+    run_episode,
+    start_episode,
+)
+from slipkit.hand.experiments.hold_metrics import HoldMetrics, trial_metrics
+from slipkit.hand.interface import (
+    GRASP_FINGERS,
+    N_FINGERS,
+    N_SENSORS,
+    HandGroundTruth,
+    HandObservation,
+)
 from slipkit.hand.movement import lift_hold_carry
 from slipkit.hand.objects import HandObjectSpec
 from slipkit.hand.world import HandWorld, HandWorldConfig
 
-__all__ = ["HoldTrialSpec", "HoldTrialResult", "OracleDetector", "run_trial", "ORACLE"]
+__all__ = [
+    "HoldTrialSpec",
+    "RecordingSpec",
+    "ClosedLoopSpec",
+    "HoldTrialResult",
+    "OracleDetector",
+    "OracleHold",
+    "run_trial",
+    "ORACLE",
+]
 
 ORACLE = "oracle"
 _GRASP = list(GRASP_FINGERS)
@@ -44,41 +68,89 @@ _RAMP_STEP_RAD = 0.01
 
 @dataclass(frozen=True)
 class HoldTrialSpec:
-    """One trial: a recording at a fixed squeeze (``kind="fixed"``) or a closed loop."""
+    """What every hold trial shares: the object, the hand's orientation, the disturbance,
+    the seed and the randomisation; :class:`RecordingSpec` and :class:`ClosedLoopSpec` say
+    what runs after touch."""
 
-    kind: str
     object: HandObjectSpec
     object_name: str
     roll: float
     disturbance: str
     seed: int
-    level: float | None = None
-    ramp: bool | None = None
-    detector: str | None = None
-    grip: str | None = None
-    method: str | None = None
     split: str | None = None
-    threshold: float = 0.5
-    model: LogisticModel | None = None
     mass_spread: float = 0.0
     depth_jitter_mm: float = 0.0
     slip_vibration: float = 0.08
     pull_rate: float = 4.0
     record: bool = False
 
+    kind: ClassVar[str] = ""
+
+    def _fields(self) -> dict[str, Any]:
+        """The record's level, ramp, detector, grip and method (None where not used)."""
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class RecordingSpec(HoldTrialSpec):
+    """An open-loop recording at a fixed squeeze of ``level`` rad beyond touch; ``ramp``:
+    the grip is tightened during the hold."""
+
+    level: float = 0.0
+    ramp: bool = False
+
+    kind: ClassVar[str] = "fixed"
+
+    def _fields(self) -> dict[str, Any]:
+        return {
+            "level": self.level,
+            "ramp": self.ramp,
+            "detector": None,
+            "grip": None,
+            "method": None,
+        }
+
+
+@dataclass(frozen=True)
+class ClosedLoopSpec(HoldTrialSpec):
+    """A closed loop: ``detector`` (a name of ``DETECTOR_NAMES`` or ``oracle``) driving the
+    grip rule ``grip``; ``threshold`` (None: the detector's own) and the trained ``model`` of
+    a learned detector."""
+
+    detector: str = ""
+    grip: str = ""
+    method: str = ""
+    threshold: float | None = None
+    model: LogisticModel | None = None
+
+    kind: ClassVar[str] = "closed"
+
+    def __post_init__(self) -> None:
+        if not self.detector or not self.grip:
+            raise ConfigError("a closed-loop trial needs a detector and a grip")
+
+    def _fields(self) -> dict[str, Any]:
+        return {
+            "level": None,
+            "ramp": None,
+            "detector": self.detector,
+            "grip": self.grip,
+            "method": self.method,
+        }
+
 
 @dataclass
 class HoldTrialResult:
     """What one trial measured; ``touch_failed`` trials carry the spec's part only."""
 
-    spec: HoldTrialSpec
+    spec: RecordingSpec | ClosedLoopSpec
     mass_kg: float
     grasp_depth_mm: float
     touch_failed: bool = False
     touch_time_s: float = math.nan
     touch_grip_n: float = math.nan
     contact_to_sensor_mm: float = math.nan
-    metrics: dict[str, Any] = field(default_factory=dict)
+    metrics: HoldMetrics | None = None
     final_targets_rad: list[float] = field(default_factory=list)
     trace: dict[str, np.ndarray] | None = None
 
@@ -91,11 +163,7 @@ class HoldTrialResult:
             "roll": s.roll,
             "disturbance": s.disturbance,
             "seed": s.seed,
-            "level": s.level,
-            "ramp": s.ramp,
-            "detector": s.detector,
-            "grip": s.grip,
-            "method": s.method,
+            **s._fields(),
             "split": s.split,
             "mass_kg": self.mass_kg,
             "grasp_depth_mm": self.grasp_depth_mm,
@@ -105,7 +173,8 @@ class HoldTrialResult:
         out["touch_time_s"] = self.touch_time_s
         out["touch_grip_n"] = self.touch_grip_n
         out["contact_to_sensor_mm"] = self.contact_to_sensor_mm
-        out.update(self.metrics)
+        if self.metrics is not None:
+            out.update(dataclasses.asdict(self.metrics))
         out["final_targets_rad"] = self.final_targets_rad
         if self.trace is not None:
             out["trace"] = self.trace
@@ -113,21 +182,38 @@ class HoldTrialResult:
 
 
 class OracleDetector(SlipDetector):
-    """The physics bound: the true slip label (set by the runner each period), no delay."""
+    """The physics bound: the true slip label, no delay (evaluation only)."""
 
     name = ORACLE
 
     def __init__(self) -> None:
         super().__init__()
         self.threshold = 0.5
-        self.label = False
+        self._slipping = False
 
     def reset(self) -> None:
         self._recent.clear()
         self.score = 0.0
 
+    def observe(self, slipping: bool) -> None:
+        """The true slip label of the state the next pressure reading shows."""
+        self._slipping = bool(slipping)
+
     def _score(self, pressure, motor_load_n, tightening) -> float:
-        return float(self.label)
+        return float(self._slipping)
+
+
+class OracleHold(HoldController):
+    """Evaluation only: the paper's hold loop driven by the true slip label. The episode
+    runner passes the ground truth in through :meth:`observe_truth` (it is a
+    :class:`~.episode.TruthObserver`)."""
+
+    def __init__(self, grip, dt_s: float) -> None:
+        self._oracle = OracleDetector()
+        super().__init__(self._oracle, grip, dt_s)
+
+    def observe_truth(self, truth: HandGroundTruth) -> None:
+        self._oracle.observe(truth.slipping)
 
 
 class _FixedSqueeze:
@@ -155,20 +241,73 @@ class _FixedSqueeze:
         return HoldDiagnostics("none", self.name, 0.0, False, self._tightening, targets)
 
 
-def _closed_loop(spec: HoldTrialSpec, targets, dt: float):
-    """The trial's controller and, for the oracle, the detector the runner feeds."""
-    oracle = OracleDetector() if spec.detector == ORACLE else None
-    if oracle is not None:
-        detector: SlipDetector = oracle
+def _closed_loop(spec: ClosedLoopSpec, targets, dt: float) -> HoldController:
+    """The trial's hold controller, started from the touch grip ``targets``."""
+    grip = make_grip(spec.grip)
+    if spec.detector == ORACLE:
+        ctrl: HoldController = OracleHold(grip, dt)
     else:
-        detector = make_detector(spec.detector, model=spec.model)
-        detector.threshold = float(spec.threshold)
-    ctrl = HoldController(detector, make_grip(spec.grip), dt)
+        detector = make_detector(spec.detector, model=spec.model, threshold=spec.threshold)
+        ctrl = HoldController(detector, grip, dt)
     ctrl.reset(targets)
-    return ctrl, oracle
+    return ctrl
 
 
-def run_trial(spec: HoldTrialSpec) -> HoldTrialResult:
+class _HoldTrace:
+    """Collects a hold phase's frames: the trace of :data:`_TRACE_KEYS`, the pressures and
+    the last motor targets."""
+
+    def __init__(self, ctrl) -> None:
+        self._ctrl = ctrl
+        self.rows: dict[str, list] = {k: [] for k in _TRACE_KEYS}
+        self.pressures: list[np.ndarray] = []
+        self.last = None
+        self.dropped = False
+
+    def __call__(self, frame: Frame) -> None:
+        obs, truth, action, rec = frame.obs, frame.truth, frame.action, self.rows
+        self.pressures.append(obs.pressure)
+        rec["det"].append(action.has(SlipDetected))
+        rec["tight"].append(action.has(Tightened))
+        rec["score"].append(self._ctrl.diagnostics().score)
+        self.last = action.command.motor_position_rad
+        rec["label"].append(truth.slipping)
+        rec["slip_mm"].append(truth.slip_mm)
+        rec["speed"].append(truth.slip_speed_mm_s)
+        rec["grip"].append(float(truth.grip_force_n[_GRASP].mean()))
+        rec["moving"].append(obs.arm_moving)
+        rec["pull"].append(truth.pull_n)
+        after = truth if frame.next_truth is None else frame.next_truth
+        self.dropped = bool(after.dropped)
+
+    def arrays(self) -> tuple[dict[str, np.ndarray], np.ndarray]:
+        rec = {k: np.asarray(v, dtype=float) for k, v in self.rows.items()}
+        return rec, np.asarray(self.pressures, dtype=np.int16).reshape(-1, N_FINGERS, N_SENSORS)
+
+
+def _touch(world: HandWorld, obs, result: HoldTrialResult, dt: float):
+    """Close until touch and let the grip settle; the touch targets, or None (failed)."""
+    ep = run_episode(
+        world,
+        obs,
+        [
+            Phase(TouchCloser(TouchConfig(), dt), _TOUCH_MAX_STEPS, needs_done=True),
+            Phase(HoldTargets(), _TOUCH_SETTLE_STEPS),
+        ],
+    )
+    if not ep.completed:
+        return None, obs
+    result.touch_time_s = ep.phases[0].steps * dt
+    truth = world.ground_truth()
+    result.touch_grip_n = float(truth.grip_force_n[_GRASP].mean())
+    to_sensor = truth.contact_to_sensor_mm[_GRASP]
+    result.contact_to_sensor_mm = (
+        float(np.nanmean(to_sensor)) if np.isfinite(to_sensor).any() else math.nan
+    )
+    return np.asarray(ep.command.motor_position_rad, float), ep.obs
+
+
+def run_trial(spec: RecordingSpec | ClosedLoopSpec) -> HoldTrialResult:
     """One trial (a module-level function, so any executor can run it)."""
     world = HandWorld(HandWorldConfig(slip_vibration=spec.slip_vibration))
     movement = lift_hold_carry(spec.roll)
@@ -184,62 +323,28 @@ def run_trial(spec: HoldTrialSpec) -> HoldTrialResult:
     )
     dt = world.control_dt_s
     result = HoldTrialResult(spec, obj.mass_kg, obj.grasp_depth_mm)
-    touch = drive(world, obs, TouchCloser(TouchConfig(), dt), _TOUCH_MAX_STEPS)
-    if touch.done is None:
+    targets, obs = _touch(world, obs, result, dt)
+    if targets is None:
         result.touch_failed = True
         return result
-    result.touch_time_s = touch.steps * dt
-    targets = np.asarray(touch.command.motor_position_rad, float)
-    hold_targets(world, targets, _TOUCH_SETTLE_STEPS)
-    truth = world.ground_truth()
-    result.touch_grip_n = float(truth.grip_force_n[_GRASP].mean())
-    to_sensor = truth.contact_to_sensor_mm[_GRASP]
-    result.contact_to_sensor_mm = (
-        float(np.nanmean(to_sensor)) if np.isfinite(to_sensor).any() else math.nan
-    )
-    oracle = None
-    if spec.kind == "closed":
-        ctrl, oracle = _closed_loop(spec, targets, dt)
+    phases = []
+    if isinstance(spec, ClosedLoopSpec):
+        ctrl = _closed_loop(spec, targets, dt)
     else:
         targets[_GRASP] += spec.level
-        hold_targets(world, targets, _SQUEEZE_SETTLE_STEPS)
+        phases.append(Phase(HoldTargets(targets), _SQUEEZE_SETTLE_STEPS))
         ctrl = _FixedSqueeze(targets, bool(spec.ramp), dt)
-    obs = world.step(command(targets, play_movement=True))
+    trace = _HoldTrace(ctrl)
     n = int(round((movement.duration_s + 0.2) / dt))
-    rec, pressures, dropped, last = _hold_loop(world, obs, ctrl, oracle, n)
-    result.metrics = trial_metrics(rec, dt, dropped, spec.pull_rate)
-    result.final_targets_rad = np.asarray(last, float)[_GRASP].tolist()
+    phases += [
+        Phase(HoldTargets(targets), 1, start_movement=True),
+        Phase(ctrl, n, on_frame=trace, stop_on_drop=True),
+    ]
+    run_episode(world, obs, phases)
+    rec, pressures = trace.arrays()
+    result.metrics = trial_metrics(rec, dt, trace.dropped, spec.pull_rate)
+    result.final_targets_rad = np.asarray(trace.last, float)[_GRASP].tolist()
     if spec.record:
         result.trace = {k: v.astype(np.float32) for k, v in rec.items()}
         result.trace["pressure"] = pressures
     return result
-
-
-def _hold_loop(world: HandWorld, obs, ctrl, oracle: OracleDetector | None, n: int):
-    """Play the movement with controller ``ctrl`` (the oracle, if any, fed the true slip):
-    the trace, pressures, dropped, last motor targets."""
-    truth = world.ground_truth()
-    rec = {k: np.zeros(n) for k in _TRACE_KEYS}
-    pressures = np.zeros((n, N_FINGERS, N_SENSORS), dtype=np.int16)
-    length, last = n, None
-    for t in range(n):
-        pressures[t] = obs.pressure
-        if oracle is not None:
-            oracle.label = bool(truth.slipping)
-        action = ctrl.step(obs)
-        rec["det"][t] = action.has(SlipDetected)
-        rec["tight"][t] = action.has(Tightened)
-        rec["score"][t] = ctrl.diagnostics().score
-        last = action.command.motor_position_rad
-        rec["label"][t] = truth.slipping
-        rec["slip_mm"][t] = truth.slip_mm
-        rec["speed"][t] = truth.slip_speed_mm_s
-        rec["grip"][t] = float(truth.grip_force_n[_GRASP].mean())
-        rec["moving"][t] = obs.arm_moving
-        rec["pull"][t] = truth.pull_n
-        if truth.dropped:
-            length = t + 1
-            break
-        obs = world.step(action.command)
-        truth = world.ground_truth()
-    return {k: v[:length] for k, v in rec.items()}, pressures[:length], truth.dropped, last
