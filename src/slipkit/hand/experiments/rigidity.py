@@ -121,6 +121,11 @@ class RigidityConfig:
         if not self.calibration_objects or not self.test_objects:
             raise ConfigError("calibration_objects and test_objects must not be empty")
 
+    def check(self) -> None:
+        """Before the run (and before its folder is made): a given calibration file is valid."""
+        if self.calibration:
+            RigidityCalibration.load(self.calibration)
+
     def quick(self) -> RigidityConfig:
         """Two grasps per object, every other test object, a coarse grip grid and sweep."""
         return dataclasses.replace(

@@ -8,13 +8,12 @@ calibration grasps and, when the grip study ran, the grip loads (:class:`GripLoa
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from slipkit.core.config import ConfigError, from_dict, to_dict
+from slipkit.core.config import ConfigError, from_dict, load_mapping, to_dict
 from slipkit.hand.objects import HandObjectSpec
 
 __all__ = ["GripLoads", "RigidityCalibration", "ACCURACY_KIND"]
@@ -112,4 +111,4 @@ class RigidityCalibration:
         p = Path(path)
         if not p.is_file():
             raise ConfigError(f"calibration {str(p)!r} does not exist")
-        return cls.from_dict(json.loads(p.read_text(encoding="utf-8")), f"calibration {p.name!r}")
+        return cls.from_dict(load_mapping(p), f"calibration {p.name!r}")
