@@ -71,7 +71,7 @@ def test_check_objects_knows_both_robots(capsys, tmp_path):
     ambiguous = tmp_path / "amb.yaml"
     ambiguous.write_text("name: y\nshape: box\n")
     assert main(["check-objects", str(ambiguous)]) == 2
-    assert "pivot and hand" in capsys.readouterr().err
+    assert "hand and pivot" in capsys.readouterr().err
     assert main(["check-objects", str(ambiguous), "--robot", "pivot"]) == 0
     capsys.readouterr()
     broken = tmp_path / "broken.yaml"

@@ -107,8 +107,8 @@ def declare_robot(name: str, *, object_spec: type, world_config: type) -> Robot:
 
 
 def robots() -> dict[str, Robot]:
-    """The declared robots, by name (in declaration order)."""
-    return dict(_ROBOTS)
+    """The declared robots, by name (sorted)."""
+    return dict(sorted(_ROBOTS.items()))
 
 
 def tasks_of(command: str) -> dict[str, TaskSpec]:
