@@ -161,3 +161,13 @@ def test_evaluate_lists_its_tasks_as_choices(capsys):
         cli.main(["evaluate", "--task", "nope"])
     assert exit_info.value.code == 2
     assert "invalid choice: 'nope'" in capsys.readouterr().err
+
+
+def test_a_run_folder_of_an_older_layout_is_refused_clearly(tmp_path):
+    from slipkit.core.runs import read_run_config
+
+    (tmp_path / "config.json").write_text(json.dumps({"toy": {"trials": 2}}))
+    with pytest.raises(ConfigError, match="not a run's config.json"):
+        read_run_config(tmp_path, ToyConfig)
+    (tmp_path / "config.json").write_text(json.dumps({"config": {"trials": 2}}))
+    assert read_run_config(tmp_path, ToyConfig).trials == 2

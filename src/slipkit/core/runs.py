@@ -14,7 +14,17 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["make_run_dir", "write_json", "write_text", "run_logged", "json_default", "jsonl_sink"]
+from slipkit.core.config import ConfigError, from_dict, load_mapping
+
+__all__ = [
+    "read_run_config",
+    "make_run_dir",
+    "write_json",
+    "write_text",
+    "run_logged",
+    "json_default",
+    "jsonl_sink",
+]
 
 
 def make_run_dir(root: str | Path, name: str) -> Path:
@@ -79,3 +89,16 @@ def jsonl_sink(fh, drop: tuple[str, ...] = ()):
         fh.flush()
 
     return sink
+
+
+def read_run_config(run: str | Path, cls: type) -> Any:
+    """The config of class ``cls`` in a run folder's ``config.json`` (``{"command", "task",
+    "config"}``, as the CLI writes it); refused with a clear error otherwise."""
+    path = Path(run) / "config.json"
+    doc = load_mapping(path)
+    if not isinstance(doc.get("config"), dict):
+        raise ConfigError(
+            f"{str(path)!r} is not a run's config.json of this slipkit (no 'config' mapping; "
+            "written by an older version?)"
+        )
+    return from_dict(cls, doc["config"], "config")

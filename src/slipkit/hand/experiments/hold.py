@@ -36,9 +36,9 @@ from pathlib import Path
 
 import numpy as np
 
-from slipkit.core.config import ConfigError, from_dict, param, validate
+from slipkit.core.config import ConfigError, param, validate
 from slipkit.core.executor import ExecutorConfig, make_executor
-from slipkit.core.runs import jsonl_sink
+from slipkit.core.runs import jsonl_sink, read_run_config
 from slipkit.hand.control.grip import GRIP_NAMES
 from slipkit.hand.control.slip_detection import (
     DETECTOR_NAMES,
@@ -319,8 +319,7 @@ def report_from_run(run: str | Path) -> Path:
     """Write report.md and summary.json again from a run folder's trials.jsonl (e.g. after
     Ctrl-C, or after the report's tables changed); plots that need traces are kept."""
     run = Path(run)
-    doc = json.loads((run / "config.json").read_text())
-    cfg = from_dict(HoldConfig, doc["config"], "config")
+    cfg = read_run_config(run, HoldConfig)
     rows = [json.loads(line) for line in (run / "trials.jsonl").read_text().splitlines() if line]
     old = json.loads((run / "summary.json").read_text()) if (run / "summary.json").exists() else {}
     data = HoldRunData(cfg.rolls_deg, cfg.disturbances, cfg.trials)

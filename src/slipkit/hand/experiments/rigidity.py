@@ -33,9 +33,9 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from slipkit.core.config import ConfigError, from_dict, param, validate
+from slipkit.core.config import ConfigError, param, validate
 from slipkit.core.executor import ExecutorConfig, make_executor
-from slipkit.core.runs import jsonl_sink, write_json
+from slipkit.core.runs import jsonl_sink, read_run_config, write_json
 from slipkit.hand.control.rigidity import RigidityProbeConfig, calibrate_threshold
 from slipkit.hand.experiments.episode import run_records
 from slipkit.hand.experiments.rigidity_calibration import GripLoads, RigidityCalibration
@@ -349,7 +349,7 @@ def report_from_run(run: str | Path) -> Path:
     for name in ("config.json", "calibration.json", "trials.jsonl"):
         if not (run / name).is_file():
             raise ConfigError(f"run folder {str(run)!r} has no {name}")
-    cfg = from_dict(RigidityConfig, json.loads((run / "config.json").read_text())["config"])
+    cfg = read_run_config(run, RigidityConfig)
     data = _run_data(cfg)
     data.cal = RigidityCalibration.load(run / "calibration.json")
     rows = [json.loads(line) for line in (run / "trials.jsonl").read_text().splitlines() if line]
