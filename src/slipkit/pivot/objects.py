@@ -73,13 +73,6 @@ class ObjectSpec:
     friction: float = param(
         1.2, ge=0.05, le=2.0, doc="Sliding friction coefficient (rubber pad on the object)."
     )
-    torsional_friction_mm: float = param(
-        4.0,
-        unit="mm",
-        ge=0.0,
-        le=30.0,
-        doc="Torsional friction length (MuJoCo's second friction value, in mm): resistance to pivoting.",
-    )
     contact_timeconst_s: float = param(
         0.004,
         unit="s",

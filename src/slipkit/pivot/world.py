@@ -50,6 +50,7 @@ from slipkit.pivot.sensors.tactile import (
 
 __all__ = [
     "GripperConfig",
+    "PadConfig",
     "ArmConfig",
     "PhysicsConfig",
     "RandomizationConfig",
@@ -60,6 +61,10 @@ __all__ = [
 
 _PAD_THICKNESS_M = 0.004
 _FINGER_MASS_KG = 0.05
+#: torque capacity of a Hertzian pressure patch of radius a: 3 pi / 16 * mu * a * N
+_HERTZ_SPIN = 3.0 * math.pi / 16.0
+#: smallest normal force (N) used for the patch law (a first contact has a patch)
+_PATCH_MIN_FORCE_N = 0.05
 
 
 @dataclass(frozen=True)
@@ -107,6 +112,76 @@ class GripperConfig:
 
 
 @dataclass(frozen=True)
+class PadConfig:
+    """The finger pads: a compliant rubber skin, modelled as one soft-finger contact per pad.
+
+    Each pad meets the object in one contact at the pad's centre (the pad surface is a
+    shallow crown of ``crown_radius_mm``), with MuJoCo's elliptic friction cone over the
+    sliding force, the spin torque and the rolling torques. That cone is the elliptic limit
+    surface of a soft finger (Howe and Cutkosky 1996; Xydas and Kao 1999):
+    ``(f_t / (mu N))^2 + (tau / (mu_s N))^2 <= 1``. The skin's contact patch grows with the
+    normal force as in Hertz contact, ``a = patch_radius_mm * (N / patch_ref_force_n) **
+    patch_exponent``, so the torque a pad can hold, ``mu_s N = 3 pi / 16 * mu * a * N``
+    (Hertzian pressure), grows as ``N ** (1 + patch_exponent)``; the patch also limits how
+    far the pressure centre can move, so the rolling coefficient is ``a``. The coefficients
+    follow the pad's normal force on every physics step. The noslip solver
+    (``physics.noslip_iterations``) makes the friction hard: no creep below the limit, and
+    results independent of the physics step.
+
+    While the object slides, the rubber adds a load-proportional viscous resistance
+    (the Coulomb + viscous friction model): a spin torque ``spin_damping * N * omega`` and a
+    sliding force ``slide_damping * N * v`` per pad. 0 gives pure Coulomb friction.
+    """
+
+    crown_radius_mm: float = param(
+        60.0, unit="mm", ge=10.0, le=1000.0, doc="Radius of the pad's crowned contact surface."
+    )
+    patch_radius_mm: float = param(
+        4.0,
+        unit="mm",
+        gt=0.0,
+        le=20.0,
+        doc="Contact patch radius at patch_ref_force_n (a 20x35 mm rubber skin on a flat bar).",
+    )
+    patch_ref_force_n: float = param(
+        10.0, unit="N", gt=0.0, le=200.0, doc="Normal force at which the patch has patch_radius_mm."
+    )
+    patch_exponent: float = param(
+        1.0 / 3.0,
+        ge=0.0,
+        le=1.0,
+        doc="Patch growth a ~ N^x: 1/3 for Hertz contact (elastic skin), 0 for a fixed patch.",
+    )
+    spin_damping: float = param(
+        0.016,
+        unit="N m s/rad per N",
+        ge=0.0,
+        le=1.0,
+        doc="Viscous spin resistance of the rubber per newton of normal force (0: pure "
+        "Coulomb). The default gives the paper's slow slips (about 1.9 s per 180 deg).",
+    )
+    slide_damping: float = param(
+        10.0,
+        unit="N s/m per N",
+        ge=0.0,
+        le=10000.0,
+        doc="Viscous sliding resistance of the rubber per newton of normal force.",
+    )
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+    def patch_radius_m(self, normal_force_n):
+        """Contact patch radius (m) at a normal force (N); array-friendly."""
+        n = np.maximum(normal_force_n, 0.0) / self.patch_ref_force_n
+        return self.patch_radius_mm * 1e-3 * n**self.patch_exponent
+
+    def spin_coefficient_m(self, friction: float, normal_force_n):
+        """MuJoCo's spin friction coefficient (m): the pad's torque capacity per newton."""
+        return _HERTZ_SPIN * friction * self.patch_radius_m(normal_force_n)
+
+
+@dataclass(frozen=True)
 class ArmConfig:
     """The end-effector: position and rotation about the grasp axis, rate-limited."""
 
@@ -145,6 +220,13 @@ class PhysicsConfig:
     )
     cone: str = param("elliptic", choices=("elliptic", "pyramidal"), doc="Friction cone.")
     iterations: int = param(50, ge=5, le=1000, doc="Solver iterations.")
+    noslip_iterations: int = param(
+        20,
+        ge=0,
+        le=1000,
+        doc="MuJoCo's noslip solver: hard friction (no creep below the limit, results "
+        "independent of the step); 0 leaves friction soft.",
+    )
 
     def __post_init__(self) -> None:
         validate(self)
@@ -173,6 +255,7 @@ class PivotWorldConfig:
 
     object: ObjectSpec = param(ObjectSpec(), doc="The grasped object.")
     gripper: GripperConfig = param(GripperConfig())
+    pad: PadConfig = param(PadConfig())
     arm: ArmConfig = param(ArmConfig())
     physics: PhysicsConfig = param(PhysicsConfig())
     tactile: TaxelArrayConfig = param(TaxelArrayConfig())
@@ -216,45 +299,61 @@ class PivotWorldConfig:
         validate(self)
 
 
+def _pair_friction(config: PivotWorldConfig, obj: ObjectSpec, normal_force_n: float) -> list[float]:
+    """The pad-object contact's five friction coefficients at a normal force: sliding (2),
+    spin and rolling (2) (see :class:`PadConfig`)."""
+    pad, mu = config.pad, obj.friction
+    n = max(normal_force_n, _PATCH_MIN_FORCE_N)
+    roll = float(pad.patch_radius_m(n))
+    return [mu, mu, float(pad.spin_coefficient_m(mu, n)), roll, roll]
+
+
 def build_mjcf(config: PivotWorldConfig, obj: ObjectSpec) -> str:
     """MJCF text for one pivot world with object ``obj`` (generated from parameters)."""
     g, tac, ph = config.gripper, config.tactile, config.physics
     pad_len, pad_h = (v * 1e-3 for v in tac.size_mm)
     half_stroke = g.stroke_mm * 1e-3 / 2
     kp, kd = g.servo_stiffness_n_m, g.servo_damping_n_s_m
-    contact = (
-        f'condim="4" friction="{obj.friction:.6g} {obj.torsional_friction_mm * 1e-3:.6g} 0.0001" '
-        f'solref="{obj.contact_timeconst_s:.6g} {obj.contact_dampratio:.6g}"'
-    )
+    crown = config.pad.crown_radius_mm * 1e-3
     length, width, thick = obj.length_mm * 1e-3, obj.width_mm * 1e-3, obj.thickness_mm * 1e-3
     if obj.shape == "box":
         obj_geom = f'type="box" size="{fmt([length / 2, thick / 2, width / 2])}"'
     else:
         obj_geom = f'type="cylinder" size="{fmt([thick / 2, length / 2])}" quat="0.70710678 0 0.70710678 0"'
     nx, ny = tac.rows * tac.oversample, tac.cols * tac.oversample
-    fingers = []
+    fingers, pairs = [], []
+    friction = fmt(_pair_friction(config, obj, config.hold_force_n))
+    solref = f"{obj.contact_timeconst_s:.6g} {obj.contact_dampratio:.6g}"
     for side, sign in (("left", 1.0), ("right", -1.0)):
         skin_quat = "0.70710678 -0.70710678 0 0" if sign > 0 else "0.70710678 0.70710678 0 0"
+        face = -sign * _PAD_THICKNESS_M / 2  # the pad's inner face (local y)
         fingers.append(
             f"""
       <body name="finger_{side}" pos="0 {sign * (half_stroke + _PAD_THICKNESS_M / 2):.6g} 0">
         <joint name="finger_{side}" type="slide" axis="0 {-sign:g} 0" range="0 {half_stroke:.6g}"
                damping="2" armature="0.01"/>
         <geom name="pad_{side}" type="box" size="{fmt([pad_len / 2, _PAD_THICKNESS_M / 2, pad_h / 2])}"
-              mass="{_FINGER_MASS_KG}" contype="1" conaffinity="1" {contact} rgba=".15 .15 .15 1"/>
+              mass="{_FINGER_MASS_KG}" contype="0" conaffinity="0" rgba=".15 .15 .15 1"/>
+        <geom name="crown_{side}" type="sphere" size="{crown:.6g}" pos="0 {face + sign * crown:.6g} 0"
+              contype="2" conaffinity="0" mass="0" group="3" rgba=".15 .15 .15 0"/>
         <geom name="link_{side}" type="box" size="{fmt([0.03, 0.004, pad_h / 2])}"
               pos="{-(0.03 + pad_len / 2):.6g} {sign * 0.002:.6g} 0" contype="0" conaffinity="0"
               mass="0.02" rgba=".5 .5 .5 1"/>
-        <geom name="skin_{side}" type="mesh" mesh="skin" pos="0 {-sign * _PAD_THICKNESS_M / 2:.6g} 0"
+        <geom name="skin_{side}" type="mesh" mesh="skin" pos="0 {face:.6g} 0"
               quat="{skin_quat}" contype="0" conaffinity="0" mass="0" rgba="1 .6 .2 .4"/>
       </body>"""
+        )
+        pairs.append(
+            f'    <pair name="pad_{side}" geom1="crown_{side}" geom2="object" condim="6" '
+            f'friction="{friction}" solref="{solref}"/>'
         )
     home = config.arm.home_position_m
     return f"""
 <mujoco model="slipkit_pivot">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{ph.timestep_s:.6g}" cone="{ph.cone}" impratio="{ph.impratio:.6g}"
-          iterations="{ph.iterations}" integrator="implicitfast" solver="Newton"/>
+          iterations="{ph.iterations}" noslip_iterations="{ph.noslip_iterations}"
+          integrator="implicitfast" solver="Newton"/>
   <asset>
     <mesh name="skin" builtin="plate" params="{nx} {ny}" scale="{fmt([pad_len / 2, pad_h / 2, 0.001])}"/>
   </asset>
@@ -271,11 +370,14 @@ def build_mjcf(config: PivotWorldConfig, obj: ObjectSpec) -> str:
     </body>
     <body name="object" pos="0 0 0.5">
       <freejoint name="object"/>
-      <geom name="object" {obj_geom} mass="{obj.mass_kg:.6g}" contype="1" conaffinity="1"
-            {contact} rgba=".2 .5 .9 1"/>
+      <geom name="object" {obj_geom} mass="{obj.mass_kg:.6g}" contype="0" conaffinity="0"
+            rgba=".2 .5 .9 1"/>
       <site name="imu" size="0.002" pos="{(config.imu_position_mm - obj.grasp_offset_mm) * 1e-3:.6g} 0 0"/>
     </body>
   </worldbody>
+  <contact>
+{chr(10).join(pairs)}
+  </contact>
   <tendon>
     <fixed name="grip">
       <joint joint="finger_left" coef="1"/>
@@ -313,7 +415,10 @@ class _PivotIds:
     tool_body: int
     act: int
     skin_geoms: list[int]
+    #: the pads' contact geoms (crowns) and their contact pairs with the object
     pad_geoms: list[int]
+    pairs: list[int]
+    tcp_site: int
     obj_geom: int
     imu_site: int
     elliptic: bool
@@ -347,7 +452,9 @@ class _PivotIds:
             tool_body=m.body("tool").id,
             act=m.actuator("grip").id,
             skin_geoms=[m.geom(f"skin_{s}").id for s in ("left", "right")],
-            pad_geoms=[m.geom(f"pad_{s}").id for s in ("left", "right")],
+            pad_geoms=[m.geom(f"crown_{s}").id for s in ("left", "right")],
+            pairs=[m.pair(f"pad_{s}").id for s in ("left", "right")],
+            tcp_site=m.site("tcp").id,
             obj_geom=m.geom("object").id,
             imu_site=m.site("imu").id,
             elliptic=config.physics.cone == "elliptic",
@@ -395,6 +502,10 @@ class _PivotEpisode:
     time0: float = 0.0
     #: pad normal forces of this frame and the last (N)
     frame_force: np.ndarray = _zeros(2)
+    #: a constant external force and torque on the object (world frame, at its COM)
+    external_load: np.ndarray = _zeros(6)
+    #: the pads' normal forces after the last physics step (N)
+    last_force: tuple[float, float] = (0.0, 0.0)
     force_prev: np.ndarray = _zeros(2)
     imu_vel_prev: np.ndarray = _zeros(3)
     accel_reading: np.ndarray = _zeros(3)
@@ -664,6 +775,7 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
         n_sub = ids.n_sub
         arm = cfg.arm
         force_l = force_r = 0.0
+        f_l, f_r = ep.last_force
         grip_speed = self._speed_m_s(ep.grip_settings["speed"])
         for k in range(n_sub):
             while ep.pending and ep.pending[0][0] <= d.time + 1e-12:
@@ -694,6 +806,7 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
             self._set_arm_state()
             if pinned:
                 self._pin()
+            self._pad_contact_laws(f_l, f_r)
             if k == n_sub - 1:
                 m.opt.disableflags &= ~ids.sensor_flag
             else:
@@ -704,7 +817,44 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
             force_r += f_r
         if pinned:
             self._pin()
+        ep.last_force = (f_l, f_r)
         ep.frame_force = np.array([force_l, force_r]) / n_sub
+
+    def _pad_contact_laws(self, f_l: float, f_r: float) -> None:
+        """Set the pads' contact friction and the rubber's viscous resistance for the next
+        physics step from the pads' last normal forces (see :class:`PadConfig`)."""
+        ids, m, d, ep = self._ids, self._model, self._data, self._ep
+        pad, mu = self.config.pad, self.object.friction
+        forces = np.maximum((f_l, f_r), _PATCH_MIN_FORCE_N)
+        radius = pad.patch_radius_m(forces)
+        spin = _HERTZ_SPIN * mu * radius
+        for side in (0, 1):
+            m.pair_friction[ids.pairs[side], 2:] = (spin[side], radius[side], radius[side])
+        total = f_l + f_r
+        body = ids.obj_body
+        d.xfrc_applied[body] = ep.external_load
+        if total <= 0.0 or not (pad.spin_damping or pad.slide_damping):
+            return
+        q = ids.dadr["object"]
+        w = d.xmat[body].reshape(3, 3) @ d.qvel[q + 3 : q + 6]  # world angular velocity
+        tcp = d.site_xpos[ids.tcp_site]
+        v = d.qvel[q : q + 3] + np.cross(w, tcp - d.xpos[body]) - ep.arm_vel
+        v[1] = 0.0  # in the pad plane (the grasp axis is world y)
+        force = -pad.slide_damping * total * v
+        torque = np.cross(tcp - d.xipos[body], force)
+        torque[1] -= pad.spin_damping * total * (w[1] - ep.arm_rate)
+        d.xfrc_applied[body, :3] += force
+        d.xfrc_applied[body, 3:] += torque
+
+    @property
+    def ee_angle_deg(self) -> float:
+        """The end-effector's angle now (the observation's is delayed by sensing)."""
+        return math.degrees(self._ep.arm_angle)
+
+    def set_external_load(self, force_n=(0.0, 0.0, 0.0), torque_nm=(0.0, 0.0, 0.0)) -> None:
+        """A constant force and torque (world frame, at the object's centre of mass) from
+        now on: disturbances and the physics validation's test loads."""
+        self._ep.external_load = np.concatenate([force_n, torque_nm]).astype(float)
 
     def _arm_moving(self) -> bool:
         ep = self._ep
