@@ -404,11 +404,399 @@ def check_limit_surface(cfg: PivotPhysicsConfig, progress=print) -> LawCheck:
         title="soft-finger limit surface: torque capacity vs normal force and tangential load",
         quantity="torque (mN m)",
         unit="relative deviation",
-        criterion=f"onset torque within {cfg.force_tolerance_rel:.0%} of "
-        "2 mu_s(N) N sqrt(1 - k^2)",
+        criterion=f"onset torque within {cfg.force_tolerance_rel:.0%} of 2 mu_s(N) N sqrt(1 - k^2)",
         measurements=tuple(rows),
         passed=all(r.passed for r in rows),
         notes="Gravity off, the bar horizontal; a tangential load k x 2 mu N along the bar "
         "(no torque about the grasp) is held while a torque about the grasp axis is ramped "
         "over 4 s until the bar has turned 0.05 deg.",
     )
+
+
+def _tilt_about_long_axis_deg(world: PivotWorld) -> float:
+    """How far the bar has rolled about its long axis out of the pad plane (deg)."""
+    y_axis = world.data.xmat[world.model.body("object").id].reshape(3, 3)[:, 1]
+    return math.degrees(math.acos(min(1.0, abs(float(y_axis[1])))))
+
+
+def _creep_run(cfg: PivotPhysicsConfig, force: float, seconds: float = 5.0):
+    """Rotational creep at 90% of the limit: the bar held at the angle where gravity's
+    torque is 90% of the limit torque. Returns (rate deg/s, roll deg, N drift)."""
+    obj = cfg.world.object
+    world = _world(cfg, obj)
+    world.reset(seed=0, ee_angle_deg=0.0)
+    settle = _run(world, 0.5, PivotCommand(grip_position=world.closing_for_force(force)))
+    n = _mean_force(settle[-10:])
+    weight = obj.mass_kg * G
+    capacity = limit_torque_nm(cfg.world, obj, n, weight)
+    lever = weight * obj.grasp_offset_mm * 1e-3
+    angle = math.degrees(math.asin(min(1.0, 0.9 * capacity / lever)))
+    # the gripper turns slowly to that angle, then holds
+    world.config  # (same world: the grasp formed at 0 deg)
+    ee: list[float] = []
+    _run(world, 2.0, PivotCommand(ee_angle_deg=angle), ee)
+    start = world.ground_truth()
+    roll0 = _tilt_about_long_axis_deg(world)
+    trace = _run(world, seconds)
+    rate = abs(_rel(trace[-1], angle) - _rel(start, angle)) / seconds
+    drift = relative_error(_mean_force(trace[-10:]), _mean_force(trace[:10]))
+    return rate, _tilt_about_long_axis_deg(world) - roll0, drift, angle
+
+
+def _linear_creep_run(cfg: PivotPhysicsConfig, force: float, seconds: float = 5.0):
+    """The hanging bar loaded to 90% of the linear limit: slide rate (mm/s)."""
+    obj = cfg.world.object
+    world = _world(cfg, obj)
+    settle = _open(world, 180.0, force)
+    n = _mean_force(settle[-10:])
+    extra = 0.9 * 2.0 * obj.friction * n - obj.mass_kg * G
+    world.set_external_load((0.0, 0.0, -max(extra, 0.0)), (0.0, 0.0, 0.0))
+    _run(world, 0.5)
+    start = np.array(world.ground_truth().slip_mm)
+    _run(world, seconds)
+    return float(np.linalg.norm(np.array(world.ground_truth().slip_mm) - start)) / seconds
+
+
+def check_creep(cfg: PivotPhysicsConfig, progress=print) -> LawCheck:
+    rows = []
+    for force in cfg.grip_forces_n:
+        rate, roll, drift, angle = _creep_run(cfg, force)
+        cond = {"grip_n": force, "angle_deg": angle}
+        rows.append(
+            Measurement(
+                {**cond, "what": "turn (deg/s)"}, 0.0, rate, rate, rate <= cfg.creep_limit_deg_s
+            )
+        )
+        rows.append(Measurement({**cond, "what": "roll (deg)"}, 0.0, roll, roll, abs(roll) <= 0.5))
+        rows.append(
+            Measurement(
+                {**cond, "what": "normal force drift"}, 0.0, drift, drift, abs(drift) <= 0.05
+            )
+        )
+        slide = _linear_creep_run(cfg, force)
+        rows.append(
+            Measurement(
+                {"grip_n": force, "angle_deg": 180.0, "what": "slide (mm/s)"},
+                0.0,
+                slide,
+                slide,
+                slide <= cfg.creep_limit_mm_s,
+            )
+        )
+    progress("physics: creep done")
+    return LawCheck(
+        robot="pivot",
+        law="creep",
+        title="no creep below the limit (90% of the rotational or the linear limit, 5 s)",
+        quantity="rate",
+        unit="deg/s, mm/s, deg, relative",
+        criterion=f"turn <= {cfg.creep_limit_deg_s:g} deg/s, slide <= "
+        f"{cfg.creep_limit_mm_s:g} mm/s, roll <= 0.5 deg, normal force drift <= 5%",
+        measurements=tuple(rows),
+        passed=all(r.passed for r in rows),
+        notes="Rotation: the gripper turns to the angle where gravity's torque is 90% of the "
+        "limit torque and holds for 5 s. Slide: the hanging bar with a load of 90% of 2 mu N.",
+    )
+
+
+def _steady_speed(cfg: PivotPhysicsConfig, force: float, share: float, damping: bool):
+    """Gravity off, the bar horizontal, a constant torque ``share`` x the limit torque:
+    (predicted, measured) steady speed (deg/s) or, without damping, acceleration (deg/s^2)."""
+    obj = cfg.world.object
+    world = _world(cfg, obj, static=not damping)
+    world.reset(seed=0, ee_angle_deg=90.0)
+    _gravity_off(world)
+    settle = _run(world, 0.4, PivotCommand(grip_position=world.closing_for_force(force)))
+    n = _mean_force(settle[-10:])
+    limit = limit_torque_nm(cfg.world, obj, n, 0.0)
+    world.set_external_load((0.0, 0.0, 0.0), (0.0, share * limit, 0.0))
+    trace = _run(world, 0.6)
+    w = np.array([t.angular_velocity_deg_s for t in trace])
+    excess = max(share - 1.0, 0.0) * limit
+    if damping:
+        predicted = math.degrees(excess / (cfg.world.pad.spin_damping * 2.0 * n))
+        return n, predicted, float(np.mean(w[-20:]))
+    predicted = math.degrees(excess / _inertia_about_grasp(obj))
+    early = slice(3, 23)  # while the speed (and the centripetal load) is still small
+    t = np.arange(len(w))[early] * CONTROL_DT_S
+    return n, predicted, float(np.polyfit(t, w[early], 1)[0])
+
+
+def check_dissipation(cfg: PivotPhysicsConfig, progress=print) -> LawCheck:
+    rows = []
+    force = cfg.grip_forces_n[len(cfg.grip_forces_n) // 2]
+    for damping in (True, False):
+        for share in (0.5, 0.9, 1.5, 2.0, 3.0):
+            n, predicted, measured = _steady_speed(cfg, force, share, damping)
+            if predicted == 0.0:
+                err = abs(measured)
+                ok = err <= 0.05  # deg/s or deg/s^2: no slip
+            else:
+                err = relative_error(measured, predicted)
+                ok = abs(err) <= cfg.speed_tolerance_rel
+            law = "steady speed (deg/s)" if damping else "acceleration (deg/s^2)"
+            rows.append(
+                Measurement(
+                    {
+                        "model": "Coulomb + viscous" if damping else "Coulomb",
+                        "torque/limit": share,
+                        "N_per_pad": n,
+                        "what": law,
+                    },
+                    predicted,
+                    measured,
+                    err,
+                    ok,
+                )
+            )
+    progress("physics: dissipation done")
+    return LawCheck(
+        robot="pivot",
+        law="dissipation",
+        title="dissipation in slip: Coulomb + viscous rubber (and pure Coulomb with it off)",
+        quantity="speed or acceleration",
+        unit="relative deviation (absolute below the limit)",
+        criterion=f"within {cfg.speed_tolerance_rel:.0%}; no motion (<= 0.05) below the limit",
+        measurements=tuple(rows),
+        passed=all(r.passed for r in rows),
+        notes="Gravity off, the bar horizontal, a constant torque about the grasp axis. With "
+        "the rubber's viscous term the bar reaches (T - T_limit) / (spin_damping x 2 N); with "
+        "it off (pure Coulomb) it accelerates at (T - T_limit) / I about the grasp point.",
+    )
+
+
+@dataclass(frozen=True)
+class _Slip:
+    """One scripted slip measured in the world: opening at 10 deg, re-close (optional)."""
+
+    open_to_90_s: float
+    peak_speed_deg_s: float
+    command: tuple[float, float, float, float] | None  # (time, angle, speed, N) at re-close
+    final_deg: float
+    stop_s: float
+    hold_n: float
+
+
+def _scripted_slip(
+    cfg: PivotPhysicsConfig,
+    speed_mm_s: float | None,
+    latency_s: float,
+    dt_div: int = 1,
+    seconds: float = 4.0,
+) -> _Slip:
+    """Open from a firm hold at 10 deg to ``open_force_n``; re-close to the hold when the
+    true angle reaches ``reclose_deg`` at ``speed_mm_s`` (None: never)."""
+    g = cfg.world.gripper
+    physics = dataclasses.replace(
+        cfg.world.physics, timestep_s=cfg.world.physics.timestep_s / dt_div
+    )
+    gripper = dataclasses.replace(g, command_latency_s=latency_s)
+    world = _world(cfg, physics=physics, gripper=gripper)
+    world.reset(seed=0, ee_angle_deg=10.0)
+    hold = world.closing_for_force(cfg.world.hold_force_n)
+    world.step(PivotCommand(grip_position=world.closing_for_force(cfg.open_force_n)))
+    command, t90, peak, trace = None, math.nan, 0.0, []
+    for i in range(int(round(seconds / CONTROL_DT_S))):
+        truth = world.ground_truth()
+        trace.append(truth)
+        peak = max(peak, abs(truth.angular_velocity_deg_s))
+        if math.isnan(t90) and truth.angle_deg >= 90.0:
+            t90 = (i + 1) * CONTROL_DT_S
+        cmd = None
+        if command is None and speed_mm_s is not None and truth.angle_deg >= cfg.reclose_deg:
+            setting = (speed_mm_s - g.speed_min_mm_s) / (g.speed_max_mm_s - g.speed_min_mm_s)
+            cmd = PivotCommand(grip_position=hold, grip_speed=int(round(255 * min(1, setting))))
+            command = (
+                truth.time_s,
+                truth.angle_deg,
+                truth.angular_velocity_deg_s,
+                float(truth.normal_force_n.mean()),
+            )
+        world.step(cmd)
+    final = trace[-1].angle_deg
+    moving = [t.time_s for t in trace if abs(t.angular_velocity_deg_s) > 1.0]
+    stop = (moving[-1] - command[0]) if (command and moving) else math.nan
+    return _Slip(t90, peak, command, final, stop, float(trace[-1].normal_force_n.mean()))
+
+
+def _predicted_reclose(cfg: PivotPhysicsConfig, slip: _Slip, speed_mm_s: float, latency_s: float):
+    """The one-degree-of-freedom model from the re-close command on: the normal force
+    rises at servo stiffness x finger speed after the latency, up to the hold's."""
+    t0, theta, omega, n0 = slip.command
+    rise = cfg.world.gripper.servo_stiffness_n_m * speed_mm_s * 1e-3
+    # the command waits out the latency, then the servo reference moves at the finger speed
+    start = latency_s + CONTROL_DT_S / 2.0
+
+    def force(t: float) -> float:
+        return min(slip.hold_n, n0 + rise * max(0.0, t - start))
+
+    return ReferencePivot(cfg.world, cfg.world.object).run(theta, omega, force, 1.0)
+
+
+def check_reclose(cfg: PivotPhysicsConfig, progress=print) -> LawCheck:
+    rows = []
+    for latency in cfg.latencies_s:
+        for speed in cfg.finger_speeds_mm_s:
+            slip = _scripted_slip(cfg, speed, latency)
+            if slip.command is None:
+                continue
+            final, stop = _predicted_reclose(cfg, slip, speed, latency)
+            over_pred, over_meas = final - slip.command[1], slip.final_deg - slip.command[1]
+            err = over_meas - over_pred
+            tol = max(cfg.rest_tolerance_deg, cfg.rest_tolerance_rel * abs(over_pred))
+            rows.append(
+                Measurement(
+                    {
+                        "finger_mm_s": speed,
+                        "latency_ms": latency * 1e3,
+                        "speed_at_cmd_deg_s": slip.command[2],
+                        "stop_s_measured": slip.stop_s,
+                        "stop_s_predicted": stop,
+                    },
+                    over_pred,
+                    over_meas,
+                    err,
+                    abs(err) <= tol,
+                )
+            )
+        progress(f"physics: re-close at {latency * 1e3:g} ms latency done")
+    return LawCheck(
+        robot="pivot",
+        law="reclose",
+        title="re-close: overshoot after the command vs finger speed and latency",
+        quantity="overshoot",
+        unit="deg",
+        criterion=f"within {cfg.rest_tolerance_rel:.0%} or {cfg.rest_tolerance_deg:g} deg of "
+        "the one-degree-of-freedom model",
+        measurements=tuple(rows),
+        passed=bool(rows) and all(r.passed for r in rows),
+        notes=f"Opening at 10 deg to {cfg.open_force_n:g} N, re-close to the hold when the "
+        f"bar passes {cfg.reclose_deg:g} deg. Prediction: the bar about the grasp point under "
+        "gravity, the limit surface and the viscous term, the normal force rising at servo "
+        "stiffness x finger speed after the latency (a one-degree-of-freedom model of the "
+        "same law, integrated at 0.1 ms).",
+    )
+
+
+def check_timestep(cfg: PivotPhysicsConfig, progress=print) -> LawCheck:
+    rows = []
+    obj = cfg.world.object
+    base_speed = cfg.finger_speeds_mm_s[-1]
+    results = {}
+    for div in cfg.timestep_divisors:
+        rest = [_tilt_onset(cfg, obj, f, div)[0] for f in cfg.grip_forces_n]
+        slip = _scripted_slip(cfg, base_speed, cfg.world.gripper.command_latency_s, div)
+        results[div] = (rest, slip)
+        progress(f"physics: step / {div} done")
+    ref_rest, ref_slip = results[cfg.timestep_divisors[-1]]
+    dt_ms = cfg.world.physics.timestep_s * 1e3
+    for div, (rest, slip) in results.items():
+        cond = {"timestep_ms": dt_ms / div}
+        for f, a, a_ref in zip(cfg.grip_forces_n, rest, ref_rest, strict=True):
+            err = a - a_ref
+            rows.append(
+                Measurement(
+                    {**cond, "what": f"rest angle at {f:g} N (deg)"},
+                    a_ref,
+                    a,
+                    err,
+                    abs(err) <= cfg.convergence_deg,
+                )
+            )
+        err = relative_error(slip.open_to_90_s, ref_slip.open_to_90_s)
+        rows.append(
+            Measurement(
+                {**cond, "what": "opening to 90 deg (s)"},
+                ref_slip.open_to_90_s,
+                slip.open_to_90_s,
+                err,
+                abs(err) <= cfg.convergence_rel,
+            )
+        )
+        err = slip.final_deg - ref_slip.final_deg
+        rows.append(
+            Measurement(
+                {**cond, "what": "final angle after re-close (deg)"},
+                ref_slip.final_deg,
+                slip.final_deg,
+                err,
+                abs(err) <= cfg.convergence_deg,
+            )
+        )
+    return LawCheck(
+        robot="pivot",
+        law="timestep",
+        title="timestep convergence: rest angles, slip duration, final angle",
+        quantity="value at the finest step",
+        unit="deg or relative",
+        criterion=f"angles within {cfg.convergence_deg:g} deg and the slip's duration within "
+        f"{cfg.convergence_rel:.0%} of the finest step's",
+        measurements=tuple(rows),
+        passed=all(r.passed for r in rows),
+        notes="The same protocols at the default step divided by "
+        + ", ".join(str(d) for d in cfg.timestep_divisors)
+        + "; each compared with the finest.",
+    )
+
+
+# ---------------------------------------------------------------------- suite
+CHECKS: dict[str, Callable[..., LawCheck]] = {
+    "coulomb_onset": check_coulomb_onset,
+    "limit_surface": check_limit_surface,
+    "rest_angle": check_rest_angle,
+    "creep": check_creep,
+    "dissipation": check_dissipation,
+    "reclose": check_reclose,
+    "timestep": check_timestep,
+}
+
+
+def _plot(check: LawCheck, out_dir: Path) -> str:
+    """Predicted vs measured (or, for bounds, measured against the bound); file name."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5.0, 4.0))
+    pred = np.array([m.predicted for m in check.measurements], dtype=float)
+    meas = np.array([m.measured for m in check.measurements], dtype=float)
+    ok = np.array([m.passed for m in check.measurements])
+    if np.allclose(pred, 0.0):
+        labels = [str(m.conditions.get("what", i)) for i, m in enumerate(check.measurements)]
+        ax.bar(range(len(meas)), np.abs(meas), color=np.where(ok, "tab:green", "tab:red"))
+        ax.set_xticks(range(len(meas)), labels, rotation=70, fontsize=6)
+        ax.set_ylabel(f"measured ({check.unit})")
+        ax.set_yscale("symlog", linthresh=1e-3)
+    else:
+        lo, hi = float(min(pred.min(), meas.min())), float(max(pred.max(), meas.max()))
+        ax.plot([lo, hi], [lo, hi], "k--", lw=0.8, label="prediction")
+        ax.scatter(pred[ok], meas[ok], s=14, c="tab:green", label="within tolerance")
+        if (~ok).any():
+            ax.scatter(pred[~ok], meas[~ok], s=18, c="tab:red", marker="x", label="outside")
+        ax.set_xlabel(f"predicted {check.quantity}")
+        ax.set_ylabel(f"measured {check.quantity}")
+        ax.legend(fontsize=7)
+    ax.set_title(check.title, fontsize=8)
+    fig.tight_layout()
+    name = f"pivot_{check.law}.png"
+    fig.savefig(out_dir / name, dpi=110)
+    plt.close(fig)
+    return name
+
+
+def run_pivot_physics(
+    cfg: PivotPhysicsConfig,
+    out_dir: Path,
+    progress: Callable[[str], None] = print,
+    laws: Sequence[str] | None = None,
+) -> list[LawCheck]:
+    """Measure every law (or those named in ``laws``), write one plot per law into
+    ``out_dir``, and return the checks."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    checks = []
+    for name in laws or CHECKS:
+        check = CHECKS[name](cfg, progress)
+        checks.append(dataclasses.replace(check, plot=_plot(check, out_dir)))
+    return checks
