@@ -153,12 +153,13 @@ class PadConfig:
         doc="Patch growth a ~ N^x: 1/3 for Hertz contact (elastic skin), 0 for a fixed patch.",
     )
     spin_damping: float = param(
-        0.016,
+        0.006,
         unit="N m s/rad per N",
         ge=0.0,
         le=1.0,
         doc="Viscous spin resistance of the rubber per newton of normal force (0: pure "
-        "Coulomb). The default gives the paper's slow slips (about 1.9 s per 180 deg).",
+        "Coulomb). Chosen so that a slip at the evaluations' opening lasts about as long "
+        "as the paper's demonstrations (1.9 s per 180 deg); measured in docs/physics.",
     )
     slide_damping: float = param(
         10.0,
@@ -822,29 +823,51 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
 
     def _pad_contact_laws(self, f_l: float, f_r: float) -> None:
         """Set the pads' contact friction and the rubber's viscous resistance for the next
-        physics step from the pads' last normal forces (see :class:`PadConfig`)."""
+        physics step from the pads' last normal forces (see :class:`PadConfig`). Plain
+        floats: this runs on every physics step."""
         ids, m, d, ep = self._ids, self._model, self._data, self._ep
-        pad, mu = self.config.pad, self.object.friction
-        forces = np.maximum((f_l, f_r), _PATCH_MIN_FORCE_N)
-        radius = pad.patch_radius_m(forces)
-        spin = _HERTZ_SPIN * mu * radius
-        for side in (0, 1):
-            m.pair_friction[ids.pairs[side], 2:] = (spin[side], radius[side], radius[side])
-        total = f_l + f_r
+        pad = self.config.pad
+        spin_per_m = _HERTZ_SPIN * self.object.friction
+        scale = pad.patch_radius_mm * 1e-3 / pad.patch_ref_force_n**pad.patch_exponent
+        friction = m.pair_friction
+        for pair, f in ((ids.pairs[0], f_l), (ids.pairs[1], f_r)):
+            radius = scale * max(f, _PATCH_MIN_FORCE_N) ** pad.patch_exponent
+            friction[pair, 2] = spin_per_m * radius
+            friction[pair, 3] = friction[pair, 4] = radius
         body = ids.obj_body
-        d.xfrc_applied[body] = ep.external_load
+        load = ep.external_load
+        total = f_l + f_r
         if total <= 0.0 or not (pad.spin_damping or pad.slide_damping):
+            d.xfrc_applied[body] = load
             return
         q = ids.dadr["object"]
-        w = d.xmat[body].reshape(3, 3) @ d.qvel[q + 3 : q + 6]  # world angular velocity
-        tcp = d.site_xpos[ids.tcp_site]
-        v = d.qvel[q : q + 3] + np.cross(w, tcp - d.xpos[body]) - ep.arm_vel
-        v[1] = 0.0  # in the pad plane (the grasp axis is world y)
-        force = -pad.slide_damping * total * v
-        torque = np.cross(tcp - d.xipos[body], force)
-        torque[1] -= pad.spin_damping * total * (w[1] - ep.arm_rate)
-        d.xfrc_applied[body, :3] += force
-        d.xfrc_applied[body, 3:] += torque
+        wl0, wl1, wl2 = d.qvel[q + 3 : q + 6].tolist()  # angular velocity, body frame
+        r = d.xmat[body].tolist()
+        w0 = r[0] * wl0 + r[1] * wl1 + r[2] * wl2
+        w1 = r[3] * wl0 + r[4] * wl1 + r[5] * wl2
+        w2 = r[6] * wl0 + r[7] * wl1 + r[8] * wl2
+        tx, ty, tz = d.site_xpos[ids.tcp_site].tolist()
+        bx, by, bz = d.xpos[body].tolist()
+        px, py, pz = tx - bx, ty - by, tz - bz
+        v0, _, v2 = d.qvel[q : q + 3].tolist()
+        arm_vel = ep.arm_vel
+        # the object's velocity at the grasp point relative to the pads, in the pad plane
+        # (the grasp axis is world y): v + w x p - v_arm
+        vx = v0 + w1 * pz - w2 * py - arm_vel[0]
+        vz = v2 + w0 * py - w1 * px - arm_vel[2]
+        c = pad.slide_damping * total
+        fx, fz = -c * vx, -c * vz
+        cx, cy, cz = d.xipos[body].tolist()
+        lx, ly, lz = tx - cx, ty - cy, tz - cz  # lever from the centre of mass
+        spin = -pad.spin_damping * total * (w1 - ep.arm_rate)
+        d.xfrc_applied[body] = (
+            load[0] + fx,
+            load[1],
+            load[2] + fz,
+            load[3] + ly * fz,
+            load[4] + lz * fx - lx * fz + spin,
+            load[5] - ly * fx,
+        )
 
     @property
     def ee_angle_deg(self) -> float:

@@ -39,7 +39,7 @@ from slipkit.core.config import param, validate
 from slipkit.core.validation import LawCheck, Measurement, relative_error
 from slipkit.pivot.interface import CONTROL_DT_S, PivotCommand
 from slipkit.pivot.objects import ObjectSpec
-from slipkit.pivot.world import ArmConfig, PhysicsConfig, PivotWorld, PivotWorldConfig
+from slipkit.pivot.world import PivotWorld, PivotWorldConfig
 
 __all__ = [
     "PivotPhysicsConfig",
@@ -53,6 +53,8 @@ G = 9.81
 #: slip onset: the grasped point has slid this far, or the bar has turned this much
 _ONSET_MM = 0.05
 _ONSET_DEG = 0.05
+#: the gripper's tilt rate in the quasi-static probes (deg/s)
+_TILT_DEG_S = 10.0
 #: a bar whose angle changes less than this per control step is still (deg)
 _STILL_DEG = 2e-4
 
@@ -246,14 +248,11 @@ def _onset_index(values: Sequence[float], ref: float, threshold: float) -> int |
 def _tilt_onset(cfg: PivotPhysicsConfig, obj: ObjectSpec, force_n: float, dt_div: int = 1):
     """Tilt the gripper slowly from vertical with the grip at ``force_n``; the bar's angle
     when it starts to turn in the fingers, and the mean normal force per pad."""
-    rate = 10.0
+    rate = _TILT_DEG_S
     physics = dataclasses.replace(
         cfg.world.physics, timestep_s=cfg.world.physics.timestep_s / dt_div
     )
-    arm = dataclasses.replace(
-        cfg.world.arm, max_angular_speed_deg_s=rate, max_angular_accel_deg_s2=20.0
-    )
-    world = _world(cfg, obj, static=True, physics=physics, arm=arm)
+    world = _world(cfg, obj, static=True, physics=physics, arm=_slow_arm(cfg))
     settle = _open(world, 0.0, force_n)
     ref = _rel(settle[-1], 0.0)
     ee: list[float] = []
@@ -299,6 +298,13 @@ def check_rest_angle(cfg: PivotPhysicsConfig, progress=print) -> LawCheck:
         notes="The gripper tilts at 10 deg/s from vertical with the grip held; the angle is "
         "the bar's when it has turned 0.05 deg in the fingers. Prediction: "
         "asin(limit torque at the bar's weight / (m g r)).",
+    )
+
+
+def _slow_arm(cfg: PivotPhysicsConfig):
+    """The arm tilting slowly (its acceleration must not load the grasp)."""
+    return dataclasses.replace(
+        cfg.world.arm, max_angular_speed_deg_s=_TILT_DEG_S, max_angular_accel_deg_s2=20.0
     )
 
 
@@ -423,7 +429,7 @@ def _creep_run(cfg: PivotPhysicsConfig, force: float, seconds: float = 5.0):
     """Rotational creep at 90% of the limit: the bar held at the angle where gravity's
     torque is 90% of the limit torque. Returns (rate deg/s, roll deg, N drift)."""
     obj = cfg.world.object
-    world = _world(cfg, obj)
+    world = _world(cfg, obj, arm=_slow_arm(cfg))
     world.reset(seed=0, ee_angle_deg=0.0)
     settle = _run(world, 0.5, PivotCommand(grip_position=world.closing_for_force(force)))
     n = _mean_force(settle[-10:])
@@ -432,9 +438,7 @@ def _creep_run(cfg: PivotPhysicsConfig, force: float, seconds: float = 5.0):
     lever = weight * obj.grasp_offset_mm * 1e-3
     angle = math.degrees(math.asin(min(1.0, 0.9 * capacity / lever)))
     # the gripper turns slowly to that angle, then holds
-    world.config  # (same world: the grasp formed at 0 deg)
-    ee: list[float] = []
-    _run(world, 2.0, PivotCommand(ee_angle_deg=angle), ee)
+    _run(world, 1.0 + angle / _TILT_DEG_S, PivotCommand(ee_angle_deg=angle))
     start = world.ground_truth()
     roll0 = _tilt_about_long_axis_deg(world)
     trace = _run(world, seconds)
