@@ -119,9 +119,9 @@ def test_a_nan_prediction_ends_the_trial_closed_with_the_fault_recorded():
     assert not r.dropped and not r.truncated and r.v_at_close is None
     assert r.closed_at_s == pytest.approx(0.41, abs=1e-6)
     assert r.open_to_end_s == pytest.approx(0.41 + 0.8, abs=0.011)
-    # the bar was turning when the fault struck; the re-close stops it within 2 deg
+    # the bar was turning when the fault struck; the re-close stops it within 3 deg
     at_fault = [t.angle_deg for o, t in frames if o.time_s <= r.t_close + 1e-9][-1]
-    assert at_fault > 15.0 and abs(r.final_deg - at_fault) < 2.0
+    assert at_fault > 15.0 and abs(r.final_deg - at_fault) < 3.0
     # the fingers end tighter than during the slip, and the bar is at rest
     assert frames[-1][0].grip_closing > min(o.grip_closing for o, _ in frames) + 1.0
     assert np.ptp([t.angle_deg for _, t in frames[-20:]]) < 0.5

@@ -61,6 +61,9 @@ __all__ = [
 
 _PAD_THICKNESS_M = 0.004
 _FINGER_MASS_KG = 0.05
+#: the skin's sensing plane lies this far in front of the pad face: the crown's contact
+#: barely penetrates, so the skin reads the object's footprint as this depth (m)
+_SKIN_DEPTH_M = 0.0005
 #: torque capacity of a Hertzian pressure patch of radius a: 3 pi / 16 * mu * a * N
 _HERTZ_SPIN = 3.0 * math.pi / 16.0
 #: smallest normal force (N) used for the patch law (a first contact has a patch)
@@ -340,7 +343,7 @@ def build_mjcf(config: PivotWorldConfig, obj: ObjectSpec) -> str:
         <geom name="link_{side}" type="box" size="{fmt([0.03, 0.004, pad_h / 2])}"
               pos="{-(0.03 + pad_len / 2):.6g} {sign * 0.002:.6g} 0" contype="0" conaffinity="0"
               mass="0.02" rgba=".5 .5 .5 1"/>
-        <geom name="skin_{side}" type="mesh" mesh="skin" pos="0 {face:.6g} 0"
+        <geom name="skin_{side}" type="mesh" mesh="skin" pos="0 {face - sign * _SKIN_DEPTH_M:.6g} 0"
               quat="{skin_quat}" contype="0" conaffinity="0" mass="0" rgba="1 .6 .2 .4"/>
       </body>"""
         )

@@ -59,10 +59,32 @@ class DemoConfig:
     )
     hold_s: float = param(0.05, unit="s", ge=0.0, le=5.0, doc="Recorded hold before the opening.")
     open_force_n: tuple[float, ...] = param(
-        (0.9, 2.2), unit="N", gt=0.0, le=20.0, doc="Range of the slight opening's grip force."
+        (1.3, 2.2),
+        unit="N",
+        gt=0.0,
+        le=20.0,
+        doc="Range of the slight opening's grip force; it starts above the linear slip limit "
+        "mg / (2 mu) of the training range's heaviest, least frictional bar (1.23 N), so a "
+        "demonstration is a pivot, not a near-drop.",
     )
     end_angle_deg: float = param(
         180.0, unit="deg", ge=90.0, le=270.0, doc="Recording ends past this rotation."
+    )
+    rest_end_deg: float = param(
+        150.0,
+        unit="deg",
+        ge=30.0,
+        le=270.0,
+        doc="...or when the object has nearly come to rest past this angle (under Coulomb "
+        "friction it stops where gravity's torque falls to the limit, short of 180).",
+    )
+    rest_speed_deg_s: float = param(
+        40.0,
+        unit="deg/s",
+        gt=0.0,
+        le=100.0,
+        doc="'Nearly at rest': slower than this (a slow tail near rest is not part of "
+        "the paper's 180-degree demonstrations).",
     )
     max_s: float = param(
         4.0,
@@ -179,11 +201,11 @@ class Demonstrator:
         )
 
 
-def _outcome(truth, cfg: DemoConfig) -> str:
+def _outcome(truth, rules: EndRules) -> str:
     """How a recording ended, from its last frame's truth (the runner's end rules)."""
     if truth.dropped:
         return "dropped"
-    return "done" if truth.angle_deg > cfg.end_angle_deg else "timeout"
+    return "done" if rules.past_end_angle(truth) else "timeout"
 
 
 def _demo_spec(world, cfg: DemoConfig, seed: int, obj: ObjectSpec, force_n: float, opening: int):
@@ -228,6 +250,8 @@ def record_demonstration(world, cfg: DemoConfig, episode: int) -> dict:
     rules = EndRules(
         max_steps=int(round(cfg.max_s / world.control_dt_s)) + n_hold,
         end_angle_deg=cfg.end_angle_deg,
+        rest_end_deg=cfg.rest_end_deg,
+        rest_speed_deg_s=cfg.rest_speed_deg_s,
     )
     for attempt in range(cfg.max_attempts):
         seed = cfg.seed * 1_000_000 + episode * 100 + attempt
@@ -238,7 +262,7 @@ def record_demonstration(world, cfg: DemoConfig, episode: int) -> dict:
         opening = world.closing_for_force(open_force, obj)
         spec = _demo_spec(world, cfg, seed, obj, open_force, opening)
         frames = _record(world, Demonstrator(hold, n_hold), spec, rules)
-        outcome = _outcome(frames[-1][1], cfg)
+        outcome = _outcome(frames[-1][1], rules)
         if outcome == "done":
             break
     meta = {

@@ -65,9 +65,20 @@ class EndRules:
     #: a recording rule (the demonstrations'): the trial ends at the first frame whose true
     #: angle exceeds this. Truth ends a recording here, never a controller's decision.
     end_angle_deg: float | None = None
+    #: a recording rule too: it also ends when the true angle is past this and the object
+    #: has come to rest (slower than ``rest_speed_deg_s``): under Coulomb friction a bar
+    #: stops short of hanging straight down, where gravity's torque falls to the limit.
+    rest_end_deg: float | None = None
+    rest_speed_deg_s: float = 1.0
 
     def past_end_angle(self, truth: PivotGroundTruth) -> bool:
-        return self.end_angle_deg is not None and truth.angle_deg > self.end_angle_deg
+        if self.end_angle_deg is not None and truth.angle_deg > self.end_angle_deg:
+            return True
+        return (
+            self.rest_end_deg is not None
+            and truth.angle_deg > self.rest_end_deg
+            and abs(truth.angular_velocity_deg_s) < self.rest_speed_deg_s
+        )
 
 
 @dataclass(frozen=True)

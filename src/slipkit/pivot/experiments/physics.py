@@ -53,6 +53,8 @@ G = 9.81
 #: slip onset: the grasped point has slid this far, or the bar has turned this much
 _ONSET_MM = 0.05
 _ONSET_DEG = 0.05
+#: the reference model sticks below this speed where friction can hold (rad/s)
+_STICK_RAD_S = 1e-3
 #: the gripper's tilt rate in the quasi-static probes (deg/s)
 _TILT_DEG_S = 10.0
 #: a bar whose angle changes less than this per control step is still (deg)
@@ -168,7 +170,8 @@ class ReferencePivot:
         normal_force: Callable[[float], float],
         duration_s: float,
     ) -> tuple[float, float]:
-        """Final angle (deg) and the time it comes to rest (s, NaN if it does not)."""
+        """Final angle (deg) and the time it comes to rest (s; slower than
+        ``_STICK_RAD_S`` from then on; NaN if it does not)."""
         obj, pad = self.obj, self.cfg.pad
         m, r = obj.mass_kg, obj.grasp_offset_mm * 1e-3
         inertia = _inertia_about_grasp(obj)
@@ -181,12 +184,13 @@ class ReferencePivot:
             az = m * (-r * alpha * math.sin(th) - r * w * w * math.cos(th)) + m * G
             cap = limit_torque_nm(self.cfg, obj, n, math.hypot(ax, az))
             gravity = m * G * r * math.sin(th)
-            if w == 0.0 and abs(gravity) <= cap:
-                alpha = 0.0
-                if math.isnan(t_rest):
-                    t_rest = t
-            else:
+            if abs(w) >= _STICK_RAD_S:
                 t_rest = math.nan
+            elif math.isnan(t_rest):
+                t_rest = t  # at rest (to within the threshold) from here, unless it moves
+            if abs(w) < _STICK_RAD_S and abs(gravity) <= cap:
+                w, alpha = 0.0, 0.0
+            else:
                 drive = gravity - math.copysign(cap, w if w != 0.0 else gravity)
                 alpha = (drive - pad.spin_damping * 2.0 * n * w) / inertia
                 w_new = w + alpha * self.dt
