@@ -79,7 +79,9 @@ def test_demonstrations_follow_the_papers_protocol(small_dataset):
         assert abs(true[0] - 10.0) < 1.0, "the gripper starts rotated by 10 degrees"
         # the recording ends right past 180, or past 150 once the bar has nearly come to rest
         # (Coulomb friction stops it short of hanging straight down)
-        assert (true[:-1] <= 180.0).all() and (true[-1] > 180.0 or true[-1] > 150.0)
+        speed = abs(true[-1] - true[-2]) / 0.01  # deg/s over the last frame
+        assert (true[:-1] <= 180.0).all()
+        assert true[-1] > 180.0 or (true[-1] > 150.0 and speed < 45.0)
         assert ep.meta["outcome"] == "done"
         a = ep.arrays["observation.ee_angle"].ravel()
         assert np.allclose(a, 10.0)
