@@ -508,6 +508,9 @@ class _PivotEpisode:
     frame_force: np.ndarray = _zeros(2)
     #: a constant external force and torque on the object (world frame, at its COM)
     external_load: np.ndarray = _zeros(6)
+    #: the pad law's constants for this object: patch scale (m / N^x), exponent x, spin
+    #: coefficient per metre of patch, slide and spin damping (see :class:`PadConfig`)
+    pad_law: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
     #: the pads' normal forces after the last physics step (N)
     last_force: tuple[float, float] = (0.0, 0.0)
     force_prev: np.ndarray = _zeros(2)
@@ -691,6 +694,13 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
             angle_prev=theta_deg,
             accel_prev=theta_deg,
             obs_buffer=collections.deque(maxlen=cfg.sensing_delay_steps + 1),
+            pad_law=(
+                cfg.pad.patch_radius_mm * 1e-3 / cfg.pad.patch_ref_force_n**cfg.pad.patch_exponent,
+                cfg.pad.patch_exponent,
+                _HERTZ_SPIN * obj.friction,
+                cfg.pad.slide_damping,
+                cfg.pad.spin_damping,
+            ),
         )
 
     def _form_grasp(self, theta: float) -> None:
@@ -829,18 +839,16 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
         physics step from the pads' last normal forces (see :class:`PadConfig`). Plain
         floats: this runs on every physics step."""
         ids, m, d, ep = self._ids, self._model, self._data, self._ep
-        pad = self.config.pad
-        spin_per_m = _HERTZ_SPIN * self.object.friction
-        scale = pad.patch_radius_mm * 1e-3 / pad.patch_ref_force_n**pad.patch_exponent
+        scale, exponent, spin_per_m, slide_damping, spin_damping = ep.pad_law
         friction = m.pair_friction
         for pair, f in ((ids.pairs[0], f_l), (ids.pairs[1], f_r)):
-            radius = scale * max(f, _PATCH_MIN_FORCE_N) ** pad.patch_exponent
+            radius = scale * max(f, _PATCH_MIN_FORCE_N) ** exponent
             friction[pair, 2] = spin_per_m * radius
             friction[pair, 3] = friction[pair, 4] = radius
         body = ids.obj_body
         load = ep.external_load
         total = f_l + f_r
-        if total <= 0.0 or not (pad.spin_damping or pad.slide_damping):
+        if total <= 0.0 or not (spin_damping or slide_damping):
             d.xfrc_applied[body] = load
             return
         q = ids.dadr["object"]
@@ -858,11 +866,11 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
         # (the grasp axis is world y): v + w x p - v_arm
         vx = v0 + w1 * pz - w2 * py - arm_vel[0]
         vz = v2 + w0 * py - w1 * px - arm_vel[2]
-        c = pad.slide_damping * total
+        c = slide_damping * total
         fx, fz = -c * vx, -c * vz
         cx, cy, cz = d.xipos[body].tolist()
         lx, ly, lz = tx - cx, ty - cy, tz - cz  # lever from the centre of mass
-        spin = -pad.spin_damping * total * (w1 - ep.arm_rate)
+        spin = -spin_damping * total * (w1 - ep.arm_rate)
         d.xfrc_applied[body] = (
             load[0] + fx,
             load[1],
