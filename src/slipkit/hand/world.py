@@ -41,6 +41,7 @@ import mujoco
 import numpy as np
 
 from slipkit.core.config import ConfigError, param, validate
+from slipkit.core.faults import FaultLayer, FaultSpec
 from slipkit.core.mjcf import fmt
 from slipkit.core.world import MujocoWorld
 from slipkit.hand.deformable import (
@@ -226,9 +227,21 @@ class HandWorldConfig:
         le=200.0,
         doc="Object further than this from its grasped position in the hand = lost.",
     )
+    injected_faults: tuple[FaultSpec, ...] = param(
+        (),
+        doc="Sensor and command faults (slipkit.core.faults) on top of the paper's faulty "
+        "hardware (faults): groups are the fingers 0, 1, 2; applied to each observation's "
+        "pressures as delivered and to each command as sent.",
+    )
 
     def __post_init__(self) -> None:
         validate(self)
+        for i, f in enumerate(self.injected_faults):
+            if f.group >= N_FINGERS:
+                raise ConfigError(
+                    f"injected_faults[{i}].group = {f.group} is out of range: allowed -1 (every "
+                    f"finger) or a finger 0..{N_FINGERS - 1}"
+                )
 
 
 # ---------------------------------------------------------------------- model
@@ -523,6 +536,14 @@ class HandWorld(MujocoWorld[HandObservation, HandCommand, HandGroundTruth]):
         self.movement: Movement = lift_hold_carry(0.0)
         self._ids: _HandIds | None = None
         self._ep: _HandEpisode | None = None
+        self._faults = self._fault_layer(None)
+        self._delayed: list[tuple[float, HandCommand]] = []
+
+    def _fault_layer(self, seed: int | None) -> FaultLayer:
+        cfg = self.config
+        shape = (N_FINGERS, N_SENSORS)
+        full = cfg.sensors.full_scale_counts
+        return FaultLayer(cfg.injected_faults, "pressure", shape, full, seed)
 
     # ------------------------------------------------------------------ building
     def _build_xml(self, key: HandObjectSpec) -> str:
@@ -579,7 +600,9 @@ class HandWorld(MujocoWorld[HandObservation, HandCommand, HandGroundTruth]):
             prev_in_hand=ref.copy(),
         )
         self.drop.reset()
-        return self._observe()
+        self._faults = self._fault_layer(seed)
+        self._delayed = []
+        return self._faults.observe(self._observe())
 
     def _place_object(self, obj: HandObjectSpec) -> None:
         """Arm at its start pose, the object between the fingers at the grasp depth, pinned
@@ -598,26 +621,34 @@ class HandWorld(MujocoWorld[HandObservation, HandCommand, HandGroundTruth]):
 
     # ------------------------------------------------------------------ stepping
     def step(self, command: HandCommand | None = None) -> HandObservation:
-        ep = self._ep
         if command is not None:
             if not isinstance(command, HandCommand):
                 raise TypeError(f"command must be a HandCommand, got {type(command).__name__}")
-            if command.motor_position_rad is not None:
-                ep.motor_target = (
-                    np.asarray(command.motor_position_rad, float)
-                    * self.config.finger.spool_radius_mm
-                    * 1e-3
-                )
-            if command.preshape_rad is not None:
-                ep.preshape_target = float(command.preshape_rad)
-            if command.play_movement and not ep.playing:
-                ep.playing = True
-                ep.play_t0 = self._data.time
-                ep.released = True
-                ep.ref_in_hand = self._object_in_hand()
-                ep.prev_in_hand = ep.ref_in_hand.copy()
+            t = self._data.time - self._ep.time0
+            command, extra_s = self._faults.command(t, command)
+            if command is not None:
+                self._delayed.append((t + extra_s, command))
+        while self._delayed and self._delayed[0][0] <= self._data.time - self._ep.time0 + 1e-12:
+            self._apply_command(self._delayed.pop(0)[1])
         self._advance()
-        return self._observe()
+        return self._faults.observe(self._observe())
+
+    def _apply_command(self, command: HandCommand) -> None:
+        ep = self._ep
+        if command.motor_position_rad is not None:
+            ep.motor_target = (
+                np.asarray(command.motor_position_rad, float)
+                * self.config.finger.spool_radius_mm
+                * 1e-3
+            )
+        if command.preshape_rad is not None:
+            ep.preshape_target = float(command.preshape_rad)
+        if command.play_movement and not ep.playing:
+            ep.playing = True
+            ep.play_t0 = self._data.time
+            ep.released = True
+            ep.ref_in_hand = self._object_in_hand()
+            ep.prev_in_hand = ep.ref_in_hand.copy()
 
     def _set_arm(self, t: float) -> None:
         pos, roll, vel, rate = self.movement.pose(t)

@@ -29,12 +29,16 @@ import mujoco
 import numpy as np
 
 from slipkit.core.config import ConfigError, param, validate
+from slipkit.core.faults import FaultLayer, FaultSpec
 from slipkit.core.mjcf import fmt
 from slipkit.core.world import MujocoWorld
 from slipkit.pivot.interface import (
     CLOSING_MAX,
     CLOSING_OPEN,
     CONTROL_DT_S,
+    N_PADS,
+    TAXEL_COLS,
+    TAXEL_ROWS,
     PivotCommand,
     PivotGroundTruth,
     PivotObservation,
@@ -211,9 +215,26 @@ class PivotWorldConfig:
         doc="Grasped point slid further than this = dropped (the default bar reaches 50 mm "
         "beyond the grasp, the pad's half-width is 10 mm).",
     )
+    injected_faults: tuple[FaultSpec, ...] = param(
+        (),
+        doc="Sensor and command faults (slipkit.core.faults): groups are the pads (0 left, "
+        "1 right); applied to each observation as delivered and to each command as sent.",
+    )
 
     def __post_init__(self) -> None:
         validate(self)
+        if (self.tactile.rows, self.tactile.cols) != (TAXEL_ROWS, TAXEL_COLS):
+            raise ConfigError(
+                f"tactile.rows x tactile.cols = {self.tactile.rows} x {self.tactile.cols}: the "
+                f"pivot world's pads are {TAXEL_ROWS} x {TAXEL_COLS} taxels (its observation, "
+                "touch estimate and model inputs); allowed rows = 7, cols = 4"
+            )
+        for i, f in enumerate(self.injected_faults):
+            if f.group >= N_PADS:
+                raise ConfigError(
+                    f"injected_faults[{i}].group = {f.group} is out of range: allowed -1 (both "
+                    f"pads), 0 (left) or 1 (right)"
+                )
 
 
 def build_mjcf(config: PivotWorldConfig, obj: ObjectSpec) -> str:
@@ -439,6 +460,12 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
         self.object: ObjectSpec = config.object
         self._ids: _PivotIds | None = None
         self._ep: _PivotEpisode | None = None
+        self._faults = self._fault_layer(None)
+
+    def _fault_layer(self, seed: int | None) -> FaultLayer:
+        t = self.config.tactile
+        shape = (N_PADS, t.rows, t.cols)
+        return FaultLayer(self.config.injected_faults, "taxels_kpa", shape, t.full_scale_kpa, seed)
 
     # ------------------------------------------------------------------ building
     def _build_xml(self, key: ObjectSpec) -> str:
@@ -513,7 +540,8 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
         obs = self._observe()
         for _ in range(self.config.sensing_delay_steps + 1):
             self._ep.obs_buffer.append(obs)
-        return obs
+        self._faults = self._fault_layer(seed)
+        return self._faults.observe(obs)
 
     def _randomised(self, base: ObjectSpec, rng: np.random.Generator) -> tuple[ObjectSpec, float]:
         """This episode's object (mass, friction, grasp point drawn around ``base``) and the
@@ -646,10 +674,13 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
         if command is not None:
             if not isinstance(command, PivotCommand):
                 raise TypeError(f"command must be a PivotCommand, got {type(command).__name__}")
-            ep.pending.append((self._data.time + self.config.gripper.command_latency_s, command))
+            command, extra_s = self._faults.command(self._data.time - ep.time0, command)
+            if command is not None:
+                due = self._data.time + self.config.gripper.command_latency_s + extra_s
+                ep.pending.append((due, command))
         self._advance(pinned=False)
         ep.obs_buffer.append(self._observe())
-        return ep.obs_buffer[0]
+        return self._faults.observe(ep.obs_buffer[0])
 
     def _advance(self, pinned: bool) -> None:
         """One control period: the physics sub-steps, with the arm and servo references.

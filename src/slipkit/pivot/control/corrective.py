@@ -224,7 +224,7 @@ class CorrectiveLookahead(AdaptiveLookahead):
     def step(self, obs) -> Action[int]:
         if self.phase in ("hold", "slip"):
             return self._stage_one(obs)
-        self.estimate_deg = self.tracker.update(obs.taxels_kpa, obs.ee_angle_deg)
+        self.sense(obs)
         t = obs.time_s
         self._history.append((t, self.estimate_deg))
         self._history = [(tt, a) for tt, a in self._history if tt >= t - 1.0]

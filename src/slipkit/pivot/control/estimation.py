@@ -47,8 +47,8 @@ def principal_axis_deg(
     """
     img = np.asarray(images_kpa, dtype=float)
     if img.ndim == 3:
-        img = img.sum(axis=0)
-    w = np.where(img > threshold_kpa, img, 0.0)
+        img = np.where(np.isfinite(img), img, 0.0).sum(axis=0)
+    w = np.where(np.isfinite(img) & (img > threshold_kpa), img, 0.0)  # invalid taxels: no load
     total = w.sum()
     if total <= 0.0:
         return math.nan, 0.0
@@ -126,8 +126,8 @@ class StripeTemplateMatcher:
         """(angle_deg in [0, 180), similarity in [0, 1]); (nan, 0) without contact."""
         img = np.asarray(images_kpa, dtype=float)
         if img.ndim == 3:
-            img = img.sum(axis=0)
-        x = np.where(img > threshold_kpa, img, 0.0).ravel()
+            img = np.where(np.isfinite(img), img, 0.0).sum(axis=0)
+        x = np.where(np.isfinite(img) & (img > threshold_kpa), img, 0.0).ravel()
         norm = np.linalg.norm(x)
         if norm == 0.0:
             return math.nan, 0.0
@@ -170,8 +170,10 @@ class TactileAngleTracker:
         return rel if elongation >= 0.05 else math.nan
 
     def update(self, taxels_kpa: np.ndarray, ee_angle_deg: float) -> float:
+        """One frame; NaN or inf taxels count as unloaded, a non-finite ``a`` keeps the
+        last estimate."""
         rel = self.relative_angle(taxels_kpa)
-        if math.isnan(rel):
+        if math.isnan(rel) or not math.isfinite(ee_angle_deg):
             return self.angle_deg
         raw = rel + ee_angle_deg
         prev = self.angle_deg

@@ -55,6 +55,8 @@ def predicted_speed_deg_s(v: np.ndarray) -> float:
 
 def extend_prediction(v: np.ndarray, steps: float) -> np.ndarray:
     """The prediction, extended linearly beyond its horizon (for long latencies)."""
+    if not math.isfinite(steps) or len(v) < 2:
+        return v
     n = int(math.ceil(steps)) - len(v)
     if n <= 0:
         return v
@@ -108,8 +110,8 @@ class ModelController(PivotController):
     phase becomes ``fault`` and it commands nothing more.
     """
 
-    def __init__(self, model, protocol: PivotProtocol | None = None) -> None:
-        super().__init__(protocol)
+    def __init__(self, model, protocol: PivotProtocol | None = None, health=None) -> None:
+        super().__init__(protocol, health)
         self.model = model
 
     def reset(self, target_deg: float, initial_deg: float, open_position: int) -> None:
@@ -117,12 +119,13 @@ class ModelController(PivotController):
         self.fault_reason = ""
 
     def predict(self, obs) -> np.ndarray | None:
-        """The model's prediction, or None (and a fault to report) if it is not finite."""
+        """The model's prediction on the repaired taxels (:meth:`sense`), or None (and a
+        fault to report) if it is not finite."""
         x = np.concatenate(
-            [obs.taxels_kpa.ravel(), obs.dynamic, [obs.ee_angle_deg, obs.grip_closing]]
+            [self.taxels.ravel(), self.dynamic, [obs.ee_angle_deg, obs.grip_closing]]
         ).astype(np.float32)
-        v = np.asarray(self.model.predict(x))
-        if not np.all(np.isfinite(v)):
+        v = np.asarray(self.model.predict(x), dtype=float).ravel()
+        if v.size < 5 or not np.all(np.isfinite(v)):
             self.fault_reason = f"the model's prediction is not finite at t = {obs.time_s:.2f} s"
             self.last_prediction = None
             return None

@@ -25,6 +25,7 @@ import numpy as np
 from slipkit.core.config import param, validate
 from slipkit.core.control import Action, Done, Event
 from slipkit.pivot.control.estimation import StripeTemplateMatcher, TactileAngleTracker
+from slipkit.pivot.control.health import TaxelHealth, TaxelHealthConfig
 from slipkit.pivot.interface import CLOSING_MAX
 
 __all__ = [
@@ -150,8 +151,11 @@ class PivotController:
 
     name = "base"
 
-    def __init__(self, protocol: PivotProtocol | None = None) -> None:
+    def __init__(
+        self, protocol: PivotProtocol | None = None, health: TaxelHealthConfig | None = None
+    ) -> None:
         self.protocol = protocol or PivotProtocol()
+        self.health = TaxelHealth(health)
 
     def reset(self, target_deg: float, initial_deg: float, open_position: int) -> None:
         """Start a trial: target angle, the known start angle, the slight opening's g."""
@@ -169,6 +173,19 @@ class PivotController:
         self._hold_pressure = math.nan
         self.response_delay_s = math.nan
         self.last_prediction: np.ndarray | None = None
+        self.health.reset()
+        self.taxels = np.zeros(0)
+        self.dynamic = np.zeros(2)
+
+    def sense(self, obs) -> np.ndarray:
+        """Read touch from one frame: invalid taxels masked and repaired from the other pad
+        (:class:`~.health.TaxelHealth`), non-finite dynamic values as 0, the touch estimate
+        updated; returns the repaired taxel image (also :attr:`taxels`)."""
+        self.taxels = self.health.repaired(obs.taxels_kpa)
+        dyn = np.asarray(obs.dynamic, dtype=float)
+        self.dynamic = np.where(np.isfinite(dyn), dyn, 0.0)
+        self.estimate_deg = self.tracker.update(self.taxels, obs.ee_angle_deg)
+        return self.taxels
 
     def diagnostics(self) -> PivotDiagnostics:
         return PivotDiagnostics(
@@ -198,10 +215,9 @@ class PivotController:
 
     def step(self, obs) -> Action[int]:
         """One 100 Hz observation in, a gripper closing value (or None) and events out."""
-        self.estimate_deg = self.tracker.update(obs.taxels_kpa, obs.ee_angle_deg)
+        pressure = float(np.sum(self.sense(obs)))
         p = self.protocol
         t = obs.time_s
-        pressure = float(np.sum(obs.taxels_kpa))
         self._measure_delay(t, pressure)
         if self.phase == "hold":
             self._hold_pressure = pressure

@@ -31,6 +31,7 @@ import numpy as np
 
 from slipkit.core.control import Action, Done, Fault, first_event
 from slipkit.pivot.control.protocol import Opened, PivotController, Reclosed
+from slipkit.pivot.control.supervisor import PivotGuardConfig, supervised
 from slipkit.pivot.interface import (
     CLOSING_MAX,
     PivotCommand,
@@ -65,6 +66,9 @@ class EndRules:
     #: a recording rule (the demonstrations'): the trial ends at the first frame whose true
     #: angle exceeds this. Truth ends a recording here, never a controller's decision.
     end_angle_deg: float | None = None
+    #: the safety supervisor between the controller and the gripper (None: none); its
+    #: Fault ends the trial like a controller's, with the gripper closed
+    supervisor: PivotGuardConfig | None = PivotGuardConfig()
 
     def past_end_angle(self, truth: PivotGroundTruth) -> bool:
         return self.end_angle_deg is not None and truth.angle_deg > self.end_angle_deg
@@ -190,6 +194,8 @@ class _Progress:
     end_time: float | None = None
     done: bool = False
     fault: str = ""
+    #: the closing value held after a fault, sent again every frame
+    safe_close: int | None = None
 
     def read(self, action: Action, t: float, rest_s: float) -> int | None:
         """Take in one action's events; the command to send (the safe close on a fault)."""
@@ -202,12 +208,18 @@ class _Progress:
                 self.v_at_close = None if reclosed.prediction is None else list(reclosed.prediction)
             self.end_time = t + rest_s
         self.done = self.done or action.has(Done)
+        if self.fault:
+            return self.safe_close
         fault = first_event(action.events, Fault)
-        if fault is None or self.fault:
+        if fault is None:
             return action.command
         self.fault = fault.reason or type(fault).__name__
         self.done, self.end_time = True, t + rest_s
-        return reclosed.position if reclosed is not None else CLOSING_MAX
+        if action.command is not None:
+            self.safe_close = int(action.command)
+        else:
+            self.safe_close = reclosed.position if reclosed is not None else CLOSING_MAX
+        return self.safe_close
 
     def finished(self, t: float) -> bool:
         return self.end_time is not None and t >= self.end_time and self.done
@@ -224,8 +236,11 @@ def run_episode(
     """One trial. The controller sees observations only; truth is recorded for the metrics.
 
     ``on_frame(obs, truth, diagnostics)`` is called for every frame the controller saw
-    (after a fault: every frame of the safe close, with the last diagnostics).
+    (after a fault: every frame of the safe close, with the last diagnostics). The
+    controller runs behind the safety supervisor of ``rules.supervisor``.
     """
+    if rules.supervisor is not None:
+        controller = supervised(controller, rules.supervisor)
     obs = reset_trial(world, spec.seed, spec.initial_deg, spec.object)
     opening = spec.open_position
     if opening is None:
