@@ -6,8 +6,10 @@ Every runnable command (``demo``, ``slip``, ``collect``, ``train``, ``search``, 
 fields. A run writes ``config.json`` (command, task, full config); ``--config`` reads it
 back and repeats the run. ``check-objects`` and ``config`` are the two helper commands.
 
-Errors in the user's input (a config field out of range, a malformed file) print one line
-naming the field and exit with code 2; Ctrl-C keeps what finished and exits with 130.
+Errors in the user's input (a config field out of range, a malformed file, a folder that
+cannot be written) print one bounded line naming the field and exit with code 2; Ctrl-C
+keeps what finished and exits with 130. ``--resume RUN_DIR`` continues an interrupted run
+of a resumable task in its folder, from its ``config.json``.
 """
 
 from __future__ import annotations
@@ -22,15 +24,19 @@ from pathlib import Path
 from typing import Any
 
 from slipkit import registry
-from slipkit.core.config import ConfigError, describe, field_info, load_mapping, to_dict
+from slipkit.core.config import ConfigError, describe, field_info, load_mapping, short_repr, to_dict
 from slipkit.core.executor import ExecutorConfig
 from slipkit.core.objects import load_spec_set
-from slipkit.core.registry import TaskSpec, build_config, config_document
-from slipkit.core.runs import make_run_dir, write_json
+from slipkit.core.registry import TaskSpec, build_config, config_document, config_from_document
+from slipkit.core.runs import has_results, make_run_dir, write_json
 
 __all__ = ["main", "executor_config"]
 
 _EXECUTOR_OPTIONS = {"kind": "--executor", "workers": "--workers", "ray_address": "--ray-address"}
+#: error messages are cut to this many characters
+_MAX_ERROR_CHARS = 1000
+#: the run folder of the task running now (for the message on Ctrl-C)
+_CURRENT: dict[str, Any] = {}
 
 
 def executor_config(args: argparse.Namespace) -> ExecutorConfig:
@@ -107,7 +113,14 @@ def _add_command(sub, command: str, specs: dict[str, TaskSpec]) -> None:
         sp.set_defaults(task=names[0])
     else:
         listing = "; ".join(f"{n}: {s.help}" for n, s in specs.items())
-        sp.add_argument("--task", required=True, choices=names, help=listing)
+        sp.add_argument("--task", choices=names, help=listing + " (required)")
+    if any(s.resumable for s in specs.values()):
+        names_r = ", ".join(n for n, s in specs.items() if s.resumable)
+        sp.add_argument(
+            "--resume",
+            metavar="RUN_DIR",
+            help=f"continue an interrupted run in its folder (tasks: {names_r})",
+        )
     sp.add_argument("--config", help="a run's config.json (or a mapping of the task config)")
     if any(hasattr(s.config, "quick") for s in specs.values()):
         sp.add_argument("--quick", action="store_true", help="a small, fast version")
@@ -144,7 +157,61 @@ def _run_name(spec: TaskSpec, quick: bool) -> str:
     return (spec.command if single else spec.name) + ("-quick" if quick else "")
 
 
+def _resume(args: argparse.Namespace) -> int:
+    """``--resume RUN_DIR``: the run's own config.json, the same folder, no other option."""
+    run = Path(args.resume)
+    given: list[str] = []
+    for name in ("config", "task", "quick"):
+        if getattr(args, name, None) and not (
+            name == "task" and len(registry.tasks(args.command)) == 1
+        ):
+            given.append("--" + name)
+    for other in registry.tasks(args.command).values():
+        given += [
+            "--" + f.replace("_", "-") for f in other.flags if getattr(args, f, None) is not None
+        ]
+    if given:
+        raise ConfigError(
+            f"--resume takes the run's own config: {sorted(set(given))[0]} is not allowed with it"
+        )
+    if not (run / "config.json").is_file():
+        raise ConfigError(
+            f"--resume {short_repr(str(run), 120)}: not a run folder (no config.json)"
+        )
+    doc = load_mapping(run / "config.json")
+    if doc.get("command") != args.command or not isinstance(doc.get("task"), str):
+        raise ConfigError(
+            f"--resume: {run / 'config.json'} is a run of {short_repr(doc.get('command'))}, not {args.command}"
+        )
+    spec = registry.get(args.command, doc["task"])
+    if not spec.resumable:
+        raise ConfigError(f"--resume: task {spec.name!r} cannot resume; run it again")
+    cfg = config_from_document(spec, doc)
+    if hasattr(cfg, "check"):
+        cfg.check()
+    executor = executor_config(args)
+    _CURRENT.update(run=run, spec=spec)
+    print(f"[slipkit] resuming {spec.command} --task {spec.name} in {run}", flush=True)
+    spec.run(cfg, run, executor)
+    print(f"run folder: {run}")
+    return 0
+
+
+def _new_run_dir(out: str, name: str) -> Path:
+    try:
+        return make_run_dir(out, name)
+    except OSError as err:
+        raise ConfigError(
+            f"--out {short_repr(str(out), 120)}: cannot make a run folder there ({err.strerror or err})"
+        ) from None
+
+
 def _run_task(args: argparse.Namespace) -> int:
+    if getattr(args, "resume", None):
+        return _resume(args)
+    if getattr(args, "task", None) is None:
+        names = ", ".join(registry.tasks(args.command))
+        raise ConfigError(f"--task is required for {args.command}: one of {names}")
     spec = registry.get(args.command, args.task)
     overrides = {flag: getattr(args, flag, None) for flag in spec.flags}
     others = {
@@ -166,11 +233,13 @@ def _run_task(args: argparse.Namespace) -> int:
     document = {**config_document(spec, cfg), "executor": to_dict(executor)}
     if spec.output_field:  # an existing folder (a dataset): config.json once the run is done
         run = Path(getattr(cfg, spec.output_field))
+        _CURRENT.update(run=run, spec=spec)
         spec.run(cfg, run, executor)
         write_json(run / "config.json", document)
     else:
-        run = make_run_dir(args.out, _run_name(spec, quick))
+        run = _new_run_dir(args.out, _run_name(spec, quick))
         write_json(run / "config.json", document)
+        _CURRENT.update(run=run, spec=spec)
         spec.run(cfg, run, executor)
     print(f"run folder: {run}")
     return 0
@@ -255,15 +324,29 @@ def _cmd_config(args: argparse.Namespace) -> int:
     return 0
 
 
+def _interrupted() -> str:
+    run, spec = _CURRENT.get("run"), _CURRENT.get("spec")
+    if run is None or not has_results(run):
+        return "slipkit: interrupted before any result was finished"
+    text = f"slipkit: interrupted; finished results are kept in {run}"
+    if spec is not None and spec.resumable:
+        text += f" (continue with: slipkit {spec.command} --resume {run})"
+    return text
+
+
 def main(argv: list[str] | None = None) -> int:
+    _CURRENT.clear()
     try:
         args = _parser().parse_args(argv)
         return int(args.func(args) or 0)
     except ConfigError as err:
-        print(f"slipkit: error: {err}", file=sys.stderr)
+        text = " ".join(str(err).split())
+        if len(text) > _MAX_ERROR_CHARS:
+            text = text[: _MAX_ERROR_CHARS - 3] + "..."
+        print(f"slipkit: error: {text}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("slipkit: interrupted; finished results are kept in the run folder", file=sys.stderr)
+        print(_interrupted(), file=sys.stderr)
         return 130
 
 

@@ -14,10 +14,11 @@ from slipkit.core.registry import robots as declared_robots
 
 __all__ = ["TASK_MODULES", "commands", "tasks", "get", "robots"]
 
-#: One task module per robot package.
+#: One task module per robot package, then the evaluations across robots.
 TASK_MODULES: tuple[str, ...] = (
     "slipkit.pivot.experiments.tasks",
     "slipkit.hand.experiments.tasks",
+    "slipkit.suites",
 )
 
 _loaded = False

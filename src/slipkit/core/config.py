@@ -6,7 +6,11 @@ calls :func:`validate`, so a config can never exist with a value out of range, a
 :func:`from_dict` refuses unknown fields. Errors name the field (dotted path), the
 offending value and the allowed range.
 
-Files are parsed safely: JSON with :mod:`json`, YAML with ``yaml.safe_load`` only.
+Files are parsed safely and in linear time (:func:`load_mapping`): at most
+:data:`MAX_FILE_BYTES`, UTF-8, JSON with :mod:`json`, YAML with a safe loader that refuses
+aliases (no alias bombs), duplicate keys and non-string keys, and reads YAML 1.2 numbers
+such as ``4e-3`` as numbers. Every error names the file (and line) or the field, and is
+bounded in length.
 """
 
 from __future__ import annotations
@@ -20,21 +24,40 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 __all__ = [
+    "MAX_FILE_BYTES",
     "ConfigError",
     "param",
     "validate",
     "from_dict",
     "to_dict",
     "load_mapping",
+    "parse_yaml",
+    "short_repr",
     "describe",
     "field_info",
 ]
 
 T = TypeVar("T")
 
+#: Config, object and calibration files larger than this are refused.
+MAX_FILE_BYTES = 8 * 1024 * 1024
+#: Integers in configs are at most this large in magnitude (seeds, counts).
+_MAX_INT = 2**63 - 1
+
 
 class ConfigError(ValueError):
     """A config value, field name or file is not acceptable. The message names the field."""
+
+
+def short_repr(value: Any, limit: int = 80) -> str:
+    """``repr(value)``, cut to ``limit`` characters (error messages stay short)."""
+    try:
+        text = repr(value)
+    except Exception:  # a value whose repr fails
+        text = f"<{type(value).__name__}>"
+    if len(text) > limit:
+        return text[: limit - 3] + "..."
+    return text
 
 
 def param(
@@ -72,7 +95,11 @@ def _range_text(meta: dict) -> str:
 
 def _check_number(path: str, value: Any, meta: dict) -> None:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f"{path} = {value!r} must be a number in {_range_text(meta)}")
+        raise ConfigError(f"{path} = {short_repr(value)} must be a number in {_range_text(meta)}")
+    if isinstance(value, int) and abs(value) > _MAX_INT:
+        raise ConfigError(
+            f"{path} = {short_repr(value)} is out of range: allowed {_range_text(meta)}, at most 2^63 - 1"
+        )
     if not math.isfinite(value):
         raise ConfigError(f"{path} = {value!r} must be finite, in {_range_text(meta)}")
     bad = (
@@ -82,7 +109,9 @@ def _check_number(path: str, value: Any, meta: dict) -> None:
         or (meta.get("lt") is not None and value >= meta["lt"])
     )
     if bad:
-        raise ConfigError(f"{path} = {value!r} is out of range: allowed {_range_text(meta)}")
+        raise ConfigError(
+            f"{path} = {short_repr(value)} is out of range: allowed {_range_text(meta)}"
+        )
 
 
 def validate(obj: Any, path: str = "") -> None:
@@ -95,8 +124,10 @@ def validate(obj: Any, path: str = "") -> None:
             validate(value, where)
             continue
         if meta.get("choices") is not None:
-            if value not in meta["choices"]:
-                raise ConfigError(f"{where} = {value!r} is not allowed: {_range_text(meta)}")
+            if not _hashable(value) or value not in meta["choices"]:
+                raise ConfigError(
+                    f"{where} = {short_repr(value)} is not allowed: {_range_text(meta)}"
+                )
             continue
         has_range = any(meta.get(k) is not None for k in ("ge", "le", "gt", "lt"))
         if isinstance(value, tuple):
@@ -106,6 +137,14 @@ def validate(obj: Any, path: str = "") -> None:
             continue
         if has_range:
             _check_number(where, value, meta)
+
+
+def _hashable(value: Any) -> bool:
+    try:
+        hash(value)
+    except TypeError:
+        return False
+    return True
 
 
 def _resolve_hints(cls: type) -> dict[str, Any]:
@@ -132,21 +171,27 @@ def _coerce(path: str, value: Any, hint: Any) -> Any:
         return tuple(_coerce(f"{path}[{i}]", v, item_hint) for i, v in enumerate(value))
     if hint is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{path} = {value!r} must be a number")
+            raise ConfigError(f"{path} = {short_repr(value)} must be a number")
+        if isinstance(value, int) and abs(value) > _MAX_INT:
+            raise ConfigError(f"{path} = {short_repr(value)} is too large a number")
         return float(value)
     if hint is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            if isinstance(value, float) and value.is_integer():
+            if isinstance(value, float) and value.is_integer() and abs(value) <= _MAX_INT:
                 return int(value)
-            raise ConfigError(f"{path} = {value!r} must be an integer")
+            raise ConfigError(f"{path} = {short_repr(value)} must be an integer")
+        if abs(value) > _MAX_INT:
+            raise ConfigError(f"{path} = {short_repr(value)} is too large: at most 2^63 - 1")
         return value
     if hint is bool:
         if not isinstance(value, bool):
-            raise ConfigError(f"{path} = {value!r} must be true or false")
+            raise ConfigError(f"{path} = {short_repr(value)} must be true or false")
         return value
     if hint is str:
         if not isinstance(value, str):
-            raise ConfigError(f"{path} = {value!r} must be a string")
+            raise ConfigError(f"{path} = {short_repr(value)} must be a string")
+        if len(value) > 4096:
+            raise ConfigError(f"{path}: a string of {len(value)} characters; at most 4096")
         return value
     return value
 
@@ -157,12 +202,15 @@ def from_dict(cls: type[T], data: dict[str, Any], path: str = "") -> T:
         raise ConfigError(f"{path or cls.__name__} must be a mapping, got {type(data).__name__}")
     hints = _resolve_hints(cls)
     names = {f.name for f in dataclasses.fields(cls) if f.init}
+    where = f"{path}." if path else ""
+    bad_key = next((k for k in data if not isinstance(k, str)), None)
+    if bad_key is not None:
+        raise ConfigError(f"{where}{short_repr(bad_key)}: field names must be strings")
     unknown = sorted(set(data) - names)
     if unknown:
-        where = f"{path}." if path else ""
         raise ConfigError(
-            f"unknown field {where}{unknown[0]!s}; allowed fields of {cls.__name__}: "
-            + ", ".join(sorted(names))
+            f"unknown field {where}{short_repr(unknown[0])[1:-1]}; allowed fields of "
+            f"{cls.__name__}: " + ", ".join(sorted(names))
         )
     kwargs = {}
     for key, value in data.items():
@@ -190,30 +238,119 @@ def to_dict(obj: Any) -> dict[str, Any]:
     return conv(obj)
 
 
-def load_mapping(path: str | Path) -> dict[str, Any]:
-    """Read a YAML or JSON file into a mapping, safely (no object construction)."""
-    p = Path(path)
-    if not p.is_file():
-        raise ConfigError(f"file {str(p)!r} does not exist")
-    text = p.read_text(encoding="utf-8")
-    suffix = p.suffix.lower()
-    try:
-        if suffix == ".json":
-            data = json.loads(text)
-        elif suffix in (".yaml", ".yml"):
-            import yaml
+def _yaml_loader():
+    """A safe YAML loader: no aliases, no duplicate or non-string keys, YAML 1.2 floats."""
+    import re
 
-            data = yaml.safe_load(text)
-        else:
-            raise ConfigError(f"file {p.name!r}: unsupported extension, use .yaml, .yml or .json")
-    except ConfigError:
-        raise
+    import yaml
+
+    base = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+    class Loader(base):  # type: ignore[misc, valid-type]
+        def construct_object(self, node, deep=False):
+            # a node met twice is an alias (*name): refused, so no alias bomb expands
+            if node in self.constructed_objects or node in self.recursive_objects:
+                line = node.start_mark.line + 1
+                raise ConfigError(f"line {line}: YAML aliases (*name) are not allowed")
+            return super().construct_object(node, deep=deep)
+
+        def construct_mapping(self, node, deep=False):
+            seen: set[str] = set()
+            for key_node, _ in node.value:
+                line = key_node.start_mark.line + 1
+                if not (
+                    isinstance(key_node, yaml.ScalarNode)
+                    and key_node.tag == "tag:yaml.org,2002:str"
+                ):
+                    value = getattr(key_node, "value", "?")
+                    raise ConfigError(f"line {line}: key {short_repr(value)} must be a string")
+                if key_node.value in seen:
+                    raise ConfigError(f"line {line}: duplicate key {short_repr(key_node.value)}")
+                seen.add(key_node.value)
+            return super().construct_mapping(node, deep=deep)
+
+    # YAML 1.2 floats: 4e-3, 1E5, .5 (YAML 1.1 needs a dot and a signed exponent)
+    float_re = re.compile(
+        r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?(?:[eE][-+]?[0-9]+)?|\.[0-9_]+(?:[eE][-+]?[0-9]+)?"
+        r"|\.(?:inf|Inf|INF)|[-+]\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$"
+    )
+    Loader.yaml_implicit_resolvers = {
+        k: [(tag, rx) for tag, rx in v if tag != "tag:yaml.org,2002:float"]
+        for k, v in base.yaml_implicit_resolvers.items()
+    }
+    Loader.add_implicit_resolver("tag:yaml.org,2002:float", float_re, list("-+0123456789."))
+    # integers must still resolve as int: the int resolver is checked first
+    for resolvers in Loader.yaml_implicit_resolvers.values():
+        resolvers.sort(key=lambda r: r[0] != "tag:yaml.org,2002:int")
+    return Loader
+
+
+_LOADER = None
+
+
+def parse_yaml(text: str) -> Any:
+    """YAML text to plain data with the safe loader of :func:`load_mapping`."""
+    import yaml
+
+    global _LOADER
+    if _LOADER is None:
+        _LOADER = _yaml_loader()
+    return yaml.load(text, Loader=_LOADER)  # noqa: S506 - a SafeLoader subclass
+
+
+def _decoded(raw: bytes, name: str) -> str:
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as err:
+        line = raw[: err.start].count(b"\n") + 1
+        raise ConfigError(
+            f"file {name!r} is not UTF-8 text (byte {err.start}, line {line})"
+        ) from None
+
+
+def load_mapping(path: str | Path, max_bytes: int = MAX_FILE_BYTES) -> dict[str, Any]:
+    """Read a YAML or JSON file into a mapping, safely (no object construction, no
+    aliases, no duplicate keys), at most ``max_bytes``; errors name the file and line."""
+    p = Path(path)
+    name = short_repr(p.name, 60)[1:-1]
+    suffix = p.suffix.lower()
+    if suffix not in (".json", ".yaml", ".yml"):
+        raise ConfigError(f"file {name!r}: unsupported extension, use .yaml, .yml or .json")
+    try:
+        if not p.is_file():
+            raise ConfigError(f"file {short_repr(str(p), 120)} does not exist or is not a file")
+        size = p.stat().st_size
+        if size > max_bytes:
+            raise ConfigError(
+                f"file {name!r} is {size / 2**20:.1f} MB: at most {max_bytes / 2**20:.0f} MB"
+            )
+        raw = p.read_bytes()[: max_bytes + 1]
+    except OSError as err:
+        raise ConfigError(f"file {name!r} cannot be read ({err.strerror or err})") from None
+    text = _decoded(raw, name)
+    try:
+        data = (
+            json.loads(text, object_pairs_hook=_json_pairs)
+            if suffix == ".json"
+            else parse_yaml(text)
+        )
+    except ConfigError as err:
+        raise ConfigError(f"file {name!r}: {err}") from None
     except Exception as err:  # parse errors of either format
-        detail = " ".join(str(err).split())  # one line, whatever the parser printed
-        raise ConfigError(f"file {p.name!r} could not be parsed: {detail}") from None
+        detail = short_repr(" ".join(str(err).split()), 300)[1:-1]  # one line, bounded
+        raise ConfigError(f"file {name!r} could not be parsed: {detail}") from None
     if not isinstance(data, dict):
-        raise ConfigError(f"file {p.name!r} must hold a mapping at the top level")
+        raise ConfigError(f"file {name!r} must hold a mapping at the top level")
     return data
+
+
+def _json_pairs(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise ConfigError(f"duplicate key {short_repr(key)}")
+        out[key] = value
+    return out
 
 
 def describe(cls: type, prefix: str = "") -> list[tuple[str, str, str, str]]:

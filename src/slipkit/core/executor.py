@@ -6,7 +6,10 @@ only ever use :meth:`Executor.imap_unordered`, which yields ``(index, result)`` 
 finish, so results can be written as they arrive and an interruption loses only the tasks
 still running. Nothing else in slipkit knows which executor runs.
 
-Worker processes run with ``OMP_NUM_THREADS=1`` (no oversubscription on small machines).
+Worker processes run with ``OMP_NUM_THREADS=1`` (no oversubscription on small machines)
+and end by themselves when their parent process dies (a watchdog thread), so killing the
+main process, even with SIGKILL, leaves neither workers nor multiprocessing's resource
+tracker behind. The local pool takes at most :func:`max_local_workers` workers.
 Task functions must be importable module-level functions; arguments must pickle.
 """
 
@@ -17,15 +20,24 @@ import concurrent.futures as cf
 import multiprocessing as mp
 import os
 import sys
+import threading
+import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
 from slipkit.core.config import ConfigError, param, validate
 
-__all__ = ["ExecutorConfig", "Executor", "make_executor", "worker_info"]
+__all__ = ["ExecutorConfig", "Executor", "make_executor", "worker_info", "max_local_workers"]
 
 _THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
+#: the local pool takes at most this many worker processes per CPU core
+_PER_CORE = 4
+
+
+def max_local_workers() -> int:
+    """The most worker processes the local pool accepts on this machine."""
+    return _PER_CORE * (os.cpu_count() or 1)
 
 
 @dataclass(frozen=True)
@@ -40,18 +52,35 @@ class ExecutorConfig:
 
     def __post_init__(self) -> None:
         validate(self)
+        cap = max_local_workers()
+        if self.kind == "local" and self.workers > cap:
+            raise ConfigError(
+                f"workers = {self.workers} is out of range for the local pool: allowed [0, {cap}] "
+                f"on this machine ({_PER_CORE} per CPU core; 0 = one per core)"
+            )
 
     @property
     def n_workers(self) -> int:
         return self.workers or (os.cpu_count() or 1)
 
 
-def _worker_init() -> None:
+def _worker_init(parent_pid: int | None = None) -> None:
     for var in _THREAD_VARS:
         os.environ[var] = "1"
     torch = sys.modules.get("torch")  # only if already loaded: importing it costs ~2 s
     if torch is not None:
         torch.set_num_threads(1)
+    if parent_pid is not None:
+        threading.Thread(target=_exit_with_parent, args=(parent_pid,), daemon=True).start()
+
+
+def _exit_with_parent(parent_pid: int, period_s: float = 0.5) -> None:
+    """A worker's watchdog: end the worker as soon as its parent is gone (a SIGKILL of the
+    main process leaves no orphaned workers, and then the resource tracker ends too)."""
+    while True:
+        time.sleep(period_s)
+        if os.getppid() != parent_pid:
+            os._exit(1)
 
 
 class Executor(abc.ABC):
@@ -97,7 +126,10 @@ class LocalPoolExecutor(Executor):
             os.environ[v] = "1"  # inherited by the spawned workers before numpy loads
         try:
             self._pool = cf.ProcessPoolExecutor(
-                max_workers=workers, mp_context=mp.get_context("spawn"), initializer=_worker_init
+                max_workers=workers,
+                mp_context=mp.get_context("spawn"),
+                initializer=_worker_init,
+                initargs=(os.getpid(),),
             )
         finally:
             for v, old in saved.items():

@@ -10,9 +10,12 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TypeVar
 
-from slipkit.core.config import ConfigError, from_dict, load_mapping
+from slipkit.core.config import ConfigError, from_dict, load_mapping, short_repr
 
-__all__ = ["load_spec", "load_spec_set"]
+__all__ = ["load_spec", "load_spec_set", "MAX_OBJECTS"]
+
+#: Object sets with more objects than this are refused.
+MAX_OBJECTS = 10000
 
 T = TypeVar("T")
 
@@ -37,11 +40,20 @@ def load_spec_set(cls: type[T], path: str | Path) -> list[T]:
     items = data["objects"]
     if not isinstance(items, list) or not items:
         raise ConfigError(f"file {name!r}: objects must be a non-empty list")
+    bad = next((i for i, item in enumerate(items) if not isinstance(item, dict)), None)
+    if bad is not None:
+        raise ConfigError(f"file {name!r}: objects[{bad}] must be a mapping of fields")
+    if len(items) > MAX_OBJECTS:
+        raise ConfigError(f"file {name!r}: {len(items)} objects; at most {MAX_OBJECTS}")
     specs = [_spec_from(cls, item, name, f"objects[{i}]") for i, item in enumerate(items)]
-    names = [s.name for s in specs]
-    dup = sorted({n for n in names if names.count(n) > 1})
-    if dup:
-        raise ConfigError(f"file {name!r}: object name {dup[0]!r} appears more than once")
+    seen: dict[str, int] = {}
+    for i, s in enumerate(specs):  # linear: one pass over a dict
+        if s.name in seen:
+            raise ConfigError(
+                f"file {name!r}: object name {short_repr(s.name)} appears more than once "
+                f"(objects[{seen[s.name]}] and objects[{i}])"
+            )
+        seen[s.name] = i
     return specs
 
 

@@ -1,7 +1,11 @@
 """Run folders: every run writes its full config and results next to each other.
 
-Writes are atomic (temporary file + rename), so a crash or Ctrl-C never leaves a
-half-written result, and earlier results stay readable.
+State files are written atomically (a temporary file in the same folder, flushed and
+fsynced, renamed over the old one, the folder fsynced), so a crash, SIGKILL or power cut
+leaves either the previous file or the new one, never a half-written one. Trial results
+go to append-only JSON-lines logs (:class:`TrialLog`), one flushed line per finished
+trial: a run killed at any point resumes from the lines that are complete (a torn last
+line is dropped) without repeating their trials.
 """
 
 from __future__ import annotations
@@ -21,9 +25,12 @@ __all__ = [
     "make_run_dir",
     "write_json",
     "write_text",
+    "write_bytes",
     "run_logged",
     "json_default",
     "jsonl_sink",
+    "TrialLog",
+    "has_results",
 ]
 
 
@@ -50,12 +57,37 @@ def json_default(obj: Any) -> Any:
     raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
 
 
-def write_text(path: str | Path, text: str) -> Path:
+def _fsync_dir(folder: Path) -> None:
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:  # a platform without directory handles
+        return
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def write_bytes(path: str | Path, data: bytes) -> Path:
+    """Write ``path`` atomically: temporary file, flush, fsync, rename, fsync the folder."""
     path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    _fsync_dir(path.parent)
     return path
+
+
+def write_text(path: str | Path, text: str) -> Path:
+    """Write a text file atomically (see :func:`write_bytes`)."""
+    return write_bytes(path, text.encode("utf-8"))
 
 
 def write_json(path: str | Path, data: Any) -> Path:
@@ -89,6 +121,72 @@ def jsonl_sink(fh, drop: tuple[str, ...] = ()):
         fh.flush()
 
     return sink
+
+
+class TrialLog:
+    """An append-only JSON-lines log of finished trials, each row keyed by ``row["key"]``.
+
+    ``resume=True`` keeps the complete rows of an existing log (a torn last line, from a
+    kill mid-write, is dropped and the file rewritten atomically without it);
+    ``resume=False`` starts an empty log. :meth:`append` writes and flushes one line.
+    """
+
+    def __init__(self, path: str | Path, resume: bool = True) -> None:
+        self.path = Path(path)
+        self._rows: dict[str, dict] = {}
+        if resume and self.path.is_file():
+            text = self.path.read_text(encoding="utf-8", errors="replace")
+            for line in text.splitlines():
+                try:
+                    row = json.loads(line)
+                except ValueError:
+                    continue  # a torn line
+                if isinstance(row, dict) and isinstance(row.get("key"), str):
+                    self._rows[row["key"]] = row
+        body = "".join(json.dumps(r, default=json_default) + "\n" for r in self._rows.values())
+        write_text(self.path, body)
+        self._fh = self.path.open("a", encoding="utf-8")
+
+    def __contains__(self, key: str) -> bool:
+        return key in self._rows
+
+    def __len__(self) -> int:
+        return len(self._rows)
+
+    def rows(self) -> list[dict]:
+        return list(self._rows.values())
+
+    def get(self, key: str) -> dict | None:
+        return self._rows.get(key)
+
+    def append(self, row: dict) -> None:
+        if not isinstance(row.get("key"), str):
+            raise ValueError("a TrialLog row needs a string 'key'")
+        self._fh.write(json.dumps(row, default=json_default) + "\n")
+        self._fh.flush()
+        self._rows[row["key"]] = row
+
+    def close(self) -> None:
+        self._fh.close()
+
+    def __enter__(self) -> TrialLog:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def has_results(run: str | Path) -> bool:
+    """Whether a run folder holds anything besides its ``config.json`` (finished results)."""
+    folder = Path(run)
+    if not folder.is_dir():
+        return False
+    for p in folder.iterdir():
+        if p.name == "config.json" or p.name.startswith("."):
+            continue
+        if p.is_dir() or p.stat().st_size > 0:
+            return True
+    return False
 
 
 def read_run_config(run: str | Path, cls: type) -> Any:

@@ -4,7 +4,8 @@ A :class:`HoldController` pairs a slip detector (:mod:`.slip_detection`) with a 
 (:mod:`.grip`): each control period the detector sees the observation and the grip rule's
 own tightening flag (an efference copy), the grip rule reacts to the call. The action
 carries :class:`~.events.SlipDetected` while slip is called and :class:`~.events.Tightened`
-while the grip changes; :meth:`HoldController.diagnostics` gives the detector's score.
+while the grip changes; invalid readings (NaN, saturated) are held at their last valid
+value (:class:`~.health.PressureHealth`); :meth:`HoldController.diagnostics` gives the detector's score.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import numpy as np
 
 from slipkit.core.control import Action
 from slipkit.hand.control.events import SlipDetected, Tightened
+from slipkit.hand.control.health import PressureHealth
 from slipkit.hand.control.slip_detection import SlipDetector
 from slipkit.hand.interface import CONTROL_DT_S, HandCommand, HandObservation
 
@@ -41,6 +43,7 @@ class HoldController:
         self.grip = grip
         self.dt_s = dt_s
         self.name = f"{detector.name}+{grip.name}"
+        self.health = PressureHealth()
         self._slip = False
         self._targets = np.asarray(grip.targets, float).copy()
 
@@ -48,13 +51,14 @@ class HoldController:
         """A new hold from motor targets ``targets`` (the touch grip)."""
         self.detector.reset()
         self.grip.reset(targets)
+        self.health.reset()
         self._slip = False
         self._targets = np.asarray(targets, float).copy()
 
     def step(self, obs: HandObservation) -> Action[HandCommand]:
-        self._slip = bool(
-            self.detector.update(obs.pressure, obs.motor_load_n, self.grip.tightening)
-        )
+        pressure = self.health.pressure(obs.pressure)  # invalid readings: last valid ones
+        load = self.health.load(obs.motor_load_n)
+        self._slip = bool(self.detector.update(pressure, load, self.grip.tightening))
         self._targets = self.grip.update(self._slip, self.dt_s)
         events: list = []
         if self._slip:

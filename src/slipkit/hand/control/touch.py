@@ -17,6 +17,7 @@ import numpy as np
 from slipkit.core.config import ConfigError, param, validate
 from slipkit.core.control import Action, Done, Fault
 from slipkit.hand.control.events import Touched
+from slipkit.hand.control.health import PressureHealth
 from slipkit.hand.interface import (
     CONTROL_DT_S,
     GRASP_FINGERS,
@@ -82,12 +83,14 @@ class TouchCloser:
     def __init__(self, config: TouchConfig | None = None, dt_s: float = CONTROL_DT_S) -> None:
         self.config = config or TouchConfig()
         self.dt_s = dt_s
+        self.health = PressureHealth()
         self.reset()
 
     def reset(self) -> None:
         self._targets = np.zeros(N_FINGERS)
         self._touched = {k: False for k in self.config.fingers}
         self._failed = False
+        self.health.reset()
 
     def step(self, obs: HandObservation) -> Action[HandCommand]:
         """One control period: advance untouched fingers, stop touched ones."""
@@ -95,10 +98,11 @@ class TouchCloser:
         sensors = slice(None) if cfg.use_distal else slice(0, N_PROXIMAL)
         events: list = []
         was_failed = self._failed
+        pressure = self.health.pressure(obs.pressure)  # NaN or saturated: not a touch
         for k in cfg.fingers:
             if self._touched[k]:
                 continue
-            if float(np.max(obs.pressure[k, sensors])) > cfg.threshold:
+            if float(np.max(pressure[k, sensors])) > cfg.threshold:
                 self._touched[k] = True
                 self._targets[k] += cfg.contact_preload_rad
                 events.append(Touched(obs.time_s, k))

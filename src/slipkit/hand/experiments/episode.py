@@ -26,6 +26,7 @@ import numpy as np
 
 from slipkit.core.control import Action, Controller, Done, Event, Fault, first_event
 from slipkit.core.runs import run_logged
+from slipkit.core.supervisor import SUPERVISOR_PREFIX
 from slipkit.hand.interface import HandCommand, HandGroundTruth, HandObservation
 from slipkit.hand.movement import Movement
 from slipkit.hand.objects import HandObjectSpec
@@ -43,6 +44,7 @@ __all__ = [
     "start_episode",
     "command",
     "run_records",
+    "supervisor_faults",
 ]
 
 
@@ -121,11 +123,12 @@ class Frame:
 class Phase:
     """One stretch of an episode: ``controller`` for at most ``max_steps`` control periods.
 
-    It ends early when an action carries Done or Fault, when ``until(frame)`` holds after a
-    world step, or (``stop_on_drop``) when the observed state shows the object dropped (that
-    frame is still passed to ``on_frame``, the world is not stepped). ``start_movement``
-    starts the arm's movement with the phase's first command. ``needs_done``: the episode
-    ends after this phase unless the phase ended with Done.
+        It ends early when an action carries Done or a controller's Fault (the safety
+    supervisor's Fault does not end it: the supervisor holds the grip), when ``until(frame)`` holds after a
+        world step, or (``stop_on_drop``) when the observed state shows the object dropped (that
+        frame is still passed to ``on_frame``, the world is not stepped). ``start_movement``
+        starts the arm's movement with the phase's first command. ``needs_done``: the episode
+        ends after this phase unless the phase ended with Done.
     """
 
     controller: Controller
@@ -193,11 +196,24 @@ def _run_phase(world: HandWorld, obs, cmd, phase: Phase) -> tuple[PhaseEnd, Any,
         if phase.on_frame is not None:
             phase.on_frame(frame)
         obs, truth = next_obs, next_truth
-        if action.has(Done) or action.has(Fault):
+        if action.has(Done) or _controller_fault(action):
             break
         if phase.until is not None and phase.until(frame):
             break
     return PhaseEnd(steps, tuple(events)), obs, cmd
+
+
+def _controller_fault(action: Action) -> bool:
+    """A controller's own Fault ends its phase; the supervisor's does not (the supervisor
+    holds the grip and the phase runs on: its end rule still applies)."""
+    return any(
+        isinstance(e, Fault) and not e.reason.startswith(SUPERVISOR_PREFIX) for e in action.events
+    )
+
+
+def supervisor_faults(events) -> list[Fault]:
+    """The supervisor's Fault events among ``events``."""
+    return [e for e in events if isinstance(e, Fault) and e.reason.startswith(SUPERVISOR_PREFIX)]
 
 
 def run_episode(world: HandWorld, obs: HandObservation, phases: Sequence[Phase]) -> Episode:

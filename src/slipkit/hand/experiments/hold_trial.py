@@ -19,10 +19,12 @@ import numpy as np
 
 from slipkit.core.config import ConfigError
 from slipkit.core.control import Action
+from slipkit.core.faults import FaultSpec
 from slipkit.hand.control.events import SlipDetected, Tightened
 from slipkit.hand.control.grip import make_grip
 from slipkit.hand.control.hold import HoldController, HoldDiagnostics
 from slipkit.hand.control.slip_detection import LogisticModel, SlipDetector, make_detector
+from slipkit.hand.control.supervisor import HandGuardConfig, supervised
 from slipkit.hand.control.touch import TouchCloser, TouchConfig
 from slipkit.hand.experiments.episode import (
     Frame,
@@ -31,6 +33,7 @@ from slipkit.hand.experiments.episode import (
     command,
     run_episode,
     start_episode,
+    supervisor_faults,
 )
 from slipkit.hand.experiments.hold_metrics import HoldMetrics, trial_metrics
 from slipkit.hand.interface import (
@@ -83,6 +86,10 @@ class HoldTrialSpec:
     slip_vibration: float = 0.08
     pull_rate: float = 4.0
     record: bool = False
+    #: sensor and command faults injected into the world (the fault evaluation)
+    injected_faults: tuple[FaultSpec, ...] = ()
+    #: the safety supervisor around touch and the hold controller (None: none)
+    supervisor: HandGuardConfig | None = HandGuardConfig()
 
     kind: ClassVar[str] = ""
 
@@ -152,6 +159,8 @@ class HoldTrialResult:
     contact_to_sensor_mm: float = math.nan
     metrics: HoldMetrics | None = None
     final_targets_rad: list[float] = field(default_factory=list)
+    #: the safety supervisor's Fault reasons (touch and hold phases)
+    faults: list[str] = field(default_factory=list)
     trace: dict[str, np.ndarray] | None = None
 
     def record(self) -> dict[str, Any]:
@@ -168,6 +177,8 @@ class HoldTrialResult:
             "mass_kg": self.mass_kg,
             "grasp_depth_mm": self.grasp_depth_mm,
         }
+        if self.faults:
+            out["faults"] = list(self.faults)
         if self.touch_failed:
             return {**out, "touch_failed": True}
         out["touch_time_s"] = self.touch_time_s
@@ -282,19 +293,27 @@ class _HoldTrace:
 
     def arrays(self) -> tuple[dict[str, np.ndarray], np.ndarray]:
         rec = {k: np.asarray(v, dtype=float) for k, v in self.rows.items()}
-        return rec, np.asarray(self.pressures, dtype=np.int16).reshape(-1, N_FINGERS, N_SENSORS)
+        pressures = np.nan_to_num(np.asarray(self.pressures, dtype=float), nan=0.0)
+        pressures = np.clip(pressures, -(2**15), 2**15 - 1).astype(np.int16)  # injected faults
+        return rec, pressures.reshape(-1, N_FINGERS, N_SENSORS)
+
+
+def _guarded(spec: HoldTrialSpec, ctrl):
+    return ctrl if spec.supervisor is None else supervised(ctrl, spec.supervisor)
 
 
 def _touch(world: HandWorld, obs, result: HoldTrialResult, dt: float):
     """Close until touch and let the grip settle; the touch targets, or None (failed)."""
+    closer = _guarded(result.spec, TouchCloser(TouchConfig(), dt))
     ep = run_episode(
         world,
         obs,
         [
-            Phase(TouchCloser(TouchConfig(), dt), _TOUCH_MAX_STEPS, needs_done=True),
+            Phase(closer, _TOUCH_MAX_STEPS, needs_done=True),
             Phase(HoldTargets(), _TOUCH_SETTLE_STEPS),
         ],
     )
+    result.faults += [f.reason for f in supervisor_faults(ep.phases[0].events)]
     if not ep.completed:
         return None, obs
     result.touch_time_s = ep.phases[0].steps * dt
@@ -309,7 +328,9 @@ def _touch(world: HandWorld, obs, result: HoldTrialResult, dt: float):
 
 def run_trial(spec: RecordingSpec | ClosedLoopSpec) -> HoldTrialResult:
     """One trial (a module-level function, so any executor can run it)."""
-    world = HandWorld(HandWorldConfig(slip_vibration=spec.slip_vibration))
+    world = HandWorld(
+        HandWorldConfig(slip_vibration=spec.slip_vibration, injected_faults=spec.injected_faults)
+    )
     movement = lift_hold_carry(spec.roll)
     obs, obj = start_episode(
         world,
@@ -334,13 +355,15 @@ def run_trial(spec: RecordingSpec | ClosedLoopSpec) -> HoldTrialResult:
         targets[_GRASP] += spec.level
         phases.append(Phase(HoldTargets(targets), _SQUEEZE_SETTLE_STEPS))
         ctrl = _FixedSqueeze(targets, bool(spec.ramp), dt)
-    trace = _HoldTrace(ctrl)
+    guarded = _guarded(spec, ctrl)
+    trace = _HoldTrace(guarded)
     n = int(round((movement.duration_s + 0.2) / dt))
     phases += [
         Phase(HoldTargets(targets), 1, start_movement=True),
-        Phase(ctrl, n, on_frame=trace, stop_on_drop=True),
+        Phase(guarded, n, on_frame=trace, stop_on_drop=True),
     ]
-    run_episode(world, obs, phases)
+    ep = run_episode(world, obs, phases)
+    result.faults += [f.reason for f in supervisor_faults(ep.phases[-1].events)]
     rec, pressures = trace.arrays()
     result.metrics = trial_metrics(rec, dt, trace.dropped, spec.pull_rate)
     result.final_targets_rad = np.asarray(trace.last, float)[_GRASP].tolist()

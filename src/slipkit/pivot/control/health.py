@@ -8,7 +8,8 @@ the model's 56 inputs stay in the range it was trained on.
 
 A taxel is invalid when it reads NaN, inf or a negative value (now), reads the sensor's
 full scale (saturated), has kept exactly the same non-zero value over ``stuck_frames``
-frames in which the same taxel of the other pad changed (stuck), or read 0 for ``dead_frames`` while the same taxel of
+frames in which the same taxel of the other pad, or most loaded taxels of its own pad,
+changed (stuck), or read 0 for ``dead_frames`` while the same taxel of
 the other pad read more than ``dead_kpa`` (dead). A pad is dead when it has read no load
 for ``dead_frames`` while the other pad carried more than ``dead_pad_kpa``.
 Pure numpy, no MuJoCo.
@@ -92,8 +93,15 @@ class TaxelHealth:
         same = (x == self._prev) & (x > 0.0) & ~now_bad
         changed = (x != self._prev) & np.isfinite(x) & np.isfinite(self._prev)
         # evidence of a stuck taxel: it kept its value while the same taxel of the other
-        # pad changed (a steady footprint keeps both; noise moves a live one)
-        witness = changed[::-1] if x.shape[0] == 2 else np.broadcast_to(changed.any(), x.shape)
+        # pad changed, or while most loaded taxels of its pad changed (a steady footprint
+        # keeps them all; read noise moves every live one)
+        loaded = (x > 0.0) & ~now_bad
+        flat_c = changed.reshape(x.shape[0], -1)
+        flat_l = loaded.reshape(x.shape[0], -1)
+        share = (flat_c & flat_l).sum(axis=1) / np.maximum(flat_l.sum(axis=1), 1)
+        witness = np.broadcast_to((share > 0.5).reshape((-1,) + (1,) * (x.ndim - 1)), x.shape)
+        if x.shape[0] == 2:
+            witness = witness | changed[::-1]
         self._same = np.where(same, self._same + witness, 0)
         self._prev = x.copy()
         stuck = self._same >= c.stuck_frames

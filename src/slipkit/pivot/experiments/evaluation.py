@@ -13,7 +13,6 @@ carries the object while it slips from vertical to horizontal and returns a
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import time
 from dataclasses import dataclass
@@ -21,16 +20,18 @@ from pathlib import Path
 
 import numpy as np
 
-from slipkit.core.config import param, validate
+from slipkit.core.config import ConfigError, load_mapping, param, validate
 from slipkit.core.executor import make_executor
-from slipkit.core.runs import write_json, write_text
+from slipkit.core.runs import TrialLog, write_json, write_text
 from slipkit.pivot.control.catalog import CONTROLLER_NAMES, ControllerSpec
 from slipkit.pivot.control.corrective import CorrectiveConfig
 from slipkit.pivot.control.lookahead import LookaheadFit, fit_lookahead, predicted_speed_deg_s
+from slipkit.pivot.control.supervisor import PivotGuardConfig
 from slipkit.pivot.data.lerobot import read_dataset
 from slipkit.pivot.experiments.episode import (
     START_DEG,
     EndRules,
+    TrialResult,
     TrialSpec,
     run_episode,
     trial_world,
@@ -109,6 +110,9 @@ class PivotEvalConfig:
     seed: int = param(0, ge=0, doc="Trial seeds derive from it.")
     corrective: CorrectiveConfig = param(
         CorrectiveConfig(), doc="The corrective (two-stage) controller's settings."
+    )
+    supervisor: PivotGuardConfig = param(
+        PivotGuardConfig(), doc="The safety supervisor between every controller and the gripper."
     )
 
     def __post_init__(self) -> None:
@@ -227,11 +231,48 @@ def draw_specs(
 
 
 # ----------------------------------------------------------------------------- calibration
-def _random_lookahead_pass(world_cfg, cfg, objects, model_path, executor) -> LookaheadFit:
+def _logged(executor, fn, tasks: list, log: TrialLog | None, prefix: str, to_rows) -> list[dict]:
+    """Run the tasks not yet in ``log`` (keys ``prefix/i``); every task's rows (``to_rows(i,
+    result)``, each with its ``key``) in task order, finished ones read back from the log."""
+    todo = [i for i in range(len(tasks)) if log is None or f"{prefix}/{i}" not in log]
+    fresh: dict[int, list[dict]] = {}
+    for j, res in executor.imap_unordered(fn, [tasks[i] for i in todo]):
+        i = todo[j]
+        rows = to_rows(i, res)
+        fresh[i] = rows
+        if log is not None:
+            for row in rows[1:]:
+                log.append(row)
+            log.append(rows[0])  # the task's marker row last: the task counts as done
+    out: list[dict] = []
+    for i in range(len(tasks)):
+        if i in fresh:
+            out.extend(fresh[i])
+        else:
+            marker = log.get(f"{prefix}/{i}")
+            out.extend(r for r in log.rows() if r["key"].startswith(f"{prefix}/{i}/"))
+            out.append(marker)
+    return out
+
+
+def _calibration_row(key: str, rec: TrialRecord) -> dict:
+    r = rec.result
+    return {
+        "key": key,
+        "method": rec.method,
+        "target_deg": rec.spec.target_deg,
+        "v_at_close": r.v_at_close,
+        "rest_accel_deg": r.rest_accel_deg,
+        "response_delay_s": r.response_delay_s,
+        "dropped": r.dropped,
+    }
+
+
+def _random_lookahead_pass(world_cfg, cfg, objects, model_path, executor, log=None):
     """Pass 1: re-close at random moments (a random fixed look-ahead of 1..20 steps)."""
     specs = draw_specs(cfg, objects, "calibration", cfg.calibration_trials, [None], salt=1)
     rng = np.random.default_rng([cfg.seed, 2])
-    rules = EndRules(rest_s=cfg.rest_s)
+    rules = EndRules(rest_s=cfg.rest_s, supervisor=cfg.supervisor)
     tasks = [
         (
             world_cfg,
@@ -243,15 +284,23 @@ def _random_lookahead_pass(world_cfg, cfg, objects, model_path, executor) -> Loo
         )
         for s in specs
     ]
-    records = []
-    for _, res in executor.imap_unordered(pivot_task, tasks):
-        r = res[0].result
-        if r.v_at_close is not None and not r.dropped:
-            records.append((np.asarray(r.v_at_close), r.rest_accel_deg, r.response_delay_s))
+    rows = _logged(
+        executor,
+        pivot_task,
+        tasks,
+        log,
+        "pass1",
+        lambda i, res: [_calibration_row(f"pass1/{i}", res[0])],
+    )
+    records = [
+        (np.asarray(r["v_at_close"]), r["rest_accel_deg"], r["response_delay_s"])
+        for r in rows
+        if r["v_at_close"] is not None and not r["dropped"]
+    ]
     return fit_lookahead(records)
 
 
-def _bias_pass(world_cfg, cfg, objects, model_path, executor, fit):
+def _bias_pass(world_cfg, cfg, objects, model_path, executor, fit, log=None):
     """Pass 2: both model controllers on new trials; their remaining error in steps."""
     specs = draw_specs(cfg, objects, "calibration", cfg.calibration_trials, [None], salt=3)
     methods = (
@@ -259,17 +308,20 @@ def _bias_pass(world_cfg, cfg, objects, model_path, executor, fit):
         ControllerSpec("model_adaptive_lookahead", fit=fit),
     )
     shifts: dict[str, list] = {m.kind: [] for m in methods}
-    rules = EndRules(rest_s=cfg.rest_s)
+    rules = EndRules(rest_s=cfg.rest_s, supervisor=cfg.supervisor)
     tasks = [(world_cfg, s, methods, model_path, rules, False) for s in specs]
-    for _, res in executor.imap_unordered(pivot_task, tasks):
-        for rec in res:
-            r = rec.result
-            if r.v_at_close is None or r.dropped:
-                continue
-            speed = max(predicted_speed_deg_s(np.asarray(r.v_at_close)), 20.0)
-            # overshoot (rest past the target) -> look further ahead, i.e. close earlier
-            shift = (r.rest_accel_deg - rec.spec.target_deg) / (speed * CONTROL_DT_S)
-            shifts[rec.method].append((rec.spec.target_deg, float(np.clip(shift, -10.0, 10.0))))
+
+    def to_rows(i, res):
+        marker = {"key": f"pass2/{i}"}
+        return [marker] + [_calibration_row(f"pass2/{i}/{rec.method}", rec) for rec in res]
+
+    for r in _logged(executor, pivot_task, tasks, log, "pass2", to_rows):
+        if "method" not in r or r["v_at_close"] is None or r["dropped"]:
+            continue
+        speed = max(predicted_speed_deg_s(np.asarray(r["v_at_close"])), 20.0)
+        # overshoot (rest past the target) -> look further ahead, i.e. close earlier
+        shift = (r["rest_accel_deg"] - r["target_deg"]) / (speed * CONTROL_DT_S)
+        shifts[r["method"]].append((r["target_deg"], float(np.clip(shift, -10.0, 10.0))))
     return shifts, len(specs)
 
 
@@ -295,8 +347,24 @@ def _apply_shifts(fit: LookaheadFit, shifts: dict[str, list]) -> LookaheadFit:
     return dataclasses.replace(fit, fixed_steps=fixed)
 
 
+def _load_fit(path: Path) -> LookaheadFit:
+    doc = load_mapping(path)
+    data = doc.get("lookahead_fit")
+    names = {f.name for f in dataclasses.fields(LookaheadFit)}
+    if not isinstance(data, dict) or set(data) != names:
+        raise ConfigError(
+            f"{str(path)!r}: not a look-ahead calibration (lookahead_fit: {sorted(names)})"
+        )
+    try:
+        values = {k: tuple(v) if isinstance(v, list) else float(v) for k, v in data.items()}
+        values["n_trials"] = int(values["n_trials"])
+    except (TypeError, ValueError):
+        raise ConfigError(f"{str(path)!r}: lookahead_fit values must be numbers") from None
+    return LookaheadFit(**values)
+
+
 def calibrate(
-    world_cfg, cfg: PivotEvalConfig, objects, model_path, executor, progress=print
+    world_cfg, cfg: PivotEvalConfig, objects, model_path, executor, progress=print, run_dir=None
 ) -> LookaheadFit:
     """Calibrate the look-ahead of both model controllers from trials, touch-and-robot only.
 
@@ -306,11 +374,27 @@ def calibrate(
     median. Pass 2: run both controllers on new calibration trials and remove their median
     bias (error / predicted speed, in steps): the fixed controller gets its median (it
     stays one number, as in the paper), the adaptive one a smooth function of the target.
+
+    With ``run_dir`` the calibration is resumable: its trials go to
+    ``calibration_trials.jsonl`` as they finish, the fit to ``calibration.json``, and a
+    second call reads them instead of repeating the trials.
     """
     model_path = str(model_path)
-    fit = _random_lookahead_pass(world_cfg, cfg, objects, model_path, executor)
-    shifts, n2 = _bias_pass(world_cfg, cfg, objects, model_path, executor, fit)
+    saved = None if run_dir is None else Path(run_dir) / "calibration.json"
+    if saved is not None and saved.is_file():
+        fit = _load_fit(saved)
+        progress(f"[evaluate] look-ahead calibration read from {saved}")
+        return fit
+    log = None if run_dir is None else TrialLog(Path(run_dir) / "calibration_trials.jsonl")
+    try:
+        fit = _random_lookahead_pass(world_cfg, cfg, objects, model_path, executor, log)
+        shifts, n2 = _bias_pass(world_cfg, cfg, objects, model_path, executor, fit, log)
+    finally:
+        if log is not None:
+            log.close()
     fit = _apply_shifts(fit, shifts)
+    if saved is not None:
+        write_json(saved, {"lookahead_fit": dataclasses.asdict(fit)})
     progress(
         f"[evaluate] look-ahead calibrated on {fit.n_trials} + {n2} trials: adaptive "
         f"{fit.intercept_steps:.1f} steps + {fit.slope_steps_per_deg_s * 100:.2f} per 100 deg/s of "
@@ -335,21 +419,60 @@ def controller_specs(dataset_dir, fit: LookaheadFit, cfg: PivotEvalConfig) -> tu
     return specs
 
 
-def _run_pivot_trials(ex, tasks, n_methods, out: Path, progress) -> list[TrialRecord]:
+def _result_from_row(row: dict, trace) -> TrialResult:
+    names = [f.name for f in dataclasses.fields(TrialResult) if f.name != "trace"]
+    result = TrialResult(**{n: row[n] for n in names if n in row})
+    if trace:
+        result = dataclasses.replace(result, trace=tuple(tuple(x) for x in trace))
+    return result
+
+
+def _missing_methods(task: tuple, k: int, log: TrialLog) -> tuple:
+    """The task with only the methods whose row is not in the log yet."""
+    methods = tuple(m for m in task[2] if f"{k}/{m.kind}" not in log)
+    return (*task[:2], methods, *task[3:])
+
+
+def run_pivot_trials(ex, tasks, out: Path, progress, label: str = "evaluate") -> list[TrialRecord]:
+    """Every method on every task of :func:`pivot_task`, resumable: each (task, method) row
+    goes to ``trials.jsonl`` (key ``task/method``) as it finishes, traces to
+    ``traces.jsonl``; rows already in the logs are read back, not run again. The records
+    come back in task order."""
     t0 = time.perf_counter()
-    records: list[TrialRecord] = []
-    step = max(1, len(tasks) // 10)
-    with (out / "trials.jsonl").open("w") as log:
-        for k, (_, res) in enumerate(ex.imap_unordered(pivot_task, tasks), start=1):
+    with TrialLog(out / "trials.jsonl") as log, TrialLog(out / "traces.jsonl") as traces:
+        todo = [
+            k for k, task in enumerate(tasks) if any(f"{k}/{m.kind}" not in log for m in task[2])
+        ]
+        if len(todo) < len(tasks):
+            progress(
+                f"[{label}] resuming: {len(tasks) - len(todo)}/{len(tasks)} trials already done"
+            )
+        fresh: dict[int, list[TrialRecord]] = {}
+        step = max(1, len(todo) // 10)
+        missing = [_missing_methods(tasks[k], k, log) for k in todo]
+        for n, (j, res) in enumerate(ex.imap_unordered(pivot_task, missing), 1):
+            k = todo[j]
             for r in res:
-                log.write(json.dumps(r.row()) + "\n")
-            log.flush()
-            records.extend(res)
-            if k % step == 0 or k == len(tasks):
+                key = f"{k}/{r.method}"
+                if r.result.trace:
+                    traces.append({"key": key, "trace": [list(x) for x in r.result.trace]})
+                log.append({"key": key, **r.row()})
+            fresh[k] = res
+            if n % step == 0 or n == len(todo):
                 progress(
-                    f"[evaluate] {k}/{len(tasks)} trials x {n_methods} methods "
-                    f"({time.perf_counter() - t0:.0f} s)"
+                    f"[{label}] {len(tasks) - len(todo) + n}/{len(tasks)} trials x "
+                    f"{len(tasks[k][2])} methods ({time.perf_counter() - t0:.0f} s)"
                 )
+        records: list[TrialRecord] = []
+        for k, task in enumerate(tasks):
+            for m in task[2]:
+                done = [r for r in fresh.get(k, []) if r.method == m.kind]
+                if done:
+                    records.extend(done)
+                    continue
+                row = log.get(f"{k}/{m.kind}")
+                trace = (traces.get(row["key"]) or {}).get("trace")
+                records.append(TrialRecord(m.kind, task[1], _result_from_row(row, trace)))
     return records
 
 
@@ -388,9 +511,9 @@ def evaluate_pivot(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     calib = calibration_objects or object_sets[0].objects
-    rules = EndRules(rest_s=cfg.rest_s)
+    rules = EndRules(rest_s=cfg.rest_s, supervisor=cfg.supervisor)
     with make_executor(executor_cfg) as ex:
-        fit = calibrate(world_cfg, cfg, calib, str(model_path), ex, progress)
+        fit = calibrate(world_cfg, cfg, calib, str(model_path), ex, progress, run_dir=out)
         methods = controller_specs(dataset_dir, fit, cfg)
         write_json(out / "controllers.json", {"methods": [m.record() for m in methods]})
         tasks = []
@@ -400,7 +523,7 @@ def evaluate_pivot(
             for k, spec in enumerate(specs):
                 trace = k % n == 0  # the first trial of every target
                 tasks.append((world_cfg, spec, methods, str(model_path), rules, trace))
-        records = _run_pivot_trials(ex, tasks, len(methods), out, progress)
+        records = run_pivot_trials(ex, tasks, out, progress)
     summary = pivot_summary(records, cfg, fit, [s.name for s in object_sets])
     write_json(out / "pivot_summary.json", summary.to_json())
     evaluation_figures(records, cfg.targets_deg, out)
@@ -411,6 +534,14 @@ def evaluate_pivot(
 
 
 # ----------------------------------------------------------------------------- transport
+class _TransportRow:
+    """The fields of a transport trial's row that its summary reads."""
+
+    def __init__(self, row: dict) -> None:
+        self.dropped = bool(row["dropped"])
+        self.error_deg = float(row["error_deg"])
+
+
 def evaluate_transport(
     world_cfg,
     cfg: TransportConfig,
@@ -430,24 +561,26 @@ def evaluate_transport(
         dataclasses.replace(eval_cfg, seed=cfg.seed), objects, "transport", cfg.trials, [90.0], 99
     )
     method = ControllerSpec("model_adaptive_lookahead", fit=fit)
-    rules = EndRules(rest_s=max(eval_cfg.rest_s, 1.0))
+    rules = EndRules(rest_s=max(eval_cfg.rest_s, 1.0), supervisor=eval_cfg.supervisor)
     tasks = []
     for s in specs:
         accel, distance = float(rng.uniform(*cfg.accel_m_s2)), float(rng.uniform(*cfg.distance_m))
         s = dataclasses.replace(s, arm_accel_m_s2=accel, move_distance_m=distance)
         tasks.append((world_cfg, s, method, str(model_path), rules))
-    results = []
-    with make_executor(executor_cfg) as ex, (out / "transport_trials.jsonl").open("w") as log:
-        for _, rec in ex.imap_unordered(transport_task, tasks):
+    rows: dict[int, dict] = {}
+    with make_executor(executor_cfg) as ex, TrialLog(out / "transport_trials.jsonl") as log:
+        todo = [k for k in range(len(tasks)) if str(k) not in log]
+        rows.update({k: log.get(str(k)) for k in range(len(tasks)) if str(k) in log})
+        for j, rec in ex.imap_unordered(transport_task, [tasks[k] for k in todo]):
             r = rec.result
             success = (not r.dropped) and abs(r.error_deg) <= cfg.success_tol_deg
-            row = {**r.record(), "accel_m_s2": rec.spec.arm_accel_m_s2}
+            row = {"key": str(todo[j]), **r.record(), "accel_m_s2": rec.spec.arm_accel_m_s2}
             row.update(distance_m=rec.spec.move_distance_m, success=success)
             for key in ("v_at_close", "t_close", "time_to_rest_s"):
                 row.pop(key)
-            log.write(json.dumps(row) + "\n")
-            log.flush()
-            results.append((r, success))
+            log.append(row)
+            rows[todo[j]] = row
+    results = [(_TransportRow(rows[k]), rows[k]["success"]) for k in sorted(rows)]
     err = np.array([abs(r.error_deg) for r, _ in results if not r.dropped])
     summary = TransportSummary(
         config=cfg,

@@ -62,6 +62,7 @@ __all__ = [
     "SearchTaskConfig",
     "PivotTaskConfig",
     "TransportTaskConfig",
+    "check_model_and_data",
 ]
 
 DEFAULT_DATASET = "data/pivot-demos"
@@ -70,13 +71,21 @@ declare_robot("pivot", object_spec=ObjectSpec, world_config=PivotWorldConfig)
 _IN_RANGE = bundled_object_set("pivot_in_range")
 
 
-def _check_model_and_data(model: str, data: str | None) -> None:
+def check_model_and_data(model: str, data: str | None) -> None:
     if not model or not Path(model).is_file():
         raise ConfigError(
             "--model: give a model.onnx (slipkit collect && slipkit train, or slipkit demo)"
         )
     if data is not None and not (Path(data) / "meta" / "info.json").is_file():
         raise ConfigError(f"--data {data!r}: not a dataset (slipkit collect)")
+
+
+def _check_dataset_config(dataset: DatasetConfig) -> None:
+    n = dataset.label_median_frames
+    if n and n % 2 == 0:
+        raise ConfigError(
+            f"dataset.label_median_frames = {n} must be odd (a centred median) or 0 (raw labels)"
+        )
 
 
 class _NeedsModel:
@@ -87,7 +96,7 @@ class _NeedsModel:
 
     def check(self) -> None:
         """Before the run (and before its folder is made): the model and the dataset exist."""
-        _check_model_and_data(self.model, self.data)
+        check_model_and_data(self.model, self.data)
 
 
 # ----------------------------------------------------------------------------- demo
@@ -211,6 +220,7 @@ class TrainTaskConfig:
 
     def __post_init__(self) -> None:
         validate(self)
+        _check_dataset_config(self.dataset)
 
 
 def _train_seed(cfg: TrainTaskConfig, seed: int) -> TrainTaskConfig:
@@ -260,6 +270,7 @@ class SearchTaskConfig:
 
     def __post_init__(self) -> None:
         validate(self)
+        _check_dataset_config(self.dataset)
 
 
 @task(
@@ -317,6 +328,7 @@ def _objects(cfg: PivotTaskConfig, path: str) -> PivotTaskConfig:
     "pivot",
     config=PivotTaskConfig,
     help="stop the bar at target angles: every controller on the same trials",
+    resumable=True,
     flags={
         "trials": "evaluation.trials_per_target",
         "objects": _objects,
@@ -327,7 +339,7 @@ def _objects(cfg: PivotTaskConfig, path: str) -> PivotTaskConfig:
     },
 )
 def run_pivot(cfg: PivotTaskConfig, run_dir: Path, executor: ExecutorConfig | None = None) -> None:
-    _check_model_and_data(cfg.model, cfg.data)
+    check_model_and_data(cfg.model, cfg.data)
     evaluate_pivot(
         cfg.world, cfg.evaluation, cfg.model, cfg.data, cfg.object_sets, run_dir, executor,
         calibration_objects=cfg.calibration_objects,
@@ -372,6 +384,7 @@ def _transport_seed(cfg: TransportTaskConfig, seed: int) -> TransportTaskConfig:
     "transport",
     config=TransportTaskConfig,
     help="carry the bar while it slips from vertical to horizontal",
+    resumable=True,
     flags={
         "trials": "transport.trials",
         "objects": "objects",
@@ -384,9 +397,11 @@ def _transport_seed(cfg: TransportTaskConfig, seed: int) -> TransportTaskConfig:
 def run_transport(
     cfg: TransportTaskConfig, run_dir: Path, executor: ExecutorConfig | None = None
 ) -> None:
-    _check_model_and_data(cfg.model, cfg.data)
+    check_model_and_data(cfg.model, cfg.data)
     with make_executor(executor) as ex:
-        fit = calibrate(cfg.world, cfg.calibration, cfg.calibration_objects, cfg.model, ex)
+        fit = calibrate(
+            cfg.world, cfg.calibration, cfg.calibration_objects, cfg.model, ex, run_dir=run_dir
+        )
     evaluate_transport(
         cfg.world, cfg.transport, cfg.calibration, cfg.model, fit, cfg.objects, run_dir, executor
     )

@@ -21,6 +21,7 @@ import numpy as np
 
 from slipkit.core.config import ConfigError, param, to_dict, validate
 from slipkit.pivot.data.dataset import INPUT_FEATURES, Normalizer, Samples
+from slipkit.pivot.model.runtime import weights_digest
 
 __all__ = ["ModelConfig", "TrainConfig", "TrainResult", "train_model", "export_onnx", "ACTIVATIONS"]
 
@@ -256,6 +257,7 @@ def export_onnx(result: TrainResult, path: str | Path, metadata: dict) -> Path:
             **metadata,
         },
     }
+    meta["weights_sha256"] = weights_digest(model)  # checked on load (runtime)
     entry = model.metadata_props.add()
     entry.key, entry.value = "slipkit", json.dumps(meta)
     tmp = path.with_name(path.name + ".tmp")
