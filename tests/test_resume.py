@@ -1,0 +1,148 @@
+"""Nothing lost: atomic state files, resumable trial logs, evaluations that resume (issue 14)."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from conftest import DATASET
+from slipkit.cli import main
+from slipkit.core.config import to_dict
+from slipkit.core.faults import FaultSpec
+from slipkit.core.runs import TrialLog, has_results, write_json
+from slipkit.pivot.experiments.evaluation import PivotEvalConfig
+from slipkit.pivot.experiments.faults import FaultCase, PivotFaultsConfig
+from slipkit.suites import FaultSuiteConfig
+
+
+def test_a_torn_last_line_is_dropped_and_the_rest_resumes(tmp_path):
+    path = tmp_path / "trials.jsonl"
+    with TrialLog(path, resume=False) as log:
+        for k in range(3):
+            log.append({"key": str(k), "value": k * 1.5})
+    with path.open("a") as fh:
+        fh.write('{"key": "3", "val')  # SIGKILL in the middle of a write
+    log = TrialLog(path)
+    assert [r["key"] for r in log.rows()] == ["0", "1", "2"] and "3" not in log
+    log.append({"key": "3", "value": 4.5})
+    log.close()
+    lines = path.read_text().splitlines()
+    assert [json.loads(x)["key"] for x in lines] == ["0", "1", "2", "3"]
+    assert not list(tmp_path.glob(".*tmp"))  # the rewrite left no temporary file
+
+
+def test_state_files_are_replaced_whole(tmp_path):
+    target = tmp_path / "state.json"
+    write_json(target, {"a": 1})
+    write_json(target, {"a": [2] * 1000})
+    assert json.loads(target.read_text()) == {"a": [2] * 1000}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["state.json"]
+    (tmp_path / "run").mkdir()
+    write_json(tmp_path / "run" / "config.json", {})
+    assert not has_results(tmp_path / "run")
+    (tmp_path / "run" / "trials.jsonl").write_text('{"key": "0"}\n')
+    assert has_results(tmp_path / "run")
+
+
+def _small_suite(model: Path) -> FaultSuiteConfig:
+    ev = PivotEvalConfig(targets_deg=(90.0,), trials_per_target=2, calibration_trials=4)
+    pivot = PivotFaultsConfig(
+        evaluation=ev,
+        cases=(FaultCase("none"), FaultCase("dead pad", (FaultSpec("dead", group=0),))),
+        controllers=("model_adaptive_lookahead",),
+    )
+    return FaultSuiteConfig(robots=("pivot",), pivot=pivot, model=str(model), data=str(DATASET))
+
+
+def _summary(run: Path) -> dict:
+    return json.loads((run / "pivot" / "faults_summary.json").read_text())
+
+
+def test_an_interrupted_evaluation_resumes_to_the_same_results(tmp_path, small_model, capsys):
+    cfg_file = tmp_path / "suite.json"
+    cfg_file.write_text(json.dumps({"config": to_dict(_small_suite(small_model))}))
+    args = ["evaluate", "--task", "faults", "--config", str(cfg_file), "--executor", "serial"]
+    assert main([*args, "--out", str(tmp_path / "a")]) == 0
+    full = next((tmp_path / "a").iterdir())
+    # an interruption during the calibration's second pass: half of it, nothing after it
+    part = tmp_path / "b" / "run"
+    (part / "pivot").mkdir(parents=True)
+    (part / "config.json").write_text((full / "config.json").read_text())
+    rows = (full / "pivot" / "calibration_trials.jsonl").read_text().splitlines()
+    kept = [r for r in rows if not json.loads(r)["key"].startswith("pass2/3")]
+    (part / "pivot" / "calibration_trials.jsonl").write_text("\n".join(kept) + "\n")
+    capsys.readouterr()
+    assert main(["evaluate", "--resume", str(part), "--executor", "serial"]) == 0
+    assert _summary(part) == _summary(full)
+    assert (part / "pivot" / "calibration.json").read_text() == (
+        full / "pivot" / "calibration.json"
+    ).read_text()
+    # resumed again with every trial finished: nothing runs, the same results
+    before = (part / "pivot" / "trials.jsonl").read_text()
+    assert main(["evaluate", "--resume", str(part), "--executor", "serial"]) == 0
+    out = capsys.readouterr().out
+    assert "read from" in out and "4/4 trials already done" in out
+    assert (part / "pivot" / "trials.jsonl").read_text() == before
+    assert _summary(part) == _summary(full)
+
+
+def test_resume_refuses_other_options_and_unresumable_runs(tmp_path, capsys):
+    run = tmp_path / "r"
+    run.mkdir()
+    assert main(["evaluate", "--resume", str(run)]) == 2
+    assert "not a run folder (no config.json)" in capsys.readouterr().err
+    write_json(run / "config.json", {"command": "evaluate", "task": "hold", "config": {}})
+    assert main(["evaluate", "--resume", str(run)]) == 2
+    assert "task 'hold' cannot resume" in capsys.readouterr().err
+    assert main(["evaluate", "--resume", str(run), "--trials", "3"]) == 2
+    assert "--trials is not allowed with it" in capsys.readouterr().err
+
+
+def _children(pid: int) -> set[int]:
+    out = set()
+    for task in Path(f"/proc/{pid}/task").glob("*"):
+        text = (task / "children").read_text() if (task / "children").exists() else ""
+        out |= {int(x) for x in text.split()}
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().split(")")[-1].split()[0]
+    except FileNotFoundError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="needs Linux /proc")
+def test_sigkill_of_the_main_process_ends_its_workers_and_the_resource_tracker(tmp_path):
+    code = (
+        "from slipkit.core.executor import ExecutorConfig, make_executor, worker_info\n"
+        "import time\n"
+        "ex = make_executor(ExecutorConfig(kind='local', workers=2))\n"
+        "print(ex.map(worker_info, [1, 2, 3, 4]), flush=True)\n"
+        "time.sleep(60)\n"
+    )
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code], stdout=subprocess.PIPE, env=env, text=True
+    )
+    try:
+        proc.stdout.readline()  # the workers are up
+        kids = set()
+        for pid in _children(proc.pid):
+            kids |= {pid} | _children(pid)
+        assert len(kids) >= 3  # two workers and the resource tracker
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=10)
+        deadline = time.monotonic() + 10.0
+        while any(_alive(p) for p in kids) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not [p for p in kids if _alive(p)]
+    finally:
+        proc.kill()
