@@ -10,13 +10,12 @@ dependence). MuJoCo-free: a hardware backend replays the same files.
 from __future__ import annotations
 
 import csv
-import json
 import math
 from pathlib import Path
 
 import numpy as np
 
-from slipkit.core.config import ConfigError
+from slipkit.core.config import MAX_FILE_BYTES, ConfigError, load_mapping, short_repr
 
 __all__ = ["Movement", "load_movement", "lift_hold_carry"]
 
@@ -92,10 +91,12 @@ def load_movement(path: str | Path) -> Movement:
     ``{"waypoints": [[t_s, x_mm, y_mm, z_mm, roll_deg], ...]}``."""
     p = Path(path)
     if not p.is_file():
-        raise ConfigError(f"movement file {str(p)!r} does not exist")
+        raise ConfigError(f"movement file {short_repr(str(p), 120)} does not exist")
+    if p.stat().st_size > MAX_FILE_BYTES:
+        raise ConfigError(f"movement file {p.name!r} is larger than {MAX_FILE_BYTES // 2**20} MB")
     try:
         if p.suffix.lower() == ".json":
-            data = json.loads(p.read_text(encoding="utf-8"))
+            data = load_mapping(p)
             rows = data["waypoints"]
         elif p.suffix.lower() == ".csv":
             with p.open(newline="", encoding="utf-8") as fh:
@@ -111,8 +112,15 @@ def load_movement(path: str | Path) -> Movement:
     except ConfigError:
         raise
     except Exception as err:
-        raise ConfigError(f"movement file {p.name!r} could not be parsed: {err}") from None
-    return Movement(np.asarray(rows, dtype=float), p.stem)
+        detail = short_repr(" ".join(str(err).split()), 200)
+        raise ConfigError(f"movement file {p.name!r} could not be parsed: {detail}") from None
+    try:
+        waypoints = np.asarray(rows, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise ConfigError(
+            f"movement file {p.name!r}: waypoints must be rows of 5 numbers"
+        ) from None
+    return Movement(waypoints, p.stem)
 
 
 def lift_hold_carry(roll_deg: float = 0.0) -> Movement:

@@ -78,8 +78,21 @@ class RigidityCalibration:
         if not isinstance(data, dict):
             raise ConfigError(f"{where}: expected a mapping")
         for key in ("paper_threshold_n", "compliance_threshold_mm_n"):
-            if not isinstance(data.get(key), (int, float)) or isinstance(data.get(key), bool):
+            value = data.get(key)
+            if not isinstance(value, (int, float)) or isinstance(value, bool):
                 raise ConfigError(f"{where}: field {key!r} is missing or not a number")
+            if not math.isfinite(value) or value < 0:
+                raise ConfigError(
+                    f"{where}: field {key!r} = {value!r} must be a finite number >= 0"
+                )
+        try:
+            return cls._from_checked(data, where)
+        except (TypeError, ValueError, OverflowError, AttributeError) as err:
+            detail = " ".join(str(err).split())[:160]
+            raise ConfigError(f"{where}: a field has the wrong type or value ({detail})") from None
+
+    @classmethod
+    def _from_checked(cls, data: dict[str, Any], where: str) -> RigidityCalibration:
         loads = None
         if "fixed_load_n" in data:
             loads = GripLoads(
@@ -88,9 +101,12 @@ class RigidityCalibration:
                 float(data["fixed_load_n"]),
                 float(data.get("deformable_load_n", data["fixed_load_n"])),
             )
+        items = data.get("calibration_objects", [])
+        if not isinstance(items, list):
+            raise ConfigError(f"{where}: calibration_objects must be a list")
         objects = tuple(
             from_dict(HandObjectSpec, o, f"{where}: calibration_objects[{i}]")
-            for i, o in enumerate(data.get("calibration_objects", []))
+            for i, o in enumerate(items)
         )
         return cls(
             paper_threshold_n=float(data["paper_threshold_n"]),
