@@ -13,10 +13,10 @@ import pytest
 from conftest import DATASET
 from slipkit.cli import main
 from slipkit.core.config import to_dict
-from slipkit.core.faults import FaultSpec
+from slipkit.core.faults import FaultCase, FaultSpec
 from slipkit.core.runs import TrialLog, has_results, write_json
 from slipkit.pivot.experiments.evaluation import PivotEvalConfig
-from slipkit.pivot.experiments.faults import FaultCase, PivotFaultsConfig
+from slipkit.pivot.experiments.faults import PivotFaultsConfig
 from slipkit.suites import FaultSuiteConfig
 
 

@@ -33,7 +33,7 @@ import numpy as np
 
 from slipkit.core.config import ConfigError, param, validate
 
-__all__ = ["FAULT_KINDS", "SENSOR_FAULTS", "FaultSpec", "FaultLayer", "fault_label"]
+__all__ = ["FAULT_KINDS", "SENSOR_FAULTS", "FaultSpec", "FaultCase", "FaultLayer", "fault_label"]
 
 #: Every kind of injected fault.
 FAULT_KINDS: tuple[str, ...] = (
@@ -86,6 +86,20 @@ class FaultSpec:
         if t < self.start_s - 1e-9:
             return False
         return self.duration_s == 0.0 or t < self.start_s + self.duration_s - 1e-9
+
+
+@dataclass(frozen=True)
+class FaultCase:
+    """One condition of a fault evaluation: a name and the faults injected (none: the
+    fault-free run)."""
+
+    name: str = param("none", doc="The case's name in the report.")
+    faults: tuple[FaultSpec, ...] = param((), doc="Injected faults (none: fault-free).")
+
+    def __post_init__(self) -> None:
+        validate(self)
+        if not self.name or len(self.name) > 60:
+            raise ConfigError(f"case name {self.name!r} must have 1 to 60 characters")
 
 
 def fault_label(spec: FaultSpec) -> str:

@@ -1,6 +1,6 @@
 """The hand's fault evaluation: the hold loops under every injected fault, on the same trials.
 
-Each :class:`HandFaultCase` is a set of injected faults (:mod:`slipkit.core.faults`) put
+Each :class:`~slipkit.core.faults.FaultCase` is a set of injected faults (:mod:`slipkit.core.faults`) put
 into the world config; the first has none (the fault-free run). Every case runs every
 method (a slip detector with a grip rule, at the detector's default threshold) on the same
 closed-loop trials (object x orientation x disturbance x seed) of the hold evaluation,
@@ -19,7 +19,7 @@ from typing import Any
 
 from slipkit.core.config import ConfigError, param, validate
 from slipkit.core.executor import make_executor
-from slipkit.core.faults import FaultSpec, fault_label
+from slipkit.core.faults import FaultCase, FaultSpec, fault_label
 from slipkit.core.report import markdown_table
 from slipkit.core.runs import TrialLog, write_json, write_text
 from slipkit.hand.control.grip import GRIP_NAMES
@@ -28,30 +28,17 @@ from slipkit.hand.control.supervisor import HandGuardConfig
 from slipkit.hand.experiments.hold_trial import ClosedLoopSpec, run_trial
 from slipkit.hand.objects import DEFAULT_HAND_OBJECTS, HandObjectSpec
 
-__all__ = ["HandFaultCase", "HandFaultsConfig", "default_hand_cases", "evaluate_hand_faults"]
+__all__ = ["HandFaultsConfig", "default_hand_cases", "evaluate_hand_faults"]
 
 #: touch and settling take about 0.5 s of episode time; the arm's movement follows
 _IN_HOLD_S = 1.0
 
 
-@dataclass(frozen=True)
-class HandFaultCase:
-    """One condition of the fault evaluation: a name and the faults injected."""
-
-    name: str = param("none", doc="The case's name in the report.")
-    faults: tuple[FaultSpec, ...] = param((), doc="Injected faults (none: fault-free).")
-
-    def __post_init__(self) -> None:
-        validate(self)
-        if not self.name or len(self.name) > 60:
-            raise ConfigError(f"case name {self.name!r} must have 1 to 60 characters")
-
-
-def default_hand_cases() -> tuple[HandFaultCase, ...]:
+def default_hand_cases() -> tuple[FaultCase, ...]:
     """The fault-free run, then one case per kind of fault, during the lift and hold."""
     t = _IN_HOLD_S
     f = FaultSpec
-    c = HandFaultCase
+    c = FaultCase
     return (
         c("none"),
         c("dead finger 0", (f("dead", group=0, start_s=t),)),
@@ -87,7 +74,7 @@ class HandFaultsConfig:
     grips: tuple[str, ...] = param(
         ("paper", "minforce"), doc="The grip rule of each detector (same length)."
     )
-    cases: tuple[HandFaultCase, ...] = param(default_hand_cases(), doc="The fault cases.")
+    cases: tuple[FaultCase, ...] = param(default_hand_cases(), doc="The fault cases.")
     supervisor: HandGuardConfig = param(HandGuardConfig(), doc="The safety supervisor.")
     seed: int = param(0, ge=0, le=2**31 - 1, doc="Base seed.")
 

@@ -1,6 +1,6 @@
 """The pivot fault evaluation: every controller under every injected fault, on the same trials.
 
-Each :class:`FaultCase` is a set of injected faults (:mod:`slipkit.core.faults`) put into
+Each :class:`~slipkit.core.faults.FaultCase` is a set of injected faults (:mod:`slipkit.core.faults`) put into
 the world config; the first case has none (the fault-free run). Every case runs every
 controller on the same trial draws (seeds, objects, openings, latencies), behind the
 safety supervisor, after one fault-free calibration of the look-ahead. Per case and
@@ -21,7 +21,7 @@ import numpy as np
 
 from slipkit.core.config import ConfigError, param, validate
 from slipkit.core.executor import make_executor
-from slipkit.core.faults import FaultSpec, fault_label
+from slipkit.core.faults import FaultCase, FaultSpec, fault_label
 from slipkit.core.report import markdown_table
 from slipkit.core.runs import write_json, write_text
 from slipkit.pivot.control.catalog import CONTROLLER_NAMES
@@ -34,23 +34,10 @@ from slipkit.pivot.experiments.evaluation import (
     run_pivot_trials,
 )
 
-__all__ = ["FaultCase", "PivotFaultsConfig", "default_cases", "evaluate_faults", "case_summary"]
+__all__ = ["PivotFaultsConfig", "default_cases", "evaluate_faults", "case_summary"]
 
 #: the protocol opens at 0.2 s; the slip runs from about 0.3 s for 0.3-1.5 s
 _MID_SLIP_S = 0.5
-
-
-@dataclass(frozen=True)
-class FaultCase:
-    """One condition of the fault evaluation: a name and the faults injected."""
-
-    name: str = param("none", doc="The case's name in the report.")
-    faults: tuple[FaultSpec, ...] = param((), doc="Injected faults (none: fault-free).")
-
-    def __post_init__(self) -> None:
-        validate(self)
-        if not self.name or len(self.name) > 60:
-            raise ConfigError(f"case name {self.name!r} must have 1 to 60 characters")
 
 
 def default_cases() -> tuple[FaultCase, ...]:

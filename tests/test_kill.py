@@ -1,0 +1,157 @@
+"""The kill loop (issue 14): SIGKILL at random points of an evaluation, again and again.
+
+Opt-in (a few minutes): ``SLIPKIT_KILL_TEST=1 .venv/bin/python -m pytest tests/test_kill.py``.
+A small fault evaluation of both robots (calibration, pivot trials, hand trials) is killed
+with SIGKILL at random moments at least 20 times and resumed after each kill. After every
+kill: every state file parses (written atomically), every finished log line parses, and
+no worker process of the killed run is left. The resumed run's results equal those of an
+uninterrupted run of the same config.
+"""
+
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from conftest import DATASET
+from slipkit.core.config import to_dict
+from slipkit.core.faults import FaultCase, FaultSpec
+from slipkit.hand.experiments.faults import HandFaultsConfig
+from slipkit.hand.objects import DEFAULT_HAND_OBJECTS
+from slipkit.pivot.experiments.evaluation import PivotEvalConfig
+from slipkit.pivot.experiments.faults import PivotFaultsConfig
+from slipkit.suites import FaultSuiteConfig
+
+pytestmark = [
+    pytest.mark.kill,
+    pytest.mark.skipif(
+        os.environ.get("SLIPKIT_KILL_TEST") != "1", reason="opt-in: SLIPKIT_KILL_TEST=1"
+    ),
+]
+
+KILLS = 20
+
+
+def _config(model: Path) -> dict:
+    ev = PivotEvalConfig(targets_deg=(60.0, 120.0), trials_per_target=2, calibration_trials=6)
+    pivot = PivotFaultsConfig(
+        evaluation=ev,
+        cases=(FaultCase("none"), FaultCase("dead pad", (FaultSpec("dead", group=0),))),
+        controllers=("reactive", "model_adaptive_lookahead"),
+    )
+    hand = HandFaultsConfig(
+        objects=DEFAULT_HAND_OBJECTS[:2],
+        rolls_deg=(90.0,),
+        trials=1,
+        cases=(
+            FaultCase("none"),
+            FaultCase("dead finger 0", (FaultSpec("dead", group=0, start_s=1.0),)),
+        ),
+    )
+    cfg = FaultSuiteConfig(pivot=pivot, hand=hand, model=str(model), data=str(DATASET))
+    return {"config": to_dict(cfg)}
+
+
+def _cli(*args) -> list[str]:
+    return [sys.executable, "-m", "slipkit.cli", *args, "--workers", "2"]
+
+
+def _env() -> dict:
+    return {**os.environ, "OMP_NUM_THREADS": "1", "MUJOCO_GL": "egl"}
+
+
+def _descendants(pid: int) -> set[int]:
+    out, todo = set(), [pid]
+    while todo:
+        p = todo.pop()
+        for task in Path(f"/proc/{p}/task").glob("*"):
+            try:
+                kids = {int(x) for x in (task / "children").read_text().split()}
+            except OSError:
+                continue
+            todo += list(kids - out)
+            out |= kids
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split(")")[-1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def _check_state(run: Path) -> int:
+    """Every state file parses; every log line but a torn last one parses; the number of
+    distinct finished rows."""
+    keys = set()
+    for p in run.rglob("*.json"):
+        json.loads(p.read_text())  # atomic writes: never half a file
+    for p in run.rglob("*.jsonl"):
+        lines = p.read_text().split("\n")
+        for line in lines[:-1]:  # the last one may be torn (the resume drops it)
+            keys.add((p.name, json.loads(line)["key"]))
+    rows = len(keys)
+    assert not [p for p in run.rglob("*.tmp") if not p.name.startswith(".")]
+    return rows
+
+
+def _summaries(run: Path) -> dict:
+    return {r: json.loads((run / r / "faults_summary.json").read_text()) for r in ("pivot", "hand")}
+
+
+def test_sigkill_at_random_points_then_resume_gives_the_same_results(tmp_path, small_model):
+    cfg = tmp_path / "suite.json"
+    cfg.write_text(json.dumps(_config(small_model)))
+    ref = subprocess.run(
+        _cli("evaluate", "--task", "faults", "--config", str(cfg), "--out", str(tmp_path / "ref")),
+        env=_env(), capture_output=True, text=True, timeout=900,
+    )  # fmt: skip
+    assert ref.returncode == 0, ref.stderr[-2000:]
+    reference = _summaries(next((tmp_path / "ref").iterdir()))
+    rng = random.Random(14)
+    run, kills, rows_seen, fresh = None, 0, [], 0
+    while kills < KILLS:
+        if run is None:
+            fresh += 1
+            out = tmp_path / f"k{fresh}"
+            args = _cli("evaluate", "--task", "faults", "--config", str(cfg), "--out", str(out))
+        else:
+            args = _cli("evaluate", "--resume", str(run))
+        proc = subprocess.Popen(args, env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        time.sleep(rng.uniform(1.5, 7.0))
+        family = _descendants(proc.pid)
+        if proc.poll() is not None:  # it finished before the kill: a fresh run, more kills
+            assert proc.returncode == 0, proc.stderr.read()[-2000:]
+            run, rows_seen = None, []
+            continue
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+        kills += 1
+        deadline = time.monotonic() + 10.0
+        while any(_alive(p) for p in family) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not [p for p in family if _alive(p)], "workers outlived the killed run"
+        if run is None:
+            folders = sorted(out.glob("*"))
+            if not folders:
+                continue  # killed before its run folder existed: nothing to resume
+            run = folders[0]
+        rows_seen.append(_check_state(run))
+    done = subprocess.run(
+        _cli("evaluate", "--resume", str(run)),
+        env=_env(),
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert _summaries(run) == reference
+    assert rows_seen == sorted(rows_seen)  # a kill never lost a finished row
+    print(f"{kills} kills; rows after each: {rows_seen}")
