@@ -29,6 +29,7 @@ from slipkit.hand.control.rigidity import (
     StiffnessEstimate,
     StiffnessEstimator,
 )
+from slipkit.hand.control.supervisor import supervised
 from slipkit.hand.experiments.episode import Frame, HoldTargets, Phase, run_episode, start_episode
 from slipkit.hand.interface import GRASP_FINGERS
 from slipkit.hand.movement import lift_hold_carry
@@ -141,7 +142,7 @@ def rigidity_trial(spec: GraspSpec) -> GraspResult:
     )
     dt = world.control_dt_s
     probe = RigidityProbe(spec.probe, dt)
-    run = run_episode(world, obs, [Phase(probe, _PROBE_MAX_STEPS)])
+    run = run_episode(world, obs, [Phase(supervised(probe), _PROBE_MAX_STEPS)])
     rec = probe.diagnostics().record
     result = GraspResult(
         spec,
@@ -215,12 +216,13 @@ def _hold_phases(grip: LoadGrip, touch_targets, n: int, meter: _HoldMeter) -> li
         loads = f.next_obs.motor_load_n[_GRASP]
         return f.step * dt >= _RELEASE_S[0] and loads.max() < _RELEASED_LOAD_SHARE * load
 
+    guarded = supervised(grip)  # one supervisor over the grip's phases
     return [
         Phase(HoldTargets(touch_targets), int(round(_RELEASE_S[1] / dt)), until=released),
-        Phase(grip, int(round(_CLOSE_MAX_S / dt)), until=lambda f: not f.action.has(Tightened)),
-        Phase(grip, int(round(_SETTLE_S / dt))),
-        Phase(grip, 1, start_movement=True),
-        Phase(grip, n, until=lambda f: f.next_truth.dropped, on_frame=meter),
+        Phase(guarded, int(round(_CLOSE_MAX_S / dt)), until=lambda f: not f.action.has(Tightened)),
+        Phase(guarded, int(round(_SETTLE_S / dt))),
+        Phase(guarded, 1, start_movement=True),
+        Phase(guarded, n, until=lambda f: f.next_truth.dropped, on_frame=meter),
     ]
 
 

@@ -30,6 +30,7 @@ import numpy as np
 from slipkit.core.config import ConfigError, param, to_dict, validate
 from slipkit.core.control import Action, Done
 from slipkit.core.executor import make_executor
+from slipkit.core.runs import write_text
 from slipkit.pivot.control.protocol import Opened, PivotDiagnostics
 from slipkit.pivot.data.lerobot import Stager, finalize
 from slipkit.pivot.experiments.episode import EndRules, TrialSpec, run_episode
@@ -307,7 +308,7 @@ def collect(world_cfg, demo_cfg: DemoConfig, out, executor_cfg=None, progress=pr
             )
             return info
     cfg_path.parent.mkdir(parents=True, exist_ok=True)
-    cfg_path.write_text(json.dumps(configs, indent=2))
+    write_text(cfg_path, json.dumps(configs, indent=2))  # atomic: fsync + rename
     done = stager.done()
     todo = [e for e in range(demo_cfg.episodes) if e not in done]
     extra = {"configs": configs, "task_description": TASK}
