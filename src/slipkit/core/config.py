@@ -16,6 +16,7 @@ bounded in length.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import types
@@ -40,7 +41,7 @@ __all__ = [
 T = TypeVar("T")
 
 #: Config, object and calibration files larger than this are refused.
-MAX_FILE_BYTES = 8 * 1024 * 1024
+MAX_FILE_BYTES = 2 * 1024 * 1024
 #: Integers in configs are at most this large in magnitude (seeds, counts).
 _MAX_INT = 2**63 - 1
 
@@ -147,6 +148,7 @@ def _hashable(value: Any) -> bool:
     return True
 
 
+@functools.lru_cache(maxsize=None)
 def _resolve_hints(cls: type) -> dict[str, Any]:
     return typing.get_type_hints(cls)
 
