@@ -121,6 +121,7 @@ class LocalPoolExecutor(Executor):
 
     def __init__(self, workers: int) -> None:
         self.workers = workers
+        self._interrupted = False
         saved = {v: os.environ.get(v) for v in _THREAD_VARS}
         for v in _THREAD_VARS:
             os.environ[v] = "1"  # inherited by the spawned workers before numpy loads
@@ -140,15 +141,24 @@ class LocalPoolExecutor(Executor):
 
     def imap_unordered(self, fn, items):
         futures = {self._pool.submit(fn, item): i for i, item in enumerate(items)}
+        pending = set(futures)
         try:
-            for fut in cf.as_completed(futures):
-                yield futures[fut], fut.result()
+            while pending:
+                # short waits: the main thread sees Ctrl-C (SIGINT) within a fraction of a
+                # second, whichever thread the signal was delivered to
+                done, pending = cf.wait(pending, timeout=0.25, return_when=cf.FIRST_COMPLETED)
+                for fut in done:
+                    yield futures[fut], fut.result()
+        except BaseException:
+            self._interrupted = True
+            raise
         finally:
             for fut in futures:
                 fut.cancel()
 
     def close(self) -> None:
-        self._pool.shutdown(wait=True, cancel_futures=True)
+        # interrupted: do not wait for the running tasks (the workers end with this process)
+        self._pool.shutdown(wait=not self._interrupted, cancel_futures=True)
 
 
 class RayExecutor(Executor):

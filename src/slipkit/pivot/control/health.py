@@ -6,12 +6,14 @@ same taxel of the other pad (scaled by the ratio of the two pads' loads), and a 
 the other pad. The controllers and the touch estimate then keep working on one pad, and
 the model's 56 inputs stay in the range it was trained on.
 
-A taxel is invalid when it reads NaN, inf or a negative value (now), reads the sensor's
-full scale (saturated), has kept exactly the same non-zero value over ``stuck_frames``
-frames in which the same taxel of the other pad, or most loaded taxels of its own pad,
-changed (stuck), or read 0 for ``dead_frames`` while the same taxel of
-the other pad read more than ``dead_kpa`` (dead). A pad is dead when it has read no load
-for ``dead_frames`` while the other pad carried more than ``dead_pad_kpa``.
+A taxel is invalid when it reads NaN, inf, a negative value or more than the sensor's full
+scale (now); when it has kept exactly the same value (above 0, below full scale) over
+``stuck_frames`` frames in which the same taxel of the other pad, or most loaded taxels of
+its own pad, changed (stuck); or when it has read exactly 0 for ``dead_frames`` while the
+same taxel of the other pad read more than ``dead_kpa`` (dead; a live taxel at the noise
+floor reads above 0 now and then). A reading at full scale is kept (saturated, it still
+says the load is high). A pad is dead when it has read no load for ``dead_pad_frames``
+while the other pad carried more than ``dead_pad_kpa``.
 Pure numpy, no MuJoCo.
 """
 
@@ -35,13 +37,21 @@ class TaxelHealthConfig:
         unit="kPa",
         gt=1.0,
         le=10000.0,
-        doc="The array's full scale: readings at it are saturated.",
+        doc="The array's full scale: readings above it are invalid; at it, saturated (kept: "
+        "a saturated taxel still says the load is high, and is never called stuck).",
     )
     stuck_frames: int = param(
         20, ge=2, le=10000, doc="Frames of an unchanged non-zero value (others changing) = stuck."
     )
     dead_frames: int = param(
-        5, ge=1, le=10000, doc="Frames of 0 while the other pad's taxel is loaded = dead."
+        30,
+        ge=1,
+        le=10000,
+        doc="Frames of exactly 0 while the other pad's taxel is loaded = dead (a live taxel "
+        "at the noise floor reads above 0 now and then).",
+    )
+    dead_pad_frames: int = param(
+        3, ge=1, le=10000, doc="Frames of no load at all while the other pad is loaded = dead pad."
     )
     dead_kpa: float = param(
         15.0,
@@ -88,9 +98,10 @@ class TaxelHealth:
             self._pad_silent = np.zeros(x.shape[0], dtype=int)
             self.known_bad = np.zeros(x.shape, dtype=bool)
             self._prev = np.full(x.shape, np.nan)
-        now_bad = ~np.isfinite(x) | (x < 0.0) | (x >= c.full_scale_kpa)
+        now_bad = ~np.isfinite(x) | (x < 0.0) | (x > c.full_scale_kpa)
         clean = np.where(now_bad, 0.0, x)
-        same = (x == self._prev) & (x > 0.0) & ~now_bad
+        # a reading at full scale is a saturated, not a stuck, taxel: it still says "hard"
+        same = (x == self._prev) & (x > 0.0) & (x < c.full_scale_kpa) & ~now_bad
         changed = (x != self._prev) & np.isfinite(x) & np.isfinite(self._prev)
         # evidence of a stuck taxel: it kept its value while the same taxel of the other
         # pad changed, or while most loaded taxels of its pad changed (a steady footprint
@@ -117,7 +128,7 @@ class TaxelHealth:
                 silent, self._pad_silent + 1, self._pad_silent * (totals <= 0.0)
             )
             self.dead_pads = tuple(
-                int(p) for p in np.flatnonzero(self._pad_silent >= c.dead_frames)
+                int(p) for p in np.flatnonzero(self._pad_silent >= c.dead_pad_frames)
             )
         # a taxel flagged dead that reads a load again, or flagged stuck that changes, is alive
         self.known_bad &= (clean <= 0.0) | (self._same > 0)
