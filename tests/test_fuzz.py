@@ -317,3 +317,61 @@ def test_at_least_200_generated_cases_ran():
     if CASES["counter"] == 0:
         pytest.skip("run with the fuzz tests above")
     assert CASES["counter"] >= 200
+
+
+def _edited(small_model, tmp_path, edit, name="e.onnx", rehash=True):
+    import onnx
+
+    from slipkit.pivot.model.runtime import weights_digest
+
+    proto = onnx.load(str(small_model))
+    edit(proto)
+    prop = next(p for p in proto.metadata_props if p.key == "slipkit")
+    doc = json.loads(prop.value)
+    if rehash:
+        doc["weights_sha256"] = weights_digest(proto)
+    prop.value = json.dumps(doc)
+    path = tmp_path / name
+    onnx.save(proto, str(path))
+    return path
+
+
+def test_model_artifacts_are_checked_on_load(tmp_path, small_model):
+    from onnx import numpy_helper
+
+    def nan_weight(proto):
+        t = next(t for t in proto.graph.initializer if t.name == "layer0.weight")
+        a = numpy_helper.to_array(t).copy()
+        a[0, 0] = np.nan
+        t.CopyFrom(numpy_helper.from_array(a, t.name))
+
+    def overwritten(proto):
+        t = next(t for t in proto.graph.initializer if t.name == "layer1.bias")
+        t.CopyFrom(numpy_helper.from_array(numpy_helper.to_array(t) + 1.0, t.name))
+
+    def horizon(proto):
+        prop = next(p for p in proto.metadata_props if p.key == "slipkit")
+        doc = json.loads(prop.value)
+        doc["horizon"] = 25
+        prop.value = json.dumps(doc)
+
+    def fifty_inputs(proto):
+        proto.graph.input[0].type.tensor_type.shape.dim[1].dim_value = 50
+
+    cases = [
+        (nan_weight, True, "weight 'layer0.weight' holds values that are not finite"),
+        (overwritten, False, "SHA-256 differs from the one recorded at export"),
+        (horizon, True, "the metadata's horizon is 25"),
+        (fifty_inputs, True, "input has shape [None, 50], the metadata says (batch, 60)"),
+    ]
+    for edit, rehash, message in cases:
+        path = _edited(small_model, tmp_path, edit, rehash=rehash)
+        with pytest.raises(
+            ConfigError,
+            match=message.replace("(", r"\(")
+            .replace(")", r"\)")
+            .replace("[", r"\[")
+            .replace("]", r"\]"),
+        ):
+            PredictiveModel(path)
+    assert PredictiveModel(small_model).predict(np.zeros(60, np.float32)).shape == (20,)

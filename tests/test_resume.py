@@ -146,3 +146,28 @@ def test_sigkill_of_the_main_process_ends_its_workers_and_the_resource_tracker(t
         assert not [p for p in kids if _alive(p)]
     finally:
         proc.kill()
+
+
+def test_out_that_is_a_file_and_the_interrupted_message(tmp_path, capsys, monkeypatch):
+    import slipkit.hand.experiments.tasks as hand_tasks
+
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    assert main(["evaluate", "--task", "hold", "--quick", "--out", str(afile)]) == 2
+    assert "cannot make a run folder there" in capsys.readouterr().err
+
+    def stopped(cfg, run_dir, executor):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(hand_tasks, "run_hold", stopped)
+    assert main(["evaluate", "--task", "hold", "--out", str(tmp_path / "runs")]) == 130
+    assert "interrupted before any result was finished" in capsys.readouterr().err
+
+    def stopped_later(cfg, run_dir, executor):
+        (run_dir / "trials.jsonl").write_text('{"key": "0"}\n')
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(hand_tasks, "run_hold", stopped_later)
+    assert main(["evaluate", "--task", "hold", "--out", str(tmp_path / "runs")]) == 130
+    err = capsys.readouterr().err
+    assert "finished results are kept in" in err and "--resume" not in err  # hold cannot resume
