@@ -124,11 +124,14 @@ def test_sigkill_at_random_points_then_resume_gives_the_same_results(tmp_path, s
             args = _cli("evaluate", "--task", "faults", "--config", str(cfg), "--out", str(out))
         else:
             args = _cli("evaluate", "--resume", str(run))
-        proc = subprocess.Popen(args, env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-        time.sleep(rng.uniform(1.5, 7.0))
-        family = _descendants(proc.pid)
-        if proc.poll() is not None:  # it finished before the kill: a fresh run, more kills
-            assert proc.returncode == 0, proc.stderr.read()[-2000:]
+        log = tmp_path / "stderr.txt"
+        with log.open("w") as err:
+            proc = subprocess.Popen(args, env=_env(), stdout=subprocess.DEVNULL, stderr=err)
+            time.sleep(rng.uniform(1.5, 7.0))
+            family = _descendants(proc.pid)
+            finished = proc.poll() is not None
+        if finished:  # it finished before the kill: a fresh run, more kills
+            assert proc.returncode == 0, log.read_text()[-2000:]
             run, rows_seen = None, []
             continue
         proc.send_signal(signal.SIGKILL)
@@ -139,11 +142,16 @@ def test_sigkill_at_random_points_then_resume_gives_the_same_results(tmp_path, s
             time.sleep(0.1)
         assert not [p for p in family if _alive(p)], "workers outlived the killed run"
         if run is None:
-            folders = sorted(out.glob("*"))
+            folders = [f for f in sorted(out.glob("*")) if (f / "config.json").is_file()]
             if not folders:
-                continue  # killed before its run folder existed: nothing to resume
+                continue  # killed before its config.json existed: nothing to resume
             run = folders[0]
         rows_seen.append(_check_state(run))
+    if run is None:  # the last kill came before a run folder: one more run from scratch
+        out = tmp_path / "last"
+        args = _cli("evaluate", "--task", "faults", "--config", str(cfg), "--out", str(out))
+        assert subprocess.run(args, env=_env(), capture_output=True, timeout=900).returncode == 0
+        run = next(out.iterdir())
     done = subprocess.run(
         _cli("evaluate", "--resume", str(run)),
         env=_env(),
