@@ -10,12 +10,14 @@ dependence). MuJoCo-free: a hardware backend replays the same files.
 from __future__ import annotations
 
 import csv
+import io
 import math
 from pathlib import Path
 
 import numpy as np
 
 from slipkit.core.config import MAX_FILE_BYTES, ConfigError, load_mapping, short_repr
+from slipkit.core.runs import write_text
 
 __all__ = ["Movement", "load_movement", "lift_hold_carry"]
 
@@ -77,13 +79,12 @@ class Movement:
         return Movement(w, f"{self.name}@roll{roll_deg:g}")
 
     def to_csv(self, path: str | Path) -> Path:
-        path = Path(path)
-        with path.open("w", newline="", encoding="utf-8") as fh:
-            out = csv.writer(fh)
-            out.writerow(self.COLUMNS)
-            for row in self.waypoints:
-                out.writerow([f"{v:g}" for v in row])
-        return path
+        buf = io.StringIO(newline="")
+        out = csv.writer(buf)
+        out.writerow(self.COLUMNS)
+        for row in self.waypoints:
+            out.writerow([f"{v:g}" for v in row])
+        return write_text(path, buf.getvalue())  # atomic
 
 
 def load_movement(path: str | Path) -> Movement:

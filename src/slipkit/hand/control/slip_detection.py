@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from slipkit.core.config import ConfigError, param, validate
+from slipkit.core.runs import write_text
 from slipkit.hand.interface import GRASP_FINGERS, N_FINGERS, N_PROXIMAL
 
 __all__ = [
@@ -348,9 +349,7 @@ class LogisticModel:
         return data
 
     def to_json(self, path: str | Path) -> Path:
-        path = Path(path)
-        path.write_text(json.dumps(self.to_dict(), indent=1) + "\n", encoding="utf-8")
-        return path
+        return write_text(path, json.dumps(self.to_dict(), indent=1) + "\n")  # atomic
 
     @classmethod
     def from_dict(cls, data: dict, where: str = "the model") -> LogisticModel:
