@@ -116,7 +116,7 @@ def test_sigkill_at_random_points_then_resume_gives_the_same_results(tmp_path, s
     assert ref.returncode == 0, ref.stderr[-2000:]
     reference = _summaries(next((tmp_path / "ref").iterdir()))
     rng = random.Random(14)
-    run, kills, rows_seen, fresh = None, 0, [], 0
+    run, kills, rows_seen, fresh, completed = None, 0, [], 0, 0
     while kills < KILLS:
         if run is None:
             fresh += 1
@@ -130,8 +130,11 @@ def test_sigkill_at_random_points_then_resume_gives_the_same_results(tmp_path, s
             time.sleep(rng.uniform(1.5, 7.0))
             family = _descendants(proc.pid)
             finished = proc.poll() is not None
-        if finished:  # it finished before the kill: a fresh run, more kills
+        if finished:  # it finished before the kill: its results, then a fresh run
             assert proc.returncode == 0, log.read_text()[-2000:]
+            if run is not None:
+                assert _summaries(run) == reference
+                completed += 1
             run, rows_seen = None, []
             continue
         proc.send_signal(signal.SIGKILL)
@@ -162,4 +165,6 @@ def test_sigkill_at_random_points_then_resume_gives_the_same_results(tmp_path, s
     assert done.returncode == 0, done.stderr[-2000:]
     assert _summaries(run) == reference
     assert rows_seen == sorted(rows_seen)  # a kill never lost a finished row
-    print(f"{kills} kills; rows after each: {rows_seen}")
+    print(
+        f"{kills} kills, {completed + 1} killed runs resumed to the end; rows after each kill of the last: {rows_seen}"
+    )
