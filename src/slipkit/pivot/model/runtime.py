@@ -70,7 +70,7 @@ class PredictiveModel:
         path = Path(path)
         proto = _read_proto(path)
         self.metadata = _metadata(proto, path.name)
-        schema = self.metadata["inputs"]
+        schema = [(i["feature"], int(i["size"]), i["unit"]) for i in self.metadata["inputs"]]
         expected = [tuple(e) for e in expected_inputs]
         if schema != expected:
             raise ConfigError(
@@ -210,9 +210,7 @@ def _metadata(proto, name: str) -> dict:
         if not isinstance(meta.get(key), kind) or isinstance(meta.get(key), bool):
             raise ConfigError(f"{name}: metadata field {key!r} must be a {kind.__name__}")
     try:
-        meta["inputs"] = [
-            (str(i["feature"]), int(i["size"]), str(i["unit"])) for i in meta["inputs"]
-        ]
+        schema = [(str(i["feature"]), int(i["size"]), str(i["unit"])) for i in meta["inputs"]]
     except (KeyError, TypeError, ValueError):
         raise ConfigError(
             f"{name}: metadata inputs must be {{feature, size, unit}} entries"
@@ -221,7 +219,7 @@ def _metadata(proto, name: str) -> dict:
         raise ConfigError(
             f"{name}: metadata horizon / n_inputs out of range ([1, 1000] / [1, 100000])"
         )
-    if sum(n for _, n, _ in meta["inputs"]) != meta["n_inputs"]:
+    if sum(n for _, n, _ in schema) != meta["n_inputs"]:
         raise ConfigError(f"{name}: metadata n_inputs differs from the sum of the input sizes")
     hidden = meta["model"].get("hidden")
     if not isinstance(hidden, list) or not isinstance(meta["model"].get("activation"), str):
