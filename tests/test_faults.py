@@ -137,6 +137,11 @@ def test_taxel_health_repairs_a_dead_pad_and_stuck_or_nan_taxels_from_the_other_
     steady = TaxelHealth()
     for _ in range(30):  # a noise-free steady footprint is not "stuck"
         assert steady.update(_stripe()).all()
+    img = _stripe(rng)
+    img[0, 2, 1] = img[1, 2, 1] = 400.0  # a hard squeeze saturates both pads: kept
+    img[1, 5, 0] = 400.0  # full scale where the other pad reads nothing: a fault
+    valid = TaxelHealth().update(img)
+    assert valid[0, 2, 1] and valid[1, 2, 1] and not valid[1, 5, 0]
 
 
 def test_pressure_health_holds_the_last_valid_reading():

@@ -7,13 +7,14 @@ the other pad. The controllers and the touch estimate then keep working on one p
 the model's 56 inputs stay in the range it was trained on.
 
 A taxel is invalid when it reads NaN, inf, a negative value or more than the sensor's full
-scale (now); when it has kept exactly the same value (above 0, below full scale) over
-``stuck_frames`` frames in which the same taxel of the other pad, or most loaded taxels of
-its own pad, changed (stuck); or when it has read exactly 0 for ``dead_frames`` while the
-same taxel of the other pad read more than ``dead_kpa`` (dead; a live taxel at the noise
-floor reads above 0 now and then). A reading at full scale is kept (saturated, it still
-says the load is high). A pad is dead when it has read no load for ``dead_pad_frames``
-while the other pad carried more than ``dead_pad_kpa``.
+scale, or full scale while the same taxel of the other pad reads less than half of it (now);
+when it has kept exactly the same value (above 0, below full scale) over ``stuck_frames``
+frames in which the same taxel of the other pad, or most loaded taxels of its own pad,
+changed (stuck); or when it has read exactly 0 for ``dead_frames`` while the same taxel of
+the other pad read more than ``dead_kpa`` (dead; a live taxel at the noise floor reads
+above 0 now and then). A reading at full scale on both pads is kept (a hard squeeze
+saturates both). A pad is dead when it has read no load for ``dead_pad_frames`` while the
+other pad carried more than ``dead_pad_kpa``.
 Pure numpy, no MuJoCo.
 """
 
@@ -37,8 +38,8 @@ class TaxelHealthConfig:
         unit="kPa",
         gt=1.0,
         le=10000.0,
-        doc="The array's full scale: readings above it are invalid; at it, saturated (kept: "
-        "a saturated taxel still says the load is high, and is never called stuck).",
+        doc="The array's full scale: readings above it are invalid; at it, saturated: kept "
+        "when the other pad's taxel reads at least half of it (a hard squeeze), else invalid.",
     )
     stuck_frames: int = param(
         20, ge=2, le=10000, doc="Frames of an unchanged non-zero value (others changing) = stuck."
@@ -99,6 +100,10 @@ class TaxelHealth:
             self.known_bad = np.zeros(x.shape, dtype=bool)
             self._prev = np.full(x.shape, np.nan)
         now_bad = ~np.isfinite(x) | (x < 0.0) | (x > c.full_scale_kpa)
+        if x.shape[0] == 2:  # saturated while the other pad's taxel reads half of that: a fault
+            full = x >= c.full_scale_kpa
+            other = np.where(now_bad, 0.0, x)[::-1]
+            now_bad |= full & (other < 0.5 * c.full_scale_kpa)
         clean = np.where(now_bad, 0.0, x)
         # a reading at full scale is a saturated, not a stuck, taxel: it still says "hard"
         same = (x == self._prev) & (x > 0.0) & (x < c.full_scale_kpa) & ~now_bad
