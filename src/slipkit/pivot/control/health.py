@@ -7,7 +7,8 @@ the other pad. The controllers and the touch estimate then keep working on one p
 the model's 56 inputs stay in the range it was trained on.
 
 A taxel is invalid when it reads NaN, inf, a negative value or more than the sensor's full
-scale, or full scale while the same taxel of the other pad reads less than half of it (now);
+scale, or full scale while the same taxel of the other (live) pad reads less than half of it
+(now);
 when it has kept exactly the same value (above 0, below full scale) over ``stuck_frames``
 frames in which the same taxel of the other pad, or most loaded taxels of its own pad,
 changed (stuck); or when it has read exactly 0 for ``dead_frames`` while the same taxel of
@@ -100,10 +101,12 @@ class TaxelHealth:
             self.known_bad = np.zeros(x.shape, dtype=bool)
             self._prev = np.full(x.shape, np.nan)
         now_bad = ~np.isfinite(x) | (x < 0.0) | (x > c.full_scale_kpa)
-        if x.shape[0] == 2:  # saturated while the other pad's taxel reads half of that: a fault
+        if x.shape[0] == 2:  # saturated while the other (live) pad's taxel reads less than
+            # half of that: a fault (a hard squeeze saturates both pads)
             full = x >= c.full_scale_kpa
             other = np.where(now_bad, 0.0, x)[::-1]
-            now_bad |= full & (other < 0.5 * c.full_scale_kpa)
+            live = other.reshape(2, -1).sum(axis=1) > c.dead_pad_kpa
+            now_bad |= full & (other < 0.5 * c.full_scale_kpa) & live.reshape(2, 1, 1)
         clean = np.where(now_bad, 0.0, x)
         # a reading at full scale is a saturated, not a stuck, taxel: it still says "hard"
         same = (x == self._prev) & (x > 0.0) & (x < c.full_scale_kpa) & ~now_bad
