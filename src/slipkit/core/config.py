@@ -148,7 +148,7 @@ def _hashable(value: Any) -> bool:
     return True
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _resolve_hints(cls: type) -> dict[str, Any]:
     return typing.get_type_hints(cls)
 
