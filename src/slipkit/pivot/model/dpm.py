@@ -110,6 +110,14 @@ def train_model(
     train_cfg = train_cfg or TrainConfig()
     torch.set_num_threads(train_cfg.threads)
     torch.manual_seed(train_cfg.seed)
+    for name, part in (("training", train), ("validation", val)):
+        if len(part.x) == 0:
+            raise ConfigError(f"the {name} split has no samples: record more demonstrations")
+        if not (np.all(np.isfinite(part.x)) and np.all(np.isfinite(part.y))):
+            raise ConfigError(
+                f"the {name} samples hold values that are not finite (NaN or inf in the "
+                "dataset's inputs or labels): the dataset is damaged"
+            )
     norm = Normalizer.fit(train)
     xt = torch.from_numpy(norm.inputs(train.x))
     yt = torch.from_numpy((train.y - norm.y_mean) / norm.y_std)
@@ -147,6 +155,8 @@ def train_model(
             )
         if epoch - best[1] >= train_cfg.patience:
             break
+    if best[2] is None:
+        raise ConfigError("training diverged: the validation error was never finite")
     net.load_state_dict(best[2])
     net.eval()
     return TrainResult(
