@@ -14,10 +14,12 @@ from slipkit.core.registry import robots as declared_robots
 
 __all__ = ["TASK_MODULES", "commands", "tasks", "get", "robots"]
 
-#: One task module per robot package, and the tasks over both (the physics validation).
+#: One task module per robot package, then the tasks across robots (the faults
+#: evaluation, the physics validation).
 TASK_MODULES: tuple[str, ...] = (
     "slipkit.pivot.experiments.tasks",
     "slipkit.hand.experiments.tasks",
+    "slipkit.suites",
     "slipkit.physics",
 )
 

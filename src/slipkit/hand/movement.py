@@ -10,13 +10,14 @@ dependence). MuJoCo-free: a hardware backend replays the same files.
 from __future__ import annotations
 
 import csv
-import json
+import io
 import math
 from pathlib import Path
 
 import numpy as np
 
-from slipkit.core.config import ConfigError
+from slipkit.core.config import MAX_FILE_BYTES, ConfigError, load_mapping, short_repr
+from slipkit.core.runs import write_text
 
 __all__ = ["Movement", "load_movement", "lift_hold_carry"]
 
@@ -78,13 +79,12 @@ class Movement:
         return Movement(w, f"{self.name}@roll{roll_deg:g}")
 
     def to_csv(self, path: str | Path) -> Path:
-        path = Path(path)
-        with path.open("w", newline="", encoding="utf-8") as fh:
-            out = csv.writer(fh)
-            out.writerow(self.COLUMNS)
-            for row in self.waypoints:
-                out.writerow([f"{v:g}" for v in row])
-        return path
+        buf = io.StringIO(newline="")
+        out = csv.writer(buf)
+        out.writerow(self.COLUMNS)
+        for row in self.waypoints:
+            out.writerow([f"{v:g}" for v in row])
+        return write_text(path, buf.getvalue())  # atomic
 
 
 def load_movement(path: str | Path) -> Movement:
@@ -92,10 +92,12 @@ def load_movement(path: str | Path) -> Movement:
     ``{"waypoints": [[t_s, x_mm, y_mm, z_mm, roll_deg], ...]}``."""
     p = Path(path)
     if not p.is_file():
-        raise ConfigError(f"movement file {str(p)!r} does not exist")
+        raise ConfigError(f"movement file {short_repr(str(p), 120)} does not exist")
+    if p.stat().st_size > MAX_FILE_BYTES:
+        raise ConfigError(f"movement file {p.name!r} is larger than {MAX_FILE_BYTES // 2**20} MB")
     try:
         if p.suffix.lower() == ".json":
-            data = json.loads(p.read_text(encoding="utf-8"))
+            data = load_mapping(p)
             rows = data["waypoints"]
         elif p.suffix.lower() == ".csv":
             with p.open(newline="", encoding="utf-8") as fh:
@@ -111,8 +113,15 @@ def load_movement(path: str | Path) -> Movement:
     except ConfigError:
         raise
     except Exception as err:
-        raise ConfigError(f"movement file {p.name!r} could not be parsed: {err}") from None
-    return Movement(np.asarray(rows, dtype=float), p.stem)
+        detail = short_repr(" ".join(str(err).split()), 200)
+        raise ConfigError(f"movement file {p.name!r} could not be parsed: {detail}") from None
+    try:
+        waypoints = np.asarray(rows, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise ConfigError(
+            f"movement file {p.name!r}: waypoints must be rows of 5 numbers"
+        ) from None
+    return Movement(waypoints, p.stem)
 
 
 def lift_hold_carry(roll_deg: float = 0.0) -> Movement:

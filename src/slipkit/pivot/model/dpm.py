@@ -21,6 +21,7 @@ import numpy as np
 
 from slipkit.core.config import ConfigError, param, to_dict, validate
 from slipkit.pivot.data.dataset import INPUT_FEATURES, Normalizer, Samples
+from slipkit.pivot.model.runtime import weights_digest
 
 __all__ = ["ModelConfig", "TrainConfig", "TrainResult", "train_model", "export_onnx", "ACTIVATIONS"]
 
@@ -109,6 +110,14 @@ def train_model(
     train_cfg = train_cfg or TrainConfig()
     torch.set_num_threads(train_cfg.threads)
     torch.manual_seed(train_cfg.seed)
+    for name, part in (("training", train), ("validation", val)):
+        if len(part.x) == 0:
+            raise ConfigError(f"the {name} split has no samples: record more demonstrations")
+        if not (np.all(np.isfinite(part.x)) and np.all(np.isfinite(part.y))):
+            raise ConfigError(
+                f"the {name} samples hold values that are not finite (NaN or inf in the "
+                "dataset's inputs or labels): the dataset is damaged"
+            )
     norm = Normalizer.fit(train)
     xt = torch.from_numpy(norm.inputs(train.x))
     yt = torch.from_numpy((train.y - norm.y_mean) / norm.y_std)
@@ -146,6 +155,8 @@ def train_model(
             )
         if epoch - best[1] >= train_cfg.patience:
             break
+    if best[2] is None:
+        raise ConfigError("training diverged: the validation error was never finite")
     net.load_state_dict(best[2])
     net.eval()
     return TrainResult(
@@ -256,6 +267,7 @@ def export_onnx(result: TrainResult, path: str | Path, metadata: dict) -> Path:
             **metadata,
         },
     }
+    meta["weights_sha256"] = weights_digest(model)  # checked on load (runtime)
     entry = model.metadata_props.add()
     entry.key, entry.value = "slipkit", json.dumps(meta)
     tmp = path.with_name(path.name + ".tmp")
