@@ -13,7 +13,13 @@ from slipkit.core.control import Done
 from slipkit.core.executor import ExecutorConfig
 from slipkit.pivot.control.protocol import Opened
 from slipkit.pivot.data.dataset import DatasetConfig, Normalizer, build_samples, split_samples
-from slipkit.pivot.data.lerobot import FEATURES, STAT_NAMES, DatasetEpisode, read_dataset
+from slipkit.pivot.data.lerobot import (
+    FEATURES,
+    STAT_NAMES,
+    DatasetEpisode,
+    DatasetError,
+    read_dataset,
+)
 from slipkit.pivot.experiments.demonstrations import DemoConfig, Demonstrator, collect
 from slipkit.pivot.world import PivotWorldConfig
 
@@ -39,7 +45,11 @@ def test_layout_and_schema_are_lerobot_v3(small_dataset):
         assert name in info["features"]
     assert info["features"]["observation.tactile.static"]["shape"] == [56]
     assert info["features"]["observation.tactile.static"]["dtype"] == "float32"
+    assert info["features"]["observation.state"]["shape"] == [60]
     data = pq.read_table(root / "data/chunk-000/file-000.parquet")
+    # shape-[1] features are scalar columns, as LeRobot reads them
+    assert data.schema.field("observation.ee_angle").type == pa.float32()
+    assert data.schema.field("action").type == pa.float32()
     assert data.num_rows == info["total_frames"]
     static_type = data.schema.field("observation.tactile.static").type
     assert pa.types.is_fixed_size_list(static_type) and static_type.list_size == 56
@@ -48,8 +58,13 @@ def test_layout_and_schema_are_lerobot_v3(small_dataset):
     stats = json.loads((root / "meta/stats.json").read_text())
     assert set(stats["observation.tactile.dynamic"]) == set(STAT_NAMES)
     assert len(stats["observation.tactile.static"]["q99"]) == 56
-    tasks = pq.read_table(root / "meta/tasks.parquet").to_pylist()
-    assert tasks == [{"task_index": 0, "task": info["slipkit"]["task_description"]}]
+    tasks = pq.read_table(root / "meta/tasks.parquet")
+    pandas_meta = json.loads(tasks.schema.metadata[b"pandas"])  # the task is the index
+    assert pandas_meta["index_columns"] == ["__index_level_0__"]
+    assert tasks.to_pydict() == {
+        "task_index": [0],
+        "__index_level_0__": [info["slipkit"]["task_description"]],
+    }
     assert not (root / "staging").exists()
 
 
@@ -69,6 +84,9 @@ def test_episode_boundaries_and_implicit_columns(small_dataset):
         ts = np.asarray(rows.column("timestamp"))
         assert np.allclose(np.diff(ts), 0.01, atol=1e-5)
         assert len(ep["stats/label.true_angle/mean"]) == 1
+        for name in ("timestamp", "frame_index", "episode_index", "index", "task_index"):
+            assert ep[f"stats/{name}/count"] == [ep["length"]]
+        assert ep[f"stats/episode_index/min"] == [k] == ep[f"stats/episode_index/max"]
     assert end == data.num_rows
 
 
@@ -107,7 +125,9 @@ def test_interrupted_collection_keeps_episodes_and_resumes_identically(tmp_path,
             SERIAL,
             progress=interrupt_after_three,
         )
-    info, partial = read_dataset(root)  # readable after the interruption
+    with pytest.raises(DatasetError, match=r"incomplete dataset \(3 of 6 episodes\)"):
+        read_dataset(root)  # training refuses it by default
+    info, partial = read_dataset(root, require_complete=False)  # readable after the interruption
     assert info["total_episodes"] == 3 and not info["slipkit"]["complete"]
     messages = []
     collect(
@@ -149,9 +169,7 @@ def test_local_pool_and_ray_record_the_same_dataset(tmp_path, small_dataset):
 
 def _fake_episode(index, labels):
     n = len(labels)
-    arrays = {
-        name: np.zeros((n, *shape), np.float32) for name, (_, _, shape, _, _) in FEATURES.items()
-    }
+    arrays = {f.name: np.zeros((n, *f.shape), np.float32) for f in FEATURES}
     arrays["label.accel_angle"] = np.asarray(labels, np.float32).reshape(n, 1)
     arrays["label.true_angle"] = np.asarray(labels, np.float32).reshape(n, 1) + 0.5
     arrays["observation.tactile.static"][:] = np.arange(n)[:, None]

@@ -31,7 +31,9 @@ from slipkit.core.config import ConfigError, param, to_dict, validate
 from slipkit.core.control import Action, Done
 from slipkit.core.executor import make_executor
 from slipkit.pivot.control.protocol import Opened, PivotDiagnostics
-from slipkit.pivot.data.lerobot import Stager, finalize
+from slipkit.core.lerobot import DatasetError, atomic_write, read_info
+from slipkit.core.progress import progress as progress_bar
+from slipkit.pivot.data.lerobot import Stager, finalize, read_dataset
 from slipkit.pivot.experiments.episode import EndRules, TrialSpec, run_episode
 from slipkit.pivot.objects import ObjectSpec
 from slipkit.pivot.world import PivotWorld
@@ -277,70 +279,108 @@ def demo_task(args: tuple) -> dict:
     return record_demonstration(PivotWorld(world_cfg), demo_cfg, episode)
 
 
-def collect(world_cfg, demo_cfg: DemoConfig, out, executor_cfg=None, progress=print) -> dict:
+def _resumable(out: Path, configs: dict, stager: Stager, say) -> dict | None:
+    """The committed dataset's info if it is complete, valid and of these configs (the
+    collection is done); None to record (and resume). Other configs are refused."""
+    cfg_path = stager.dir / "configs.json"
+    if (out / "meta" / "info.json").is_file():
+        info = read_info(out)
+        recorded = (info.get("slipkit") or {}).get("configs")
+        if recorded != configs:
+            raise ConfigError(
+                f"{out} holds a dataset recorded with other configs; use another --out or delete it"
+            )
+        if (info.get("slipkit") or {}).get("complete"):
+            try:
+                read_dataset(out, world=configs["world"])
+            except DatasetError:
+                if not cfg_path.is_file():
+                    raise  # damaged, and nothing staged to rebuild it from
+            else:
+                stager.clear()  # left over from a collection stopped while cleaning up
+                say(
+                    f"[collect] {out} is already a complete dataset of {info['total_episodes']} episodes"
+                )
+                return info
+    if cfg_path.is_file():
+        try:
+            previous = json.loads(cfg_path.read_text(encoding="utf-8"))
+        except (UnicodeDecodeError, json.JSONDecodeError):
+            raise ConfigError(
+                f"{cfg_path}: not valid JSON; delete {out} and collect again"
+            ) from None
+        if previous != configs:
+            raise ConfigError(
+                f"{out} holds a collection with other configs; use another --out or delete it"
+            )
+    return None
+
+
+def collect(world_cfg, demo_cfg: DemoConfig, out, executor_cfg=None, progress=None) -> dict:
     """Record ``demo_cfg.episodes`` demonstrations into a LeRobot v3 dataset at ``out``.
 
     Already staged episodes (an earlier, interrupted run with the same configs) are kept
     and only the missing ones are recorded. On Ctrl-C the episodes finished so far are
     turned into a readable partial dataset before the interruption propagates.
+    ``progress``: a callable for one message per finished episode (default: a progress
+    bar on a terminal, plain lines otherwise).
     """
     out = Path(out)
-    configs = {"world": to_dict(world_cfg), "demonstrations": to_dict(demo_cfg)}
+    configs = json.loads(
+        json.dumps({"world": to_dict(world_cfg), "demonstrations": to_dict(demo_cfg)})
+    )
     out.mkdir(parents=True, exist_ok=True)
-    cfg_path = out / "staging" / "configs.json"
     stager = Stager(out)
-    if cfg_path.is_file():
-        previous = json.loads(cfg_path.read_text())
-        if previous != json.loads(json.dumps(configs)):
-            raise ConfigError(
-                f"{out} holds a collection with other configs; use another --out or delete it"
-            )
-    elif (out / "meta" / "info.json").is_file():
-        info = json.loads((out / "meta" / "info.json").read_text())
-        if info.get("slipkit", {}).get("configs") != json.loads(json.dumps(configs)):
-            raise ConfigError(
-                f"{out} holds a dataset recorded with other configs; use another --out or delete it"
-            )
-        if info["slipkit"].get("complete"):
-            progress(
-                f"[collect] {out} is already a complete dataset of {info['total_episodes']} episodes"
-            )
-            return info
-    cfg_path.parent.mkdir(parents=True, exist_ok=True)
-    cfg_path.write_text(json.dumps(configs, indent=2))
+    say = progress or (lambda m: print(m, flush=True))
+    info = _resumable(out, configs, stager, say)
+    if info is not None:
+        return info
+    stager.dir.mkdir(parents=True, exist_ok=True)
+    atomic_write(stager.dir / "configs.json", lambda p: p.write_text(json.dumps(configs, indent=2)))
     done = stager.done()
     todo = [e for e in range(demo_cfg.episodes) if e not in done]
     extra = {"configs": configs, "task_description": TASK}
     if done:
-        progress(f"[collect] resuming: {len(done)} episodes already recorded, {len(todo)} to go")
-    t0 = time.perf_counter()
-    frames = 0
+        say(f"[collect] resuming: {len(done)} episodes already recorded, {len(todo)} to go")
 
     def _finalize():
-        return finalize(out, TASK, fps=100, extra_info=extra, expected_episodes=demo_cfg.episodes)
+        return finalize(out, TASK, extra_info=extra, expected_episodes=demo_cfg.episodes)
 
+    try:
+        _record_all(world_cfg, demo_cfg, todo, len(done), stager, executor_cfg, progress)
+    except KeyboardInterrupt:
+        if stager.done():
+            _finalize()
+            say(
+                f"[collect] interrupted: {len(stager.done())} episodes kept in {out}; run again to resume"
+            )
+        raise
+    info = _finalize()
+    say(
+        f"[collect] dataset {out}: {info['total_episodes']} demonstrations, {info['total_frames']} frames"
+    )
+    return info
+
+
+def _record_all(world_cfg, demo_cfg, todo, n_done, stager, executor_cfg, message) -> None:
+    """Record the episodes ``todo`` as they finish into the stage; one message or one
+    progress step per episode."""
+    bar = None if message else progress_bar(demo_cfg.episodes, "collect", n_done, "demos")
+    t0, frames = time.perf_counter(), 0
     try:
         with make_executor(executor_cfg) as ex:
             tasks = [(world_cfg, demo_cfg, e) for e in todo]
             for k, (_, episode) in enumerate(ex.imap_unordered(demo_task, tasks), start=1):
                 stager.write(episode)
                 frames += len(episode["timestamp"])
+                if bar is not None:
+                    bar.update(1, f"{frames} frames")
+                    continue
                 elapsed = time.perf_counter() - t0
-                if k == len(todo) or k % max(1, len(todo) // 20) == 0:
-                    eta = elapsed / k * (len(todo) - k)
-                    progress(
-                        f"[collect] {len(done) + k}/{demo_cfg.episodes} demonstrations, {frames} frames, "
-                        f"{elapsed:.1f} s elapsed, ~{eta:.0f} s to go"
-                    )
-    except KeyboardInterrupt:
-        if stager.done():
-            _finalize()
-            progress(
-                f"[collect] interrupted: {len(stager.done())} episodes kept in {out}; run again to resume"
-            )
-        raise
-    info = _finalize()
-    progress(
-        f"[collect] dataset {out}: {info['total_episodes']} demonstrations, {info['total_frames']} frames"
-    )
-    return info
+                message(
+                    f"[collect] {n_done + k}/{demo_cfg.episodes} demonstrations, {frames} frames, "
+                    f"{elapsed:.1f} s elapsed, ~{elapsed / k * (len(todo) - k):.0f} s to go"
+                )
+    finally:
+        if bar is not None:
+            bar.close()

@@ -25,6 +25,7 @@ from slipkit.pivot.model.dpm import (
 )
 from slipkit.pivot.model.evaluation import compare, format_table, touch_angle_estimates
 from slipkit.pivot.model.runtime import PredictiveModel
+from slipkit.pivot.world import PivotWorldConfig
 
 __all__ = [
     "train_pipeline",
@@ -36,7 +37,14 @@ __all__ = [
 
 
 def _load(dataset_dir, dataset_cfg: DatasetConfig):
-    info, episodes = read_dataset(dataset_dir)
+    info, episodes = read_dataset(dataset_dir)  # validated; refused if incomplete
+    recorded = info["slipkit"].get("configs", {}).get("world")
+    try:  # the world config it was recorded with must be one this slipkit can run
+        from_dict(PivotWorldConfig, recorded if isinstance(recorded, dict) else {}, "world")
+    except ConfigError as err:
+        raise ConfigError(
+            f"{dataset_dir}: recorded world config is not valid here: {err}"
+        ) from None
     samples = build_samples(episodes, dataset_cfg)
     return info, episodes, samples
 
