@@ -86,7 +86,7 @@ def test_episode_boundaries_and_implicit_columns(small_dataset):
         assert len(ep["stats/label.true_angle/mean"]) == 1
         for name in ("timestamp", "frame_index", "episode_index", "index", "task_index"):
             assert ep[f"stats/{name}/count"] == [ep["length"]]
-        assert ep[f"stats/episode_index/min"] == [k] == ep[f"stats/episode_index/max"]
+        assert ep["stats/episode_index/min"] == [k] == ep["stats/episode_index/max"]
     assert end == data.num_rows
 
 

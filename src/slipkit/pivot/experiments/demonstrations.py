@@ -30,9 +30,9 @@ import numpy as np
 from slipkit.core.config import ConfigError, param, to_dict, validate
 from slipkit.core.control import Action, Done
 from slipkit.core.executor import make_executor
-from slipkit.pivot.control.protocol import Opened, PivotDiagnostics
 from slipkit.core.lerobot import DatasetError, atomic_write, read_info
 from slipkit.core.progress import progress as progress_bar
+from slipkit.pivot.control.protocol import Opened, PivotDiagnostics
 from slipkit.pivot.data.lerobot import Stager, finalize, read_dataset
 from slipkit.pivot.experiments.episode import EndRules, TrialSpec, run_episode
 from slipkit.pivot.objects import ObjectSpec
