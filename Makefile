@@ -4,6 +4,9 @@ PYTHON ?= python3
 VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.slipkit-installed
+# LeRobot's own environment, for the LeRobot round-trip test only (requirements/lerobot-env.txt).
+LEROBOT_VENV ?= .venv-lerobot
+LEROBOT_STAMP := $(LEROBOT_VENV)/.installed
 export OMP_NUM_THREADS ?= 1
 export MUJOCO_GL ?= egl
 
@@ -14,15 +17,21 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -q --upgrade pip
 	# torch first, pinned: the CPU build on this disk (an unpinned torch pulls CUDA, GBs).
 	$(PY) -m pip install -q torch==2.13.0
-	$(PY) -m pip install -q -e '.[dev]'
+	$(PY) -m pip install -q -e '.[dev,train,rl,rerun]'
 	@touch $(STAMP)
+
+$(LEROBOT_STAMP): requirements/lerobot-env.txt
+	@test -x $(LEROBOT_VENV)/bin/python || $(PYTHON) -m venv $(LEROBOT_VENV)
+	$(LEROBOT_VENV)/bin/python -m pip install -q -r requirements/lerobot-env.txt
+	$(LEROBOT_VENV)/bin/python -m pip install -q --no-deps lerobot==0.4.4
+	@touch $(LEROBOT_STAMP)
 
 demo: $(STAMP)
 	$(VENV)/bin/slipkit demo
 
-test: $(STAMP)
+test: $(STAMP) $(LEROBOT_STAMP)
 	$(VENV)/bin/lint-imports
-	$(PY) -m pytest
+	SLIPKIT_LEROBOT_PYTHON=$(LEROBOT_VENV)/bin/python $(PY) -m pytest
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_pivot_world.py
@@ -39,4 +48,4 @@ format: $(STAMP)
 	$(VENV)/bin/ruff check --fix src tests benchmarks
 
 clean:
-	rm -rf $(VENV) runs .pytest_cache
+	rm -rf $(VENV) $(LEROBOT_VENV) runs .pytest_cache
