@@ -5,6 +5,7 @@ The SIGKILL loop runs ``slipkit collect`` and kills it at random points; ``make 
 few kills, ``SLIPKIT_KILLS=25`` runs the long loop (the figure in the report).
 """
 
+import contextlib
 import hashlib
 import json
 import os
@@ -91,10 +92,8 @@ def test_a_crash_between_any_two_renames_leaves_the_old_dataset_or_a_refused_res
             real_replace(src, dst)
 
         monkeypatch.setattr(fmt.os, "replace", replace)
-        try:
+        with contextlib.suppress(_Crash):
             finalize(root, SCHEMA, "task", EXTRA, expected_episodes=5)
-        except _Crash:
-            pass
         monkeypatch.setattr(fmt.os, "replace", real_replace)
         try:
             seen = _arrays(root)

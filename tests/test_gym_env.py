@@ -73,10 +73,10 @@ def test_dropping_is_worst_holding_next_a_controller_better_and_the_band_best():
 
 
 def test_max_episode_steps_is_honoured_and_normalised_actions_map_onto_0_255():
-    env = gymnasium.make("slipkit/Pivot-v0", max_episode_steps=37)
-    hold = float(env.unwrapped.world.closing_for_force(25.0))
+    made = gymnasium.make("slipkit/Pivot-v0", max_episode_steps=37)
+    hold = float(made.unwrapped.world.closing_for_force(25.0))
     for env in (
-        env,
+        made,
         gymnasium.make("slipkit/Pivot-v0", max_episode_steps=2500),
         PivotEnv(max_steps=37),
     ):
