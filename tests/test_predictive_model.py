@@ -1,8 +1,10 @@
 """The deep predictive model: artifact, torch-free runtime, and accuracy against baselines."""
 
 import json
+import os
 import subprocess
 import sys
+import textwrap
 
 import numpy as np
 import pytest
@@ -161,3 +163,60 @@ def test_every_activation_exports_and_runs_in_both_runtimes(trained, tmp_path, a
     for backend in ("onnxruntime", "numpy"):
         out = PredictiveModel(path, backend=backend).predict(parts["test"].x)
         assert np.max(np.abs(out - reference)) / scale < 1e-5, backend
+
+
+BLOCK = textwrap.dedent(
+    """
+    import importlib.abc, sys
+
+    class _NoTorch(importlib.abc.MetaPathFinder):
+        def find_spec(self, name, path=None, target=None):
+            if name == "torch" or name.startswith("torch."):
+                raise ImportError(f"{name} is not installed here (blocked by the torch-free test)")
+            return None
+
+    sys.meta_path.insert(0, _NoTorch())
+    """
+)
+RUN = textwrap.dedent(
+    """
+    import sys
+    from slipkit.cli import main
+    code = main(sys.argv[1:])
+    assert "torch" not in sys.modules, "torch was imported"
+    sys.exit(code)
+    """
+)
+
+
+def test_evaluate_quick_runs_without_torch(trained, tmp_path):
+    """The core install runs the control loop and the evaluation without torch: ``slipkit
+    evaluate --task pivot --quick`` in a fresh interpreter where ``import torch`` fails (a
+    ``sitecustomize`` on PYTHONPATH blocks it in the spawned workers too)."""
+    root, _ = trained
+    block = tmp_path / "block"
+    block.mkdir()
+    (block / "sitecustomize.py").write_text(BLOCK)
+    config = tmp_path / "small.json"  # the quick preset at one target, on one object set
+    config.write_text(json.dumps({"evaluation": {"targets_deg": [90.0]}}))
+    objects = tmp_path / "bars.yaml"
+    objects.write_text("objects:\n  - name: bar_200g\n    mass_kg: 0.2\n")
+    env = {**os.environ, "PYTHONPATH": str(block), "SLIPKIT_PROGRESS": "lines"}
+    probe = subprocess.run([sys.executable, "-c", "import torch"], env=env, capture_output=True)
+    assert probe.returncode != 0 and b"blocked by the torch-free test" in probe.stderr
+    args = ["evaluate", "--task", "pivot", "--quick", "--config", str(config), "--trials", "1",
+            "--objects", str(objects), "--model", str(root / "run" / "model.onnx"),
+            "--data", str(root / "demos"), "--executor", "local", "--workers", "2",
+            "--out", str(tmp_path / "runs")]  # fmt: skip
+    run = subprocess.run(
+        [sys.executable, "-c", RUN, *args], env=env, capture_output=True, text=True
+    )
+    assert run.returncode == 0, run.stderr[-3000:]
+    (folder,) = (tmp_path / "runs").iterdir()
+    rows = [json.loads(line) for line in (folder / "trials.jsonl").read_text().splitlines()]
+    assert {r["method"] for r in rows} == {
+        "open_loop_timing", "reactive", "model_fixed_lookahead", "model_adaptive_lookahead",
+        "model_corrective",
+    }  # fmt: skip
+    assert all(r["target_deg"] == 90.0 for r in rows)
+    assert (folder / "pivot_summary.json").is_file()
