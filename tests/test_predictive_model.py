@@ -220,3 +220,15 @@ def test_evaluate_quick_runs_without_torch(trained, tmp_path):
     }  # fmt: skip
     assert all(r["target_deg"] == 90.0 for r in rows)
     assert (folder / "pivot_summary.json").is_file()
+
+
+def test_artifact_names_its_producer_version_and_purpose(trained):
+    import onnx
+
+    from slipkit.pivot.model.dpm import FORMAT_VERSION
+
+    root, _ = trained
+    proto = onnx.load(str(root / "run" / "model.onnx"))
+    assert proto.producer_name == "slipkit" and "torch" in proto.producer_version
+    assert proto.model_version == FORMAT_VERSION >= 1
+    assert "next 20 absolute rotations" in proto.doc_string and "relu" in proto.doc_string

@@ -142,15 +142,12 @@ def trial_metrics(
 
 
 def roc_curve(scores: np.ndarray, positive: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-    """(false-positive rate, true-positive rate, AUC) over every threshold."""
-    order = np.argsort(-scores, kind="stable")
-    s, y = scores[order], positive[order].astype(float)
-    tp, fp = np.cumsum(y), np.cumsum(1 - y)
-    keep = np.r_[np.flatnonzero(np.diff(s)), len(s) - 1]
-    tpr = np.r_[0.0, tp[keep] / max(1.0, y.sum())]
-    fpr = np.r_[0.0, fp[keep] / max(1.0, (1 - y).sum())]
-    auc = float(np.sum(np.diff(fpr) * (tpr[1:] + tpr[:-1]) / 2))
-    return fpr, tpr, auc
+    """(false-positive rate, true-positive rate, AUC) over every threshold (scikit-learn)."""
+    from sklearn import metrics
+
+    y = np.asarray(positive) > 0.5
+    fpr, tpr, _ = metrics.roc_curve(y, np.asarray(scores, float), drop_intermediate=False)
+    return fpr, tpr, float(metrics.auc(fpr, tpr))
 
 
 def _false_alarm_counts(scores, traces, thresholds, dt):

@@ -2,13 +2,14 @@
 
 The inputs are those the detector sees at run time
 (:class:`~slipkit.hand.control.slip_detection.LearnedFeatures`); the result is a
-:class:`~slipkit.hand.control.slip_detection.LogisticModel`, its numpy runtime. Both fits are
-class-balanced and full-batch, so they are deterministic for a seed.
+:class:`~slipkit.hand.control.slip_detection.LogisticModel`, its numpy runtime. Both fits use
+scikit-learn (``LogisticRegression``, ``MLPClassifier``), class-balanced and full-batch, so
+they are deterministic for a seed.
 """
 
 from __future__ import annotations
 
-import math
+import warnings
 
 import numpy as np
 
@@ -51,19 +52,16 @@ def train_logistic(
     y: np.ndarray,
     history: int = 4,
     l2: float = 1e-3,
-    epochs: int = 400,
-    learning_rate: float = 0.5,
     threshold: float = 0.0,
 ) -> LogisticModel:
-    """Fit a class-balanced logistic regression by full-batch gradient descent."""
+    """Fit a class-balanced logistic regression (scikit-learn, L-BFGS) on standardised
+    features: mean class-weighted log-loss + ``l2`` / 2 |w|^2."""
+    from sklearn.linear_model import LogisticRegression
+
     y, mean, std, z, w_sample = _prepare(x, y, "train_logistic")
-    w = np.zeros(x.shape[1])
-    b = 0.0
-    for _ in range(epochs):
-        p = 1.0 / (1.0 + np.exp(-np.clip(z @ w + b, -50, 50)))
-        g = (p - y) * w_sample / len(y)
-        w -= learning_rate * (z.T @ g + l2 * w)
-        b -= learning_rate * float(g.sum())
+    fit = LogisticRegression(C=1.0 / (l2 * len(y)), max_iter=1000)
+    fit.fit(z, y > 0.5, sample_weight=w_sample)
+    w, b = fit.coef_[0].astype(float), float(fit.intercept_[0])
     return LogisticModel(mean, std, w, b, threshold, history, learned_feature_names(history))
 
 
@@ -78,42 +76,22 @@ def train_mlp(
     seed: int = 0,
     threshold: float = 0.0,
 ) -> LogisticModel:
-    """Fit a class-balanced one-hidden-layer (tanh) classifier with Adam, full batch."""
+    """Fit a class-balanced one-hidden-layer (tanh) classifier with scikit-learn's
+    ``MLPClassifier`` (Adam, full batch, ``epochs`` iterations); the result runs in numpy."""
+    from sklearn.exceptions import ConvergenceWarning
+    from sklearn.neural_network import MLPClassifier
+
     y, mean, std, z, w_sample = _prepare(x, y, "train_mlp")
-    w_sample = w_sample / len(y)
-    rng = np.random.default_rng(seed)
-    params = [
-        rng.standard_normal((z.shape[1], hidden)) / math.sqrt(z.shape[1]),
-        np.zeros(hidden),
-        rng.standard_normal(hidden) / math.sqrt(hidden),
-        np.zeros(1),
-    ]
-    m1 = [np.zeros_like(p) for p in params]
-    m2 = [np.zeros_like(p) for p in params]
-    for ep in range(1, epochs + 1):
-        h = np.tanh(z @ params[0] + params[1])
-        out = h @ params[2] + params[3][0]
-        g = (1.0 / (1.0 + np.exp(-np.clip(out, -50, 50))) - y) * w_sample
-        gh = np.outer(g, params[2]) * (1 - h * h)
-        grads = [
-            z.T @ gh + l2 * params[0],
-            gh.sum(axis=0),
-            h.T @ g + l2 * params[2],
-            np.array([g.sum()]),
-        ]
-        for i, gr in enumerate(grads):
-            m1[i] = 0.9 * m1[i] + 0.1 * gr
-            m2[i] = 0.999 * m2[i] + 0.001 * gr * gr
-            step = (m1[i] / (1 - 0.9**ep)) / (np.sqrt(m2[i] / (1 - 0.999**ep)) + 1e-8)
-            params[i] = params[i] - learning_rate * step
+    fit = MLPClassifier(
+        hidden_layer_sizes=(hidden,), activation="tanh", solver="adam", alpha=l2,
+        batch_size=len(y), learning_rate_init=learning_rate, max_iter=epochs, shuffle=False,
+        random_state=seed, tol=0.0, n_iter_no_change=epochs + 1,
+    )  # fmt: skip
+    with warnings.catch_warnings():  # a fixed number of epochs, as intended
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        fit.fit(z, y > 0.5, sample_weight=w_sample)
+    (w1, w2), (b1, b2) = fit.coefs_, fit.intercepts_
     return LogisticModel(
-        mean,
-        std,
-        params[2],
-        float(params[3][0]),
-        threshold,
-        history,
-        learned_feature_names(history),
-        params[0],
-        params[1],
-    )
+        mean, std, w2[:, 0].astype(float), float(b2[0]), threshold, history,
+        learned_feature_names(history), w1.astype(float), b1.astype(float),
+    )  # fmt: skip

@@ -103,7 +103,7 @@ def train_model(
     progress=None,
 ) -> TrainResult:
     """Train on ``train`` with early stopping on ``val``; returns the best-validation weights."""
-    import torch
+    torch = _torch()
 
     model_cfg = model_cfg or ModelConfig()
     train_cfg = train_cfg or TrainConfig()
@@ -153,72 +153,82 @@ def train_model(
     )
 
 
-def _onnx_graph(result: TrainResult):
-    """The network as an ONNX graph built from its weights (opset 17)."""
-    import onnx
-    from onnx import TensorProto, helper, numpy_helper
+def _torch():
+    """torch, or a clear error: training is the optional ``slipkit[train]`` install."""
+    try:
+        import torch
+    except ImportError:
+        raise ConfigError(
+            "training the predictive model needs torch: pip install 'slipkit[train]' "
+            "(the control loop and the evaluations run without it)"
+        ) from None
+    return torch
 
+
+def _exportable(result: TrainResult):
+    """The network with its normalisation, as one module: raw inputs -> degrees. Parameter
+    names (``x_mean``, ``layer{k}.weight``, ...) become the ONNX initializer names that
+    the numpy runtime reads."""
+    torch = _torch()
+    nn = torch.nn
     norm = result.normalizer
-    inits = [
-        numpy_helper.from_array(norm.x_mean, "x_mean"),
-        numpy_helper.from_array(norm.x_scale, "x_scale"),
-        numpy_helper.from_array(norm.y_mean, "y_mean"),
-        numpy_helper.from_array(norm.y_std, "y_std"),
-    ]
-    nodes = [
-        helper.make_node("Sub", ["x", "x_mean"], ["x_centred"]),
-        helper.make_node("Mul", ["x_centred", "x_scale"], ["h0"]),
-    ]
     linears = [m for m in result.net if hasattr(m, "weight")]
-    act = result.model_cfg.activation
-    for k, layer in enumerate(linears):
-        w = layer.weight.detach().numpy().astype(np.float32)
-        b = layer.bias.detach().numpy().astype(np.float32)
-        inits += [
-            numpy_helper.from_array(w, f"layer{k}.weight"),
-            numpy_helper.from_array(b, f"layer{k}.bias"),
-        ]
-        out = f"z{k}"
-        nodes.append(
-            helper.make_node(
-                "Gemm", [f"h{k}", f"layer{k}.weight", f"layer{k}.bias"], [out], transB=1
-            )
-        )
-        if k < len(linears) - 1:
-            nxt = f"h{k + 1}"
-            if act == "gelu":  # 0.5 x (1 + erf(x / sqrt 2)), exact as torch's default
-                inits += [
-                    numpy_helper.from_array(np.array(math.sqrt(2.0), np.float32), f"sqrt2_{k}"),
-                    numpy_helper.from_array(np.array(1.0, np.float32), f"one_{k}"),
-                    numpy_helper.from_array(np.array(0.5, np.float32), f"half_{k}"),
-                ]
-                nodes += [
-                    helper.make_node("Div", [out, f"sqrt2_{k}"], [f"{out}_s"]),
-                    helper.make_node("Erf", [f"{out}_s"], [f"{out}_e"]),
-                    helper.make_node("Add", [f"{out}_e", f"one_{k}"], [f"{out}_p"]),
-                    helper.make_node("Mul", [out, f"{out}_p"], [f"{out}_m"]),
-                    helper.make_node("Mul", [f"{out}_m", f"half_{k}"], [nxt]),
-                ]
-            else:
-                op = {"relu": "Relu", "tanh": "Tanh", "elu": "Elu"}[act]
-                nodes.append(helper.make_node(op, [out], [nxt]))
-    last = f"z{len(linears) - 1}"
-    nodes += [
-        helper.make_node("Mul", [last, "y_std"], ["v_scaled"]),
-        helper.make_node("Add", ["v_scaled", "y_mean"], ["v"]),
+    act = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU, "gelu": nn.GELU}[
+        result.model_cfg.activation
     ]
-    n_in, n_out = len(norm.x_mean), len(norm.y_mean)
-    graph = helper.make_graph(
-        nodes,
-        "slipkit_dpm",
-        [helper.make_tensor_value_info("x", TensorProto.FLOAT, ["batch", n_in])],
-        [helper.make_tensor_value_info("v", TensorProto.FLOAT, ["batch", n_out])],
-        inits,
+
+    class Exported(nn.Module):
+        def __init__(self) -> None:
+            super().__init__()
+            for name in ("x_mean", "x_scale", "y_mean", "y_std"):
+                self.register_buffer(name, torch.from_numpy(np.asarray(getattr(norm, name))))
+            for k, layer in enumerate(linears):
+                setattr(self, f"layer{k}", layer)
+            self.act = act()
+            self.n = len(linears)
+
+        def forward(self, x):
+            h = (x - self.x_mean) * self.x_scale
+            for k in range(self.n):
+                h = getattr(self, f"layer{k}")(h)
+                if k < self.n - 1:
+                    h = self.act(h)
+            return h * self.y_std + self.y_mean
+
+    return Exported().eval()
+
+
+def _onnx_model(result: TrainResult):
+    """The network as an ONNX model through ``torch.onnx.export`` (opset 18, batch axis
+    dynamic), with its producer, version and description filled."""
+    import warnings
+
+    import onnx
+
+    import slipkit
+
+    torch = _torch()
+    n_in = len(result.normalizer.x_mean)
+    with warnings.catch_warnings():  # the exporter's own deprecation notices
+        warnings.simplefilter("ignore", FutureWarning)
+        program = torch.onnx.export(
+            _exportable(result), (torch.zeros(2, n_in),), input_names=["x"],
+            output_names=["v"], dynamic_shapes=({0: torch.export.Dim("batch")},),
+            opset_version=18, dynamo=True, verbose=False,
+        )  # fmt: skip
+    model = program.model_proto
+    model.graph.name = "slipkit_dpm"
+    model.producer_name = "slipkit"
+    model.producer_version = f"{slipkit.__version__} (torch {torch.__version__})"
+    model.model_version = FORMAT_VERSION
+    cfg = result.model_cfg
+    model.doc_string = (
+        "slipkit deep predictive model (paper 000): the paper's inputs x (batch x "
+        f"{n_in}: static taxels kPa, dynamic, end-effector angle deg, gripper closing) -> "
+        f"the next {len(result.normalizer.y_mean)} absolute rotations v (deg, 100 Hz). "
+        f"MLP {'x'.join(str(h) for h in cfg.hidden)} {cfg.activation}; normalisation inside; "
+        "schema and training metadata in metadata_props['slipkit']."
     )
-    model = helper.make_model(
-        graph, opset_imports=[helper.make_opsetid("", 17)], producer_name="slipkit"
-    )
-    model.ir_version = 8
     onnx.checker.check_model(model)
     return model
 
@@ -227,16 +237,17 @@ def export_onnx(result: TrainResult, path: str | Path, metadata: dict) -> Path:
     """Write one self-contained ONNX file: normalisation + network, metadata in the file.
 
     The graph maps the raw 60 inputs (float32, batch x 60) to the 20 predicted absolute
-    rotations in degrees. It is built directly from the weights with ``onnx.helper`` (no
-    tracing exporter); ``metadata_props["slipkit"]`` holds the input schema (feature order,
-    units), the horizon, the normalisation statistics and the training metadata.
+    rotations in degrees; it is exported with ``torch.onnx.export`` (:func:`_onnx_model`:
+    producer, ``model_version`` and ``doc_string`` filled); ``metadata_props["slipkit"]``
+    holds the input schema (feature order, units), the horizon, the normalisation statistics
+    and the training metadata.
     """
     import onnx
 
     norm = result.normalizer
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    model = _onnx_graph(result)
+    model = _onnx_model(result)
     meta = {
         "format_version": FORMAT_VERSION,
         "inputs": [{"feature": f, "size": n, "unit": u} for f, n, u in INPUT_FEATURES],

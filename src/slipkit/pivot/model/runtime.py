@@ -34,9 +34,9 @@ _ACT = {
 
 
 def _erf(z: np.ndarray) -> np.ndarray:
-    import math
+    from scipy.special import erf
 
-    return np.vectorize(math.erf, otypes=[np.float32])(z)
+    return erf(z).astype(np.float32)
 
 
 class PredictiveModel:
