@@ -1,6 +1,7 @@
 """Run inside the LeRobot environment (``make .venv-lerobot``), not by pytest directly.
 
-``python tests/lerobot_roundtrip.py DATASET_ROOT OUT.json``: loads a slipkit dataset with the
+``python tests/lerobot_roundtrip.py DATASET_ROOT OUT.json [HAND_ROOT]``: loads a slipkit
+dataset (and the hand's recordings) with the
 real ``LeRobotDataset``, iterates a torch DataLoader with ``delta_timestamps``, reads the
 task strings back, appends one episode with LeRobot's own writer, and writes what it saw
 to ``OUT.json`` for ``tests/test_lerobot_roundtrip.py`` to compare with slipkit's reader.
@@ -30,7 +31,19 @@ def _appended_frames(features: dict, task: str) -> list[dict]:
     return frames
 
 
-def main(root: str, out: str) -> None:
+def hand(root: str) -> dict:
+    """The hand's recordings: loaded, iterated with a 3-frame state history, tasks as text."""
+    ds = LeRobotDataset("slipkit/hand-recordings", root=root,
+                        delta_timestamps={"observation.state": [-0.008, -0.004, 0.0]})  # fmt: skip
+    loader = torch.utils.data.DataLoader(ds, batch_size=256, shuffle=False, num_workers=0)
+    tasks, shape = set(), None
+    for batch in loader:
+        tasks |= set(batch["task"])
+        shape = list(batch["observation.state"].shape[1:])
+    return {"num_frames": ds.num_frames, "tasks_seen": sorted(tasks), "state_shape": shape}
+
+
+def main(root: str, out: str, hand_root: str | None = None) -> None:
     meta = LeRobotDatasetMetadata(REPO_ID, root=root)
     task = meta.tasks.index[0]
     fps = meta.fps
@@ -70,6 +83,8 @@ def main(root: str, out: str) -> None:
         writer.add_frame(dict(frame))
     writer.save_episode()
     writer.finalize()
+    if hand_root:
+        result["hand"] = hand(hand_root)
     result["appended"] = {
         k: np.stack([f[k] for f in frames]).tolist() for k in frames[0] if k != "task"
     }
@@ -78,4 +93,4 @@ def main(root: str, out: str) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], sys.argv[2])
+    main(*sys.argv[1:4])

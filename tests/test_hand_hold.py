@@ -91,6 +91,24 @@ def test_miniature_hold_run_writes_trials_report_and_plots(tmp_path):
     assert "Side by side" in report and "Done-when" in report and "Squeeze-out study" in report
     for png in ("roc.png", "slip_per_object.png"):
         assert (run / png).stat().st_size > 5000
+    # the recordings as a LeRobot v3 dataset: one episode per fixed-grip recording
+    from slipkit.hand.experiments.hold_dataset import TASKS, read_recordings
+
+    info, episodes = read_recordings(run / "recordings")
+    assert info["fps"] == 250 and info["total_episodes"] == len(episodes) == 4
+    for ep in episodes:
+        assert (
+            ep.task == TASKS["gravity"] and ep.meta["object_name"] == DEFAULT_HAND_OBJECTS[1].name
+        )
+        state, pressure = ep.arrays["observation.state"], ep.arrays["observation.pressure"]
+        assert state.shape == (len(ep), 33) and np.array_equal(state[:, :27], pressure)
+        assert set(np.unique(ep.arrays["label.slipping"])) <= {0.0, 1.0}
+        assert pressure.max() > 0 and np.all(ep.arrays["action"] >= 0.0)
+    # the loosest grip slips the most: the dataset carries the labels the detectors learn from
+    slips = {
+        ep.meta["level"]: ep.arrays["label.slip_mm"].max() for ep in episodes if not ep.meta["ramp"]
+    }
+    assert slips[0.0] > slips[0.7]
     # the report can be rendered again from the finished trials alone (e.g. after Ctrl-C)
     (run / "report.md").unlink()
     report_from_run(run)

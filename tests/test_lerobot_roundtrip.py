@@ -16,6 +16,9 @@ import numpy as np
 import pytest
 
 from slipkit.core.executor import ExecutorConfig
+from slipkit.hand.experiments.hold_dataset import TASKS, read_recordings, write_recordings
+from slipkit.hand.experiments.hold_trial import RecordingSpec, run_trial
+from slipkit.hand.objects import DEFAULT_HAND_OBJECTS
 from slipkit.pivot.data.lerobot import read_dataset
 from slipkit.pivot.experiments.demonstrations import TASK, DemoConfig, collect
 from slipkit.pivot.world import PivotWorldConfig
@@ -45,10 +48,27 @@ def test_lerobot_loads_iterates_and_appends_and_slipkit_reads_it_back(tmp_path):
         progress=lambda m: None,
     )
     _, ours = read_dataset(root)
+    hand_root = tmp_path / "hand"
+    recordings = [
+        run_trial(
+            RecordingSpec(DEFAULT_HAND_OBJECTS[1], "obj", 90.0, d, seed=k, level=0.3, record=True)
+        ).record()
+        for k, d in enumerate(("gravity", "pull"))
+    ]
+    write_recordings(hand_root, recordings, {})
+    _, hand_eps = read_recordings(hand_root)
     out = tmp_path / "seen.json"
     env = {**os.environ, "HF_HUB_OFFLINE": "1", "HF_HOME": str(tmp_path / "hf")}
     run = subprocess.run(
-        [str(python), "-W", "ignore::DeprecationWarning", str(SCRIPT), str(root), str(out)],
+        [
+            str(python),
+            "-W",
+            "ignore::DeprecationWarning",
+            str(SCRIPT),
+            str(root),
+            str(out),
+            str(hand_root),
+        ],
         capture_output=True,
         text=True,
         env=env,
@@ -76,6 +96,10 @@ def test_lerobot_loads_iterates_and_appends_and_slipkit_reads_it_back(tmp_path):
     for key, values in seen["appended"].items():
         want = np.asarray(values, np.float32).reshape(len(appended), -1)
         assert np.array_equal(appended.arrays[key].reshape(len(appended), -1), want), key
+    # the hand's recordings: both disturbances' tasks come back as text
+    assert seen["hand"]["num_frames"] == sum(len(ep) for ep in hand_eps)
+    assert seen["hand"]["tasks_seen"] == sorted(TASKS.values())
+    assert seen["hand"]["state_shape"] == [3, 33]
     for a, b in zip(ours, back[:3], strict=True):  # the recorded ones are unchanged
         assert np.array_equal(a.arrays["observation.state"], b.arrays["observation.state"])
 

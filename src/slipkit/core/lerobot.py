@@ -336,26 +336,29 @@ def _info(schema: Schema, n_episodes, n_frames, extra, expected) -> dict[str, An
 
 
 def _build(root: Path, schema: Schema, task: str) -> tuple[dict[str, Any], list, int]:
-    """Every new file's content (relative path -> table or JSON object), from the stage."""
+    """Every new file's content (relative path -> table or JSON object), from the stage.
+    An episode's task is its metadata's ``"task"``, else ``task``."""
     stager = Stager(root, schema)
     episodes = sorted(stager.done())
     if not episodes:
         raise DatasetError(f"no episodes staged under {stager.dir}")
-    rows, tables, data_files = [], [], {}
+    rows, tables, data_files, tasks = [], [], {}, {}
     offset, file_index, rows_in_file = 0, 0, 0
     for new_index, ep in enumerate(episodes):
         table, meta = stager.read(ep)
         n = table.num_rows
+        ep_task = str(meta.get("task", task))
+        task_index = tasks.setdefault(ep_task, len(tasks))
         if rows_in_file and rows_in_file + n > _MAX_ROWS_PER_FILE:
             file_index, rows_in_file = file_index + 1, 0
         table = (
             table.replace_schema_metadata(None)
             .append_column("episode_index", pa.array(np.full(n, new_index, np.int64)))
             .append_column("index", pa.array(np.arange(offset, offset + n, dtype=np.int64)))
-            .append_column("task_index", pa.array(np.zeros(n, np.int64)))
+            .append_column("task_index", pa.array(np.full(n, task_index, np.int64)))
         )
         data_files.setdefault(file_index, []).append(table)
-        rows.append(_episode_row(new_index, ep, table, meta, task, file_index, offset, schema))
+        rows.append(_episode_row(new_index, ep, table, meta, ep_task, file_index, offset, schema))
         tables.append(table)
         offset += n
         rows_in_file += n
@@ -364,7 +367,7 @@ def _build(root: Path, schema: Schema, task: str) -> tuple[dict[str, Any], list,
         chunk, fidx = divmod(k, _CHUNKS_SIZE)
         files[DATA_PATH.format(chunk_index=chunk, file_index=fidx)] = pa.concat_tables(parts)
     files[EPISODES_FILE.format(chunk=0, file=0)] = pa.Table.from_pylist(rows)
-    files["meta/tasks.parquet"] = _tasks_table([task])
+    files["meta/tasks.parquet"] = _tasks_table(list(tasks))
     files["meta/stats.json"] = _all_stats(pa.concat_tables(tables), schema)
     return files, rows, offset
 
@@ -380,6 +383,7 @@ def finalize(
     root = Path(root)
     files, rows, n_frames = _build(root, schema, task)
     info = _info(schema, len(rows), n_frames, extra_info, expected_episodes)
+    info["total_tasks"] = files["meta/tasks.parquet"].num_rows
     files["meta/info.json"] = info
     manifest: dict[str, Any] = {"format": 1, "files": {}}
     for rel, content in files.items():  # phase 1: every new file beside its destination

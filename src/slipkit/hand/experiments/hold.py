@@ -19,6 +19,7 @@ Protocol, per condition (object x hand orientation x disturbance):
    noise, faults), object mass (+-15%) and grasp depth (+-5.5 mm, half a sensor pitch, so
    contacts fall on and between sensors).
 
+The recordings are also written as a LeRobot v3 dataset (``recordings/``, :mod:`.hold_dataset`).
 Results are written as they arrive (``trials.jsonl``), so Ctrl-C keeps finished trials;
 ``summary.json``, ``report.md`` and the plots are written at the end (also after Ctrl-C,
 from what finished). One trial: :mod:`.hold_trial`; metrics and the detectors'
@@ -36,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from slipkit.core.config import ConfigError, param, validate
+from slipkit.core.config import ConfigError, param, to_dict, validate
 from slipkit.core.executor import ExecutorConfig, make_executor
 from slipkit.core.runs import jsonl_sink, read_run_config
 from slipkit.hand.control.grip import GRIP_NAMES
@@ -46,6 +47,7 @@ from slipkit.hand.control.slip_detection import (
     LogisticModel,
 )
 from slipkit.hand.experiments.episode import run_records
+from slipkit.hand.experiments.hold_dataset import write_recordings
 from slipkit.hand.experiments.hold_metrics import (
     calibrate_detector,
     quiet_mask,
@@ -300,6 +302,7 @@ def _stages(cfg: HoldConfig, run_dir: Path, ex, log, data: HoldRunData) -> None:
         rows = run_records(ex, run_trial, squeeze, log, "squeeze-out study", [])
         data.squeeze = sorted(rows, key=lambda r: r["level"])
     recs = [r for r in data.recordings if not r.get("touch_failed")]
+    write_recordings(run_dir / "recordings", recs, {"hold": to_dict(cfg)})  # LeRobot v3
     data.minimum = minimum_table(recs, cfg.held_slip_mm)
     cal = _calibrate(cfg, recs, run_dir)
     data.thresholds, data.best, data.roc = cal.thresholds, cal.best, cal.roc

@@ -261,12 +261,16 @@ class _HoldTrace:
         self._ctrl = ctrl
         self.rows: dict[str, list] = {k: [] for k in _TRACE_KEYS}
         self.pressures: list[np.ndarray] = []
+        self.channels: dict[str, list] = {"motor_load": [], "motor_position": [], "command": []}
         self.last = None
         self.dropped = False
 
     def __call__(self, frame: Frame) -> None:
         obs, truth, action, rec = frame.obs, frame.truth, frame.action, self.rows
         self.pressures.append(obs.pressure)
+        self.channels["motor_load"].append(np.asarray(obs.motor_load_n, np.float32))
+        self.channels["motor_position"].append(np.asarray(obs.motor_position_rad, np.float32))
+        self.channels["command"].append(np.asarray(action.command.motor_position_rad, np.float32))
         rec["det"].append(action.has(SlipDetected))
         rec["tight"].append(action.has(Tightened))
         rec["score"].append(self._ctrl.diagnostics().score)
@@ -344,7 +348,8 @@ def run_trial(spec: RecordingSpec | ClosedLoopSpec) -> HoldTrialResult:
     rec, pressures = trace.arrays()
     result.metrics = trial_metrics(rec, dt, trace.dropped, spec.pull_rate)
     result.final_targets_rad = np.asarray(trace.last, float)[_GRASP].tolist()
-    if spec.record:
+    if spec.record:  # the recording: the trace, the pressures, loads, positions, commands
         result.trace = {k: v.astype(np.float32) for k, v in rec.items()}
         result.trace["pressure"] = pressures
+        result.trace.update({k: np.stack(v) for k, v in trace.channels.items()})
     return result
