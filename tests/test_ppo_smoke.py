@@ -16,7 +16,9 @@ def _smoke(env, policy: str, steps: int, n_steps: int) -> PPO:
     before = [p.detach().clone() for p in model.policy.parameters()]
     model.learn(total_timesteps=steps)
     assert model.num_timesteps >= steps
-    changed = [not torch.equal(a, b) for a, b in zip(before, model.policy.parameters(), strict=True)]
+    changed = [
+        not torch.equal(a, b) for a, b in zip(before, model.policy.parameters(), strict=True)
+    ]
     assert any(changed), "the updates changed the policy"
     episodes = list(model.ep_info_buffer)
     assert episodes and all(np.isfinite(e["r"]) for e in episodes)

@@ -220,6 +220,8 @@ def test_evaluate_quick_runs_without_torch(trained, tmp_path):
     }  # fmt: skip
     assert all(r["target_deg"] == 90.0 for r in rows)
     assert (folder / "pivot_summary.json").is_file()
+    videos = sorted(p.name for p in (folder / "videos").glob("*.mp4"))  # one trial per method
+    assert videos == sorted(f"{r['method']}-0.mp4" for r in rows)
 
 
 def test_artifact_names_its_producer_version_and_purpose(trained):

@@ -131,6 +131,10 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("file")
     c.add_argument("--robot", choices=list(registry.robots()), help="the schema (default: detect)")
     c.set_defaults(func=_cmd_check_objects)
+    v = sub.add_parser("view", help="replay a trial of an evaluation run in MuJoCo's viewer")
+    v.add_argument("run", help="the run folder (with config.json and trials.jsonl)")
+    v.add_argument("--trial", type=int, default=0, help="the trial: row of trials.jsonl (from 0)")
+    v.set_defaults(func=_cmd_view)
     k = sub.add_parser("config", help="list config fields with default, range and doc")
     k.add_argument("--command", dest="of_command", help="a command (with --task): its config")
     k.add_argument("--task", help="a task of --command")
@@ -245,6 +249,17 @@ def _config_sections(of_command: str | None, name: str | None) -> dict[str, type
             raise ConfigError(f"--task: choose one of {', '.join(specs)}")
         name = next(iter(specs))
     return {f"{of_command} --task {name}": registry.get(of_command, name).config}
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    """Replay a trial of a run folder with the viewer its task registered."""
+    doc = load_mapping(Path(args.run) / "config.json")
+    spec = registry.get(str(doc.get("command")), str(doc.get("task")))
+    if spec.viewer is None:
+        raise ConfigError(f"{args.run}: runs of {spec.command} --task {spec.name} have no viewer")
+    replay = spec.viewer(args.run, args.trial)
+    print(f"trial {args.trial}: final angle {replay.result.final_deg:.1f} deg")
+    return 0
 
 
 def _cmd_config(args: argparse.Namespace) -> int:

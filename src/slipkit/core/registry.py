@@ -59,6 +59,9 @@ class TaskSpec:
     #: A field name: the run's folder is that (string) field of the config, which ``--out``
     #: sets (a resumable dataset of ``collect``), so ``config.json`` records it.
     output_field: str = ""
+    #: ``viewer(run_dir, trial, show=True)``: replays trial ``trial`` of a run of this task
+    #: (``slipkit view``); None: the task has no viewer.
+    viewer: Callable[..., Any] | None = None
 
 
 @dataclass(frozen=True)
@@ -82,6 +85,7 @@ def task(
     help: str = "",
     flags: Mapping[str, Override] | None = None,
     output_field: str = "",
+    viewer: Callable[..., Any] | None = None,
 ) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
     """Register ``fn(cfg, run_dir, executor_config)`` as task ``name`` of ``command``."""
     if not dataclasses.is_dataclass(config):
@@ -93,7 +97,9 @@ def task(
         key = (command, name)
         if key in _TASKS and _TASKS[key].run is not fn:
             raise ValueError(f"task {command} {name!r} is registered twice")
-        _TASKS[key] = TaskSpec(name, command, config, fn, help, dict(flags or {}), output_field)
+        _TASKS[key] = TaskSpec(
+            name, command, config, fn, help, dict(flags or {}), output_field, viewer
+        )
         return fn
 
     return deco

@@ -64,17 +64,16 @@ def write_json(path: str | Path, data: Any) -> Path:
 
 def run_logged(executor, fn, tasks: list, sink, label: str, out: list | None = None) -> list:
     """Run ``fn`` over ``tasks`` on an executor; each result goes to ``sink`` (a results
-    log) and ``out`` as it arrives, so Ctrl-C keeps what finished; progress every 10%."""
-    import time
+    log) and ``out`` as it arrives, so Ctrl-C keeps what finished; a progress bar on a
+    terminal, a plain line every 10% otherwise."""
+    from slipkit.core.progress import progress
 
     out = [] if out is None else out
-    t0 = time.perf_counter()
-    n = len(tasks)
-    for done, (_i, result) in enumerate(executor.imap_unordered(fn, tasks), start=1):
-        out.append(result)
-        sink(result)
-        if done == n or done % max(1, n // 10) == 0:
-            print(f"  {label}: {done}/{n} trials ({time.perf_counter() - t0:.0f} s)", flush=True)
+    with progress(len(tasks), f"  {label}", unit="trials") as bar:
+        for _i, result in executor.imap_unordered(fn, tasks):
+            out.append(result)
+            sink(result)
+            bar.update()
     return out
 
 

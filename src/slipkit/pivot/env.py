@@ -30,6 +30,7 @@ from gymnasium import spaces
 from slipkit.core.config import ConfigError
 from slipkit.core.render import SceneRenderer, require_display
 from slipkit.pivot.experiments.episode import START_DEG, EndRules, reset_trial
+from slipkit.pivot.experiments.media import pivot_camera
 from slipkit.pivot.interface import CONTROL_DT_S, PivotCommand
 from slipkit.pivot.world import PivotWorld, PivotWorldConfig
 
@@ -178,16 +179,6 @@ class PivotEnv(gym.Env):
         if self._viewer is not None:
             self._viewer.close()
             self._viewer = None
-
-
-def pivot_camera(world: PivotWorld) -> dict:
-    """A side view of the gripper and the bar (the bar turns in the x-z plane)."""
-    return {
-        "lookat": np.asarray(world.data.site("tcp").xpos, float).copy(),
-        "distance": 0.7,
-        "azimuth": 90.0,
-        "elevation": -5.0,
-    }
 
 
 def _register() -> None:

@@ -15,7 +15,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -23,6 +22,7 @@ import numpy as np
 
 from slipkit.core.config import param, validate
 from slipkit.core.executor import make_executor
+from slipkit.core.progress import progress as progress_bar
 from slipkit.core.runs import write_json, write_text
 from slipkit.pivot.control.catalog import CONTROLLER_NAMES, ControllerSpec
 from slipkit.pivot.control.corrective import CorrectiveConfig
@@ -36,6 +36,7 @@ from slipkit.pivot.experiments.episode import (
     trial_world,
 )
 from slipkit.pivot.experiments.figures import evaluation_figures
+from slipkit.pivot.experiments.media import write_trial_media
 from slipkit.pivot.experiments.report import pivot_tables
 from slipkit.pivot.experiments.summary import (
     PAPER,
@@ -110,6 +111,10 @@ class PivotEvalConfig:
     corrective: CorrectiveConfig = param(
         CorrectiveConfig(), doc="The corrective (two-stage) controller's settings."
     )
+    videos: int = param(
+        1, ge=0, le=20, doc="Trials shown as MP4 videos per method (the first of each target)."
+    )
+    rerun: str = param("", doc="Log the video trials to this Rerun file (.rrd); '' = none.")
 
     def __post_init__(self) -> None:
         validate(self)
@@ -336,20 +341,17 @@ def controller_specs(dataset_dir, fit: LookaheadFit, cfg: PivotEvalConfig) -> tu
 
 
 def _run_pivot_trials(ex, tasks, n_methods, out: Path, progress) -> list[TrialRecord]:
-    t0 = time.perf_counter()
     records: list[TrialRecord] = []
-    step = max(1, len(tasks) // 10)
-    with (out / "trials.jsonl").open("w") as log:
-        for k, (_, res) in enumerate(ex.imap_unordered(pivot_task, tasks), start=1):
+    with (
+        (out / "trials.jsonl").open("w") as log,
+        progress_bar(len(tasks), f"[evaluate] trials x {n_methods} methods", unit="trials") as bar,
+    ):
+        for _, res in ex.imap_unordered(pivot_task, tasks):
             for r in res:
                 log.write(json.dumps(r.row()) + "\n")
             log.flush()
             records.extend(res)
-            if k % step == 0 or k == len(tasks):
-                progress(
-                    f"[evaluate] {k}/{len(tasks)} trials x {n_methods} methods "
-                    f"({time.perf_counter() - t0:.0f} s)"
-                )
+            bar.update()
     return records
 
 
@@ -402,6 +404,9 @@ def evaluate_pivot(
                 tasks.append((world_cfg, spec, methods, str(model_path), rules, trace))
         records = _run_pivot_trials(ex, tasks, len(methods), out, progress)
     summary = pivot_summary(records, cfg, fit, [s.name for s in object_sets])
+    n = cfg.trials_per_target
+    shown = [(t[1], methods) for t in tasks[:: max(1, n)][: cfg.videos]]  # first of each target
+    write_trial_media(world_cfg, shown, str(model_path), rules, out, cfg.rerun)
     write_json(out / "pivot_summary.json", summary.to_json())
     evaluation_figures(records, cfg.targets_deg, out)
     text = pivot_tables(summary)

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from slipkit.core.report import markdown_table
+from slipkit.pivot.control.catalog import CONTROLLER_NAMES
 from slipkit.pivot.experiments.episode import START_DEG
 from slipkit.pivot.experiments.summary import PAPER, MethodSummary, PivotSummary, TransportSummary
 
@@ -163,7 +164,23 @@ fixed = {fit.fixed_steps:.2f} steps.
 
 ![final error histograms](evaluation/final_error_histograms.png)
 ![angle traces](evaluation/angle_traces.png)
-![error vs target](evaluation/error_vs_target.png)"""
+![error vs target](evaluation/error_vs_target.png)
+{trial_videos(r.cfg.evaluation.videos, "evaluation/videos")}"""
+
+
+def trial_videos(n: int, folder: str) -> str:
+    """The evaluation's trial videos (``media.write_trial_media``), ``n`` per method."""
+    if n < 1:
+        return ""
+    rows = [
+        f"- {m}: " + " ".join(f'<video src="{folder}/{m}-{k}.mp4" controls width="400"></video> '
+                             f"[trial {k + 1}]({folder}/{m}-{k}.mp4)" for k in range(n))
+        for m in CONTROLLER_NAMES
+    ]  # fmt: skip
+    return (
+        "\nTrial videos (the first trial of each shown target, in-range set; the scene and both "
+        "taxel pads, colour 0 to the firm hold's highest pressure):\n\n" + "\n".join(rows)
+    )
 
 
 def _corrective_section(r: MainReportInputs) -> str:

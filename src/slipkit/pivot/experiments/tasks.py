@@ -27,17 +27,20 @@ from pathlib import Path
 from slipkit.core.config import ConfigError, param, validate
 from slipkit.core.executor import ExecutorConfig, make_executor
 from slipkit.core.registry import declare_robot, task
-from slipkit.core.runs import write_json
+from slipkit.core.runs import read_run_config, write_json
 from slipkit.pivot.data.dataset import DatasetConfig
 from slipkit.pivot.experiments.demonstrations import DemoConfig, collect
+from slipkit.pivot.experiments.episode import EndRules
 from slipkit.pivot.experiments.evaluation import (
     PivotEvalConfig,
     TransportConfig,
     calibrate,
+    draw_specs,
     evaluate_pivot,
     evaluate_transport,
 )
 from slipkit.pivot.experiments.main_job import MainJobConfig, run_main_job
+from slipkit.pivot.experiments.media import view_run_trial
 from slipkit.pivot.experiments.predictive import (
     SearchConfig,
     load_model_config,
@@ -285,6 +288,20 @@ def run_search(
     )
 
 
+def view_pivot_trial(run, trial: int, show: bool = True):
+    """``slipkit view RUN_DIR --trial N`` for a pivot evaluation: trial N of trials.jsonl
+    replayed (its draw regenerated from the run's config.json)."""
+    cfg = read_run_config(run, PivotTaskConfig)
+    specs = []
+    for salt, obj_set in enumerate(cfg.object_sets, start=10):
+        n = cfg.evaluation.trials_per_target
+        specs += draw_specs(
+            cfg.evaluation, obj_set.objects, obj_set.name, n, cfg.evaluation.targets_deg, salt
+        )
+    rules = EndRules(rest_s=cfg.evaluation.rest_s)
+    return view_run_trial(run, trial, specs, cfg.world, cfg.model, rules, show=show)
+
+
 # ----------------------------------------------------------------------------- evaluate
 @dataclass(frozen=True)
 class PivotTaskConfig(_NeedsModel):
@@ -324,7 +341,10 @@ def _objects(cfg: PivotTaskConfig, path: str) -> PivotTaskConfig:
         "seed": "evaluation.seed",
         "model": "model",
         "data": "data",
+        "videos": "evaluation.videos",
+        "rerun": "evaluation.rerun",
     },
+    viewer=lambda run, trial, show=True: view_pivot_trial(run, trial, show),
 )
 def run_pivot(cfg: PivotTaskConfig, run_dir: Path, executor: ExecutorConfig | None = None) -> None:
     _check_model_and_data(cfg.model, cfg.data)
