@@ -32,7 +32,7 @@ class Progress:
             from tqdm import tqdm
 
             self._bar = tqdm(total=self.total, initial=self.n, desc=label, unit=unit, leave=True)
-        self._step = max(1, (self.total - self.n) // 10)
+        self._step = max(1, -(-(self.total - self.n) // 10))  # about ten lines
 
     def update(self, n: int = 1, note: str = "") -> None:
         self.n += n

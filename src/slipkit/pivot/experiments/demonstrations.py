@@ -322,8 +322,8 @@ def collect(world_cfg, demo_cfg: DemoConfig, out, executor_cfg=None, progress=No
     Already staged episodes (an earlier, interrupted run with the same configs) are kept
     and only the missing ones are recorded. On Ctrl-C the episodes finished so far are
     turned into a readable partial dataset before the interruption propagates.
-    ``progress``: a callable for one message per finished episode (default: a progress
-    bar on a terminal, plain lines otherwise).
+    ``progress``: a callable for one message per finished episode (default, or ``print``:
+    a progress bar on a terminal, plain lines otherwise).
     """
     out = Path(out)
     configs = json.loads(
@@ -331,6 +331,8 @@ def collect(world_cfg, demo_cfg: DemoConfig, out, executor_cfg=None, progress=No
     )
     out.mkdir(parents=True, exist_ok=True)
     stager = Stager(out)
+    if progress is print:
+        progress = None  # the bar (or its plain lines) instead of a line per episode
     say = progress or (lambda m: print(m, flush=True))
     info = _resumable(out, configs, stager, say)
     if info is not None:

@@ -249,10 +249,12 @@ def _random_lookahead_pass(world_cfg, cfg, objects, model_path, executor) -> Loo
         for s in specs
     ]
     records = []
-    for _, res in executor.imap_unordered(pivot_task, tasks):
-        r = res[0].result
-        if r.v_at_close is not None and not r.dropped:
-            records.append((np.asarray(r.v_at_close), r.rest_accel_deg, r.response_delay_s))
+    with progress_bar(len(tasks), "[evaluate] calibration 1/2", unit="trials") as bar:
+        for _, res in executor.imap_unordered(pivot_task, tasks):
+            bar.update()
+            r = res[0].result
+            if r.v_at_close is not None and not r.dropped:
+                records.append((np.asarray(r.v_at_close), r.rest_accel_deg, r.response_delay_s))
     return fit_lookahead(records)
 
 
@@ -266,7 +268,9 @@ def _bias_pass(world_cfg, cfg, objects, model_path, executor, fit):
     shifts: dict[str, list] = {m.kind: [] for m in methods}
     rules = EndRules(rest_s=cfg.rest_s)
     tasks = [(world_cfg, s, methods, model_path, rules, False) for s in specs]
+    bar = progress_bar(len(tasks), "[evaluate] calibration 2/2", unit="trials")
     for _, res in executor.imap_unordered(pivot_task, tasks):
+        bar.update()
         for rec in res:
             r = rec.result
             if r.v_at_close is None or r.dropped:
@@ -275,6 +279,7 @@ def _bias_pass(world_cfg, cfg, objects, model_path, executor, fit):
             # overshoot (rest past the target) -> look further ahead, i.e. close earlier
             shift = (r.rest_accel_deg - rec.spec.target_deg) / (speed * CONTROL_DT_S)
             shifts[rec.method].append((rec.spec.target_deg, float(np.clip(shift, -10.0, 10.0))))
+    bar.close()
     return shifts, len(specs)
 
 
@@ -442,8 +447,10 @@ def evaluate_transport(
         s = dataclasses.replace(s, arm_accel_m_s2=accel, move_distance_m=distance)
         tasks.append((world_cfg, s, method, str(model_path), rules))
     results = []
+    bar = progress_bar(len(tasks), "[evaluate] transport", unit="trials")
     with make_executor(executor_cfg) as ex, (out / "transport_trials.jsonl").open("w") as log:
         for _, rec in ex.imap_unordered(transport_task, tasks):
+            bar.update()
             r = rec.result
             success = (not r.dropped) and abs(r.error_deg) <= cfg.success_tol_deg
             row = {**r.record(), "accel_m_s2": rec.spec.arm_accel_m_s2}
@@ -453,6 +460,7 @@ def evaluate_transport(
             log.write(json.dumps(row) + "\n")
             log.flush()
             results.append((r, success))
+    bar.close()
     err = np.array([abs(r.error_deg) for r, _ in results if not r.dropped])
     summary = TransportSummary(
         config=cfg,

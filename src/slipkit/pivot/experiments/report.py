@@ -165,7 +165,7 @@ fixed = {fit.fixed_steps:.2f} steps.
 ![final error histograms](evaluation/final_error_histograms.png)
 ![angle traces](evaluation/angle_traces.png)
 ![error vs target](evaluation/error_vs_target.png)
-{trial_videos(r.cfg.evaluation.videos, "evaluation/videos")}"""
+{trial_videos(r.config.evaluation.videos, "evaluation/videos")}"""
 
 
 def trial_videos(n: int, folder: str) -> str:

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from slipkit.core.config import ConfigError, param, to_dict, validate
+from slipkit.core.progress import progress as progress_bar
 from slipkit.pivot.data.dataset import INPUT_FEATURES, Normalizer, Samples
 
 __all__ = ["ModelConfig", "TrainConfig", "TrainResult", "train_model", "export_onnx", "ACTIVATIONS"]
@@ -122,6 +123,8 @@ def train_model(
     history = []
     t0 = time.perf_counter()
     epoch = 0
+    # a bar on a terminal (plain lines in logs); early stopping ends it before max_epochs
+    bar = progress_bar(train_cfg.max_epochs, "[train] epochs", unit="epochs") if progress else None
     for epoch in range(1, train_cfg.max_epochs + 1):
         net.train()
         perm = torch.randperm(len(xt), generator=gen)
@@ -140,12 +143,15 @@ def train_model(
         history.append({"epoch": epoch, "train_loss": total / len(xt), "val_mse_deg2": val_mse})
         if val_mse < best[0]:
             best = (val_mse, epoch, {k: v.clone() for k, v in net.state_dict().items()})
-        if progress and (epoch == 1 or epoch % 10 == 0):
-            progress(
-                f"[train] epoch {epoch}: validation RMSE {math.sqrt(val_mse):.2f} deg (best {math.sqrt(best[0]):.2f} at {best[1]})"
+        if bar is not None:
+            bar.update(
+                1,
+                f"val RMSE {math.sqrt(val_mse):.2f} deg (best {math.sqrt(best[0]):.2f} at {best[1]})",
             )
         if epoch - best[1] >= train_cfg.patience:
             break
+    if bar is not None:
+        bar.close()
     net.load_state_dict(best[2])
     net.eval()
     return TrainResult(
@@ -201,6 +207,7 @@ def _exportable(result: TrainResult):
 def _onnx_model(result: TrainResult):
     """The network as an ONNX model through ``torch.onnx.export`` (opset 18, batch axis
     dynamic), with its producer, version and description filled."""
+    import logging
     import warnings
 
     import onnx
@@ -209,13 +216,18 @@ def _onnx_model(result: TrainResult):
 
     torch = _torch()
     n_in = len(result.normalizer.x_mean)
-    with warnings.catch_warnings():  # the exporter's own deprecation notices
+    # the exporter's own notices (deprecations; torchvision's ops it skips) are not ours
+    registration = logging.getLogger("torch.onnx._internal.exporter._registration")
+    level = registration.level
+    registration.setLevel(logging.ERROR)
+    with warnings.catch_warnings():
         warnings.simplefilter("ignore", FutureWarning)
         program = torch.onnx.export(
             _exportable(result), (torch.zeros(2, n_in),), input_names=["x"],
             output_names=["v"], dynamic_shapes=({0: torch.export.Dim("batch")},),
             opset_version=18, dynamo=True, verbose=False,
         )  # fmt: skip
+    registration.setLevel(level)
     model = program.model_proto
     model.graph.name = "slipkit_dpm"
     model.producer_name = "slipkit"
