@@ -1,8 +1,9 @@
 """Nothing lost or silently wrong: damaged datasets are refused, crashes leave the previous
 dataset or a resumable one, and a resumed collection equals an uninterrupted one.
 
-The SIGKILL loop runs ``slipkit collect`` and kills it at random points; ``make test`` runs a
-few kills, ``SLIPKIT_KILLS=25`` runs the long loop (the figure in the report).
+The SIGKILL loop runs ``slipkit collect`` and kills it at random points, every third time
+inside the finalisation (as its first new file appears); ``make test`` runs a few kills,
+``SLIPKIT_KILLS=25`` the long loop.
 """
 
 import contextlib
@@ -234,15 +235,21 @@ def test_sigkill_at_random_points_never_leaves_silently_wrong_data(tmp_path):
     reference = {ep.meta["episode_index"]: ep.arrays for ep in ref_eps}
     out = tmp_path / "killed"
     rng = np.random.default_rng(int(os.environ.get("SLIPKIT_KILL_SEED", "0")))
-    states = []
-    for _ in range(kills):
+    states, in_finalisation = [], 0
+    for k in range(kills):
         if (out / "meta" / "info.json").exists() and not (out / "staging").exists():
             shutil.rmtree(out)  # finished before the kill: start the next round afresh
         proc = subprocess.Popen(_collect_cmd(out), env=env, stdout=subprocess.DEVNULL,
                                 stderr=subprocess.DEVNULL)  # fmt: skip
-        time.sleep(float(rng.uniform(0.2, 1.1 * duration)))
+        if k % 3 == 2:  # inside the finalisation: 0-20 ms after its first new file appears
+            while proc.poll() is None and not any(out.glob("**/*.new")):
+                time.sleep(0.0005)
+            time.sleep(float(rng.uniform(0.0, 0.02)))
+        else:  # anywhere
+            time.sleep(float(rng.uniform(0.2, 1.1 * duration)))
         proc.send_signal(signal.SIGKILL)
         proc.wait()
+        in_finalisation += any(out.glob("**/*.new"))
         states.append(_state(out, reference))
     run = subprocess.run(_collect_cmd(out), env=env, capture_output=True, text=True)
     assert run.returncode == 0, run.stderr[-2000:]
@@ -251,6 +258,5 @@ def test_sigkill_at_random_points_never_leaves_silently_wrong_data(tmp_path):
     assert len(eps) == len(ref_eps)
     for rel in ("data/chunk-000/file-000.parquet", "meta/episodes/chunk-000/file-000.parquet"):
         assert (out / rel).read_bytes() == (ref_dir / rel).read_bytes(), rel
-    print(f"\n{kills} kills over {duration:.1f} s runs: " + ", ".join(
-        f"{s} {states.count(s)}" for s in ("none", "valid", "refused")
-    ))  # fmt: skip
+    print(f"\n{kills} kills over {duration:.1f} s runs ({in_finalisation} inside a finalisation): "
+          + ", ".join(f"{s} {states.count(s)}" for s in ("none", "valid", "refused")))  # fmt: skip
