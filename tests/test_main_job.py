@@ -43,6 +43,12 @@ def test_run_folder_holds_config_report_and_plots(quick_run):
     ):
         assert (quick_run / png).stat().st_size > 5_000, png
         assert png in report
+    # a trial video of every method, embedded in the report
+    from slipkit.pivot.control.catalog import CONTROLLER_NAMES
+
+    for method in CONTROLLER_NAMES:
+        video = f"evaluation/videos/{method}-0.mp4"
+        assert (quick_run / video).stat().st_size > 5_000 and f'<video src="{video}"' in report
     assert (quick_run / "dataset" / "meta" / "info.json").is_file()
 
 

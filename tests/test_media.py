@@ -36,7 +36,7 @@ def test_video_shows_the_trial_and_the_taxels(tmp_path):
     reader = imageio_ffmpeg.read_frames(str(path))
     meta = next(reader)
     frames = [np.frombuffer(f, np.uint8).reshape(*meta["size"][::-1], 3) for f in reader]
-    assert meta["fps"] == 25.0 and len(frames) == -(-len(replay.frames) // 4)
+    assert meta["fps"] == 12.5 and len(frames) == -(-len(replay.frames) // 8)
     first, last = frames[0], frames[-1]
     scene, pads = slice(0, 320), slice(330, first.shape[1])
     # the bar turned: the scene changed; the pads show pressure (colour-mapped, not black)
@@ -61,7 +61,7 @@ def test_rerun_file_holds_scene_taxels_angles_predictions_and_commands(tmp_path)
         and rows["/trial0/reactive/taxels/left"] == n == rows["/trial0/reactive/taxels/right"]
     )
     assert rows["/trial0/reactive/angle/estimate"] == n
-    assert rows["/trial0/reactive/scene"] == -(-n // 4)
+    assert rows["/trial0/reactive/scene"] == -(-n // 8)
     assert 1 <= rows["/trial0/reactive/command/closing"] < n  # the opening(s) and the re-close
 
 

@@ -198,7 +198,7 @@ def test_evaluate_quick_runs_without_torch(trained, tmp_path):
     block.mkdir()
     (block / "sitecustomize.py").write_text(BLOCK)
     config = tmp_path / "small.json"  # the quick preset at one target, on one object set
-    config.write_text(json.dumps({"evaluation": {"targets_deg": [90.0]}}))
+    config.write_text(json.dumps({"evaluation": {"targets_deg": [90.0], "videos": 0}}))
     objects = tmp_path / "bars.yaml"
     objects.write_text("objects:\n  - name: bar_200g\n    mass_kg: 0.2\n")
     env = {**os.environ, "PYTHONPATH": str(block), "SLIPKIT_PROGRESS": "lines"}
@@ -220,8 +220,6 @@ def test_evaluate_quick_runs_without_torch(trained, tmp_path):
     }  # fmt: skip
     assert all(r["target_deg"] == 90.0 for r in rows)
     assert (folder / "pivot_summary.json").is_file()
-    videos = sorted(p.name for p in (folder / "videos").glob("*.mp4"))  # one trial per method
-    assert videos == sorted(f"{r['method']}-0.mp4" for r in rows)
 
 
 def test_artifact_names_its_producer_version_and_purpose(trained):

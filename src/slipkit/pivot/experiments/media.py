@@ -51,7 +51,7 @@ __all__ = [
     "pivot_camera",
 ]
 
-VIDEO_FPS = 25
+VIDEO_FPS = 12.5  # every 8th control period: rendering costs tens of ms a frame on a CPU
 
 
 @dataclass(frozen=True)
