@@ -77,6 +77,7 @@ def test_miniature_hold_run_writes_trials_report_and_plots(tmp_path):
         levels_rad=(0.0, 0.3, 0.7),
         squeeze_levels_rad=(0.3, 1.5),
         objects=(DEFAULT_HAND_OBJECTS[1],),
+        videos=False,  # tests/test_media.py renders a hand trial
     )
     run = tmp_path / "run"
     run.mkdir()

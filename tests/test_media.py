@@ -94,3 +94,21 @@ def test_view_replays_a_trial_of_the_run_and_needs_a_display(tmp_path):
                          env=env, capture_output=True, text=True)  # fmt: skip
     assert bad.returncode == 2 and "the run has trials 0..0" in bad.stderr
     assert Path(run / "trials.jsonl").is_file()
+
+
+def test_hand_video_shows_the_hold_and_the_barometers(tmp_path):
+    from slipkit.hand.experiments.hold_media import hold_video
+    from slipkit.hand.experiments.hold_trial import RecordingSpec, run_trial
+    from slipkit.hand.objects import DEFAULT_HAND_OBJECTS
+
+    spec = RecordingSpec(DEFAULT_HAND_OBJECTS[1], "obj", 90.0, "gravity", seed=3, level=0.7)
+    path, result = hold_video(tmp_path / "hold.mp4", spec)
+    plain = run_trial(spec)  # watching changes nothing
+    assert result.metrics == plain.metrics and result.final_targets_rad == plain.final_targets_rad
+    reader = imageio_ffmpeg.read_frames(str(path))
+    meta = next(reader)
+    frames = [np.frombuffer(f, np.uint8).reshape(*meta["size"][::-1], 3) for f in reader]
+    assert meta["fps"] == 10.0 and len(frames) > 40  # touch, squeeze, lift, carry at 10 fps
+    scene, pads = slice(0, 320), slice(330, frames[0].shape[1])
+    assert frames[0][:, pads].mean() < frames[-1][:, pads].mean()  # touch, then the grip
+    assert np.abs(frames[0][:, scene].astype(int) - frames[-1][:, scene]).mean() > 1.0  # moved

@@ -48,6 +48,7 @@ from slipkit.hand.control.slip_detection import (
 )
 from slipkit.hand.experiments.episode import run_records
 from slipkit.hand.experiments.hold_dataset import write_recordings
+from slipkit.hand.experiments.hold_media import write_hold_videos
 from slipkit.hand.experiments.hold_metrics import (
     calibrate_detector,
     quiet_mask,
@@ -123,6 +124,7 @@ class HoldConfig:
         (0.1, 0.3, 0.7, 1.0, 1.5), unit="rad", ge=0.0, le=3.0, doc="Squeeze-out study levels."
     )
     mlp_epochs: int = param(300, ge=1, le=100_000, doc="Training epochs of the mlp detector.")
+    videos: bool = param(True, doc="An MP4 of the first closed-loop trial of every method.")
     objects: tuple[HandObjectSpec, ...] = param(
         DEFAULT_HAND_OBJECTS, doc="The objects (an object file: one object or a set)."
     )
@@ -309,6 +311,8 @@ def _stages(cfg: HoldConfig, run_dir: Path, ex, log, data: HoldRunData) -> None:
     specs = _closed_specs(cfg, cal)
     print(f"[slipkit] hold: {len(specs)} closed-loop trials ...", flush=True)
     run_records(ex, run_trial, specs, log, "closed loop", data.closed)
+    if cfg.videos:
+        write_hold_videos(run_dir, specs)
 
 
 def _finish(run_dir: Path, data: HoldRunData) -> None:

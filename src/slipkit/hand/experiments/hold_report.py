@@ -325,10 +325,25 @@ def write_report(run: Path, data: HoldRunData) -> Path:
         _minimum_section(s.minimum),
         _done_when(s),
         "## Plots\n\n" + "\n".join(f"![{p.stem}]({p.name})" for p in plots) if plots else "",
+        _videos(run),
     ]
     write_text(run / "report.md", join_sections(sections))
     print(f"  report: {run / 'report.md'}")
     return run / "report.md"
+
+
+def _videos(run: Path) -> str:
+    """The trial videos of ``hold_media.write_hold_videos``, if the run made them."""
+    videos = sorted((run / "videos").glob("*.mp4"))
+    if not videos:
+        return ""
+    rows = [f'- {v.stem}: <video src="videos/{v.name}" controls width="400"></video> '
+            f"[mp4](videos/{v.name})" for v in videos]  # fmt: skip
+    return (
+        "## Trial videos\n\nThe first closed-loop trial of every method: the hand and the "
+        "object, and the barometers of the three fingers (proximal link at the top; colour 0 "
+        "to the trial's highest value).\n\n" + "\n".join(rows)
+    )
 
 
 def _intro(s: HoldSummary, data: HoldRunData) -> str:

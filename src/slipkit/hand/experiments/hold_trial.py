@@ -289,14 +289,16 @@ class _HoldTrace:
         return rec, np.asarray(self.pressures, dtype=np.int16).reshape(-1, N_FINGERS, N_SENSORS)
 
 
-def _touch(world: HandWorld, obs, result: HoldTrialResult, dt: float):
+def _touch(world: HandWorld, obs, result: HoldTrialResult, dt: float, watch=None):
     """Close until touch and let the grip settle; the touch targets, or None (failed)."""
     ep = run_episode(
         world,
         obs,
         [
-            Phase(TouchCloser(TouchConfig(), dt), _TOUCH_MAX_STEPS, needs_done=True),
-            Phase(HoldTargets(), _TOUCH_SETTLE_STEPS),
+            Phase(
+                TouchCloser(TouchConfig(), dt), _TOUCH_MAX_STEPS, on_frame=watch, needs_done=True
+            ),
+            Phase(HoldTargets(), _TOUCH_SETTLE_STEPS, on_frame=watch),
         ],
     )
     if not ep.completed:
@@ -311,8 +313,9 @@ def _touch(world: HandWorld, obs, result: HoldTrialResult, dt: float):
     return np.asarray(ep.command.motor_position_rad, float), ep.obs
 
 
-def run_trial(spec: RecordingSpec | ClosedLoopSpec) -> HoldTrialResult:
-    """One trial (a module-level function, so any executor can run it)."""
+def run_trial(spec: RecordingSpec | ClosedLoopSpec, watch=None) -> HoldTrialResult:
+    """One trial (a module-level function, so any executor can run it); ``watch(world,
+    frame)``, if given, sees every frame of every phase (videos)."""
     world = HandWorld(HandWorldConfig(slip_vibration=spec.slip_vibration))
     movement = lift_hold_carry(spec.roll)
     obs, obj = start_episode(
@@ -327,7 +330,8 @@ def run_trial(spec: RecordingSpec | ClosedLoopSpec) -> HoldTrialResult:
     )
     dt = world.control_dt_s
     result = HoldTrialResult(spec, obj.mass_kg, obj.grasp_depth_mm)
-    targets, obs = _touch(world, obs, result, dt)
+    seen = None if watch is None else (lambda frame: watch(world, frame))
+    targets, obs = _touch(world, obs, result, dt, seen)
     if targets is None:
         result.touch_failed = True
         return result
@@ -336,13 +340,14 @@ def run_trial(spec: RecordingSpec | ClosedLoopSpec) -> HoldTrialResult:
         ctrl = _closed_loop(spec, targets, dt)
     else:
         targets[_GRASP] += spec.level
-        phases.append(Phase(HoldTargets(targets), _SQUEEZE_SETTLE_STEPS))
+        phases.append(Phase(HoldTargets(targets), _SQUEEZE_SETTLE_STEPS, on_frame=seen))
         ctrl = _FixedSqueeze(targets, bool(spec.ramp), dt)
     trace = _HoldTrace(ctrl)
     n = int(round((movement.duration_s + 0.2) / dt))
+    both = trace if seen is None else (lambda frame: (trace(frame), seen(frame)))
     phases += [
-        Phase(HoldTargets(targets), 1, start_movement=True),
-        Phase(ctrl, n, on_frame=trace, stop_on_drop=True),
+        Phase(HoldTargets(targets), 1, start_movement=True, on_frame=seen),
+        Phase(ctrl, n, on_frame=both, stop_on_drop=True),
     ]
     run_episode(world, obs, phases)
     rec, pressures = trace.arrays()
