@@ -13,6 +13,7 @@ import numpy as np
 
 from slipkit.core.config import ConfigError, from_dict, load_mapping, param, to_dict, validate
 from slipkit.core.executor import make_executor
+from slipkit.core.progress import progress as progress_bar
 from slipkit.core.runs import write_json, write_text
 from slipkit.pivot.data.dataset import DatasetConfig, build_samples, split_samples
 from slipkit.pivot.data.lerobot import read_dataset
@@ -300,15 +301,23 @@ def search_pipeline(
     tasks = [(str(dataset_dir), to_dict(dataset_cfg), g, to_dict(train_cfg)) for g in grid]
     progress(f"[search] {len(tasks)} structures (depth x width x activation)")
     t0 = time.perf_counter()
+    # print: a progress bar (plain lines in logs); another callable: a message per structure
+    bar = (
+        progress_bar(len(tasks), "[search] structures", unit="nets") if progress is print else None
+    )
     with make_executor(executor_cfg) as ex:
         for k, (_, row) in enumerate(ex.imap_unordered(search_trial, tasks), start=1):
             rows.append(row)
             with csv_path.open("a", newline="") as fh:
                 csv.DictWriter(fh, fields).writerow(row)
-            progress(
-                f"[search] {k}/{len(tasks)}: depth {row['depth']} width {row['width']} {row['activation']}: "
-                f"validation RMSE {row['val_rmse_deg']:.2f} deg ({time.perf_counter() - t0:.0f} s)"
-            )
+            text = (f"depth {row['depth']} width {row['width']} {row['activation']}: "
+                    f"validation RMSE {row['val_rmse_deg']:.2f} deg")  # fmt: skip
+            if bar is not None:
+                bar.update(1, text)
+            else:
+                progress(f"[search] {k}/{len(tasks)}: {text} ({time.perf_counter() - t0:.0f} s)")
+    if bar is not None:
+        bar.close()
     rows.sort(key=lambda r: r["val_rmse_deg"])
     best = rows[0]
     chosen = {"hidden": [best["width"]] * best["depth"], "activation": best["activation"]}
