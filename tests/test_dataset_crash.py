@@ -159,7 +159,11 @@ def _damage_cases(root: Path):
         }
         (root / fmt.MANIFEST).write_text(json.dumps(manifest))
 
+    def other_task():
+        pq.write_table(fmt._tasks_table(["another task"]), root / "meta/tasks.parquet")
+
     return {
+        "tasks.parquet of another task": (other_task, "is not listed with the task_index"),
         "truncated parquet": (truncate, "manifest"),
         "missing column": (drop_column, "manifest"),
         "NaN in a frame": (nan_value, "manifest"),

@@ -79,6 +79,8 @@ IMPLICIT: dict[str, pa.DataType] = {
     "task_index": pa.int64(),
 }
 _EPISODE_COLUMNS = ("episode_index", "tasks", "length", "dataset_from_index", "dataset_to_index")
+#: files LeRobot's writer rewrites when it appends an episode (or a new task)
+_REWRITTEN_BY_LEROBOT = ("meta/info.json", "meta/stats.json", "meta/tasks.parquet")
 
 
 class DatasetError(ConfigError):
@@ -438,8 +440,8 @@ def _verify_manifest(root: Path) -> None:
     if not isinstance(entries, dict):
         raise DatasetError(f"{root / MANIFEST}: no 'files' mapping")
     for rel, entry in entries.items():
-        if rel in ("meta/info.json", "meta/stats.json"):
-            continue  # rewritten by LeRobot when it appends; checked against the episodes
+        if rel in _REWRITTEN_BY_LEROBOT:
+            continue  # checked against the episodes instead
         path = root / rel
         if (
             not path.is_file()
@@ -647,6 +649,27 @@ def read_dataset(
         meta = json.loads(ep["slipkit/meta"]) if ep.get("slipkit/meta") else {}
         task = (ep.get("tasks") or [""])[0]
         out.append(DatasetEpisode(ep["episode_index"], arrays, meta, task))
-    if tasks is None:
-        raise DatasetError(f"{root}/meta/tasks.parquet: missing")
+    _check_tasks(root, tasks, out)
     return info, out
+
+
+def _check_tasks(root: Path, tasks: pa.Table | None, episodes: list[DatasetEpisode]) -> None:
+    """``tasks.parquet``: task_index 0..n-1 indexed by the task strings, every episode's
+    task among them with the index its frames carry."""
+    path = root / "meta/tasks.parquet"
+    if tasks is None:
+        raise DatasetError(f"{path}: missing")
+    names = [c for c in tasks.column_names if c != "task_index"]
+    if "task_index" not in tasks.column_names or len(names) != 1:
+        raise DatasetError(f"{path}: expected a task_index column indexed by the task strings")
+    index = dict(
+        zip(tasks.column(names[0]).to_pylist(), tasks.column("task_index").to_pylist(), strict=True)
+    )
+    if sorted(index.values()) != list(range(len(index))):
+        raise DatasetError(f"{path}: task_index is not 0..{len(index) - 1}")
+    for ep in episodes:
+        if ep.task not in index or not np.all(ep.arrays["task_index"] == index[ep.task]):
+            raise DatasetError(
+                f"{path}: episode {ep.index}'s task {ep.task[:80]!r} is not listed with the "
+                "task_index its frames carry"
+            )
