@@ -62,6 +62,9 @@ class TaskSpec:
     #: the runner continues an interrupted run in the same folder (``--resume RUN_DIR``):
     #: it reads back what the folder holds and runs only what is missing
     resumable: bool = False
+    #: ``viewer(run_dir, trial, show=True)``: replays trial ``trial`` of a run of this task
+    #: (``slipkit view``); None: the task has no viewer.
+    viewer: Callable[..., Any] | None = None
 
 
 @dataclass(frozen=True)
@@ -86,6 +89,7 @@ def task(
     flags: Mapping[str, Override] | None = None,
     output_field: str = "",
     resumable: bool = False,
+    viewer: Callable[..., Any] | None = None,
 ) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
     """Register ``fn(cfg, run_dir, executor_config)`` as task ``name`` of ``command``."""
     if not dataclasses.is_dataclass(config):
@@ -98,7 +102,7 @@ def task(
         if key in _TASKS and _TASKS[key].run is not fn:
             raise ValueError(f"task {command} {name!r} is registered twice")
         _TASKS[key] = TaskSpec(
-            name, command, config, fn, help, dict(flags or {}), output_field, resumable
+            name, command, config, fn, help, dict(flags or {}), output_field, resumable, viewer
         )
         return fn
 

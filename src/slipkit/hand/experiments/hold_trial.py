@@ -272,12 +272,16 @@ class _HoldTrace:
         self._ctrl = ctrl
         self.rows: dict[str, list] = {k: [] for k in _TRACE_KEYS}
         self.pressures: list[np.ndarray] = []
+        self.channels: dict[str, list] = {"motor_load": [], "motor_position": [], "command": []}
         self.last = None
         self.dropped = False
 
     def __call__(self, frame: Frame) -> None:
         obs, truth, action, rec = frame.obs, frame.truth, frame.action, self.rows
         self.pressures.append(obs.pressure)
+        self.channels["motor_load"].append(np.asarray(obs.motor_load_n, np.float32))
+        self.channels["motor_position"].append(np.asarray(obs.motor_position_rad, np.float32))
+        self.channels["command"].append(np.asarray(action.command.motor_position_rad, np.float32))
         rec["det"].append(action.has(SlipDetected))
         rec["tight"].append(action.has(Tightened))
         rec["score"].append(self._ctrl.diagnostics().score)
@@ -302,15 +306,15 @@ def _guarded(spec: HoldTrialSpec, ctrl):
     return ctrl if spec.supervisor is None else supervised(ctrl, spec.supervisor)
 
 
-def _touch(world: HandWorld, obs, result: HoldTrialResult, dt: float):
+def _touch(world: HandWorld, obs, result: HoldTrialResult, dt: float, watch=None):
     """Close until touch and let the grip settle; the touch targets, or None (failed)."""
     closer = _guarded(result.spec, TouchCloser(TouchConfig(), dt))
     ep = run_episode(
         world,
         obs,
         [
-            Phase(closer, _TOUCH_MAX_STEPS, needs_done=True),
-            Phase(HoldTargets(), _TOUCH_SETTLE_STEPS),
+            Phase(closer, _TOUCH_MAX_STEPS, on_frame=watch, needs_done=True),
+            Phase(HoldTargets(), _TOUCH_SETTLE_STEPS, on_frame=watch),
         ],
     )
     result.faults += [f.reason for f in supervisor_faults(ep.phases[0].events)]
@@ -326,8 +330,9 @@ def _touch(world: HandWorld, obs, result: HoldTrialResult, dt: float):
     return np.asarray(ep.command.motor_position_rad, float), ep.obs
 
 
-def run_trial(spec: RecordingSpec | ClosedLoopSpec) -> HoldTrialResult:
-    """One trial (a module-level function, so any executor can run it)."""
+def run_trial(spec: RecordingSpec | ClosedLoopSpec, watch=None) -> HoldTrialResult:
+    """One trial (a module-level function, so any executor can run it); ``watch(world,
+    frame)``, if given, sees every frame of every phase (videos)."""
     world = HandWorld(
         HandWorldConfig(slip_vibration=spec.slip_vibration, injected_faults=spec.injected_faults)
     )
@@ -344,7 +349,8 @@ def run_trial(spec: RecordingSpec | ClosedLoopSpec) -> HoldTrialResult:
     )
     dt = world.control_dt_s
     result = HoldTrialResult(spec, obj.mass_kg, obj.grasp_depth_mm)
-    targets, obs = _touch(world, obs, result, dt)
+    seen = None if watch is None else (lambda frame: watch(world, frame))
+    targets, obs = _touch(world, obs, result, dt, seen)
     if targets is None:
         result.touch_failed = True
         return result
@@ -353,21 +359,23 @@ def run_trial(spec: RecordingSpec | ClosedLoopSpec) -> HoldTrialResult:
         ctrl = _closed_loop(spec, targets, dt)
     else:
         targets[_GRASP] += spec.level
-        phases.append(Phase(HoldTargets(targets), _SQUEEZE_SETTLE_STEPS))
+        phases.append(Phase(HoldTargets(targets), _SQUEEZE_SETTLE_STEPS, on_frame=seen))
         ctrl = _FixedSqueeze(targets, bool(spec.ramp), dt)
     guarded = _guarded(spec, ctrl)
     trace = _HoldTrace(guarded)
     n = int(round((movement.duration_s + 0.2) / dt))
+    both = trace if seen is None else (lambda frame: (trace(frame), seen(frame)))
     phases += [
-        Phase(HoldTargets(targets), 1, start_movement=True),
-        Phase(guarded, n, on_frame=trace, stop_on_drop=True),
+        Phase(HoldTargets(targets), 1, start_movement=True, on_frame=seen),
+        Phase(guarded, n, on_frame=both, stop_on_drop=True),
     ]
     ep = run_episode(world, obs, phases)
     result.faults += [f.reason for f in supervisor_faults(ep.phases[-1].events)]
     rec, pressures = trace.arrays()
     result.metrics = trial_metrics(rec, dt, trace.dropped, spec.pull_rate)
     result.final_targets_rad = np.asarray(trace.last, float)[_GRASP].tolist()
-    if spec.record:
+    if spec.record:  # the recording: the trace, the pressures, loads, positions, commands
         result.trace = {k: v.astype(np.float32) for k, v in rec.items()}
         result.trace["pressure"] = pressures
+        result.trace.update({k: np.stack(v) for k, v in trace.channels.items()})
     return result

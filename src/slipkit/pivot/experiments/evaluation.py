@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -37,6 +36,7 @@ from slipkit.pivot.experiments.episode import (
     trial_world,
 )
 from slipkit.pivot.experiments.figures import evaluation_figures
+from slipkit.pivot.experiments.media import write_trial_media
 from slipkit.pivot.experiments.report import pivot_tables
 from slipkit.pivot.experiments.summary import (
     PAPER,
@@ -114,6 +114,10 @@ class PivotEvalConfig:
     supervisor: PivotGuardConfig = param(
         PivotGuardConfig(), doc="The safety supervisor between every controller and the gripper."
     )
+    videos: int = param(
+        1, ge=0, le=20, doc="Trials shown as MP4 videos per method (the first of each target)."
+    )
+    rerun: str = param("", doc="Log the video trials to this Rerun file (.rrd); '' = none.")
 
     def __post_init__(self) -> None:
         validate(self)
@@ -525,6 +529,9 @@ def evaluate_pivot(
                 tasks.append((world_cfg, spec, methods, str(model_path), rules, trace))
         records = run_pivot_trials(ex, tasks, out, progress)
     summary = pivot_summary(records, cfg, fit, [s.name for s in object_sets])
+    n = cfg.trials_per_target
+    shown = [(t[1], methods) for t in tasks[:: max(1, n)][: cfg.videos]]  # first of each target
+    write_trial_media(world_cfg, shown, str(model_path), rules, out, cfg.rerun)
     write_json(out / "pivot_summary.json", summary.to_json())
     evaluation_figures(records, cfg.targets_deg, out)
     text = pivot_tables(summary)
