@@ -67,7 +67,8 @@ from slipkit.hand.sensors.barometer import BarometerConfig, BarometerRow, FaultC
 
 __all__ = [
     "FingerConfig",
-    "HandPhysicsConfig",
+    "HandMujocoConfig",
+    "ObjectContacts",
     "DisturbanceConfig",
     "HandWorldConfig",
     "HandWorld",
@@ -126,7 +127,7 @@ class FingerConfig:
 
 
 @dataclass(frozen=True)
-class HandPhysicsConfig:
+class HandMujocoConfig:
     """MuJoCo settings (the elliptic cone with a high impratio makes a firm grasp hold)."""
 
     timestep_s: float = param(0.001, unit="s", ge=0.0002, le=0.004, doc="Physics step.")
@@ -139,6 +140,14 @@ class HandPhysicsConfig:
     )
     impratio: float = param(100.0, ge=1.0, le=10000.0, doc="Friction-to-normal impedance ratio.")
     iterations: int = param(50, ge=5, le=1000, doc="Solver iterations.")
+    gravity_m_s2: float = param(
+        9.81,
+        unit="m/s^2",
+        ge=0.0,
+        le=30.0,
+        doc="Gravity (0: off, as the physics suite's squeeze-out law measures the contact "
+        "geometry alone).",
+    )
 
     def __post_init__(self) -> None:
         validate(self)
@@ -179,7 +188,7 @@ class HandWorldConfig:
 
     object: HandObjectSpec = param(HandObjectSpec(), doc="The grasped object.")
     finger: FingerConfig = param(FingerConfig())
-    physics: HandPhysicsConfig = param(HandPhysicsConfig())
+    physics: HandMujocoConfig = param(HandMujocoConfig())
     sensors: BarometerConfig = param(BarometerConfig())
     faults: FaultConfig = param(FaultConfig())
     disturbance: DisturbanceConfig = param(DisturbanceConfig())
@@ -349,7 +358,7 @@ def build_hand_mjcf(config: HandWorldConfig, obj: HandObjectSpec) -> str:
     return f"""
 <mujoco model="slipkit_hand">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="{ph.timestep_s:.6g}" cone="elliptic" impratio="{ph.impratio:.6g}"
+  <option timestep="{ph.timestep_s:.6g}" gravity="0 0 {-ph.gravity_m_s2:.6g}" cone="elliptic" impratio="{ph.impratio:.6g}"
           iterations="{ph.iterations}" integrator="implicitfast" solver="Newton"/>
   <worldbody>
     <light pos="0 -1 2" dir="0 1 -1"/>
@@ -463,6 +472,32 @@ class _HandIds:
             v_obj=int(m.joint("object").dofadr[0]),
             q_preshape=int(m.joint("preshape0").qposadr[0]),
         )
+
+
+@dataclass(frozen=True)
+class ObjectContacts:
+    """The object's contacts at the last physics step (ground truth, world frame): for the
+    physics suite's friction laws, never for control.
+
+    finger / link: which link (link 0 proximal, 1 distal; -1 for the palm or the table);
+    pos_m: contact points;
+    normal: unit normals pointing into the object; normal_force_n: the solver's normal
+    forces; friction: each contact's (sliding, torsional m) coefficients; com_m: the
+    object's centre of mass; mass_kg: its mass (all bodies of a deformable object);
+    hand_rotation / palm_m: the palm's axes in the world (columns: approach x, grasp y,
+    width z) and its origin (the palm's face, between the fingers' bases).
+    """
+
+    finger: np.ndarray
+    link: np.ndarray
+    pos_m: np.ndarray
+    normal: np.ndarray
+    normal_force_n: np.ndarray
+    friction: np.ndarray
+    com_m: np.ndarray
+    mass_kg: float
+    hand_rotation: np.ndarray
+    palm_m: np.ndarray
 
 
 def _no_contacts() -> list[list[tuple[int, float, float, float]]]:
@@ -588,7 +623,8 @@ class HandWorld(MujocoWorld[HandObservation, HandCommand, HandGroundTruth]):
         self._set_arm(0.0)
         mujoco.mj_kinematics(m, d)
         r_hand = d.xmat[ids.palm].reshape(3, 3)
-        centre = d.xpos[ids.palm] + r_hand @ np.array([obj.grasp_depth_mm * 1e-3, 0.0, 0.0])
+        offset = np.array([obj.grasp_depth_mm, 0.0, obj.grasp_offset_mm]) * 1e-3
+        centre = d.xpos[ids.palm] + r_hand @ offset
         d.qpos[ids.q_obj : ids.q_obj + 3] = centre
         d.qpos[ids.q_obj + 3 : ids.q_obj + 7] = d.xquat[ids.palm]
         self._capture_pin()
@@ -793,6 +829,33 @@ class HandWorld(MujocoWorld[HandObservation, HandCommand, HandGroundTruth]):
         grasp_axis = d.xmat[self._ids.palm].reshape(3, 3)[:, 1]
         tangential = load - (load @ grasp_axis) * grasp_axis
         return float(np.linalg.norm(tangential))
+
+    def object_contacts(self) -> ObjectContacts:
+        """The object's contacts of the last physics step (see :class:`ObjectContacts`)."""
+        m, d, ids = self._model, self._data, self._ids
+        ncon = d.ncon
+        con = d.contact
+        geoms = con.geom[:ncon]
+        code1, code2 = ids.geom_code[geoms[:, 0]], ids.geom_code[geoms[:, 1]]
+        obj_second = (code2 == -2) & (code1 != -2)
+        sel = np.flatnonzero(obj_second | ((code1 == -2) & (code2 != -2)))
+        codes = np.where(obj_second[sel], code1[sel], code2[sel])
+        sign = np.where(obj_second[sel], 1.0, -1.0)
+        bodies = sorted({int(m.geom_bodyid[g]) for g in ids.obj_geoms})
+        mass = m.body_mass[bodies]
+        com = (d.xipos[bodies] * mass[:, None]).sum(axis=0) / mass.sum()
+        return ObjectContacts(
+            finger=np.where(codes >= 0, codes // 2, -1),
+            link=np.where(codes >= 0, codes % 2, -1),
+            pos_m=con.pos[sel].copy(),
+            normal=con.frame[sel, :3] * sign[:, None],
+            normal_force_n=d.efc_force[con.efc_address[sel]].copy(),
+            friction=con.friction[sel][:, [0, 2]].copy(),
+            com_m=com,
+            mass_kg=float(mass.sum()),
+            hand_rotation=d.xmat[ids.palm].reshape(3, 3).copy(),
+            palm_m=d.xpos[ids.palm].copy(),
+        )
 
     def _contact_location(self) -> tuple[np.ndarray, np.ndarray]:
         """Force-weighted position of each finger's proximal contact along the link (mm)
