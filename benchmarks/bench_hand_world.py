@@ -1,19 +1,24 @@
 """Speed of the hand world (paper 001): real-time factor, physics and observation costs.
 
 Runs full hold episodes (close until touch, squeeze 0.3 rad, replay the 4.2 s lift-hold-
-carry movement) of the default cylinder, and of a deformable one (reduced model, 80 kPa),
-on one core, at 1 ms physics steps and a 250 Hz
-control rate (4 physics steps per control step). Prints a table and writes
-benchmarks/results/hand_world.json. Usage: python benchmarks/bench_hand_world.py
+carry movement at roll 45 deg) of the default cylinder, and of a deformable one (reduced
+model, 80 kPa), on one core, at the world's default step (1 ms physics, 250 Hz control and
+sensing: 4 physics steps per control step), every sensor on. Prints a table and writes
+benchmarks/results/hand_world.json.
+
+The machine may be shared: besides the wall-clock real-time factor (median over the
+episodes) it reports the process-CPU-time one and the load average while it ran, and the
+costs of ``mj_step`` and of one observation as the 10th percentile of repeated timings
+(the least disturbed). Usage: python benchmarks/bench_hand_world.py [--episodes N]
 """
 
 from __future__ import annotations
 
+import argparse
 import os
 import resource
 import statistics
 import time
-import timeit
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
@@ -28,12 +33,15 @@ from slipkit.hand.movement import lift_hold_carry  # noqa: E402
 from slipkit.hand.objects import HandObjectSpec  # noqa: E402
 from slipkit.hand.world import HandWorld  # noqa: E402
 
+SOFT = HandObjectSpec(name="soft-can", youngs_modulus_kpa=80.0, mass_kg=0.1)
 
-def episode(world: HandWorld, seed: int, obj=None) -> tuple[float, int]:
+
+def episode(world: HandWorld, seed: int, obj=None) -> tuple[float, float, int]:
+    """One hold episode: (wall s, process CPU s, control steps)."""
     kw = {} if obj is None else {"object": obj}
     obs = world.reset(seed=seed, movement=lift_hold_carry(45.0), **kw)
     closer = TouchCloser()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     steps = 0
     while True:
         action = closer.step(obs)
@@ -48,40 +56,61 @@ def episode(world: HandWorld, seed: int, obj=None) -> tuple[float, int]:
     for _ in range(int(4.2 / world.control_dt_s)):
         world.step()
         steps += 1
-    return time.perf_counter() - t0, steps
+    return time.perf_counter() - t0, time.process_time() - c0, steps
+
+
+def _quantile(fn, n: int = 100, reps: int = 40, q: float = 0.1) -> float:
+    """The ``q`` quantile of ``reps`` timings of ``n`` calls (s per call)."""
+    times = []
+    for _ in range(reps):
+        t = time.perf_counter()
+        for _ in range(n):
+            fn()
+        times.append((time.perf_counter() - t) / n)
+    return float(np.quantile(times, q))
+
+
+def measure(obj, episodes: int) -> dict:
+    world = HandWorld()
+    episode(world, 0, obj)  # warm-up (compiles the model)
+    runs = [episode(world, s, obj) for s in range(1, episodes + 1)]
+    dt = world.control_dt_s
+    wall = statistics.median(w / n for w, _, n in runs)
+    cpu = statistics.median(c / n for _, c, n in runs)
+    n_sub = round(dt / world.model.opt.timestep)
+    m, d = world.model, world.data
+    step_s = _quantile(lambda: mujoco.mj_step(m, d))
+    obs_s = _quantile(world._observe)
+    control_s = _quantile(world.step)
+    return {
+        "real_time_factor": dt / wall,
+        "real_time_factor_cpu_time": dt / cpu,
+        "real_time_factor_least_disturbed": dt / control_s,
+        "control_step_us": wall * 1e6,
+        "control_step_us_least_disturbed": control_s * 1e6,
+        "mj_step_us": step_s * 1e6,
+        "observation_us": obs_s * 1e6,
+        "python_per_physics_step_us": (control_s - n_sub * step_s) / n_sub * 1e6,
+        "n_contacts_last": int(d.ncon),
+    }
 
 
 def main() -> None:
-    world = HandWorld()
-    episode(world, 0)  # warm-up
-    runs = [episode(world, s) for s in range(1, 9)]
-    frame_s = statistics.median(w / n for w, n in runs)
-    n_sub = round(world.control_dt_s / world.model.opt.timestep)
-    n = 2000
-    obs_s = timeit.timeit(world._observe, number=n) / n
-    m, d = world.model, world.data
-    step_s = timeit.timeit(lambda: mujoco.mj_step(m, d), number=n) / n
-    soft = HandObjectSpec(name="soft-can", youngs_modulus_kpa=80.0, mass_kg=0.1)
-    soft_world = HandWorld()
-    episode(soft_world, 0, soft)
-    soft_runs = [episode(soft_world, s, soft) for s in range(1, 9)]
-    soft_frame_s = statistics.median(w / n for w, n in soft_runs)
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--episodes", type=int, default=8)
+    args = parser.parse_args()
+    rigid = measure(None, args.episodes)
+    soft = measure(SOFT, args.episodes)
     result = {
         "date": time.strftime("%Y-%m-%d"),
         "machine": machine(f"mujoco {mujoco.__version__}"),
-        "episode_wall_s_median": statistics.median(w for w, _ in runs),
-        "real_time_factor": world.control_dt_s / frame_s,
-        "real_time_factor_deformable_cylinder": world.control_dt_s / soft_frame_s,
-        "control_step_us": frame_s * 1e6,
-        "physics_steps_per_s": n_sub / frame_s,
-        "mj_step_us": step_s * 1e6,
-        "observation_us": obs_s * 1e6,
-        "python_overhead_per_physics_step_us": (frame_s - obs_s) / n_sub * 1e6 - step_s * 1e6,
+        "load_average_1min": os.getloadavg()[0],
+        **rigid,
+        **{f"deformable_{k}": v for k, v in soft.items()},
         "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-        "n_contacts_last": int(d.ncon),
     }
     assert np.isfinite(result["real_time_factor"])
-    write_result("hand_world", result, width=36)
+    write_result("hand_world", result, width=44)
 
 
 if __name__ == "__main__":

@@ -32,6 +32,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from slipkit.core.mjcf import fmt
 
 __all__ = [
@@ -121,9 +123,10 @@ def reduced_object_geoms(
     return "\n        ".join(out)
 
 
-def patch_half_length_mm(shape: str, radius_mm: float, compression_mm: float) -> float:
-    """Half-length along the link of the patch a skin touches a flat link with."""
-    if shape not in ("cylinder", "sphere") or compression_mm <= 0.0:
-        return 0.0
-    d = min(compression_mm, radius_mm)
-    return math.sqrt(max(0.0, 2.0 * radius_mm * d - d * d))
+def patch_half_length_mm(shape: str, radius_mm: float, compression_mm):
+    """Half-length along the link of the patch a skin touches a flat link with, for one
+    compression or an array of them (mm)."""
+    d = np.minimum(np.asarray(compression_mm, float), radius_mm)
+    if shape not in ("cylinder", "sphere"):
+        return np.zeros_like(d)
+    return np.where(d > 0.0, np.sqrt(np.maximum(0.0, 2.0 * radius_mm * d - d * d)), 0.0)

@@ -71,6 +71,26 @@ class Movement:
         v = ds * d
         return p[:3] * 1e-3, math.radians(p[3]), v[:3] * 1e-3, math.radians(v[3])
 
+    def poses(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`pose` at many times at once: position (n, 3) m, roll (n,) rad, velocity
+        (n, 3) m/s, roll rate (n,) rad/s."""
+        w = self.waypoints
+        t = np.asarray(times, dtype=float)
+        i = np.clip(np.searchsorted(w[:, 0], t, side="right") - 1, 0, max(len(w) - 2, 0))
+        if len(w) == 1:
+            p = np.repeat(w[:1, 1:], len(t), axis=0)
+            v = np.zeros_like(p)
+        else:
+            a, b = w[i], w[i + 1]
+            span = b[:, 0] - a[:, 0]
+            u = np.clip((t - a[:, 0]) / span, 0.0, 1.0)
+            s = 0.5 - 0.5 * np.cos(np.pi * u)
+            ds = np.where((u > 0.0) & (u < 1.0), 0.5 * np.pi * np.sin(np.pi * u) / span, 0.0)
+            d = b[:, 1:] - a[:, 1:]
+            p = a[:, 1:] + s[:, None] * d
+            v = ds[:, None] * d
+        return p[:, :3] * 1e-3, np.radians(p[:, 3]), v[:, :3] * 1e-3, np.radians(v[:, 3])
+
     def with_roll(self, roll_deg: float) -> Movement:
         """The same movement at another (constant) hand orientation."""
         w = self.waypoints.copy()

@@ -87,14 +87,6 @@ class HandObjectSpec:
         le=120.0,
         doc="Distance from the palm to the object's centre along the approach axis.",
     )
-    grasp_offset_mm: float = param(
-        0.0,
-        unit="mm",
-        ge=-40.0,
-        le=40.0,
-        doc="Offset of the object's centre across the finger width (z): an off-centre "
-        "grasp (the paper calibrated positions by hand); 0 = centred on the fingers.",
-    )
     contact_timeconst_s: float = param(
         0.004, unit="s", ge=0.001, le=0.05, doc="Contact softness (MuJoCo solref time constant)."
     )

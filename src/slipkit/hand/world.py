@@ -56,14 +56,19 @@ from slipkit.hand.interface import (
     N_DISTAL,
     N_FINGERS,
     N_PROXIMAL,
-    N_SENSORS,
     HandCommand,
     HandGroundTruth,
     HandObservation,
 )
 from slipkit.hand.movement import Movement, lift_hold_carry
 from slipkit.hand.objects import HandObjectSpec
-from slipkit.hand.sensors.barometer import BarometerConfig, BarometerRow, FaultConfig
+from slipkit.hand.sensors.barometer import (
+    BarometerConfig,
+    BarometerHand,
+    BarometerRow,
+    FaultConfig,
+    links_response,
+)
 
 __all__ = [
     "FingerConfig",
@@ -79,6 +84,16 @@ _FINGER_Y_M = 0.04
 _FINGER1_Z_M = -0.045
 _LINK_HALF_THICK_M = 0.006
 _LINK_HALF_WIDTH_M = 0.01
+#: the per-link touch sensor's site reaches this far beyond the link's surface
+_TOUCH_MARGIN_M = 0.003
+#: a sensor position far from every contact (pads a distal link's table of 4 to 5)
+_FAR_MM = 1e4
+#: stick-slip fluctuations smaller than this (counts, std) are not drawn
+_VIBRATION_FLOOR_COUNTS = 0.01
+#: a skin's contact patch as 7 points along the link (relative positions, elliptic weights)
+_PATCH_POINTS = np.linspace(-1.0, 1.0, 9)[1:-1]
+_PATCH_WEIGHTS = np.sqrt(1.0 - _PATCH_POINTS**2) / np.sqrt(1.0 - _PATCH_POINTS**2).sum()
+_PATCH_CENTRE = (_PATCH_POINTS == 0.0).astype(float)
 
 
 @dataclass(frozen=True)
@@ -140,6 +155,12 @@ class HandMujocoConfig:
     )
     impratio: float = param(100.0, ge=1.0, le=10000.0, doc="Friction-to-normal impedance ratio.")
     iterations: int = param(50, ge=5, le=1000, doc="Solver iterations.")
+    noslip_iterations: int = param(
+        0,
+        ge=0,
+        le=100,
+        doc="MuJoCo's noslip post-solver (hard friction, no soft-constraint creep); 0 = off.",
+    )
     gravity_m_s2: float = param(
         9.81,
         unit="m/s^2",
@@ -298,6 +319,7 @@ def build_hand_mjcf(config: HandWorldConfig, obj: HandObjectSpec) -> str:
         f'condim="4" friction="{mu:.6g} 0.003 0.0001" solref="{obj.contact_timeconst_s:.6g} 1"'
     )
     ht, hw = _LINK_HALF_THICK_M, _LINK_HALF_WIDTH_M
+    sm = _TOUCH_MARGIN_M
     # a deformable object: each side's fingers touch only that side's skin
     link_bits = (
         [f'contype="{b}" conaffinity="0"' for b in (PLUS_BIT, PLUS_BIT, MINUS_BIT)]
@@ -325,11 +347,13 @@ def build_hand_mjcf(config: HandWorldConfig, obj: HandObjectSpec) -> str:
                  springref="0" damping="0.004" armature="0.0002"/>
           <geom name="prox{k}" type="box" size="{fmt([lp / 2, ht, hw])}" pos="{lp / 2:.6g} 0 0"
                 mass="0.03" {link_bits[k]} {contact} rgba=".15 .15 .15 1"/>
+          <site name="touch{k}0" type="box" size="{fmt([lp / 2 + sm, ht + sm, hw + sm])}" pos="{lp / 2:.6g} 0 0" group="4" rgba="0 0 0 0"/>
           <body name="dist{k}" pos="{lp:.6g} 0 0">
             <joint name="dist{k}" type="hinge" axis="{axis}" range="0 1.6" stiffness="{f.distal_spring_nm_rad:.6g}"
                    springref="{-f.distal_preload_rad:.6g}" damping="0.003" armature="0.0002"/>
             <geom name="dist{k}" type="box" size="{fmt([ld / 2, ht, hw])}" pos="{ld / 2:.6g} 0 0"
                   mass="0.02" {link_bits[k]} {contact} rgba=".25 .25 .25 1"/>
+            <site name="touch{k}1" type="box" size="{fmt([ld / 2 + sm, ht + sm, hw + sm])}" pos="{ld / 2:.6g} 0 0" group="4" rgba="0 0 0 0"/>
           </body>
         </body>
       </body>"""
@@ -350,6 +374,12 @@ def build_hand_mjcf(config: HandWorldConfig, obj: HandObjectSpec) -> str:
     preshape_act = (
         '    <position name="preshape" joint="preshape0" kp="20" kv="0.5" ctrlrange="0 1.6"/>'
     )
+    # MuJoCo-native per-link normal force on every physics step (the frame average)
+    touch = "\n".join(
+        f'    <touch name="touch{k}{link}" site="touch{k}{link}"/>'
+        for k in range(N_FINGERS)
+        for link in (0, 1)
+    )
     excludes = "\n".join(
         f'    <exclude body1="palm" body2="{b}{k}"/>'
         for k in range(N_FINGERS)
@@ -359,7 +389,8 @@ def build_hand_mjcf(config: HandWorldConfig, obj: HandObjectSpec) -> str:
 <mujoco model="slipkit_hand">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{ph.timestep_s:.6g}" gravity="0 0 {-ph.gravity_m_s2:.6g}" cone="elliptic" impratio="{ph.impratio:.6g}"
-          iterations="{ph.iterations}" integrator="implicitfast" solver="Newton"/>
+          iterations="{ph.iterations}" noslip_iterations="{ph.noslip_iterations}"
+          integrator="implicitfast" solver="Newton"/>
   <worldbody>
     <light pos="0 -1 2" dir="0 1 -1"/>
     <body name="arm" pos="0 0 1">
@@ -398,6 +429,9 @@ def build_hand_mjcf(config: HandWorldConfig, obj: HandObjectSpec) -> str:
 {actuators}
 {preshape_act}
   </actuator>
+  <sensor>
+{touch}
+  </sensor>
 </mujoco>
 """
 
@@ -414,17 +448,34 @@ class _HandIds:
     skin_q: list[int]
     #: geom id -> skin index (0: +y, 1: -y)
     skin_geoms: dict[int, int]
+    #: per geom: its skin index (-1: not a skin); per skin index: its qpos address
+    geom_skin: np.ndarray
+    skin_qpos: np.ndarray
     obj_geoms: set[int]
     radius_mm: float
-    q_prox: list[int]
+    q_prox: np.ndarray
     #: per geom: 2 * finger + link for finger links, -2 for the object, -1 otherwise
     geom_code: np.ndarray
-    link_half_len_mm: tuple[float, float]
-    #: inner (sensing) face of each finger, as the sign of the link's local y
-    inner_sign: tuple[float, float, float]
-    act: list[int]
+    #: per geom pair: the link code when one is a finger link and the other the object
+    pair_code: np.ndarray
+    #: per link code (2 * finger + link): its geom, half length (mm), sensing side
+    link_geom: np.ndarray
+    link_half_mm: np.ndarray
+    link_inner: np.ndarray
+    #: sensor positions along each link (proximal, distal), mm
+    sensor_x_mm: tuple[np.ndarray, np.ndarray]
+    #: per link code: its sensors' positions (a distal link's missing fifth far away), and
+    #: where each finger's 9 sensors sit in the flattened links x 5 table
+    link_sensor_x_mm: np.ndarray
+    sensor_index: np.ndarray
     act_preshape: int
-    tendon: list[int]
+    tendon: np.ndarray
+    #: first of the 6 per-link touch sensors (normal force, link code order) in sensordata
+    touch_adr: int
+    #: the motor reference's largest change per physics step (tendon m)
+    motor_step_m: float
+    #: unit direction of the pull disturbance (world)
+    pull_direction: np.ndarray
     q_obj: int
     v_obj: int
     q_preshape: int
@@ -441,14 +492,28 @@ class _HandIds:
                 skin_q.append(int(m.joint(name).qposadr[0]))
                 skin_geoms[m.geom(name).id] = j
         obj_geoms = {i for i in range(m.ngeom) if int(m.geom_bodyid[i]) in obj_bodies}
+        geom_skin = np.full(m.ngeom, -1, dtype=np.int64)
+        for gid, j in skin_geoms.items():
+            geom_skin[gid] = j
+        link_geom = np.array(
+            [m.geom(f"{part}{k}").id for k in range(N_FINGERS) for part in ("prox", "dist")]
+        )
         geom_code = np.full(m.ngeom, -1, dtype=np.int64)
-        for k in range(N_FINGERS):
-            geom_code[m.geom(f"prox{k}").id] = 2 * k
-            geom_code[m.geom(f"dist{k}").id] = 2 * k + 1
+        geom_code[link_geom] = np.arange(2 * N_FINGERS)
         for gid in obj_geoms:
             geom_code[gid] = -2
+        is_obj = geom_code == -2
+        pair_code = np.full((m.ngeom, m.ngeom), -1, dtype=np.int64)
+        pair_code[np.ix_(link_geom, is_obj.nonzero()[0])] = np.arange(2 * N_FINGERS)[:, None]
+        pair_code = np.maximum(pair_code, pair_code.T)
         arm_q = [int(m.joint(n).qposadr[0]) for n in ("arm_x", "arm_y", "arm_z", "arm_roll")]
         assert arm_q == [0, 1, 2, 3], "arm joints must come first"
+        assert [m.actuator(f"motor{k}").id for k in range(N_FINGERS)] == [0, 1, 2]
+        touch = [m.sensor(f"touch{k}{link}").adr[0] for k in range(N_FINGERS) for link in (0, 1)]
+        assert touch == list(range(touch[0], touch[0] + 2 * N_FINGERS))
+        f, pitch = config.finger, config.sensors.pitch_mm
+        pull = np.asarray(config.disturbance.pull_direction, float)
+        px, dx = proximal_sensor_x_mm(f, pitch), distal_sensor_x_mm(f, pitch)
         return cls(
             n_sub=int(round(config.physics.control_dt_s / m.opt.timestep)),
             palm=m.body("palm").id,
@@ -456,18 +521,33 @@ class _HandIds:
             table=m.body("table").id,
             skin_q=skin_q,
             skin_geoms=skin_geoms,
+            geom_skin=geom_skin,
+            skin_qpos=np.array(skin_q or [0], dtype=np.int64),
             obj_geoms=obj_geoms,
             radius_mm=obj.diameter_mm / 2,
-            q_prox=[int(m.joint(f"prox{k}").qposadr[0]) for k in range(N_FINGERS)],
+            q_prox=np.array([m.joint(f"prox{k}").qposadr[0] for k in range(N_FINGERS)]),
             geom_code=geom_code,
-            link_half_len_mm=(
-                config.finger.proximal_length_mm / 2,
-                config.finger.distal_length_mm / 2,
+            pair_code=pair_code,
+            link_geom=link_geom,
+            link_half_mm=np.tile([f.proximal_length_mm / 2, f.distal_length_mm / 2], N_FINGERS),
+            link_inner=np.repeat([-1.0, -1.0, 1.0], 2),
+            sensor_x_mm=(px, dx),
+            link_sensor_x_mm=np.tile(
+                np.stack([px, np.append(dx, [_FAR_MM] * (N_PROXIMAL - N_DISTAL))]),
+                (N_FINGERS, 1),
             ),
-            inner_sign=(-1.0, -1.0, 1.0),
-            act=[m.actuator(f"motor{k}").id for k in range(N_FINGERS)],
+            sensor_index=np.array(
+                [
+                    [2 * k * N_PROXIMAL + i for i in range(N_PROXIMAL)]
+                    + [(2 * k + 1) * N_PROXIMAL + i for i in range(N_DISTAL)]
+                    for k in range(N_FINGERS)
+                ]
+            ),
             act_preshape=m.actuator("preshape").id,
-            tendon=[m.tendon(f"tendon{k}").id for k in range(N_FINGERS)],
+            tendon=np.array([m.tendon(f"tendon{k}").id for k in range(N_FINGERS)]),
+            touch_adr=int(touch[0]),
+            motor_step_m=f.max_motor_speed_rad_s * f.spool_radius_mm * 1e-3 * m.opt.timestep,
+            pull_direction=pull / np.linalg.norm(pull),
             q_obj=int(m.joint("object").qposadr[0]),
             v_obj=int(m.joint("object").dofadr[0]),
             q_preshape=int(m.joint("preshape0").qposadr[0]),
@@ -500,8 +580,45 @@ class ObjectContacts:
     palm_m: np.ndarray
 
 
-def _no_contacts() -> list[list[tuple[int, float, float, float]]]:
-    return [[] for _ in range(N_FINGERS)]
+class _ArmTrack:
+    """The replayed movement sampled on the physics-step grid from the start of the
+    replay (computed once per episode): the arm's joint positions and velocities at step
+    ``i``; after the last waypoint the arm stays there."""
+
+    def __init__(self, movement: Movement, dt_s: float, n_sub: int) -> None:
+        steps = int(math.ceil(movement.duration_s / dt_s)) + n_sub + 1
+        pos, roll, vel, rate = movement.poses(np.arange(steps) * dt_s)
+        self.q = np.column_stack([pos, roll])
+        self.v = np.column_stack([vel, rate])
+        self._moving = np.any(self.v != 0.0, axis=1)
+
+    def rows(self, i0: int, n: int) -> tuple[np.ndarray, np.ndarray, bool]:
+        """Joint positions and velocities of steps ``i0 .. i0 + n - 1``, and whether the
+        arm moves during them."""
+        last = len(self.q) - 1
+        if i0 + n > last:
+            i0 = min(i0, last)
+            idx = np.minimum(np.arange(i0, i0 + n), last)
+            return self.q[idx], self.v[idx], bool(self._moving[idx].any())
+        return self.q[i0 : i0 + n], self.v[i0 : i0 + n], bool(self._moving[i0 : i0 + n].any())
+
+    def rest(self, n: int) -> tuple[np.ndarray, np.ndarray, bool]:
+        """The start pose held for ``n`` steps (before the replay)."""
+        return np.repeat(self.q[:1], n, axis=0), np.zeros((n, 4)), False
+
+    def pose(self, i: int) -> tuple[np.ndarray, float, np.ndarray, float]:
+        """(position m, roll rad, velocity m/s, roll rate rad/s) at step ``i``."""
+        i = min(i, len(self.q) - 1)
+        q, v = self.q[i], self.v[i]
+        return q[:3], float(q[3]), v[:3], float(v[3])
+
+    def moving(self, i: int) -> bool:
+        """Whether the arm moves at step ``i``."""
+        return bool(self._moving[min(i, len(self.q) - 1)])
+
+
+def _no_points() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    return (np.zeros(0, np.int64), np.zeros(0), np.zeros(0), np.zeros(0))
 
 
 @dataclass
@@ -512,28 +629,33 @@ class _HandEpisode:
     #: the encoders' own noise stream
     enc_rng: np.random.Generator
     pull_on: bool
-    rows: list[BarometerRow]
+    sensors: BarometerHand
     #: episode start, MuJoCo time (s)
     time0: float
     #: object position in the hand when the movement starts (mm)
     ref_in_hand: np.ndarray
     prev_in_hand: np.ndarray
+    #: per-link normal force (touch sensors) of each physics step of the control step
+    touch_buf: np.ndarray
+    #: the movement on the physics-step grid, and the physics steps replayed so far
+    arm: _ArmTrack
+    play_steps: int = 0
     #: tendon reference and target (m)
     motor_ref: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(N_FINGERS))
     motor_target: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(N_FINGERS))
     preshape_target: float = 0.0
     playing: bool = False
-    play_t0: float = 0.0
     released: bool = False
     slip_speed: float = 0.0
     pull_n: float = 0.0
-    #: per finger: (link, along mm, across mm, force weighted over the frame's sub-steps)
-    frame_contacts: list[list[tuple[int, float, float, float]]] = dataclasses.field(
-        default_factory=_no_contacts
-    )
-    #: per finger: the last sub-step's contacts (link, along mm, across mm, force N)
-    last_contacts: list[list[tuple[int, float, float, float]]] = dataclasses.field(
-        default_factory=_no_contacts
+    #: per link code: normal force averaged over the control step's physics steps (N)
+    link_force: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(2 * N_FINGERS))
+    #: the last physics step's sensing-side contact points: (link code, along mm,
+    #: across mm, force N)
+    points: tuple = dataclasses.field(default_factory=_no_points)
+    #: per link code: the barometers' response per newton of the link's latest contacts
+    unit_response: np.ndarray = dataclasses.field(
+        default_factory=lambda: np.zeros((2 * N_FINGERS, N_PROXIMAL))
     )
     grip: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(N_FINGERS))
 
@@ -581,11 +703,18 @@ class HandWorld(MujocoWorld[HandObservation, HandCommand, HandGroundTruth]):
             seed: seeds the sensors' gains, faults and noise of this episode.
             movement: the arm's recorded movement (default: :func:`lift_hold_carry` at 0 deg).
             pull: add the pull disturbance (a force ramp on the object, see the config).
-            conditions: ``object=HandObjectSpec(...)`` replaces the configured object.
+            conditions: ``object=HandObjectSpec(...)`` replaces the configured object;
+                ``grasp_offset_mm=z`` places it ``z`` mm off the fingers' centre line across
+                their width (an off-centre grasp; default 0).
         """
-        unknown = sorted(set(conditions) - {"object"})
+        unknown = sorted(set(conditions) - {"object", "grasp_offset_mm"})
         if unknown:
-            raise ConfigError(f"reset() got unknown condition {unknown[0]!r}; allowed: object")
+            raise ConfigError(
+                f"reset() got unknown condition {unknown[0]!r}; allowed: object, grasp_offset_mm"
+            )
+        offset = conditions.get("grasp_offset_mm", 0.0)
+        if not (isinstance(offset, (int, float)) and math.isfinite(offset) and abs(offset) <= 40):
+            raise ConfigError(f"grasp_offset_mm = {offset!r} is out of range: allowed [-40, 40] mm")
         cfg = self.config
         rng = np.random.default_rng(seed)
         # own stream for the encoders (spawning does not advance the sensors' stream)
@@ -594,36 +723,37 @@ class HandWorld(MujocoWorld[HandObservation, HandCommand, HandGroundTruth]):
         self.object = obj
         self.movement = movement or lift_hold_carry(0.0)
         self._ensure_model(obj)
-        pitch = cfg.sensors.pitch_mm
-        px, dx = proximal_sensor_x_mm(cfg.finger, pitch), distal_sensor_x_mm(cfg.finger, pitch)
+        px, dx = self._ids.sensor_x_mm
         rows = [
             BarometerRow(
                 cfg.sensors, cfg.faults, px, dx, rng, broken=k in cfg.faults.broken_fingers
             )
             for k in range(N_FINGERS)
         ]
-        self._place_object(obj)
+        self._place_object(obj, float(offset))
         ref = self._object_in_hand()
         self._ep = _HandEpisode(
             rng=rng,
             enc_rng=enc_rng,
             pull_on=bool(pull),
-            rows=rows,
+            sensors=BarometerHand(rows),
             time0=self._data.time,
             ref_in_hand=ref,
             prev_in_hand=ref.copy(),
+            touch_buf=np.zeros((self._ids.n_sub, 2 * N_FINGERS)),
+            arm=_ArmTrack(self.movement, self._model.opt.timestep, self._ids.n_sub),
         )
         self.drop.reset()
         return self._observe()
 
-    def _place_object(self, obj: HandObjectSpec) -> None:
+    def _place_object(self, obj: HandObjectSpec, offset_mm: float = 0.0) -> None:
         """Arm at its start pose, the object between the fingers at the grasp depth, pinned
         there, and the table just below it."""
         m, d, ids = self._model, self._data, self._ids
         self._set_arm(0.0)
         mujoco.mj_kinematics(m, d)
         r_hand = d.xmat[ids.palm].reshape(3, 3)
-        offset = np.array([obj.grasp_depth_mm, 0.0, obj.grasp_offset_mm]) * 1e-3
+        offset = np.array([obj.grasp_depth_mm, 0.0, offset_mm]) * 1e-3
         centre = d.xpos[ids.palm] + r_hand @ offset
         d.qpos[ids.q_obj : ids.q_obj + 3] = centre
         d.qpos[ids.q_obj + 3 : ids.q_obj + 7] = d.xquat[ids.palm]
@@ -648,7 +778,6 @@ class HandWorld(MujocoWorld[HandObservation, HandCommand, HandGroundTruth]):
                 ep.preshape_target = float(command.preshape_rad)
             if command.play_movement and not ep.playing:
                 ep.playing = True
-                ep.play_t0 = self._data.time
                 ep.released = True
                 ep.ref_in_hand = self._object_in_hand()
                 ep.prev_in_hand = ep.ref_in_hand.copy()
@@ -664,95 +793,115 @@ class HandWorld(MujocoWorld[HandObservation, HandCommand, HandGroundTruth]):
         d.qvel[3] = rate
 
     def _advance(self) -> None:
+        """One control period: the motor references ramp at the motor's speed limit and
+        the arm follows its movement on every physics step; the touch sensors' per-link
+        normal forces of every step are averaged over the period, the contact points are
+        read once, at its last step."""
         ep, ids = self._ep, self._ids
-        m, d, cfg = self._model, self._data, self.config
-        n_sub = ids.n_sub
-        dt = m.opt.timestep
-        step = cfg.finger.max_motor_speed_rad_s * cfg.finger.spool_radius_mm * 1e-3 * dt
-        contacts = _no_contacts()
-        grip = np.zeros(N_FINGERS)
-        dist = cfg.disturbance
-        direction = np.asarray(dist.pull_direction, float)
-        direction /= np.linalg.norm(direction)
-        for k in range(n_sub):
-            ep.motor_ref += np.clip(ep.motor_target - ep.motor_ref, -step, step)
-            d.ctrl[ids.act] = ep.motor_ref
-            d.ctrl[ids.act_preshape] = ep.preshape_target
-            t_play = d.time - ep.play_t0 if ep.playing else 0.0
-            self._set_arm(t_play)
-            if not ep.released:
+        m, d = self._model, self._data
+        n = ids.n_sub
+        d.ctrl[ids.act_preshape] = ep.preshape_target
+        refs = None
+        if not np.array_equal(ep.motor_ref, ep.motor_target):
+            reach = ids.motor_step_m * np.arange(1, n + 1)[:, None]
+            refs = ep.motor_ref + np.clip(ep.motor_target - ep.motor_ref, -reach, reach)
+            ep.motor_ref = refs[-1].copy()
+        d.ctrl[0:N_FINGERS] = ep.motor_ref
+        i0 = ep.play_steps if ep.playing else 0
+        arm_q, arm_v, moving = ep.arm.rows(i0, n) if ep.playing else ep.arm.rest(n)
+        d.qpos[0:4], d.qvel[0:4] = arm_q[0], arm_v[0]
+        pulls = self._pulls(i0, n)
+        pinned = not ep.released
+        buf, sens = ep.touch_buf, d.sensordata
+        touch = slice(ids.touch_adr, ids.touch_adr + 2 * N_FINGERS)
+        if refs is None and not moving and pulls is None and not pinned:
+            for k in range(n):  # the common case: nothing to prescribe between steps
+                mujoco.mj_step(m, d)
+                buf[k] = sens[touch]
+        else:
+            qpos, qvel, ctrl = d.qpos, d.qvel, d.ctrl
+            for k in range(n):
+                if refs is not None:
+                    ctrl[0:N_FINGERS] = refs[k]
+                if moving:
+                    qpos[0:4], qvel[0:4] = arm_q[k], arm_v[k]
+                if pinned:
+                    self._pin()
+                if pulls is not None:
+                    d.xfrc_applied[ids.obj_body, :3] = pulls[k]
+                mujoco.mj_step(m, d)
+                buf[k] = sens[touch]
+            if pinned:
                 self._pin()
-            if ep.pull_on and ep.playing and t_play >= dist.pull_start_s:
-                ep.pull_n = min(dist.pull_max_n, dist.pull_rate_n_s * (t_play - dist.pull_start_s))
-            else:
+        if ep.playing:
+            ep.play_steps += n
+        ep.link_force = np.add.reduce(buf, axis=0) / n
+        ep.grip = ep.link_force.reshape(N_FINGERS, 2).sum(axis=1)
+        ep.points = self._contact_points()
+
+    def _pulls(self, i0: int, n: int) -> np.ndarray | None:
+        """The pull's force vector on every physics step of the period (None: no pull)."""
+        ep, dist = self._ep, self.config.disturbance
+        dt = self._model.opt.timestep
+        if not (ep.pull_on and ep.playing and (i0 + n - 1) * dt >= dist.pull_start_s):
+            if ep.pull_n:
                 ep.pull_n = 0.0
-            d.xfrc_applied[ids.obj_body, :3] = ep.pull_n * direction
-            mujoco.mj_step(m, d)
-            last = k == n_sub - 1
-            self._collect(contacts, grip, 1.0 / n_sub, last)
-        if not ep.released:
-            self._pin()
-        ep.frame_contacts = contacts
-        ep.grip = grip
+                self._data.xfrc_applied[self._ids.obj_body, :3] = 0.0
+            return None
+        t_play = (i0 + np.arange(n)) * dt
+        ramp = dist.pull_rate_n_s * (t_play - dist.pull_start_s)
+        pull = np.where(t_play >= dist.pull_start_s, np.minimum(dist.pull_max_n, ramp), 0.0)
+        ep.pull_n = float(pull[-1])
+        return pull[:, None] * self._ids.pull_direction
 
-    def _collect(self, contacts, grip, weight: float, last: bool) -> None:
-        """Add this physics step's object-finger contacts (link, along, across, force)."""
-        ids = self._ids
-        d = self._data
+    def _contact_points(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The object-finger contacts of the last physics step on the links' sensing sides:
+        (link code, along mm from the link's joint, across mm, normal force N); a
+        deformable skin's contact is spread over the patch it is pressed flat on."""
+        ids, d = self._ids, self._data
         ncon = d.ncon
-        if last:
-            self._ep.last_contacts = _no_contacts()
         if ncon == 0:
-            return
+            return _no_points()
         con = d.contact
-        geoms = con.geom[:ncon]
-        code1, code2 = ids.geom_code[geoms[:, 0]], ids.geom_code[geoms[:, 1]]
-        obj1, obj2 = code1 == -2, code2 == -2
-        link_code = np.where(obj1, code2, np.where(obj2, code1, -1))
-        sel = np.flatnonzero(link_code >= 0)
+        geoms = con.geom
+        codes = ids.pair_code[geoms[:, 0], geoms[:, 1]]
+        sel = np.flatnonzero(codes >= 0)
         if sel.size == 0:
-            return
-        fn = d.efc_force[con.efc_address[sel]]
-        codes = link_code[sel]
-        link_geom = np.where(obj1[sel], geoms[sel, 1], geoms[sel, 0])
+            return _no_points()
+        if sel.size < ncon:
+            codes, geoms = codes[sel], geoms[sel]
+        link_geom = ids.link_geom[codes]
         rel = con.pos[sel] - d.geom_xpos[link_geom]
-        rot = d.geom_xmat[link_geom].reshape(-1, 3, 3)
-        local = np.einsum("ni,nij->nj", rel, rot) * 1e3
-        for j in range(sel.size):
-            f = float(fn[j])
-            if f <= 0.0:
-                continue
-            finger, link = divmod(int(codes[j]), 2)
-            grip[finger] += f * weight
-            if local[j, 1] * ids.inner_sign[finger] < 0.0:
-                continue  # on the back of the link: no sensor there
-            along = float(local[j, 0]) + ids.link_half_len_mm[link]
-            across = float(local[j, 2])
-            if ids.skin_geoms:  # a deformable object: its skins touch over a patch
-                obj_geom = int(geoms[sel[j], 0] if obj1[sel[j]] else geoms[sel[j], 1])
-                points = self._patch(obj_geom, along, across, f)
-            else:
-                points = ((along, across, f),)
-            for a, c, fp in points:
-                contacts[finger].append((link, a, c, fp * weight))
-            if last:
-                self._ep.last_contacts[finger].extend((link, a, c, fp) for a, c, fp in points)
+        local = np.matmul(rel[:, None, :], d.geom_xmat[link_geom].reshape(-1, 3, 3))[:, 0, :]
+        # the link's back carries no sensor: its contacts (and any with no force) weigh 0
+        fn = d.efc_force[con.efc_address[sel]]
+        fn = np.where(local[:, 1] * ids.link_inner[codes] >= 0.0, np.maximum(fn, 0.0), 0.0)
+        pts = (codes, local[:, 0] * 1e3 + ids.link_half_mm[codes], local[:, 2] * 1e3, fn)
+        if ids.skin_geoms:
+            other = np.where(ids.geom_code[geoms[:, 0]] == -2, geoms[:, 0], geoms[:, 1])
+            pts = self._patches(other, *pts)
+        return pts
 
-    def _patch(self, geom: int, along: float, across: float, f: float):
-        """A contact as the rubber sees it: a point, or for a compressed soft curved skin
-        the patch it is pressed flat over (elliptic load along the link)."""
+    def _patches(self, obj_geom, codes, along, across, force):
+        """Each contact on a compressed soft curved skin spread over the patch it is
+        pressed flat on (an elliptic load along the link, 7 points; a contact on a flat
+        face or a barely compressed skin stays one point, the others' weights 0)."""
         ids = self._ids
-        skin = ids.skin_geoms.get(geom)
-        if skin is None:
-            return ((along, across, f),)
-        comp = float(self._data.qpos[ids.skin_q[skin]]) * 1e3
-        a = patch_half_length_mm(self.object.shape, ids.radius_mm, comp)
-        if a < 0.5:
-            return ((along, across, f),)
-        s = np.linspace(-1.0, 1.0, 9)[1:-1]
-        w = np.sqrt(1.0 - s * s)
-        w *= f / w.sum()
-        return tuple((along + a * si, across, float(wi)) for si, wi in zip(s, w, strict=True))
+        skin = ids.geom_skin[obj_geom]
+        comp = np.where(skin >= 0, self._data.qpos[ids.skin_qpos[skin]] * 1e3, 0.0)
+        half = patch_half_length_mm(self.object.shape, ids.radius_mm, comp)
+        spread = half >= 0.5
+        if not spread.any():
+            return codes, along, across, force
+        s = _PATCH_POINTS
+        weights = np.where(spread[:, None], _PATCH_WEIGHTS, _PATCH_CENTRE)
+        n = len(s)
+        return (
+            np.repeat(codes, n),
+            (along[:, None] + s[None, :] * (half * spread)[:, None]).reshape(-1),
+            np.repeat(across, n),
+            (force[:, None] * weights).reshape(-1),
+        )
 
     # ------------------------------------------------------------------ reading
     def _object_lowest_z(self) -> float:
@@ -776,56 +925,66 @@ class HandWorld(MujocoWorld[HandObservation, HandCommand, HandGroundTruth]):
         r = d.xmat[ids.palm].reshape(3, 3)
         return (d.xpos[ids.obj_body] - d.xpos[ids.palm]) @ r * 1e3
 
+    def _barometer_ideal(self) -> tuple[np.ndarray, np.ndarray]:
+        """Ideal barometer values (fingers x sensors) over the control period (each link's
+        latest contact pattern at its period-average normal force) and at its last physics
+        step (the instantaneous pattern the stick-slip vibration modulates)."""
+        ep, ids = self._ep, self._ids
+        last = links_response(self.config.sensors, ids.link_sensor_x_mm, *ep.points)
+        last_force = ep.touch_buf[-1]
+        touched = last_force > 0.0
+        ep.unit_response[touched] = last[touched] / last_force[touched, None]
+        frame = ep.unit_response * ep.link_force[:, None]
+        return frame.reshape(-1)[ids.sensor_index], last.reshape(-1)[ids.sensor_index]
+
     def _observe(self) -> HandObservation:
         ep, ids = self._ep, self._ids
         d, cfg, rng = self._data, self.config, ep.rng
         dt = cfg.physics.control_dt_s
         p = self._object_in_hand()
-        ep.slip_speed = float(np.linalg.norm(p - ep.prev_in_hand)) / dt
+        ep.slip_speed = math.dist(p, ep.prev_in_hand) / dt
         ep.prev_in_hand = p
         vib = cfg.slip_vibration * ep.slip_speed / (ep.slip_speed + cfg.vibration_speed_mm_s)
-        pressure = np.zeros((N_FINGERS, N_SENSORS), dtype=np.int64)
-        for k, row in enumerate(ep.rows):
-            ideal = row.ideal(ep.frame_contacts[k])
-            if vib > 0.0 and ep.last_contacts[k]:
-                # stick-slip of sliding rubber: each sensor's load fluctuates in proportion
-                local = row.ideal(ep.last_contacts[k])
-                ideal = np.clip(ideal + local * vib * rng.standard_normal(local.shape), 0.0, None)
-            pressure[k] = row.read(ideal, rng, dt)
+        ideal, last = self._barometer_ideal()
+        if vib * float(last.max()) > _VIBRATION_FLOOR_COUNTS:
+            # stick-slip of sliding rubber: each sensor's load fluctuates in proportion
+            noise = rng.standard_normal(last.shape)
+            ideal = np.maximum(ideal + last * vib * noise, 0.0)
+        pressure = ep.sensors.read(ideal, rng, dt)
         spool = cfg.finger.spool_radius_mm * 1e-3
-        load = np.array([max(0.0, float(d.actuator_force[a])) for a in ids.act])
-        motor_pos = np.array([float(d.ten_length[t]) for t in ids.tendon]) / spool
+        load = np.maximum(d.actuator_force[0:N_FINGERS], 0.0)
         prox = d.qpos[ids.q_prox] + cfg.encoder_noise_rad * ep.enc_rng.standard_normal(N_FINGERS)
-        t_play = d.time - ep.play_t0 if ep.playing else 0.0
-        pos, roll, vel, rate = self.movement.pose(t_play)
+        i = ep.play_steps if ep.playing else 0
+        pos, roll, _vel, _rate = ep.arm.pose(i)
         self._update_truth(p)
         return HandObservation(
             time_s=round(d.time - ep.time0, 9),
             pressure=pressure,
             motor_load_n=load,
-            motor_position_rad=motor_pos,
+            motor_position_rad=d.ten_length[ids.tendon] / spool,
             preshape_rad=float(d.qpos[ids.q_preshape]),
-            arm_position_m=np.asarray(pos, float),
+            arm_position_m=pos.copy(),
             arm_roll_deg=math.degrees(roll),
-            arm_moving=bool(np.any(vel != 0.0) or rate != 0.0),
+            arm_moving=ep.arm.moving(i),
             playing=ep.playing,
-            proximal_angle_rad=np.asarray(prox, float),
+            proximal_angle_rad=prox,
         )
 
     def _update_truth(self, p: np.ndarray) -> None:
         ep = self._ep
         if not ep.released:
             return
-        touching = not ep.grip[list(GRASP_FINGERS)].min() < 0.01
-        slid_mm = float(np.linalg.norm(p - ep.ref_in_hand))
+        touching = not min(ep.grip[k] for k in GRASP_FINGERS) < 0.01
+        slid_mm = math.dist(p, ep.ref_in_hand)
         self.drop.update(touching, slid_mm, self.config.physics.control_dt_s)
 
     def tangential_load_n(self) -> float:
         """Load the grip must carry by friction: weight and pull, across the grasp axis."""
         d = self._data
-        direction = np.asarray(self.config.disturbance.pull_direction, float)
-        direction /= np.linalg.norm(direction)
-        load = self.object.mass_kg * self._model.opt.gravity + self._ep.pull_n * direction
+        load = (
+            self.object.mass_kg * self._model.opt.gravity
+            + self._ep.pull_n * self._ids.pull_direction
+        )
         grasp_axis = d.xmat[self._ids.palm].reshape(3, 3)[:, 1]
         tangential = load - (load @ grasp_axis) * grasp_axis
         return float(np.linalg.norm(tangential))
@@ -859,16 +1018,17 @@ class HandWorld(MujocoWorld[HandObservation, HandCommand, HandGroundTruth]):
 
     def _contact_location(self) -> tuple[np.ndarray, np.ndarray]:
         """Force-weighted position of each finger's proximal contact along the link (mm)
-        and its distance to the nearest proximal sensor (NaN without contact)."""
-        along = np.full(N_FINGERS, np.nan)
-        for k, contacts in enumerate(self._ep.frame_contacts):
-            prox = [(a, f) for (link, a, _c, f) in contacts if link == 0]
-            total = sum(f for _a, f in prox)
-            if total > 0.0:
-                along[k] = sum(a * f for a, f in prox) / total
-        xs = proximal_sensor_x_mm(self.config.finger, self.config.sensors.pitch_mm)
-        dist = np.array([np.nan if np.isnan(a) else float(np.min(np.abs(xs - a))) for a in along])
-        return along, dist
+        at the last physics step, and its distance to the nearest proximal sensor (NaN
+        without contact)."""
+        codes, along, _across, force = self._ep.points
+        prox = codes % 2 == 0
+        total = np.bincount(codes[prox] // 2, weights=force[prox], minlength=N_FINGERS)
+        moment = np.bincount(codes[prox] // 2, weights=(force * along)[prox], minlength=N_FINGERS)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            at = np.where(total > 0.0, moment / total, np.nan)
+        xs = self._ids.sensor_x_mm[0]
+        dist = np.abs(at[:, None] - xs[None, :]).min(axis=1)
+        return at, dist
 
     def ground_truth(self) -> HandGroundTruth:
         ep = self._ep

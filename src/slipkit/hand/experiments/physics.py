@@ -101,8 +101,12 @@ _TOUCH_N = 0.3
 _SETTLE_CLOSE_S = 0.08
 #: the holding-force ramp: control steps averaged before the onset, and the lift
 _PRE_ONSET_STEPS = 10
-#: the friction utilisation along a ramp is evaluated every this many control steps
+#: the friction utilisation along a ramp is evaluated every this many control steps, and
+#: fitted where it lies in this range (held at rest, clear of the onset's stick-slip)
 _U_EVERY = 4
+_U_FIT = (0.75, 0.97)
+#: the timestep law averages ramps of these multiples of ``ramp_s``
+_REPEAT_RAMP_FACTORS = (0.92, 1.0, 1.08)
 _LIFT_MM, _LIFT_S, _SETTLE_S = 40.0, 0.4, 0.3
 #: squeeze-out: a sphere that moved less than this along the approach axis was held (mm)
 _HELD_MM = 3.0
@@ -345,24 +349,31 @@ class _Ramp:
     slip_mm: float
 
 
+def _theil_sen(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    """Robust straight line: the median of the pairwise slopes (a snapshot caught in a
+    contact's flicker does not tilt it)."""
+    i, j = np.triu_indices(len(x), 1)
+    dx = x[j] - x[i]
+    ok = np.abs(dx) > 1e-9
+    slope = float(np.median((y[j] - y[i])[ok] / dx[ok]))
+    return slope, float(np.median(y - slope * x))
+
+
 def _predicted_grip(snaps: Sequence[ObjectContacts], grips: Sequence[float], load) -> float:
-    """The grip at which the friction cones saturate along the ramp: ``u*`` every
-    ``_U_EVERY`` control steps, smoothed by a running median of three (a contact point
-    that blinks out for one physics step is not a saturated cone), its first crossing of
-    1 interpolated; beyond the ramp's ends extrapolated as ``u* ~ 1 / grip``."""
+    """The grip at which the friction cones saturate, from the part of the ramp where the
+    object is held at rest: ``1 / u*`` is (nearly) linear in the grip (the friction's
+    capacity grows with it, the wedge's push too), so a straight line through the
+    snapshots with ``u*`` between :data:`_U_FIT` (a robust fit) extrapolates to ``u* = 1``."""
     idx = list(range(len(snaps) - 1, -1, -_U_EVERY))[::-1]
     u = np.array([friction_utilisation(snaps[i], load) for i in idx])
     g = np.array([grips[i] for i in idx])
-    if len(u) >= 3:
-        u = np.concatenate([u[:1], np.median([u[:-2], u[1:-1], u[2:]], axis=0), u[-1:]])
-    over = np.flatnonzero(u >= 1.0)
-    if over.size == 0:
-        return float(g[-1] * u[-1])
-    k = int(over[0])
-    if k == 0:
-        return float(g[0] * u[0])
-    frac = (1.0 - u[k - 1]) / max(u[k] - u[k - 1], 1e-9)
-    return float(g[k - 1] + frac * (g[k] - g[k - 1]))
+    fit = (u >= _U_FIT[0]) & (u <= _U_FIT[1])
+    if fit.sum() >= 4:
+        slope, intercept = _theil_sen(g[fit], 1.0 / u[fit])
+        if slope > 0.0:
+            return float((1.0 - intercept) / slope)
+    finite = np.isfinite(u) & (u > 0.0)
+    return float(np.median(g[finite] * u[finite])) if finite.any() else math.nan
 
 
 @functools.lru_cache(maxsize=64)
@@ -383,7 +394,7 @@ def _holding_ramp(cfg: HandPhysicsConfig, obj: HandObjectSpec, roll: float, dt_d
     load = obj.mass_kg * world.model.opt.gravity
     n = int(round(cfg.ramp_s / CONTROL_DT_S))
     window = int(round(cfg.slip_window_s / CONTROL_DT_S))
-    snaps, grips, onset, ref = [], [], None, None
+    snaps, grips, held, onset, ref = [], [], [], None, None
     for i in range(n + window):
         share = max(0.0, 1.0 - (i + 1) / n)
         world.step(HandCommand(motor_position_rad=tuple(touch + share * (start - touch))))
@@ -395,12 +406,13 @@ def _holding_ramp(cfg: HandPhysicsConfig, obj: HandObjectSpec, roll: float, dt_d
                 ref = truth.object_in_hand_mm.copy()
                 snaps.append(world.object_contacts())
                 grips.append(_grip_n(snaps[-1]))
+                held.append(float(np.mean(truth.grip_force_n[list(GRASP_FINGERS)])))
         elif i >= onset + window or truth.dropped:
             break
     if onset is None or onset <= _PRE_ONSET_STEPS:
         return nan
     slip = float(np.linalg.norm(truth.object_in_hand_mm - ref))
-    measured = float(np.mean(grips[-_PRE_ONSET_STEPS:]))
+    measured = float(np.median(held[-_PRE_ONSET_STEPS:]))
     predicted = _predicted_grip(snaps, grips, load)
     return _Ramp(measured, predicted, textbook, friction_utilisation(snaps[-1], load), slip)
 
@@ -441,7 +453,8 @@ def check_holding_force(cfg: HandPhysicsConfig, progress=print) -> LawCheck:
         measurements=tuple(rows),
         passed=all(m.passed for m in rows),
         notes=(
-            "Measured: the mean grip per finger over the last "
+            "Measured: the median grip per finger (averaged over each control step's physics "
+            "steps) over the last "
             f"{_PRE_ONSET_STEPS * CONTROL_DT_S * 1e3:.0f} ms before the object slides (speed "
             f"in the hand above {cfg.world.slip_label_mm_s:g} mm/s) as the grip falls over "
             f"{cfg.ramp_s:g} s. Predicted: the grip at which no friction forces within the "
@@ -615,8 +628,8 @@ def _touch(cfg: HandPhysicsConfig, depth: float, offset: float) -> _Touch:
         faults=FaultConfig(unreliable_distal=False, broken_fingers=()),
         slip_vibration=0.0,
     )
-    obj = cfg.squeeze_object.with_(grasp_depth_mm=depth, grasp_offset_mm=offset)
-    world.reset(seed=cfg.seed, object=obj, movement=_movement(90.0))
+    obj = cfg.squeeze_object.with_(grasp_depth_mm=depth)
+    world.reset(seed=cfg.seed, object=obj, movement=_movement(90.0), grasp_offset_mm=offset)
     targets = _close(world)
     if targets is None:
         raise RuntimeError(f"barometer probe: no touch at depth {depth:g} mm")
@@ -749,33 +762,50 @@ def _barometer_verdict(cfg: HandPhysicsConfig, v: dict) -> str:
 
 
 # ---------------------------------------------------------------------- timestep
+def _mean_ramp(cfg: HandPhysicsConfig, obj: HandObjectSpec, roll: float, div: int) -> _Ramp:
+    """The holding-force ramp repeated at slightly different ramp durations (the onset of
+    a slide is a stick-slip event, a few percent apart from one ramp to the next), averaged."""
+    ramps = [
+        _holding_ramp(dataclasses.replace(cfg, ramp_s=cfg.ramp_s * f), obj, roll, div)
+        for f in _REPEAT_RAMP_FACTORS
+    ]
+    return _Ramp(
+        *(float(np.mean(v)) for v in zip(*(dataclasses.astuple(r) for r in ramps), strict=True))
+    )
+
+
 def check_timestep(cfg: HandPhysicsConfig, progress=print) -> LawCheck:
-    """The least holding grip and the slip after its onset at dt and dt / 2."""
+    """The least holding grip, its prediction and the slip after the onset at dt and dt/2."""
     obj = cfg.hold_objects[0].with_(mass_kg=float(np.median(cfg.masses_kg)))
     rows = []
     dt_ms = cfg.world.physics.timestep_s * 1e3
     for roll in cfg.timestep_rolls_deg:
-        ref, half = (_holding_ramp(cfg, obj, float(roll), div) for div in (1, 2))
-        grip_err = relative_error(half.onset_grip_n, ref.onset_grip_n)
-        slip_err = half.slip_mm - ref.slip_mm
-        slip_tol = max(cfg.convergence_slip_mm, 0.2 * abs(ref.slip_mm))
+        ref, half = (_mean_ramp(cfg, obj, float(roll), div) for div in (1, 2))
         base = {"object": obj.name, "roll_deg": float(roll), "dt_ms": dt_ms}
-        rows += [
-            Measurement(
-                conditions={**base, "what": "least holding grip N"},
-                predicted=ref.onset_grip_n,
-                measured=half.onset_grip_n,
-                error=grip_err,
-                passed=bool(abs(grip_err) <= cfg.convergence_rel),
-            ),
+        for what, a, b in (
+            ("least holding grip N", ref.onset_grip_n, half.onset_grip_n),
+            ("predicted least grip N", ref.predicted_grip_n, half.predicted_grip_n),
+        ):
+            err = relative_error(b, a)
+            rows.append(
+                Measurement(
+                    conditions={**base, "what": what},
+                    predicted=a,
+                    measured=b,
+                    error=err,
+                    passed=bool(abs(err) <= cfg.convergence_rel),
+                )
+            )
+        slip_err = half.slip_mm - ref.slip_mm
+        rows.append(
             Measurement(
                 conditions={**base, "what": f"slip mm in {cfg.slip_window_s:g} s after onset"},
                 predicted=ref.slip_mm,
                 measured=half.slip_mm,
                 error=slip_err,
-                passed=bool(abs(slip_err) <= slip_tol),
-            ),
-        ]
+                passed=bool(abs(slip_err) <= max(cfg.convergence_slip_mm, 0.2 * ref.slip_mm)),
+            )
+        )
         progress(f"physics: timestep at roll {roll:g} deg done")
     return LawCheck(
         robot="hand",
@@ -784,15 +814,16 @@ def check_timestep(cfg: HandPhysicsConfig, progress=print) -> LawCheck:
         quantity="value at dt (measured: at dt / 2)",
         unit="N (grip), mm (slip)",
         criterion=(
-            f"grip within {cfg.convergence_rel:.0%}; slip within "
+            f"grips within {cfg.convergence_rel:.0%}; slip within "
             f"{cfg.convergence_slip_mm:g} mm or 20%"
         ),
         measurements=tuple(rows),
         passed=all(m.passed for m in rows),
         notes=(
-            f"The holding-force ramp of the {obj.name} ({obj.mass_kg:g} kg) run at the world's "
-            f"step ({dt_ms:g} ms) and at half of it; deviation: relative for the grip, mm for "
-            "the slip."
+            f"The holding-force ramp of the {obj.name} ({obj.mass_kg:g} kg), "
+            f"{len(_REPEAT_RAMP_FACTORS)} ramps of slightly different durations averaged, run "
+            f"at the world's step ({dt_ms:g} ms) and at half of it; deviation: relative for "
+            "the grips, mm for the slip."
         ),
     )
 

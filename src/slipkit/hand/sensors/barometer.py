@@ -24,7 +24,14 @@ import numpy as np
 from slipkit.core.config import ConfigError, param, validate
 from slipkit.hand.interface import N_DISTAL, N_PROXIMAL, N_SENSORS
 
-__all__ = ["BarometerConfig", "FaultConfig", "BarometerRow"]
+__all__ = [
+    "BarometerConfig",
+    "FaultConfig",
+    "BarometerRow",
+    "BarometerHand",
+    "link_response",
+    "links_response",
+]
 
 
 @dataclass(frozen=True)
@@ -104,15 +111,70 @@ class FaultConfig:
 
 
 def _erf(x: np.ndarray) -> np.ndarray:
-    """Error function (Abramowitz & Stegun 7.1.26, |error| < 1.5e-7), numpy only."""
-    x = np.asarray(x, dtype=float)
-    sign = np.sign(x)
-    a = np.abs(x)
-    t = 1.0 / (1.0 + 0.3275911 * a)
-    poly = t * (
-        0.254829592 + t * (-0.284496736 + t * (1.421413741 + t * (-1.453152027 + t * 1.061405429)))
-    )
-    return sign * (1.0 - poly * np.exp(-a * a))
+    """Error function of a few values (the standard library's, elementwise)."""
+    return np.array([math.erf(v) for v in np.asarray(x, float).ravel()]).reshape(np.shape(x))
+
+
+def link_response(
+    config: BarometerConfig,
+    x_mm: np.ndarray,
+    along_mm: np.ndarray,
+    across_mm: np.ndarray,
+    force_n: np.ndarray,
+) -> np.ndarray:
+    """Noise-free values (counts, float) of the sensors at ``x_mm`` along one link for
+    contact points ``(along_mm, across_mm, force_n)`` on it (arrays of one length).
+
+    A physics engine reports a flat face pressed on the rubber as a few points at the
+    corners of the contact patch. When the points span more than ``2 * spread_mm`` along
+    the link, their force is spread as a uniform line load between the outermost points
+    carrying at least 20% of the largest point force (what the rubber carries); otherwise
+    each point is a point load.
+    """
+    cfg = config
+    c2 = 2.0 * cfg.across_spread_mm**2
+    along, force = np.asarray(along_mm, float), np.asarray(force_n, float)
+    w_across = force * np.exp(-np.square(across_mm) / c2)
+    if along.size > 1:
+        strong = along[force >= 0.2 * float(force.max())]  # ignore grazing points
+        lo, hi = float(strong.min()), float(strong.max())
+        if hi - lo > 2.0 * cfg.spread_mm:
+            k = math.sqrt(2.0) * cfg.spread_mm
+            bounds = _erf(np.stack([hi - x_mm, lo - x_mm]) / k)
+            frac = 0.5 * (bounds[0] - bounds[1])  # share of the load
+            line = frac * (math.sqrt(2.0 * math.pi) * cfg.spread_mm / (hi - lo))
+            return line * float(w_across.sum()) * cfg.counts_per_n
+    kernel = np.exp(-np.square(x_mm[:, None] - along[None, :]) / (2.0 * cfg.spread_mm**2))
+    return (kernel @ w_across) * cfg.counts_per_n
+
+
+def links_response(
+    config: BarometerConfig,
+    sensor_x_mm: np.ndarray,
+    codes: np.ndarray,
+    along_mm: np.ndarray,
+    across_mm: np.ndarray,
+    force_n: np.ndarray,
+) -> np.ndarray:
+    """:func:`link_response` of many links at once: ``sensor_x_mm`` (links x sensors,
+    missing sensors far away), contact points with the index of their link in ``codes``;
+    returns links x sensors."""
+    cfg = config
+    out = np.zeros(sensor_x_mm.shape)
+    if codes.size == 0:
+        return out
+    w = force_n * np.exp(-np.square(across_mm) / (2.0 * cfg.across_spread_mm**2))
+    kernel = np.exp(-np.square(sensor_x_mm[codes] - along_mm[:, None]) / (2.0 * cfg.spread_mm**2))
+    onehot = codes[None, :] == np.arange(len(out))[:, None]
+    out = (onehot @ (kernel * w[:, None])) * cfg.counts_per_n
+    if float(along_mm.max()) - float(along_mm.min()) > 2.0 * cfg.spread_mm:
+        for code in np.unique(codes):  # a link's points may span a line load
+            on = codes == code
+            if on.sum() > 1:
+                out[code] = link_response(
+                    cfg, sensor_x_mm[code], along_mm[on], across_mm[on], force_n[on]
+                )
+    return out
 
 
 class BarometerRow:
@@ -140,71 +202,65 @@ class BarometerRow:
         self.x_mm = (np.asarray(proximal_x_mm, float), np.asarray(distal_x_mm, float))
         n = N_SENSORS
         self.gains = np.clip(1.0 + config.gain_spread * rng.standard_normal(n), 0.2, None)
-        self._state: np.ndarray | None = None
         self.stuck = np.full(n, -1)
         if faults.unreliable_distal:
             for i in range(N_PROXIMAL, n):
                 if rng.random() < faults.distal_stuck_fraction:
                     self.stuck[i] = int(rng.integers(0, 8))
+        self._hand = BarometerHand([self])
 
     def ideal(self, contacts: list[tuple[int, float, float, float]]) -> np.ndarray:
         """Noise-free values (counts, float) for ``(link, along_mm, across_mm, force_n)``
-        contacts; link 0 = proximal, 1 = distal.
-
-        A physics engine reports a flat face pressed on the rubber as a few points at the
-        corners of the contact patch. When one link's contacts span more than
-        ``2 * spread_mm`` along it, their force is spread as a uniform line load between
-        the outermost points carrying at least 20% of the largest point force (what the
-        rubber carries); otherwise each point is a point load.
-        """
+        contacts; link 0 = proximal, 1 = distal (see :func:`link_response`)."""
         out = np.zeros(N_SENSORS)
-        cfg = self.config
-        c2 = 2.0 * cfg.across_spread_mm**2
-        for link in (0, 1):
+        for link, part in ((0, slice(0, N_PROXIMAL)), (1, slice(N_PROXIMAL, N_SENSORS))):
             pts = [(a, c, f) for (lk, a, c, f) in contacts if lk == link]
-            if not pts:
-                continue
-            xs = self.x_mm[link]
-            arr = np.asarray(pts, dtype=float)
-            along, across, force = arr[:, 0], arr[:, 1], arr[:, 2]
-            strong = along[force >= 0.2 * float(force.max())]  # ignore grazing points
-            lo, hi = float(strong.min()), float(strong.max())
-            if hi - lo > 2.0 * cfg.spread_mm:
-                total = float(force.sum())
-                w_across = float(np.sum(force * np.exp(-(across**2) / c2))) / max(total, 1e-12)
-                k = math.sqrt(2.0) * cfg.spread_mm
-                frac = 0.5 * (_erf((hi - xs) / k) - _erf((lo - xs) / k))  # share of the load
-                w = frac * (math.sqrt(2.0 * math.pi) * cfg.spread_mm / (hi - lo))
-                values = total * w_across * w
-            else:
-                w = np.exp(-((xs[:, None] - along[None, :]) ** 2) / (2.0 * cfg.spread_mm**2))
-                values = (w * (force * np.exp(-(across**2) / c2))[None, :]).sum(axis=1)
-            if link == 0:
-                out[:N_PROXIMAL] += values
-            else:
-                out[N_PROXIMAL:] += values
-        return out * cfg.counts_per_n
+            if pts:
+                arr = np.asarray(pts, dtype=float)
+                out[part] = link_response(self.config, self.x_mm[link], *arr.T)
+        return out
 
     def read(self, ideal: np.ndarray, rng: np.random.Generator, dt_s: float = 0.0) -> np.ndarray:
         """Integer readings (int64, shape (9,)) for ideal values; ``dt_s`` since the last
         reading drives the sensor's lag (0: no lag)."""
+        return self._hand.read(np.asarray(ideal, float)[None, :], rng, dt_s)[0]
+
+
+class BarometerHand:
+    """The rows of every finger read together (one noise draw per control step).
+
+    The per-finger imperfections are those of the :class:`BarometerRow` objects given;
+    :meth:`read` turns ideal values (fingers x 9) into the integer readings.
+    """
+
+    def __init__(self, rows: list[BarometerRow]) -> None:
+        if not rows:
+            raise ConfigError("a hand needs at least one row of barometers")
+        self.rows = rows
+        self.config, self.faults = rows[0].config, rows[0].faults
+        self.gains = np.stack([r.gains for r in rows])
+        self.stuck = np.stack([r.stuck for r in rows])
+        self.broken = np.array([r.broken for r in rows])
+        # readings that do not follow the load: stuck sensors, broken fingers (0)
+        self._fixed = (self.stuck >= 0) | self.broken[:, None]
+        self._fixed_value = np.where(self.broken[:, None], 0, np.maximum(self.stuck, 0))
+        self._state: np.ndarray | None = None
+
+    def read(self, ideal: np.ndarray, rng: np.random.Generator, dt_s: float = 0.0) -> np.ndarray:
+        """Integer readings (int64, fingers x 9) for ideal values (fingers x 9)."""
         cfg, f = self.config, self.faults
-        n = N_SENSORS
+        shape = (len(self.rows), N_SENSORS)
         if cfg.time_constant_s > 0.0 and dt_s > 0.0:
             if self._state is None:
-                self._state = np.asarray(ideal, float).copy()
+                self._state = np.array(ideal, float)
             else:
                 self._state += dt_s / (cfg.time_constant_s + dt_s) * (ideal - self._state)
             ideal = self._state
-        noise = rng.standard_normal(n) * cfg.noise_counts
-        value = ideal * self.gains + noise
+        value = ideal * self.gains + rng.standard_normal(shape) * cfg.noise_counts
         if f.unreliable_distal:
-            value[N_PROXIMAL:] += f.distal_noise_counts * rng.standard_normal(N_DISTAL)
-            drop = rng.random(N_DISTAL) < f.distal_dropout
-            value[N_PROXIMAL:][drop] = 0.0
-        out = np.clip(np.rint(value), 0, cfg.full_scale_counts).astype(np.int64)
-        stuck = self.stuck >= 0
-        out[stuck] = self.stuck[stuck]
-        if self.broken:
-            out[:] = 0
-        return out
+            distal = value[:, N_PROXIMAL:]
+            distal += f.distal_noise_counts * rng.standard_normal(distal.shape)
+            distal[rng.random(distal.shape) < f.distal_dropout] = 0.0
+        np.rint(value, out=value)
+        np.clip(value, 0, cfg.full_scale_counts, out=value)
+        return np.where(self._fixed, self._fixed_value, value).astype(np.int64)
