@@ -105,8 +105,6 @@ _PRE_ONSET_STEPS = 10
 #: fitted where it lies in this range (held at rest, clear of the onset's stick-slip)
 _U_EVERY = 4
 _U_FIT = (0.75, 0.97)
-#: the timestep law averages ramps of these multiples of ``ramp_s``
-_REPEAT_RAMP_FACTORS = (0.92, 1.0, 1.08)
 _LIFT_MM, _LIFT_S, _SETTLE_S = 40.0, 0.4, 0.3
 #: squeeze-out: a sphere that moved less than this along the approach axis was held (mm)
 _HELD_MM = 3.0
@@ -190,6 +188,13 @@ class HandPhysicsConfig:
     timestep_rolls_deg: tuple[float, ...] = param(
         (0.0, 90.0), unit="deg", ge=-180.0, le=180.0, doc="Orientations of the dt law."
     )
+    timestep_ramp_factors: tuple[float, ...] = param(
+        (0.92, 1.0, 1.08),
+        gt=0.1,
+        le=10.0,
+        doc="The dt law averages ramps of these multiples of ramp_s (a slide's onset is a "
+        "stick-slip event, a few percent apart from one ramp to the next).",
+    )
     convergence_rel: float = param(
         0.10, gt=0.0, le=1.0, doc="Step halving: change of the least holding grip."
     )
@@ -204,6 +209,8 @@ class HandPhysicsConfig:
         validate(self)
         if not self.hold_objects or not self.rolls_deg or not self.masses_kg:
             raise ConfigError("hold_objects, rolls_deg and masses_kg need at least one value")
+        if not self.timestep_ramp_factors:
+            raise ConfigError("timestep_ramp_factors needs at least one value")
         if self.squeeze_object.shape != "sphere" or self.squeeze_object.deformable:
             raise ConfigError("squeeze_object must be a rigid sphere (shape: sphere)")
 
@@ -767,7 +774,7 @@ def _mean_ramp(cfg: HandPhysicsConfig, obj: HandObjectSpec, roll: float, div: in
     a slide is a stick-slip event, a few percent apart from one ramp to the next), averaged."""
     ramps = [
         _holding_ramp(dataclasses.replace(cfg, ramp_s=cfg.ramp_s * f), obj, roll, div)
-        for f in _REPEAT_RAMP_FACTORS
+        for f in cfg.timestep_ramp_factors
     ]
     return _Ramp(
         *(float(np.mean(v)) for v in zip(*(dataclasses.astuple(r) for r in ramps), strict=True))
@@ -821,7 +828,7 @@ def check_timestep(cfg: HandPhysicsConfig, progress=print) -> LawCheck:
         passed=all(m.passed for m in rows),
         notes=(
             f"The holding-force ramp of the {obj.name} ({obj.mass_kg:g} kg), "
-            f"{len(_REPEAT_RAMP_FACTORS)} ramps of slightly different durations averaged, run "
+            f"{len(cfg.timestep_ramp_factors)} ramps of slightly different durations averaged, run "
             f"at the world's step ({dt_ms:g} ms) and at half of it; deviation: relative for "
             "the grips, mm for the slip."
         ),
