@@ -158,23 +158,31 @@ def links_response(
 ) -> np.ndarray:
     """:func:`link_response` of many links at once: ``sensor_x_mm`` (links x sensors,
     missing sensors far away), contact points with the index of their link in ``codes``;
-    returns links x sensors."""
+    returns links x sensors (vectorised over the links, the same rule per link)."""
     cfg = config
-    out = np.zeros(sensor_x_mm.shape)
     if codes.size == 0:
-        return out
+        return np.zeros(sensor_x_mm.shape)
     w = force_n * np.exp(-np.square(across_mm) / (2.0 * cfg.across_spread_mm**2))
     kernel = np.exp(-np.square(sensor_x_mm[codes] - along_mm[:, None]) / (2.0 * cfg.spread_mm**2))
-    onehot = codes[None, :] == np.arange(len(out))[:, None]
-    out = (onehot @ (kernel * w[:, None])) * cfg.counts_per_n
+    onehot = codes[None, :] == np.arange(len(sensor_x_mm))[:, None]
+    out = onehot @ (kernel * w[:, None])
     if float(along_mm.max()) - float(along_mm.min()) > 2.0 * cfg.spread_mm:
-        for code in np.unique(codes):  # a link's points may span a line load
-            on = codes == code
-            if on.sum() > 1:
-                out[code] = link_response(
-                    cfg, sensor_x_mm[code], along_mm[on], across_mm[on], force_n[on]
-                )
-    return out
+        # a link's strong points (>= 20% of its largest) may span a line load
+        peak = np.where(onehot, force_n, 0.0).max(axis=1)
+        strong = onehot & (force_n >= 0.2 * peak[:, None])
+        lo = np.where(strong, along_mm, np.inf).min(axis=1)
+        hi = np.where(strong, along_mm, -np.inf).max(axis=1)
+        line = np.flatnonzero(np.isfinite(lo) & (hi - lo > 2.0 * cfg.spread_mm))
+        if line.size:
+            k = math.sqrt(2.0) * cfg.spread_mm
+            x = sensor_x_mm[line]
+            ends = _erf(np.stack([hi[line, None] - x, lo[line, None] - x]) / k)
+            span = (hi - lo)[line, None]
+            total = (onehot[line] @ w)[:, None]
+            out[line] = (
+                0.5 * (ends[0] - ends[1]) * math.sqrt(2.0 * math.pi) * cfg.spread_mm / span * total
+            )
+    return out * cfg.counts_per_n
 
 
 class BarometerRow:
