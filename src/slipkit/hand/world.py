@@ -374,9 +374,11 @@ def build_hand_mjcf(config: HandWorldConfig, obj: HandObjectSpec) -> str:
     preshape_act = (
         '    <position name="preshape" joint="preshape0" kp="20" kv="0.5" ctrlrange="0 1.6"/>'
     )
-    # MuJoCo-native per-link normal force on every physics step (the frame average)
+    # MuJoCo-native per-link normal force on every physics step, the last n_sub kept in
+    # the sensor's history (the control period's average)
+    n_sub = int(round(ph.control_dt_s / ph.timestep_s))
     touch = "\n".join(
-        f'    <touch name="touch{k}{link}" site="touch{k}{link}"/>'
+        f'    <touch name="touch{k}{link}" site="touch{k}{link}" nsample="{n_sub}" interp="zoh"/>'
         for k in range(N_FINGERS)
         for link in (0, 1)
     )
@@ -472,6 +474,8 @@ class _HandIds:
     tendon: np.ndarray
     #: first of the 6 per-link touch sensors (normal force, link code order) in sensordata
     touch_adr: int
+    #: per touch sensor: where its last n_sub values sit in the history buffer
+    touch_history: np.ndarray
     #: the motor reference's largest change per physics step (tendon m)
     motor_step_m: float
     #: unit direction of the pull disturbance (world)
@@ -546,6 +550,16 @@ class _HandIds:
             act_preshape=m.actuator("preshape").id,
             tendon=np.array([m.tendon(f"tendon{k}").id for k in range(N_FINGERS)]),
             touch_adr=int(touch[0]),
+            touch_history=np.array(
+                [
+                    m.sensor_historyadr[m.sensor(f"touch{k}{link}").id]
+                    + 2
+                    + int(m.sensor_history[m.sensor(f"touch{k}{link}").id, 0])
+                    + np.arange(int(m.sensor_history[m.sensor(f"touch{k}{link}").id, 0]))
+                    for k in range(N_FINGERS)
+                    for link in (0, 1)
+                ]
+            ),
             motor_step_m=f.max_motor_speed_rad_s * f.spool_radius_mm * 1e-3 * m.opt.timestep,
             pull_direction=pull / np.linalg.norm(pull),
             q_obj=int(m.joint("object").qposadr[0]),
@@ -635,8 +649,6 @@ class _HandEpisode:
     #: object position in the hand when the movement starts (mm)
     ref_in_hand: np.ndarray
     prev_in_hand: np.ndarray
-    #: per-link normal force (touch sensors) of each physics step of the control step
-    touch_buf: np.ndarray
     #: the movement on the physics-step grid, and the physics steps replayed so far
     arm: _ArmTrack
     play_steps: int = 0
@@ -648,8 +660,10 @@ class _HandEpisode:
     released: bool = False
     slip_speed: float = 0.0
     pull_n: float = 0.0
-    #: per link code: normal force averaged over the control step's physics steps (N)
+    #: per link code: normal force averaged over the control step's physics steps, and at
+    #: its last physics step (N)
     link_force: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(2 * N_FINGERS))
+    last_force: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(2 * N_FINGERS))
     #: the last physics step's sensing-side contact points: (link code, along mm,
     #: across mm, force N)
     points: tuple = dataclasses.field(default_factory=_no_points)
@@ -740,7 +754,6 @@ class HandWorld(MujocoWorld[HandObservation, HandCommand, HandGroundTruth]):
             time0=self._data.time,
             ref_in_hand=ref,
             prev_in_hand=ref.copy(),
-            touch_buf=np.zeros((self._ids.n_sub, 2 * N_FINGERS)),
             arm=_ArmTrack(self.movement, self._model.opt.timestep, self._ids.n_sub),
         )
         self.drop.reset()
@@ -812,12 +825,8 @@ class HandWorld(MujocoWorld[HandObservation, HandCommand, HandGroundTruth]):
         d.qpos[0:4], d.qvel[0:4] = arm_q[0], arm_v[0]
         pulls = self._pulls(i0, n)
         pinned = not ep.released
-        buf, sens = ep.touch_buf, d.sensordata
-        touch = slice(ids.touch_adr, ids.touch_adr + 2 * N_FINGERS)
         if refs is None and not moving and pulls is None and not pinned:
-            for k in range(n):  # the common case: nothing to prescribe between steps
-                mujoco.mj_step(m, d)
-                buf[k] = sens[touch]
+            mujoco.mj_step(m, d, n)  # the common case: nothing to prescribe between steps
         else:
             qpos, qvel, ctrl = d.qpos, d.qvel, d.ctrl
             for k in range(n):
@@ -830,12 +839,13 @@ class HandWorld(MujocoWorld[HandObservation, HandCommand, HandGroundTruth]):
                 if pulls is not None:
                     d.xfrc_applied[ids.obj_body, :3] = pulls[k]
                 mujoco.mj_step(m, d)
-                buf[k] = sens[touch]
             if pinned:
                 self._pin()
         if ep.playing:
             ep.play_steps += n
-        ep.link_force = np.add.reduce(buf, axis=0) / n
+        # the touch sensors' history holds their values of the period's n physics steps
+        ep.link_force = np.add.reduce(d.history[ids.touch_history], axis=1) / n
+        ep.last_force = d.sensordata[ids.touch_adr : ids.touch_adr + 2 * N_FINGERS].copy()
         ep.grip = ep.link_force.reshape(N_FINGERS, 2).sum(axis=1)
         ep.points = self._contact_points()
 
@@ -931,7 +941,7 @@ class HandWorld(MujocoWorld[HandObservation, HandCommand, HandGroundTruth]):
         step (the instantaneous pattern the stick-slip vibration modulates)."""
         ep, ids = self._ep, self._ids
         last = links_response(self.config.sensors, ids.link_sensor_x_mm, *ep.points)
-        last_force = ep.touch_buf[-1]
+        last_force = ep.last_force
         touched = last_force > 0.0
         ep.unit_response[touched] = last[touched] / last_force[touched, None]
         frame = ep.unit_response * ep.link_force[:, None]
