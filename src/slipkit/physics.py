@@ -18,11 +18,12 @@ from slipkit.core.config import ConfigError, param, validate
 from slipkit.core.executor import ExecutorConfig
 from slipkit.core.registry import task
 from slipkit.core.validation import write_physics_report
+from slipkit.hand.experiments.physics import HandPhysicsConfig, run_hand_physics
 from slipkit.pivot.experiments.physics import PivotPhysicsConfig, run_pivot_physics
 
 __all__ = ["PhysicsSuiteConfig", "run_physics"]
 
-ROBOTS = ("pivot",)
+ROBOTS = ("pivot", "hand")
 
 
 @dataclass(frozen=True)
@@ -31,6 +32,7 @@ class PhysicsSuiteConfig:
 
     robots: tuple[str, ...] = param(ROBOTS, doc=f"Worlds to validate: {', '.join(ROBOTS)}.")
     pivot: PivotPhysicsConfig = param(PivotPhysicsConfig(), doc="The pivot world's sweep.")
+    hand: HandPhysicsConfig = param(HandPhysicsConfig(), doc="The hand world's sweep.")
 
     def __post_init__(self) -> None:
         validate(self)
@@ -42,7 +44,7 @@ class PhysicsSuiteConfig:
             )
 
     def quick(self) -> PhysicsSuiteConfig:
-        return dataclasses.replace(self, pivot=self.pivot.quick())
+        return dataclasses.replace(self, pivot=self.pivot.quick(), hand=self.hand.quick())
 
 
 @task(
@@ -55,6 +57,8 @@ def run_physics(cfg: PhysicsSuiteConfig, run_dir: Path, executor: ExecutorConfig
     checks = []
     if "pivot" in cfg.robots:
         checks += run_pivot_physics(cfg.pivot, run_dir)
+    if "hand" in cfg.robots:
+        checks += run_hand_physics(cfg.hand, run_dir)
     failed = [f"{c.robot}/{c.law}" for c in checks if not c.passed]
     preamble = (
         f"{len(checks) - len(failed)} of {len(checks)} laws pass "
