@@ -226,7 +226,12 @@ class PhysicsConfig:
         le=10000.0,
         doc="Friction-to-normal impedance ratio; high stops creep in a firm hold.",
     )
-    cone: str = param("elliptic", choices=("elliptic", "pyramidal"), doc="Friction cone.")
+    cone: str = param(
+        "elliptic",
+        choices=("elliptic",),
+        doc="Friction cone: elliptic only, the soft-finger limit surface of the pads (a "
+        "pyramidal cone couples sliding and spin by a different law).",
+    )
     iterations: int = param(50, ge=5, le=1000, doc="Solver iterations.")
     noslip_iterations: int = param(
         20,
@@ -446,7 +451,6 @@ class _PivotIds:
     tcp_site: int
     obj_geom: int
     imu_site: int
-    elliptic: bool
     sensor_flag: int
     n_sub: int
     #: arm angular speed and acceleration limits (rad/s, rad/s^2)
@@ -482,7 +486,6 @@ class _PivotIds:
             tcp_site=m.site("tcp").id,
             obj_geom=m.geom("object").id,
             imu_site=m.site("imu").id,
-            elliptic=config.physics.cone == "elliptic",
             sensor_flag=int(mujoco.mjtDisableBit.mjDSBL_SENSOR),
             n_sub=int(round(CONTROL_DT_S / m.opt.timestep)),
             w_max=math.radians(arm.max_angular_speed_deg_s),
@@ -939,15 +942,8 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
             return 0.0, 0.0
         contact = d.contact
         pairs = contact.geom[:ncon].tolist()
-        if ids.elliptic:  # the first row of an elliptic contact is its normal force
-            efc = d.efc_force
-            normals = [efc[a] for a in contact.efc_address[:ncon].tolist()]
-        else:
-            buf = np.zeros(6)
-            normals = []
-            for i in range(ncon):
-                mujoco.mj_contactForce(self._model, d, i, buf)
-                normals.append(buf[0])
+        efc = d.efc_force  # the first row of an elliptic contact is its normal force
+        normals = [efc[a] for a in contact.efc_address[:ncon].tolist()]
         left = right = 0.0
         pad_l, pad_r, obj = ids.pad_geoms[0], ids.pad_geoms[1], ids.obj_geom
         for (g1, g2), fn in zip(pairs, normals, strict=True):
