@@ -56,6 +56,7 @@ from slipkit.hand.interface import (
     N_DISTAL,
     N_FINGERS,
     N_PROXIMAL,
+    N_SENSORS,
     HandCommand,
     HandGroundTruth,
     HandObservation,
@@ -66,6 +67,7 @@ from slipkit.hand.sensors.barometer import (
     BarometerConfig,
     BarometerHand,
     BarometerRow,
+    DrawBlocks,
     FaultConfig,
     links_response,
 )
@@ -651,6 +653,9 @@ class _HandEpisode:
     prev_in_hand: np.ndarray
     #: the movement on the physics-step grid, and the physics steps replayed so far
     arm: _ArmTrack
+    #: standard normals of the stick-slip vibration (from rng) and the encoders (enc_rng)
+    vibration_draws: DrawBlocks
+    encoder_draws: DrawBlocks
     play_steps: int = 0
     #: tendon reference and target (m)
     motor_ref: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(N_FINGERS))
@@ -755,6 +760,8 @@ class HandWorld(MujocoWorld[HandObservation, HandCommand, HandGroundTruth]):
             ref_in_hand=ref,
             prev_in_hand=ref.copy(),
             arm=_ArmTrack(self.movement, self._model.opt.timestep, self._ids.n_sub),
+            vibration_draws=DrawBlocks(rng, (N_FINGERS, N_SENSORS)),
+            encoder_draws=DrawBlocks(enc_rng, (N_FINGERS,)),
         )
         self.drop.reset()
         return self._observe()
@@ -958,12 +965,11 @@ class HandWorld(MujocoWorld[HandObservation, HandCommand, HandGroundTruth]):
         ideal, last = self._barometer_ideal()
         if vib * float(last.max()) > _VIBRATION_FLOOR_COUNTS:
             # stick-slip of sliding rubber: each sensor's load fluctuates in proportion
-            noise = rng.standard_normal(last.shape)
-            ideal = np.maximum(ideal + last * vib * noise, 0.0)
+            ideal = np.maximum(ideal + last * vib * ep.vibration_draws.next(), 0.0)
         pressure = ep.sensors.read(ideal, rng, dt)
         spool = cfg.finger.spool_radius_mm * 1e-3
         load = np.maximum(d.actuator_force[0:N_FINGERS], 0.0)
-        prox = d.qpos[ids.q_prox] + cfg.encoder_noise_rad * ep.enc_rng.standard_normal(N_FINGERS)
+        prox = d.qpos[ids.q_prox] + cfg.encoder_noise_rad * ep.encoder_draws.next()
         i = ep.play_steps if ep.playing else 0
         pos, roll, _vel, _rate = ep.arm.pose(i)
         self._update_truth(p)

@@ -234,11 +234,33 @@ class BarometerRow:
         return self._hand.read(np.asarray(ideal, float)[None, :], rng, dt_s)[0]
 
 
+class DrawBlocks:
+    """Random draws of one shape taken from ``rng`` a block at a time (one generator call
+    per ``block`` readings instead of one per reading); ``make(rng, n)`` draws ``n`` of
+    them (default: standard normals of ``shape``)."""
+
+    def __init__(
+        self, rng: np.random.Generator, shape: tuple[int, ...], make=None, block: int = 256
+    ):
+        self.rng, self._block = rng, int(block)
+        self._make = make or (lambda r, n: r.standard_normal((n, *shape)))
+        self._buf: np.ndarray | None = None
+        self._i = 0
+
+    def next(self) -> np.ndarray:
+        if self._buf is None or self._i >= len(self._buf):
+            self._buf = self._make(self.rng, self._block)
+            self._i = 0
+        self._i += 1
+        return self._buf[self._i - 1]
+
+
 class BarometerHand:
-    """The rows of every finger read together (one noise draw per control step).
+    """The rows of every finger read together.
 
     The per-finger imperfections are those of the :class:`BarometerRow` objects given;
-    :meth:`read` turns ideal values (fingers x 9) into the integer readings.
+    :meth:`read` turns ideal values (fingers x 9) into the integer readings. The read noise
+    and the unreliable distal sensors' drop-outs of many readings are drawn at once.
     """
 
     def __init__(self, rows: list[BarometerRow]) -> None:
@@ -253,22 +275,36 @@ class BarometerHand:
         self._fixed = (self.stuck >= 0) | self.broken[:, None]
         self._fixed_value = np.where(self.broken[:, None], 0, np.maximum(self.stuck, 0))
         self._state: np.ndarray | None = None
+        self._draws: DrawBlocks | None = None
+
+    def _draw(self, rng: np.random.Generator, count: int) -> np.ndarray:
+        """``count`` readings' (additive noise in counts, 1 where a sensor is not dropped
+        out): shape (count, 2, fingers, 9)."""
+        cfg, f = self.config, self.faults
+        n = len(self.rows)
+        out = np.empty((count, 2, n, N_SENSORS))
+        out[:, 0] = rng.standard_normal((count, n, N_SENSORS)) * cfg.noise_counts
+        out[:, 1] = 1.0
+        if f.unreliable_distal:
+            out[:, 0, :, N_PROXIMAL:] += f.distal_noise_counts * rng.standard_normal(
+                (count, n, N_DISTAL)
+            )
+            out[:, 1, :, N_PROXIMAL:] = rng.random((count, n, N_DISTAL)) >= f.distal_dropout
+        return out
 
     def read(self, ideal: np.ndarray, rng: np.random.Generator, dt_s: float = 0.0) -> np.ndarray:
         """Integer readings (int64, fingers x 9) for ideal values (fingers x 9)."""
-        cfg, f = self.config, self.faults
-        shape = (len(self.rows), N_SENSORS)
+        cfg = self.config
         if cfg.time_constant_s > 0.0 and dt_s > 0.0:
             if self._state is None:
                 self._state = np.array(ideal, float)
             else:
                 self._state += dt_s / (cfg.time_constant_s + dt_s) * (ideal - self._state)
             ideal = self._state
-        value = ideal * self.gains + rng.standard_normal(shape) * cfg.noise_counts
-        if f.unreliable_distal:
-            distal = value[:, N_PROXIMAL:]
-            distal += f.distal_noise_counts * rng.standard_normal(distal.shape)
-            distal[rng.random(distal.shape) < f.distal_dropout] = 0.0
+        if self._draws is None or self._draws.rng is not rng:
+            self._draws = DrawBlocks(rng, (), make=self._draw)
+        noise, keep = self._draws.next()
+        value = (ideal * self.gains + noise) * keep
         np.rint(value, out=value)
         np.clip(value, 0, cfg.full_scale_counts, out=value)
         return np.where(self._fixed, self._fixed_value, value).astype(np.int64)
