@@ -21,8 +21,13 @@ fingers point down; 90 = fingers horizontal, finger width vertical.
 
 Sensors (see :mod:`slipkit.hand.sensors.barometer`): 9 integer barometers per finger, motor
 load (tendon tension, N), motor position (rad) and the proximal joint encoder (rad) per
-finger. Ground truth: the object's pose and slip relative to the hand, grip forces, the load
-the grip must carry, a deformable object's compression.
+finger. Each link carries a MuJoCo touch sensor whose history holds its normal force on
+every physics step of a control period; the barometers see the link's contact points of the
+period's last physics step at the period's average normal force (read once per control
+step). Ground truth: the object's pose and slip relative to the hand, grip forces (the same
+period averages), the load the grip must carry, a deformable object's compression, and
+:meth:`HandWorld.object_contacts` (points, normals and normal forces, for the physics
+suite). ``docs/physics/hand.md`` has the measured laws and speed.
 
 Deformable objects (``HandObjectSpec.youngs_modulus_kpa > 0``) use the reduced model of
 :mod:`slipkit.hand.deformable`: each side of the grasp touches its own sprung skin (the
@@ -440,6 +445,25 @@ def build_hand_mjcf(config: HandWorldConfig, obj: HandObjectSpec) -> str:
 """
 
 
+def _touch_history(m: mujoco.MjModel) -> np.ndarray:
+    """Per link code: where its touch sensor's last values sit in ``data.history`` (two
+    bookkeeping entries, then the sample times, then the values)."""
+    rows = []
+    for k in range(N_FINGERS):
+        for link in (0, 1):
+            sid = m.sensor(f"touch{k}{link}").id
+            n = int(m.sensor_history[sid, 0])
+            rows.append(m.sensor_historyadr[sid] + 2 + n + np.arange(n))
+    return np.array(rows)
+
+
+def _pair_code(link_geom: np.ndarray, obj_geoms: np.ndarray, ngeom: int) -> np.ndarray:
+    """Per geom pair: the link code when one is a finger link and the other the object."""
+    code = np.full((ngeom, ngeom), -1, dtype=np.int64)
+    code[np.ix_(link_geom, obj_geoms)] = np.arange(len(link_geom))[:, None]
+    return np.maximum(code, code.T)
+
+
 @dataclass(frozen=True)
 class _HandIds:
     """Ids and addresses of one compiled hand world (read once per compilation)."""
@@ -462,10 +486,10 @@ class _HandIds:
     geom_code: np.ndarray
     #: per geom pair: the link code when one is a finger link and the other the object
     pair_code: np.ndarray
-    #: per link code (2 * finger + link): its geom, half length (mm), sensing side
+    #: per link code (2 * finger + link): its geom, and (sensing side as the sign of the
+    #: link's local y, half length mm)
     link_geom: np.ndarray
-    link_half_mm: np.ndarray
-    link_inner: np.ndarray
+    link_side: np.ndarray
     #: sensor positions along each link (proximal, distal), mm
     sensor_x_mm: tuple[np.ndarray, np.ndarray]
     #: per link code: its sensors' positions (a distal link's missing fifth far away), and
@@ -508,10 +532,6 @@ class _HandIds:
         geom_code[link_geom] = np.arange(2 * N_FINGERS)
         for gid in obj_geoms:
             geom_code[gid] = -2
-        is_obj = geom_code == -2
-        pair_code = np.full((m.ngeom, m.ngeom), -1, dtype=np.int64)
-        pair_code[np.ix_(link_geom, is_obj.nonzero()[0])] = np.arange(2 * N_FINGERS)[:, None]
-        pair_code = np.maximum(pair_code, pair_code.T)
         arm_q = [int(m.joint(n).qposadr[0]) for n in ("arm_x", "arm_y", "arm_z", "arm_roll")]
         assert arm_q == [0, 1, 2, 3], "arm joints must come first"
         assert [m.actuator(f"motor{k}").id for k in range(N_FINGERS)] == [0, 1, 2]
@@ -533,10 +553,14 @@ class _HandIds:
             radius_mm=obj.diameter_mm / 2,
             q_prox=np.array([m.joint(f"prox{k}").qposadr[0] for k in range(N_FINGERS)]),
             geom_code=geom_code,
-            pair_code=pair_code,
+            pair_code=_pair_code(link_geom, np.flatnonzero(geom_code == -2), m.ngeom),
             link_geom=link_geom,
-            link_half_mm=np.tile([f.proximal_length_mm / 2, f.distal_length_mm / 2], N_FINGERS),
-            link_inner=np.repeat([-1.0, -1.0, 1.0], 2),
+            link_side=np.column_stack(
+                [
+                    np.repeat([-1.0, -1.0, 1.0], 2),
+                    np.tile([f.proximal_length_mm / 2, f.distal_length_mm / 2], N_FINGERS),
+                ]
+            ),
             sensor_x_mm=(px, dx),
             link_sensor_x_mm=np.tile(
                 np.stack([px, np.append(dx, [_FAR_MM] * (N_PROXIMAL - N_DISTAL))]),
@@ -552,16 +576,7 @@ class _HandIds:
             act_preshape=m.actuator("preshape").id,
             tendon=np.array([m.tendon(f"tendon{k}").id for k in range(N_FINGERS)]),
             touch_adr=int(touch[0]),
-            touch_history=np.array(
-                [
-                    m.sensor_historyadr[m.sensor(f"touch{k}{link}").id]
-                    + 2
-                    + int(m.sensor_history[m.sensor(f"touch{k}{link}").id, 0])
-                    + np.arange(int(m.sensor_history[m.sensor(f"touch{k}{link}").id, 0]))
-                    for k in range(N_FINGERS)
-                    for link in (0, 1)
-                ]
-            ),
+            touch_history=_touch_history(m),
             motor_step_m=f.max_motor_speed_rad_s * f.spool_radius_mm * 1e-3 * m.opt.timestep,
             pull_direction=pull / np.linalg.norm(pull),
             q_obj=int(m.joint("object").qposadr[0]),
@@ -882,18 +897,19 @@ class HandWorld(MujocoWorld[HandObservation, HandCommand, HandGroundTruth]):
         con = d.contact
         geoms = con.geom
         codes = ids.pair_code[geoms[:, 0], geoms[:, 1]]
-        sel = np.flatnonzero(codes >= 0)
-        if sel.size == 0:
-            return _no_points()
-        if sel.size < ncon:
-            codes, geoms = codes[sel], geoms[sel]
+        pos, adr = con.pos, con.efc_address
+        if codes.min() < 0:  # some contact is not an object-link one (palm, table)
+            sel = np.flatnonzero(codes >= 0)
+            if sel.size == 0:
+                return _no_points()
+            codes, geoms, pos, adr = codes[sel], geoms[sel], pos[sel], adr[sel]
         link_geom = ids.link_geom[codes]
-        rel = con.pos[sel] - d.geom_xpos[link_geom]
+        rel = (pos - d.geom_xpos[link_geom]) * 1e3
         local = np.matmul(rel[:, None, :], d.geom_xmat[link_geom].reshape(-1, 3, 3))[:, 0, :]
-        # the link's back carries no sensor: its contacts (and any with no force) weigh 0
-        fn = d.efc_force[con.efc_address[sel]]
-        fn = np.where(local[:, 1] * ids.link_inner[codes] >= 0.0, np.maximum(fn, 0.0), 0.0)
-        pts = (codes, local[:, 0] * 1e3 + ids.link_half_mm[codes], local[:, 2] * 1e3, fn)
+        # the link's back carries no sensor: its contacts weigh 0
+        side = ids.link_side[codes]
+        fn = d.efc_force[adr] * (local[:, 1] * side[:, 0] >= 0.0)
+        pts = (codes, local[:, 0] + side[:, 1], local[:, 2], fn)
         if ids.skin_geoms:
             other = np.where(ids.geom_code[geoms[:, 0]] == -2, geoms[:, 0], geoms[:, 1])
             pts = self._patches(other, *pts)

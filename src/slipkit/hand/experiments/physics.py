@@ -45,7 +45,8 @@ What the prediction takes from the simulation is the contact geometry (points an
 and how each finger's normal force is shared between its contact points (statically
 indeterminate; the rubber's compliance decides it). It takes no friction force and no
 motion: the measured least grip is where the object starts to slide (its speed in the hand
-above the world's slip label), the predicted one where the friction cones saturate.
+above the world's slip label), the predicted one where the friction cones saturate (``u*``
+extrapolated to 1 from the part of the ramp where the object is still held at rest).
 
 Squeeze-out
 -----------
@@ -99,13 +100,14 @@ _BY_NAME = {o.name: o for o in DEFAULT_HAND_OBJECTS}
 _CLOSE_STEP_RAD = 0.005
 _TOUCH_N = 0.3
 _SETTLE_CLOSE_S = 0.08
-#: the holding-force ramp: control steps averaged before the onset, and the lift
+#: the holding-force ramp: control steps before the onset whose grip is measured, and the
+#: lift off the table (mm, s) and settling (s) before the ramp
 _PRE_ONSET_STEPS = 10
+_LIFT_MM, _LIFT_S, _SETTLE_S = 40.0, 0.4, 0.3
 #: the friction utilisation along a ramp is evaluated every this many control steps, and
 #: fitted where it lies in this range (held at rest, clear of the onset's stick-slip)
 _U_EVERY = 4
 _U_FIT = (0.75, 0.97)
-_LIFT_MM, _LIFT_S, _SETTLE_S = 40.0, 0.4, 0.3
 #: squeeze-out: a sphere that moved less than this along the approach axis was held (mm)
 _HELD_MM = 3.0
 #: the barometer probe's sensitivity (counts/N), high so that integer counts resolve slopes
@@ -207,10 +209,19 @@ class HandPhysicsConfig:
 
     def __post_init__(self) -> None:
         validate(self)
-        if not self.hold_objects or not self.rolls_deg or not self.masses_kg:
-            raise ConfigError("hold_objects, rolls_deg and masses_kg need at least one value")
-        if not self.timestep_ramp_factors:
-            raise ConfigError("timestep_ramp_factors needs at least one value")
+        sweeps = (
+            "rolls_deg",
+            "masses_kg",
+            "hold_objects",
+            "squeeze_depths_mm",
+            "tightenings_rad",
+            "squeeze_frictions",
+            "timestep_rolls_deg",
+            "timestep_ramp_factors",
+        )
+        for name in sweeps:
+            if not getattr(self, name):
+                raise ConfigError(f"{name} needs at least one value (a law with no condition)")
         if self.squeeze_object.shape != "sphere" or self.squeeze_object.deformable:
             raise ConfigError("squeeze_object must be a rigid sphere (shape: sphere)")
 

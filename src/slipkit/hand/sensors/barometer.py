@@ -148,6 +148,10 @@ def link_response(
     return (kernel @ w_across) * cfg.counts_per_n
 
 
+#: link indices (the one-hot of contact points to links)
+_LINK_INDEX = np.arange(64)
+
+
 def links_response(
     config: BarometerConfig,
     sensor_x_mm: np.ndarray,
@@ -162,9 +166,9 @@ def links_response(
     cfg = config
     if codes.size == 0:
         return np.zeros(sensor_x_mm.shape)
-    w = force_n * np.exp(-np.square(across_mm) / (2.0 * cfg.across_spread_mm**2))
-    kernel = np.exp(-np.square(sensor_x_mm[codes] - along_mm[:, None]) / (2.0 * cfg.spread_mm**2))
-    onehot = codes[None, :] == np.arange(len(sensor_x_mm))[:, None]
+    w = force_n * np.exp(np.square(across_mm) * (-0.5 / cfg.across_spread_mm**2))
+    kernel = np.exp(np.square(sensor_x_mm[codes] - along_mm[:, None]) * (-0.5 / cfg.spread_mm**2))
+    onehot = np.equal.outer(_LINK_INDEX[: len(sensor_x_mm)], codes)
     out = onehot @ (kernel * w[:, None])
     if float(along_mm.max()) - float(along_mm.min()) > 2.0 * cfg.spread_mm:
         # a link's strong points (>= 20% of its largest) may span a line load
