@@ -323,6 +323,11 @@ class PivotTaskConfig(_NeedsModel):
         ev = dataclasses.replace(self.evaluation, trials_per_target=4, calibration_trials=16)
         return dataclasses.replace(self, evaluation=ev)
 
+    def check(self) -> None:
+        """Before the run: the model, the dataset and the Rerun file's folder."""
+        super().check()
+        _check_rerun(self.evaluation.rerun)
+
 
 def _objects(cfg: PivotTaskConfig, path: str) -> PivotTaskConfig:
     """Object set file (YAML/JSON) to evaluate instead of the bundled sets."""
@@ -346,6 +351,18 @@ def _objects(cfg: PivotTaskConfig, path: str) -> PivotTaskConfig:
     },
     viewer=lambda run, trial, show=True: view_pivot_trial(run, trial, show),
 )
+def _check_rerun(path: str) -> None:
+    """``--rerun FILE.rrd``: a writable place, and the optional rerun-sdk installed."""
+    if not path:
+        return
+    if Path(path).suffix != ".rrd" or not Path(path).resolve().parent.is_dir():
+        raise ConfigError(f"--rerun {path!r}: give a .rrd file in an existing folder")
+    try:
+        import rerun  # noqa: F401
+    except ImportError:
+        raise ConfigError("--rerun needs rerun-sdk: pip install 'slipkit[rerun]'") from None
+
+
 def run_pivot(cfg: PivotTaskConfig, run_dir: Path, executor: ExecutorConfig | None = None) -> None:
     _check_model_and_data(cfg.model, cfg.data)
     evaluate_pivot(
