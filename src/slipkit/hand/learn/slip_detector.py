@@ -77,13 +77,14 @@ def train_mlp(
     threshold: float = 0.0,
 ) -> LogisticModel:
     """Fit a class-balanced one-hidden-layer (tanh) classifier with scikit-learn's
-    ``MLPClassifier`` (Adam, full batch, ``epochs`` iterations); the result runs in numpy."""
+    ``MLPClassifier`` (Adam, full batch, ``epochs`` iterations; mean class-weighted log-loss
+    + ``l2`` / 2 |W|^2, as sklearn's ``alpha`` is per sample); the result runs in numpy."""
     from sklearn.exceptions import ConvergenceWarning
     from sklearn.neural_network import MLPClassifier
 
     y, mean, std, z, w_sample = _prepare(x, y, "train_mlp")
     fit = MLPClassifier(
-        hidden_layer_sizes=(hidden,), activation="tanh", solver="adam", alpha=l2,
+        hidden_layer_sizes=(hidden,), activation="tanh", solver="adam", alpha=l2 * len(y),
         batch_size=len(y), learning_rate_init=learning_rate, max_iter=epochs, shuffle=False,
         random_state=seed, tol=0.0, n_iter_no_change=epochs + 1,
     )  # fmt: skip
