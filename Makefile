@@ -10,7 +10,7 @@ LEROBOT_STAMP := $(LEROBOT_VENV)/.installed
 export OMP_NUM_THREADS ?= 1
 export MUJOCO_GL ?= egl
 
-.PHONY: demo test bench lint format clean
+.PHONY: demo test test-lerobot bench lint format clean
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -29,9 +29,15 @@ $(LEROBOT_STAMP): requirements/lerobot-env.txt
 demo: $(STAMP)
 	$(VENV)/bin/slipkit demo
 
-test: $(STAMP) $(LEROBOT_STAMP)
+test: $(STAMP)
 	$(VENV)/bin/lint-imports
-	SLIPKIT_LEROBOT_PYTHON=$(LEROBOT_VENV)/bin/python $(PY) -m pytest
+	$(PY) -m pytest
+
+# The LeRobot round trip against the real LeRobot in its own environment. Not part of
+# `make test`: that environment needs a CUDA build of torch 2.14.1 + torchvision (about
+# 5.5 GB; see requirements/lerobot-env.txt), which this project does not pull by default.
+test-lerobot: $(STAMP) $(LEROBOT_STAMP)
+	SLIPKIT_LEROBOT_PYTHON=$(LEROBOT_VENV)/bin/python $(PY) -m pytest tests/test_lerobot_roundtrip.py
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_pivot_world.py

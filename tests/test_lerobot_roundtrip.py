@@ -1,9 +1,9 @@
 """The real LeRobot reads slipkit's dataset, and slipkit reads what LeRobot appends.
 
 LeRobot runs in its own environment (``make .venv-lerobot``; requirements/lerobot-env.txt);
-``make test`` builds it and points ``SLIPKIT_LEROBOT_PYTHON`` at it, so there the test always
-runs. Run directly with pytest without that environment, it is skipped with the command to
-build it.
+``make test-lerobot`` builds it and points ``SLIPKIT_LEROBOT_PYTHON`` at it, so there the test
+always runs. ``make test`` does not build it (a CUDA build of torch, about 5.5 GB): without
+that environment the test is skipped with the command to build it.
 """
 
 import json
@@ -33,7 +33,7 @@ def _lerobot_python() -> Path:
     if not path.is_file():
         if given:  # make test asked for it: its absence is a failure
             pytest.fail(f"SLIPKIT_LEROBOT_PYTHON={given} does not exist (make .venv-lerobot)")
-        pytest.skip("no LeRobot environment: make .venv-lerobot (make test builds it)")
+        pytest.skip("no LeRobot environment: make test-lerobot builds it and runs this test")
     return path
 
 
