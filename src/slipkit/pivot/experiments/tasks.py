@@ -302,6 +302,18 @@ def view_pivot_trial(run, trial: int, show: bool = True):
     return view_run_trial(run, trial, specs, cfg.world, cfg.model, rules, show=show)
 
 
+def _check_rerun(path: str) -> None:
+    """``--rerun FILE.rrd``: a writable place, and the optional rerun-sdk installed."""
+    if not path:
+        return
+    if Path(path).suffix != ".rrd" or not Path(path).resolve().parent.is_dir():
+        raise ConfigError(f"--rerun {path!r}: give a .rrd file in an existing folder")
+    try:
+        import rerun  # noqa: F401
+    except ImportError:
+        raise ConfigError("--rerun needs rerun-sdk: pip install 'slipkit[rerun]'") from None
+
+
 # ----------------------------------------------------------------------------- evaluate
 @dataclass(frozen=True)
 class PivotTaskConfig(_NeedsModel):
@@ -351,18 +363,6 @@ def _objects(cfg: PivotTaskConfig, path: str) -> PivotTaskConfig:
     },
     viewer=lambda run, trial, show=True: view_pivot_trial(run, trial, show),
 )
-def _check_rerun(path: str) -> None:
-    """``--rerun FILE.rrd``: a writable place, and the optional rerun-sdk installed."""
-    if not path:
-        return
-    if Path(path).suffix != ".rrd" or not Path(path).resolve().parent.is_dir():
-        raise ConfigError(f"--rerun {path!r}: give a .rrd file in an existing folder")
-    try:
-        import rerun  # noqa: F401
-    except ImportError:
-        raise ConfigError("--rerun needs rerun-sdk: pip install 'slipkit[rerun]'") from None
-
-
 def run_pivot(cfg: PivotTaskConfig, run_dir: Path, executor: ExecutorConfig | None = None) -> None:
     _check_model_and_data(cfg.model, cfg.data)
     evaluate_pivot(
