@@ -8,4 +8,11 @@
 Worlds are simulated in MuJoCo out of the box, behind interfaces a real robot can implement.
 """
 
+import os as _os
+
+# Off-screen rendering (trial videos) needs an OpenGL platform chosen before MuJoCo is first
+# imported; without a display, EGL is the one that works headless. A user's MUJOCO_GL wins.
+if "MUJOCO_GL" not in _os.environ and not _os.environ.get("DISPLAY"):
+    _os.environ["MUJOCO_GL"] = "egl"
+
 __version__ = "0.1.0"

@@ -14,11 +14,19 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
 from slipkit.core.config import ConfigError
 
-__all__ = ["SceneRenderer", "heat_panel", "side_by_side", "write_mp4", "require_display"]
+__all__ = [
+    "SceneRenderer",
+    "heat_panel",
+    "side_by_side",
+    "write_mp4",
+    "require_display",
+    "media_or_warning",
+]
 
 
 def require_display() -> None:
@@ -117,3 +125,13 @@ def write_mp4(path: str | Path, frames: Sequence[np.ndarray], fps: float) -> Pat
     writer.close()
     os.replace(tmp, path)
     return path
+
+
+def media_or_warning(write, what: str) -> None:
+    """Run ``write()`` (videos, a Rerun file); if this machine cannot render (no OpenGL
+    platform: set ``MUJOCO_GL=egl`` or ``osmesa``), say so in one line instead of failing a
+    run whose results are already written."""
+    try:
+        write()
+    except (mujoco.FatalError, RuntimeError, OSError, ImportError) as err:
+        print(f"{what}: skipped, this machine cannot render ({str(err).splitlines()[0][:200]})")

@@ -39,6 +39,7 @@ import numpy as np
 
 from slipkit.core.config import ConfigError, param, to_dict, validate
 from slipkit.core.executor import ExecutorConfig, make_executor
+from slipkit.core.render import media_or_warning
 from slipkit.core.runs import jsonl_sink, read_run_config
 from slipkit.hand.control.grip import GRIP_NAMES
 from slipkit.hand.control.slip_detection import (
@@ -312,7 +313,7 @@ def _stages(cfg: HoldConfig, run_dir: Path, ex, log, data: HoldRunData) -> None:
     print(f"[slipkit] hold: {len(specs)} closed-loop trials ...", flush=True)
     run_records(ex, run_trial, specs, log, "closed loop", data.closed)
     if cfg.videos:
-        write_hold_videos(run_dir, specs)
+        media_or_warning(lambda: write_hold_videos(run_dir, specs), "[slipkit] hold: videos")
 
 
 def _finish(run_dir: Path, data: HoldRunData) -> None:

@@ -22,6 +22,7 @@ import numpy as np
 
 from slipkit.core.config import ConfigError, load_mapping, param, validate
 from slipkit.core.executor import make_executor
+from slipkit.core.render import media_or_warning
 from slipkit.core.runs import TrialLog, write_json, write_text
 from slipkit.pivot.control.catalog import CONTROLLER_NAMES, ControllerSpec
 from slipkit.pivot.control.corrective import CorrectiveConfig
@@ -531,9 +532,12 @@ def evaluate_pivot(
         records = run_pivot_trials(ex, tasks, out, progress)
     summary = pivot_summary(records, cfg, fit, [s.name for s in object_sets])
     n = cfg.trials_per_target
-    shown = [(t[1], methods) for t in tasks[:: max(1, n)][: cfg.videos]]  # first of each target
-    write_trial_media(world_cfg, shown, str(model_path), rules, out, cfg.rerun)
     write_json(out / "pivot_summary.json", summary.to_json())
+    shown = [(t[1], methods) for t in tasks[:: max(1, n)][: cfg.videos]]  # first of each target
+    media_or_warning(
+        lambda: write_trial_media(world_cfg, shown, str(model_path), rules, out, cfg.rerun),
+        "[evaluate] trial videos",
+    )
     evaluation_figures(records, cfg.targets_deg, out)
     text = pivot_tables(summary)
     write_text(out / "pivot_table.md", text)
