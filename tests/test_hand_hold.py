@@ -88,12 +88,11 @@ def test_miniature_hold_run_writes_trials_report_and_plots(tmp_path):
     assert len(lines) == 4 + 2 + 8
     summary = json.loads((run / "summary.json").read_text())
     assert set(summary["methods"]) >= {"threshold+paper", "fft+paper", "pattern+paper"}
-    # the best learned detector (scikit-learn) with the minimal-force stabiliser holds, and
-    # at least where the oracle reaction (true slip, the paper's tightening) does
+    # the best learned detector (scikit-learn) with the minimal-force stabiliser holds where
+    # the oracle reaction does (the oracle sees the truth through the safety supervisor)
     (best,) = [m for m in summary["methods"] if m.endswith("+minforce")]
     oracle = summary["methods"]["oracle+paper"]["held_share_all"]
-    assert summary["methods"][best]["held_share_all"] >= oracle
-    assert summary["methods"][best]["held_share_all"] > 0
+    assert summary["methods"][best]["held_share_all"] == oracle > 0
     report = (run / "report.md").read_text()
     assert "Side by side" in report and "Done-when" in report and "Squeeze-out study" in report
     for png in ("roc.png", "slip_per_object.png"):

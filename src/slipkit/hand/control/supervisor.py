@@ -112,7 +112,17 @@ class HandGuard:
         return Action(command, (fault,))
 
 
+class _TruthForwardingSupervisor(Supervisor):
+    """The supervisor of an evaluation device that is given the ground truth (the hold
+    evaluation's oracle): the truth still reaches the wrapped controller."""
+
+    def observe_truth(self, truth) -> None:
+        self.controller.observe_truth(truth)
+
+
 def supervised(controller, config: HandGuardConfig | None = None) -> Supervisor:
-    """``controller`` behind the hand's safety supervisor."""
+    """``controller`` behind the hand's safety supervisor (a controller that observes the
+    ground truth keeps observing it through the supervisor)."""
     config = config or HandGuardConfig()
-    return Supervisor(controller, HandGuard(config), config.supervisor)
+    cls = _TruthForwardingSupervisor if hasattr(controller, "observe_truth") else Supervisor
+    return cls(controller, HandGuard(config), config.supervisor)
