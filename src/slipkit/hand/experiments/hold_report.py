@@ -455,7 +455,7 @@ def _per_disturbance(s: HoldSummary, data: HoldRunData) -> str:
 
 
 def _squeeze_study(squeeze: list[dict]) -> str:
-    head = "## Tightening can push the object out (the paper: a rigid sphere)"
+    head = "## Tightening a rigid sphere held further out (the paper: it is pushed out)"
     if not squeeze:
         return head
     rows = []
@@ -472,9 +472,13 @@ def _squeeze_study(squeeze: list[dict]) -> str:
             ]
         )
     return (
-        f"{head}\n\nSqueeze-out study: the sphere held further out ({squeeze[0]['object_name']}: "
-        "its contacts lie near the proximal links' ends, beyond its equator), fingers "
-        "horizontal, gravity; one recording per fixed squeeze:\n\n"
+        f"{head}\n\nThe sphere held further out ({squeeze[0]['object_name']}), fingers "
+        "horizontal, gravity; one recording per fixed squeeze. A loss here is not the "
+        "paper's squeeze-out: at this depth the contacts draw the sphere in or hold it (the "
+        "physics suite's squeeze-out law, `slipkit evaluate --task physics`; a real "
+        "squeeze-out needs a fingertip grasp, about 115 mm from the palm for this sphere), "
+        "so a lost sphere fell under gravity. The paper's squeeze-out is not reproduced by "
+        "this protocol.\n\n"
         + markdown_table(["squeeze rad", "grip force N", "largest slip mm", "kept"], rows)
     )
 
