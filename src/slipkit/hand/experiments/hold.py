@@ -118,11 +118,11 @@ class HoldConfig:
         unit="mm",
         ge=10.0,
         le=120.0,
-        doc="Squeeze-out study: the sphere held this far from the palm (near the proximal "
-        "links' ends, its contacts beyond its equator), fingers horizontal.",
+        doc="Squeeze study: the sphere held this far from the palm, fingers horizontal (at "
+        "the default depth its contacts draw it in: see the physics suite's squeeze-out law).",
     )
     squeeze_levels_rad: tuple[float, ...] = param(
-        (0.1, 0.3, 0.7, 1.0, 1.5), unit="rad", ge=0.0, le=3.0, doc="Squeeze-out study levels."
+        (0.1, 0.3, 0.7, 1.0, 1.5), unit="rad", ge=0.0, le=3.0, doc="Squeeze study levels."
     )
     mlp_epochs: int = param(300, ge=1, le=100_000, doc="Training epochs of the mlp detector.")
     videos: bool = param(True, doc="An MP4 of the first closed-loop trial of every method.")
@@ -180,7 +180,7 @@ def _recording_specs(cfg: HoldConfig) -> list[RecordingSpec]:
 
 
 def _squeeze_specs(cfg: HoldConfig) -> list[RecordingSpec]:
-    """The squeeze-out study: the (first) sphere held far out, fingers horizontal."""
+    """The squeeze study: the (first) sphere held further out, fingers horizontal."""
     sphere = next((o for o in cfg.objects if o.shape == "sphere"), None)
     if sphere is None:
         return []
@@ -302,7 +302,7 @@ def _stages(cfg: HoldConfig, run_dir: Path, ex, log, data: HoldRunData) -> None:
     run_records(ex, run_trial, specs, log, "recordings", data.recordings)
     squeeze = _squeeze_specs(cfg) if cfg.squeeze_levels_rad else []
     if squeeze:
-        rows = run_records(ex, run_trial, squeeze, log, "squeeze-out study", [])
+        rows = run_records(ex, run_trial, squeeze, log, "squeeze study", [])
         data.squeeze = sorted(rows, key=lambda r: r["level"])
     recs = [r for r in data.recordings if not r.get("touch_failed")]
     write_recordings(run_dir / "recordings", recs, {"hold": to_dict(cfg)})  # LeRobot v3
