@@ -94,7 +94,11 @@ def test_miniature_hold_run_writes_trials_report_and_plots(tmp_path):
     oracle = summary["methods"]["oracle+paper"]["held_share_all"]
     assert summary["methods"][best]["held_share_all"] == oracle > 0
     report = (run / "report.md").read_text()
-    assert "Side by side" in report and "Done-when" in report and "rigid sphere held further out" in report
+    assert (
+        "Side by side" in report
+        and "Done-when" in report
+        and "rigid sphere held further out" in report
+    )
     for png in ("roc.png", "slip_per_object.png"):
         assert (run / png).stat().st_size > 5000
     # the recordings as a LeRobot v3 dataset: one episode per fixed-grip recording
