@@ -4,7 +4,7 @@ Every runnable command (``demo``, ``slip``, ``collect``, ``train``, ``search``, 
 ``calibrate-rigidity``) is built from the task registry (:mod:`slipkit.registry`): its
 ``--task`` choices, and its options, whose types and help come from the task config's
 fields. A run writes ``config.json`` (command, task, full config); ``--config`` reads it
-back and repeats the run. ``check-objects`` and ``config`` are the two helper commands.
+back and repeats the run. ``check-objects``, ``objects sample``, ``view`` and ``config`` are the helper commands.
 
 Errors in the user's input (a config field out of range, a malformed file, a folder that
 cannot be written) print one bounded line naming the field and exit with code 2; Ctrl-C
@@ -26,9 +26,9 @@ from typing import Any
 from slipkit import registry
 from slipkit.core.config import ConfigError, describe, field_info, load_mapping, short_repr, to_dict
 from slipkit.core.executor import ExecutorConfig
-from slipkit.core.objects import load_spec_set
+from slipkit.core.objects import MAX_OBJECTS, load_spec_set, spec_set_yaml
 from slipkit.core.registry import TaskSpec, build_config, config_document, config_from_document
-from slipkit.core.runs import has_results, make_run_dir, write_json
+from slipkit.core.runs import has_results, make_run_dir, write_json, write_text
 
 __all__ = ["main", "executor_config"]
 
@@ -144,6 +144,14 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("file")
     c.add_argument("--robot", choices=list(registry.robots()), help="the schema (default: detect)")
     c.set_defaults(func=_cmd_check_objects)
+    o = sub.add_parser("objects", help="object sets: draw from a robot's object distribution")
+    osub = o.add_subparsers(dest="objects_command", required=True)
+    s = osub.add_parser("sample", help="draw N objects from a robot's documented distribution")
+    s.add_argument("--robot", choices=list(registry.robots()), default="pivot")
+    s.add_argument("--n", type=int, required=True, help="number of objects (1..10000)")
+    s.add_argument("--seed", type=int, required=True, help="the draw's seed (>= 0)")
+    s.add_argument("--out", help="the object set file to write (default: print it)")
+    s.set_defaults(func=_cmd_objects_sample)
     v = sub.add_parser("view", help="replay a trial of an evaluation run in MuJoCo's viewer")
     v.add_argument("run", help="the run folder (with config.json and trials.jsonl)")
     v.add_argument("--trial", type=int, default=0, help="the trial: row of trials.jsonl (from 0)")
@@ -270,6 +278,28 @@ def _fits(cls: type, items: list[dict]) -> bool:
         if "shape" in item and shapes and item["shape"] not in shapes:
             return False
     return True
+
+
+def _cmd_objects_sample(args: argparse.Namespace) -> int:
+    """Write ``--n`` objects drawn with ``--seed`` from the robot's object distribution."""
+    robot = registry.robots()[args.robot]
+    if robot.sample_objects is None:
+        raise ConfigError(f"--robot {args.robot}: this robot declares no object distribution")
+    if not 1 <= args.n <= MAX_OBJECTS:
+        raise ConfigError(f"--n = {args.n} is out of range: allowed [1, {MAX_OBJECTS}]")
+    if args.seed < 0:
+        raise ConfigError(f"--seed = {args.seed} is out of range: allowed >= 0")
+    specs = robot.sample_objects(args.n, args.seed)
+    text = spec_set_yaml(
+        specs,
+        f"{args.n} {args.robot} objects: slipkit objects sample --n {args.n} --seed {args.seed}",
+    )
+    if args.out is None:
+        sys.stdout.write(text)
+        return 0
+    write_text(Path(args.out), text)
+    print(f"{len(specs)} {args.robot} objects written to {args.out}")
+    return 0
 
 
 def _cmd_check_objects(args: argparse.Namespace) -> int:

@@ -7,12 +7,13 @@ here. Unknown fields and values out of range are refused with the field's name a
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import TypeVar
+from typing import Any, TypeVar
 
-from slipkit.core.config import ConfigError, from_dict, load_mapping, short_repr
+from slipkit.core.config import ConfigError, from_dict, load_mapping, short_repr, to_dict
 
-__all__ = ["load_spec", "load_spec_set", "MAX_OBJECTS"]
+__all__ = ["load_spec", "load_spec_set", "spec_set_yaml", "MAX_OBJECTS"]
 
 #: Object sets with more objects than this are refused.
 MAX_OBJECTS = 10000
@@ -62,3 +63,17 @@ def _spec_from(cls: type[T], data: dict, file_name: str, where: str = "") -> T:
         return from_dict(cls, data, where)
     except ConfigError as err:
         raise ConfigError(f"file {file_name!r}: {err}") from None
+
+
+def spec_set_yaml(specs: Sequence[Any], comment: str = "") -> str:
+    """An object set file (``objects: [...]``) of ``specs``, as YAML text that
+    :func:`load_spec_set` reads back to equal specs; ``comment`` heads it (``# ...`` lines)."""
+    import yaml  # loaded with the config module's loader; the dumper only here
+
+    class _Dumper(yaml.SafeDumper):
+        def ignore_aliases(self, data: Any) -> bool:  # our loader refuses aliases
+            return True
+
+    doc = {"objects": [to_dict(s) for s in specs]}
+    head = "".join(f"# {line}\n" for line in comment.splitlines())
+    return head + yaml.dump(doc, Dumper=_Dumper, sort_keys=False, default_flow_style=False)

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import typing
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -74,6 +74,9 @@ class Robot:
     name: str
     object_spec: type
     world_config: type
+    #: ``sample_objects(n, seed) -> specs``: draws ``n`` objects from the robot's documented
+    #: object distribution (``slipkit objects sample``); None: the robot has none
+    sample_objects: Callable[[int, int], Sequence[Any]] | None = None
 
 
 _TASKS: dict[tuple[str, str], TaskSpec] = {}
@@ -109,9 +112,16 @@ def task(
     return deco
 
 
-def declare_robot(name: str, *, object_spec: type, world_config: type) -> Robot:
-    """Declare a robot: its object schema (``check-objects``) and world config (``config``)."""
-    robot = Robot(name, object_spec, world_config)
+def declare_robot(
+    name: str,
+    *,
+    object_spec: type,
+    world_config: type,
+    sample_objects: Callable[[int, int], Sequence[Any]] | None = None,
+) -> Robot:
+    """Declare a robot: its object schema (``check-objects``), world config (``config``)
+    and object distribution (``objects sample``)."""
+    robot = Robot(name, object_spec, world_config, sample_objects)
     _ROBOTS[name] = robot
     return robot
 
