@@ -26,6 +26,7 @@ from slipkit.pivot.control.lookahead import (
 from slipkit.pivot.control.protocol import (
     CorrectionStarted,
     Loosened,
+    SlipDetected,
     Opened,
     PivotDiagnostics,
     PivotProtocol,
@@ -83,15 +84,35 @@ def _drive(controller, angles, pressure=50.0, model=None, actions=None):
     return commands
 
 
-def test_protocol_opens_after_the_hold_and_nudges_a_stalled_slip():
-    c = ReactiveClose(PivotProtocol(hold_s=0.2, start_check_s=0.3))
-    cmds = _drive(c, [10.0] * 90)
-    assert cmds[20] == 210 and all(x is None for x in cmds[:20])
-    # no turn after 0.3 s: one count more open, twice
-    assert [x for x in cmds[21:] if x is not None] == [209, 208]
-    # the loop delay it measured: the pressure fell at frame 25, 50 ms after the opening
-    assert c.diagnostics().response_delay_s == pytest.approx(0.05)
-    assert c.diagnostics().extra_counts == 2
+def _drive_touch_opening(controller, angles, actions):
+    """Like _drive, without a preset opening: the controller searches by touch."""
+    controller.reset(target_deg=90.0, initial_deg=10.0)
+    for k, ang in enumerate(angles):
+        obs = FakeObs(0.01 * k, stripe_image(ang - 10.0, 50.0), np.zeros(2), 10.0, 207.0)
+        actions.append(controller.step(obs))
+
+
+def test_the_opening_is_found_by_touch_and_steps_back_when_the_turn_starts():
+    c = ReactiveClose(PivotProtocol(hold_s=0.2))
+    actions = []
+    # no turn for 0.6 s after the hold, then the bar turns at 1 deg per frame
+    angles = np.concatenate([np.full(80, 10.0), 10.0 + np.arange(1, 101)])
+    _drive_touch_opening(c, angles, actions)
+    cmds = [a.command for a in actions]
+    assert all(x is None for x in cmds[:20])
+    # the search starts at the hold (contact 207 + 37.5 counts) and the offset beyond the
+    # contact decays by exp(-t / 0.25 s) while touch sees no turn
+    assert cmds[20] == round(207 + 37.5)
+    search = [(k, x) for k, x in enumerate(cmds[20:80], 20) if x is not None]
+    offsets = np.array([x - 207 for _, x in search], float)
+    assert np.all(np.diff(offsets) < 0)
+    k, x = search[-1]
+    assert x - 207 == pytest.approx(37.5 * math.exp(-(k - 20) * 0.01 / 0.25), abs=0.51)
+    (detected,) = [e for a in actions for e in a.events if isinstance(e, SlipDetected)]
+    # seen once the median of three frames turned 1.5 deg: the grip steps back, never looser
+    assert 0.81 <= detected.time_s <= 0.84 and detected.position >= search[-1][1]
+    after = [x for x in cmds[int(round(detected.time_s * 100)) + 1 :] if x is not None]
+    assert after == [255]  # no more loosening while it turns; then the re-close at 90 deg
 
 
 def test_reactive_closes_when_touch_reaches_the_target():
@@ -311,7 +332,8 @@ def test_corrective_lands_closer_than_a_single_stage():
                 assert target - rest > c.config.tolerance_deg
     assert max(corrections) >= 1
     assert np.mean(errs_two) < 0.5 * np.mean(errs_one)
-    assert max(errs_two) < 3.0
+    # every trial ends within twice the tolerance (a correction's overshoot is final)
+    assert max(errs_two) < 2 * CorrectiveConfig().tolerance_deg
 
 
 def test_corrective_follows_touch_not_truth():
@@ -330,18 +352,18 @@ def test_corrective_follows_touch_not_truth():
 # ----------------------------------------------------------------------------- protocol
 
 
-def test_actions_carry_the_opening_the_start_assist_and_the_reclose():
+def test_actions_carry_the_opening_and_the_reclose():
     actions = []
-    c = ReactiveClose(PivotProtocol(hold_s=0.1, start_check_s=0.3))
+    c = ReactiveClose(PivotProtocol(hold_s=0.1))
     angles = np.concatenate([np.full(50, 10.0), np.linspace(10, 150, 60)])
     _drive(c, angles, actions=actions)
     events = [e for a in actions for e in a.events]
     kinds = [type(e) for e in events]
-    # opened at 0.1 s to 210, one count more at 0.4 s (no turn yet), re-closed, done
-    assert kinds == [Opened, Loosened, Reclosed, Done]
+    # a preset opening (a recording protocol's): opened at 0.1 s to 210, re-closed, done
+    assert kinds == [Opened, Reclosed, Done]
     assert events[0].time_s == pytest.approx(0.1) and events[0].position == 210
-    assert events[1].position == 209
-    reclosed = events[2]
+    assert all(a.command is None for a in actions[11:50])  # no loosening of a preset
+    reclosed = events[1]
     assert reclosed.position == 255 and reclosed.prediction is None
     assert abs(reclosed.estimate_deg - 90.0) < 4.0
     d = c.diagnostics()

@@ -75,7 +75,8 @@ class CorrectiveConfig:
         le=20,
         doc="A correction first opens to the grip that started stage 1's slip, scaled by the "
         "gravity torque (sin(rest) / sin(start), see scale_by_gravity), plus this many counts "
-        "tighter, then loosens one count per step_s until the slip restarts.",
+        "tighter, then loosens as the protocol does (exponentially, while touch sees no "
+        "turn) until the slip restarts.",
     )
     scale_by_gravity: bool = param(
         True,
@@ -83,18 +84,12 @@ class CorrectiveConfig:
         "the friction torque that holds the bar is proportional to the grip force, the "
         "gravity torque to the sine of the angle.",
     )
-    step_s: float = param(
-        0.1,
-        unit="s",
-        gt=0.0,
-        le=5.0,
-        doc="Loosen one count per this period until touch sees the slip restart.",
-    )
-    max_loosen_counts: int = param(
-        30, ge=0, le=100, doc="Counts of loosening at most in one correction."
-    )
     restart_deg: float = param(
-        1.0, unit="deg", gt=0.0, le=20.0, doc="Turn (touch) that counts as a restarted slip."
+        1.5,
+        unit="deg",
+        gt=0.0,
+        le=20.0,
+        doc="Turn (touch) over the protocol's turn window that counts as a restarted slip.",
     )
     lead_s: float = param(
         0.2,
@@ -151,7 +146,9 @@ class CorrectiveLookahead(AdaptiveLookahead):
         super().__init__(model, fit, protocol)
         self.config = config or CorrectiveConfig()
 
-    def reset(self, target_deg: float, initial_deg: float, open_position: int) -> None:
+    def reset(
+        self, target_deg: float, initial_deg: float, open_position: int | None = None
+    ) -> None:
         super().reset(target_deg, initial_deg, open_position)
         self.final_target_deg = float(target_deg)
         self.target_deg = float(target_deg) - self.config.margin_deg  # stage 1's aim
@@ -161,9 +158,8 @@ class CorrectiveLookahead(AdaptiveLookahead):
         self.correction_log: list[CorrectionRecord] = []
         self._history: list[tuple[float, float]] = []
         self._t_phase = math.nan
-        self._grip = open_position
+        self._grip = self.open_position
         self.initial_deg = float(initial_deg)
-        self._contact = math.nan
 
     def diagnostics(self) -> PivotDiagnostics:
         base = super().diagnostics()
@@ -228,6 +224,8 @@ class CorrectiveLookahead(AdaptiveLookahead):
         t = obs.time_s
         self._history.append((t, self.estimate_deg))
         self._history = [(tt, a) for tt, a in self._history if tt >= t - 1.0]
+        w = self.protocol.turn_window_s
+        self._recent = [(tt, a) for tt, a in self._history if tt >= t - w - 1e-9]
         if self.phase == "settle":
             return self._settle(t)
         if self.phase == "correct":
@@ -235,8 +233,6 @@ class CorrectiveLookahead(AdaptiveLookahead):
         return Action()
 
     def _stage_one(self, obs) -> Action[int]:
-        if self.phase == "hold":
-            self._contact = float(obs.grip_closing)  # the fingers' position at the hold
         action = super().step(obs)
         self._history.append((obs.time_s, self.estimate_deg))
         if self.phase != "closed":
@@ -271,9 +267,9 @@ class CorrectiveLookahead(AdaptiveLookahead):
             self.corrections += 1
             self.phase, self._t_phase = "correct", t
             self._loosened = 0
-            self._angle_at_open = rest
-            self._last_loosen = t
             self._grip = self._correction_grip(rest)
+            self._offset = self._grip - self._contact if math.isfinite(self._contact) else 0.0
+            self._turning = False
             return Action(self._grip, (CorrectionStarted(t, self._grip, rest),))
         self.phase = "done"
         return Action(None, (Done(t),))
@@ -290,13 +286,19 @@ class CorrectiveLookahead(AdaptiveLookahead):
             )
             self.phase, self._t_phase = "settle", t
             return Action(self.protocol.close_position, (self._reclosed(t),))
-        if t - self._last_loosen >= c.step_s:
-            # the protocol's start assist, finer: one count looser per step_s for as long
-            # as touch sees less than restart_deg of turn over the last step_s
-            turned = self.estimate_deg - self._angle_at_open
-            self._angle_at_open, self._last_loosen = self.estimate_deg, t
-            if turned < c.restart_deg and self._loosened < c.max_loosen_counts:
-                self._loosened += 1
-                self._grip -= 1
-                return Action(self._grip, (Loosened(t, self._grip),))
-        return Action()
+        # the protocol's loosening: while touch sees no turn the grip offset decays
+        # exponentially; when the turn restarts it steps back by the backoff
+        p = self.protocol
+        turning = t - self._t_phase > p.turn_window_s and self._turned_deg() >= c.restart_deg
+        if turning and not self._turning:
+            self._offset *= math.exp(p.backoff_s / p.loosen_time_constant_s)
+        elif not turning and math.isfinite(self._contact):
+            self._offset *= math.exp(-CONTROL_DT_S / p.loosen_time_constant_s)
+        self._turning = turning
+        grip = self._loosened_position() if math.isfinite(self._contact) else self._grip
+        if grip == self._grip:
+            return Action()
+        if grip < self._grip:
+            self._loosened += self._grip - grip
+        self._grip = grip
+        return Action(grip, (Loosened(t, grip),))

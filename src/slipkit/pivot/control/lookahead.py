@@ -114,7 +114,9 @@ class ModelController(PivotController):
         super().__init__(protocol, health)
         self.model = model
 
-    def reset(self, target_deg: float, initial_deg: float, open_position: int) -> None:
+    def reset(
+        self, target_deg: float, initial_deg: float, open_position: int | None = None
+    ) -> None:
         super().reset(target_deg, initial_deg, open_position)
         self.fault_reason = ""
 

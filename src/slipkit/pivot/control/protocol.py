@@ -1,9 +1,17 @@
 """The pivot protocol every paper-000 controller runs, its events and its diagnostics.
 
-Hold, open the gripper slightly so the object slips under gravity (opening one more count
-if touch sees no turn: the start assist), and re-close at the moment the controller's
-rule (:meth:`PivotController.should_close`) says the object will come to rest at the
-target. :meth:`PivotController.step` returns a :class:`~slipkit.core.control.Action`
+Hold, open the gripper until the object slips under gravity, and re-close at the moment
+the controller's rule (:meth:`PivotController.should_close`) says the object will come to
+rest at the target. The opening is found by touch (:meth:`PivotController.reset` without
+an ``open_position``): from the firm hold the grip offset beyond the contact position
+decays exponentially (a constant relative loosening rate, so the overshoot past the
+slipping grip is a fixed fraction of it, whatever the object) until the touch estimate
+has turned ``search_turn_deg`` from its value at the hold; the grip then steps back
+tighter by what it loosened during ``search_backoff_s`` (the loop and detection delay),
+and the slip goes on near the least slipping grip. If touch sees too little turn later,
+the protocol opens one count more (the start assist). Nothing about the object is known:
+only touch and the finger encoder. A recording protocol (the demonstrations) may instead
+set the opening (``open_position``). :meth:`PivotController.step` returns a :class:`~slipkit.core.control.Action`
 whose command is the gripper closing value (or None: unchanged) and whose events say
 what happened: :class:`Opened`, :class:`Loosened`, :class:`Reclosed`,
 :class:`CorrectionStarted`, :class:`~slipkit.core.control.Done`, and
@@ -23,15 +31,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from slipkit.core.config import param, validate
-from slipkit.core.control import Action, Done, Event
+from slipkit.core.control import Action, Done, Event, Fault
 from slipkit.pivot.control.estimation import StripeTemplateMatcher, TactileAngleTracker
 from slipkit.pivot.control.health import TaxelHealth, TaxelHealthConfig
-from slipkit.pivot.interface import CLOSING_MAX
+from slipkit.pivot.interface import CLOSING_MAX, CONTROL_DT_S
 
 __all__ = [
     "PivotProtocol",
     "Opened",
     "Loosened",
+    "SlipDetected",
     "Reclosed",
     "CorrectionStarted",
     "CorrectionRecord",
@@ -54,6 +63,14 @@ class Opened(Event):
     """The slight opening of the protocol: the slip may start."""
 
     position: int
+
+
+@dataclass(frozen=True)
+class SlipDetected(Event):
+    """The opening search saw the slip start: the grip steps back to ``position``."""
+
+    position: int
+    turned_deg: float
 
 
 @dataclass(frozen=True)
@@ -104,7 +121,7 @@ class PivotDiagnostics:
     t_open: float
     t_close: float
     angle_at_close_deg: float
-    extra_counts: int
+    extra_counts: int  # counts loosened after the slip started (stalls)
     response_delay_s: float
     corrections: int = 0
     rest_estimates_deg: tuple[float, ...] = ()
@@ -116,19 +133,50 @@ class PivotProtocol:
     """What every pivot controller does around its re-close rule."""
 
     hold_s: float = param(0.2, unit="s", ge=0.0, le=10.0, doc="Firm hold before the opening.")
-    start_check_s: float = param(
-        0.6,
+    hold_counts: float = param(
+        37.5,
+        ge=1.0,
+        le=255.0,
+        doc="The firm hold's closing value beyond the contact position (counts; the "
+        "gripper's hold force over its servo stiffness): where the opening starts.",
+    )
+    loosen_time_constant_s: float = param(
+        0.25,
         unit="s",
         gt=0.0,
         le=10.0,
-        doc="If touch sees less than start_min_deg of turn by then, open one count more.",
+        doc="While touch sees no turn, the grip offset beyond the contact decays as "
+        "exp(-t / this): the opening search from the hold, and again whenever the slip stalls.",
     )
-    start_min_deg: float = param(
-        3.0, unit="deg", gt=0.0, le=45.0, doc="Turn that counts as a started slip."
+    turn_window_s: float = param(
+        0.2,
+        unit="s",
+        gt=0.0,
+        le=5.0,
+        doc="The slip is going on while the touch estimate turned at least turn_min_deg "
+        "over this window (from the hold, at the start).",
     )
-    max_extra_counts: int = param(3, ge=0, le=20, doc="Extra opening counts at most.")
+    turn_min_deg: float = param(
+        1.5, unit="deg", gt=0.0, le=20.0, doc="Turn over turn_window_s that counts as slipping."
+    )
+    backoff_s: float = param(
+        0.05,
+        unit="s",
+        ge=0.0,
+        le=1.0,
+        doc="When touch sees the turn (re)start, the grip steps back by what it loosened "
+        "over this long (the loop and detection delay): the slip goes on near the least "
+        "slipping grip.",
+    )
+    search_max_s: float = param(
+        3.0,
+        unit="s",
+        gt=0.0,
+        le=30.0,
+        doc="No turn this long after the opening: the search gives up and re-closes with a fault.",
+    )
     max_slip_s: float = param(
-        4.0, unit="s", gt=0.1, le=30.0, doc="Re-close anyway after this long."
+        6.0, unit="s", gt=0.1, le=30.0, doc="Re-close anyway this long after the slip started."
     )
     close_position: int = param(
         CLOSING_MAX,
@@ -157,18 +205,27 @@ class PivotController:
         self.protocol = protocol or PivotProtocol()
         self.health = TaxelHealth(health)
 
-    def reset(self, target_deg: float, initial_deg: float, open_position: int) -> None:
-        """Start a trial: target angle, the known start angle, the slight opening's g."""
+    def reset(
+        self, target_deg: float, initial_deg: float, open_position: int | None = None
+    ) -> None:
+        """Start a trial: target angle, the known start angle, and the slight opening's g
+        if a recording protocol sets it (None: the opening is found by touch)."""
         self.target_deg = float(target_deg)
         self.tracker = TactileAngleTracker(initial_deg, estimator=_matcher())
-        self.open_position = int(open_position)
+        self.preset_opening = open_position is not None
+        self.open_position = int(open_position) if open_position is not None else -1
         self.phase = "hold"
         self.t_open = math.nan
+        self.t_slip = math.nan
+        self._contact = math.nan
+        self._offset = math.nan
+        self._command = -1
+        self._turning = False
+        self._hold_deg = float(initial_deg)
+        self._recent: list[tuple[float, float]] = []
         self.t_close = math.nan
         self.angle_at_close = math.nan
         self.extra_counts = 0
-        self._last_check = 0.0
-        self._angle_at_check = initial_deg
         self.estimate_deg = initial_deg
         self._hold_pressure = math.nan
         self.response_delay_s = math.nan
@@ -207,7 +264,7 @@ class PivotController:
         # the loop's own latency, measured online: from the opening command to the first
         # frame whose total pressure shows the grip loosening
         if (
-            self.phase == "slip"
+            self.phase in ("search", "slip")
             and math.isnan(self.response_delay_s)
             and pressure < 0.9 * self._hold_pressure
         ):
@@ -219,26 +276,76 @@ class PivotController:
         p = self.protocol
         t = obs.time_s
         self._measure_delay(t, pressure)
+        self._recent = [(tt, a) for tt, a in self._recent if tt >= t - p.turn_window_s - 1e-9]
+        self._recent.append((t, self.estimate_deg))
         if self.phase == "hold":
             self._hold_pressure = pressure
-            if t >= p.hold_s:
-                self.phase, self.t_open = "slip", t
-                self._last_check, self._angle_at_check = t, self.estimate_deg
+            self._contact = float(obs.grip_closing)  # the fingers' position at the hold
+            if t < p.hold_s:
+                return Action()
+            self.phase, self.t_open = "slip", t
+            if self.preset_opening:
+                self.t_slip = t
                 return Action(self.open_position, (Opened(t, self.open_position),))
-            return Action()
+            self._hold_deg = float(np.median([a for _, a in self._recent]))
+            self._offset = p.hold_counts
+            self._command = self.open_position = self._loosened_position()
+            return Action(self._command, (Opened(t, self._command),))
         if self.phase != "slip":
             return Action()
-        if self.should_close(obs, t - self.t_open) or t - self.t_open >= p.max_slip_s:
+        closing = self._close_if_due(obs, t)
+        if closing is not None or self.preset_opening:
+            return closing or Action()
+        return self._keep_slipping(t)
+
+    def _close_if_due(self, obs, t: float) -> Action[int] | None:
+        """The re-close, once the slip has started and the controller's rule says so."""
+        p = self.protocol
+        if not math.isfinite(self.t_slip):
+            if t - self.t_open < p.search_max_s:
+                return None
+            self.phase, self.t_close, self.angle_at_close = "closed", t, self.estimate_deg
+            reason = f"touch saw no turn in the {p.search_max_s:g} s after the opening"
+            return Action(p.close_position, (self._reclosed(t), Fault(t, reason), Done(t)))
+        if self.should_close(obs, t - self.t_slip) or t - self.t_slip >= p.max_slip_s:
             self.phase, self.t_close, self.angle_at_close = "closed", t, self.estimate_deg
             return Action(p.close_position, (self._reclosed(t), Done(t)))
-        if t - self._last_check >= p.start_check_s:
-            turned = self.estimate_deg - self._angle_at_check
-            self._last_check, self._angle_at_check = t, self.estimate_deg
-            if turned < p.start_min_deg and self.extra_counts < p.max_extra_counts:
-                self.extra_counts += 1
-                self.open_position -= 1
-                return Action(self.open_position, (Loosened(t, self.open_position),))
-        return Action()
+        return None
+
+    def _turned_deg(self) -> float:
+        """Turn of the touch estimate over the last turn window (from the hold's median
+        before the slip started): medians of three frames at both ends, against outliers."""
+        now = float(np.median([a for _, a in self._recent[-3:]]))
+        if not math.isfinite(self.t_slip):
+            return now - self._hold_deg
+        return now - float(np.median([a for _, a in self._recent[:3]]))
+
+    def _loosened_position(self) -> int:
+        return int(np.clip(round(self._contact + self._offset), 0, CLOSING_MAX))
+
+    def _keep_slipping(self, t: float) -> Action[int]:
+        """While touch sees no turn, loosen (the offset decays exponentially); when the
+        turn (re)starts, step back by what the loosening did over ``backoff_s``."""
+        p = self.protocol
+        turning = self._turned_deg() >= p.turn_min_deg
+        events: tuple[Event, ...] = ()
+        if turning and not self._turning:
+            self._offset *= math.exp(p.backoff_s / p.loosen_time_constant_s)
+            if not math.isfinite(self.t_slip):
+                self.t_slip = t
+                events = (SlipDetected(t, self._loosened_position(), self._turned_deg()),)
+        elif not turning and t - self.t_slip < p.turn_window_s:
+            turning = True  # a fresh slip: give touch one window to see it going on
+        elif not turning:
+            self._offset *= math.exp(-CONTROL_DT_S / p.loosen_time_constant_s)
+        self._turning = turning
+        command = self._loosened_position()
+        if command == self._command and not events:
+            return Action()
+        if command < self._command and math.isfinite(self.t_slip):
+            self.extra_counts += self._command - command
+        self._command = self.open_position = command
+        return Action(command, events)
 
     def should_close(self, obs, t_since_open: float) -> bool:
         raise NotImplementedError

@@ -94,15 +94,16 @@ class TrialSpec:
     only): the arm carries the object this far towards -x, starting with the opening.
     ``open_position``: the slight opening's closing value set by a recording protocol
     (the demonstrations: teleoperation-like labelled data collection, not a controller
-    under evaluation); None, as in every evaluation: the touch opening of
-    ``open_force_n`` (:func:`touch_opening`).
+    under evaluation); else ``open_force_n``: a scripted opening of that grip force
+    (:func:`touch_opening`); both None, as in every evaluation: the controller finds the
+    opening by touch (:class:`~slipkit.pivot.control.protocol.PivotProtocol`).
     """
 
     seed: int
     object: ObjectSpec
     object_set: str
     target_deg: float
-    open_force_n: float
+    open_force_n: float | None
     command_latency_s: float
     sensing_delay_steps: int
     initial_deg: float
@@ -254,7 +255,7 @@ def run_episode(
         controller = supervised(controller, rules.supervisor)
     obs = reset_trial(world, spec.seed, spec.initial_deg, spec.object)
     opening = spec.open_position
-    if opening is None:
+    if opening is None and spec.open_force_n is not None:
         opening = touch_opening(obs, world.config, spec.open_force_n)
     controller.reset(spec.target_deg, initial_deg=spec.known_start_deg, open_position=opening)
     move_to = _move_target(world, spec)

@@ -77,15 +77,6 @@ class PivotEvalConfig:
     calibration_trials: int = param(
         100, ge=3, le=10000, doc="Trials per pass that calibrate the look-ahead."
     )
-    open_force_n: tuple[float, ...] = param(
-        (2.0, 2.2),
-        unit="N",
-        gt=0.0,
-        le=20.0,
-        doc="Range of the slight opening. Every controller opens gently (the top of the "
-        "demonstrations' range) and the protocol opens one count more per start check until "
-        "the slip starts: slower slips stop more precisely.",
-    )
     command_latency_s: tuple[float, ...] = param(
         (0.005, 0.02), unit="s", ge=0.0, le=0.2, doc="Range of the command latency."
     )
@@ -222,7 +213,7 @@ def draw_specs(
                     object=objects[int(rng.integers(len(objects)))],
                     object_set=object_set,
                     target_deg=float(t if t is not None else rng.uniform(30.0, 170.0)),
-                    open_force_n=float(rng.uniform(*cfg.open_force_n)),
+                    open_force_n=None,  # every controller finds its opening by touch
                     command_latency_s=float(rng.uniform(*cfg.command_latency_s))
                     + cfg.compute_latency_s,
                     sensing_delay_steps=int(
