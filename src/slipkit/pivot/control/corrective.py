@@ -84,6 +84,15 @@ class CorrectiveConfig:
         "the friction torque that holds the bar is proportional to the grip force, the "
         "gravity torque to the sine of the angle.",
     )
+    loosen_time_constant_s: float = param(
+        0.6,
+        unit="s",
+        gt=0.0,
+        le=10.0,
+        doc="A correction loosens as the protocol does, slower: the grip offset decays as "
+        "exp(-t / this) while touch sees no turn (the object rests near the target and a "
+        "fast restart would overshoot).",
+    )
     restart_deg: float = param(
         1.5,
         unit="deg",
@@ -291,9 +300,9 @@ class CorrectiveLookahead(AdaptiveLookahead):
         p = self.protocol
         turning = t - self._t_phase > p.turn_window_s and self._turned_deg() >= c.restart_deg
         if turning and not self._turning:
-            self._offset *= math.exp(p.backoff_s / p.loosen_time_constant_s)
+            self._offset *= math.exp(p.backoff_s / c.loosen_time_constant_s)
         elif not turning and math.isfinite(self._contact):
-            self._offset *= math.exp(-CONTROL_DT_S / p.loosen_time_constant_s)
+            self._offset *= math.exp(-CONTROL_DT_S / c.loosen_time_constant_s)
         self._turning = turning
         grip = self._loosened_position() if math.isfinite(self._contact) else self._grip
         if grip == self._grip:

@@ -149,7 +149,7 @@ class PivotProtocol:
         "exp(-t / this): the opening search from the hold, and again whenever the slip stalls.",
     )
     turn_window_s: float = param(
-        0.2,
+        0.25,
         unit="s",
         gt=0.0,
         le=5.0,
@@ -314,11 +314,11 @@ class PivotController:
 
     def _turned_deg(self) -> float:
         """Turn of the touch estimate over the last turn window (from the hold's median
-        before the slip started): medians of three frames at both ends, against outliers."""
-        now = float(np.median([a for _, a in self._recent[-3:]]))
+        before the slip started): medians of five frames at both ends, against outliers."""
+        now = float(np.median([a for _, a in self._recent[-5:]]))
         if not math.isfinite(self.t_slip):
             return now - self._hold_deg
-        return now - float(np.median([a for _, a in self._recent[:3]]))
+        return now - float(np.median([a for _, a in self._recent[:5]]))
 
     def _loosened_position(self) -> int:
         return int(np.clip(round(self._contact + self._offset), 0, CLOSING_MAX))
