@@ -29,6 +29,7 @@ from slipkit.core.executor import ExecutorConfig, make_executor
 from slipkit.core.registry import declare_robot, task
 from slipkit.core.runs import read_run_config, write_json
 from slipkit.pivot.data.dataset import DatasetConfig
+from slipkit.pivot.distribution import sample as sample_objects
 from slipkit.pivot.experiments.demonstrations import DemoConfig, collect
 from slipkit.pivot.experiments.episode import EndRules
 from slipkit.pivot.experiments.evaluation import (
@@ -70,7 +71,12 @@ __all__ = [
 
 DEFAULT_DATASET = "data/pivot-demos"
 
-declare_robot("pivot", object_spec=ObjectSpec, world_config=PivotWorldConfig)
+declare_robot(
+    "pivot",
+    object_spec=ObjectSpec,
+    world_config=PivotWorldConfig,
+    sample_objects=lambda n, seed: sample_objects(n, seed),
+)
 _IN_RANGE = bundled_object_set("pivot_in_range")
 
 
