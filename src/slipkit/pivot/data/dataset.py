@@ -26,6 +26,7 @@ __all__ = [
     "Samples",
     "INPUT_FEATURES",
     "build_samples",
+    "context_windows",
     "split_samples",
     "Normalizer",
 ]
@@ -83,7 +84,7 @@ class DatasetConfig:
 class Samples:
     """Aligned sample arrays (N rows)."""
 
-    x: np.ndarray  # (N, 60) inputs
+    x: np.ndarray  # (N, 60) inputs, or (N, K, 60) windows of the last K frames
     y: np.ndarray  # (N, H) future labels
     y_true: np.ndarray  # (N, H) future true angles (for evaluation)
     label: np.ndarray  # (N,) current label
@@ -123,16 +124,32 @@ def median_filter(values: np.ndarray, frames: int) -> np.ndarray:
     )
 
 
-def build_samples(episodes: list[DatasetEpisode], cfg: DatasetConfig) -> Samples:
+def context_windows(inputs: np.ndarray, frames: int) -> np.ndarray:
+    """(T, F) inputs -> (T, frames, F): row ``t`` holds frames ``t - frames + 1 .. t`` (oldest
+    first); before the episode's first frame, the first frame repeats (as the runtime's
+    history starts: :meth:`~slipkit.pivot.model.runtime.PredictiveModel.predict_step`)."""
+    idx = np.maximum(np.arange(len(inputs))[:, None] + np.arange(1 - frames, 1)[None, :], 0)
+    return inputs[idx]
+
+
+def build_samples(
+    episodes: list[DatasetEpisode], cfg: DatasetConfig, context_frames: int = 1
+) -> Samples:
+    """Samples of ``episodes``; with ``context_frames`` > 1, ``x`` holds each sample's
+    window of the last ``context_frames`` frames, (N, context_frames, 60)
+    (:func:`context_windows`), for the temporal models."""
     parts = []
     for ep in episodes:
         lab = median_filter(ep.arrays[f"label.{cfg.label}"].reshape(-1), cfg.label_median_frames)
         true = ep.arrays["label.true_angle"].reshape(-1).astype(np.float32)
         keep = (lab >= cfg.min_label_deg) & (lab <= cfg.max_label_deg)
         n = len(ep)
+        x = episode_inputs(ep)
+        if context_frames > 1:
+            x = context_windows(x, context_frames)
         parts.append(
             (
-                episode_inputs(ep)[keep],
+                x[keep],
                 _future(lab, cfg.horizon)[keep],
                 _future(true, cfg.horizon)[keep],
                 lab[keep],
@@ -185,10 +202,12 @@ class Normalizer:
 
     @classmethod
     def fit(cls, train: Samples) -> Normalizer:
-        x_std = train.x.std(0).astype(np.float64)
+        """Statistics of the training split's current frames (a window's last frame)."""
+        x = train.x[:, -1, :] if train.x.ndim == 3 else train.x
+        x_std = x.std(0).astype(np.float64)
         y_std = train.y.std(0)
         return cls(
-            train.x.mean(0).astype(np.float32),
+            x.mean(0).astype(np.float32),
             np.where(x_std > 1e-6, 1.0 / np.maximum(x_std, 1e-6), 0.0).astype(np.float32),
             train.y.mean(0).astype(np.float32),
             np.where(y_std > 1e-6, y_std, 1.0).astype(np.float32),

@@ -37,7 +37,7 @@ __all__ = [
 ]
 
 
-def _load(dataset_dir, dataset_cfg: DatasetConfig):
+def _load(dataset_dir, dataset_cfg: DatasetConfig, context_frames: int = 1):
     info, episodes = read_dataset(dataset_dir)  # validated; refused if incomplete
     recorded = info["slipkit"].get("configs", {}).get("world")
     try:  # the world config it was recorded with must be one this slipkit can run
@@ -46,7 +46,7 @@ def _load(dataset_dir, dataset_cfg: DatasetConfig):
         raise ConfigError(
             f"{dataset_dir}: recorded world config is not valid here: {err}"
         ) from None
-    samples = build_samples(episodes, dataset_cfg)
+    samples = build_samples(episodes, dataset_cfg, context_frames)
     return info, episodes, samples
 
 
@@ -125,7 +125,7 @@ def train_pipeline(
                 "train": to_dict(train_cfg),
             },
         )
-    info, episodes, samples = _load(dataset_dir, dataset_cfg)
+    info, episodes, samples = _load(dataset_dir, dataset_cfg, model_cfg.frames)
     splits = split_samples(samples, dataset_cfg)
     progress(
         f"[train] {info['total_episodes']} demonstrations, {len(samples)} samples after removing labels "
@@ -241,7 +241,7 @@ def search_trial(args: tuple) -> dict:
     dataset_cfg = from_dict(DatasetConfig, dataset_cfg_d)
     model_cfg = from_dict(ModelConfig, model_cfg_d)
     train_cfg = from_dict(TrainConfig, train_cfg_d)
-    _, _, samples = _load(dataset_dir, dataset_cfg)
+    _, _, samples = _load(dataset_dir, dataset_cfg, model_cfg.frames)
     splits = split_samples(samples, dataset_cfg)
     r = train_model(splits["train"], splits["val"], model_cfg, train_cfg)
     test_err = r.predict(splits["test"].x) - splits["test"].y

@@ -256,6 +256,8 @@ def _model_config(cfg: TrainTaskConfig, path: str) -> TrainTaskConfig:
         "label_median_frames": "dataset.label_median_frames",
         "hidden": "model.hidden",
         "activation": "model.activation",
+        "architecture": "model.architecture",
+        "context_frames": "model.context_frames",
         "model_config": _model_config,
         "max_epochs": "train.max_epochs",
         "compare_splits": "compare_splits",

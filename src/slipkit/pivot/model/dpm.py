@@ -6,6 +6,14 @@ absolute rotations of the next 20 steps. Adam with learning rate 0.001, mean squ
 error, early stopping on the validation split. Inputs and outputs are standardised with
 statistics of the training split only; the normalisation is part of the exported model.
 
+Architectures (:attr:`ModelConfig.architecture`): ``mlp`` is the paper's network on the
+current frame (the paper's row). Two models with temporal context see a window of the last
+``context_frames`` frames (N, K, 60), so they can infer the object online from how its
+touch changes: ``stack`` feeds the window side by side into the same MLP; ``gru`` runs a
+GRU over the window and the MLP on its last state. All are exported to ONNX by
+``torch.onnx.export``; the runtime holds the frame history
+(:meth:`~slipkit.pivot.model.runtime.PredictiveModel.predict_step`).
+
 This module imports torch; the control loop uses :mod:`slipkit.pivot.model.runtime` instead.
 """
 
@@ -24,9 +32,20 @@ from slipkit.core.progress import progress as progress_bar
 from slipkit.pivot.data.dataset import INPUT_FEATURES, Normalizer, Samples
 from slipkit.pivot.model.runtime import weights_digest
 
-__all__ = ["ModelConfig", "TrainConfig", "TrainResult", "train_model", "export_onnx", "ACTIVATIONS"]
+__all__ = [
+    "ModelConfig",
+    "TrainConfig",
+    "TrainResult",
+    "train_model",
+    "export_onnx",
+    "ACTIVATIONS",
+    "ARCHITECTURES",
+]
 
 ACTIVATIONS = ("relu", "tanh", "elu", "gelu")
+ARCHITECTURES = ("mlp", "stack", "gru")
+#: frames of history of a temporal model when ``context_frames`` is 0
+DEFAULT_CONTEXT_FRAMES = 10
 FORMAT_VERSION = 1
 
 
@@ -38,11 +57,43 @@ class ModelConfig:
         (128, 128, 128, 128, 128), ge=1, le=4096, doc="Hidden layer widths (the paper: 5 layers)."
     )
     activation: str = param("relu", choices=ACTIVATIONS, doc="Hidden activation.")
+    architecture: str = param(
+        "mlp",
+        choices=ARCHITECTURES,
+        doc="mlp: the paper's network on the current frame; stack: the MLP on the last "
+        "context_frames frames side by side; gru: a GRU over the last context_frames frames, "
+        "then the MLP on its last state.",
+    )
+    context_frames: int = param(
+        0,
+        ge=0,
+        le=200,
+        doc="Frames a model sees, the current one included (100 Hz); 0: 1 for mlp, "
+        f"{DEFAULT_CONTEXT_FRAMES} for stack and gru.",
+    )
+    recurrent_units: int = param(64, ge=4, le=1024, doc="gru: hidden units of the GRU.")
 
     def __post_init__(self) -> None:
         validate(self)
         if not self.hidden:
             raise ConfigError("hidden must list at least one layer width")
+        if self.architecture == "mlp" and self.context_frames > 1:
+            raise ConfigError(
+                f"context_frames = {self.context_frames}: the mlp sees one frame; allowed 0 or 1 "
+                "(choose architecture stack or gru for a temporal model)"
+            )
+        if self.architecture != "mlp" and self.context_frames == 1:
+            raise ConfigError(
+                f"context_frames = 1: a temporal model ({self.architecture}) needs a history; "
+                "allowed 0 (the default) or [2, 200]"
+            )
+
+    @property
+    def frames(self) -> int:
+        """Frames of the model's input window (1 for the mlp)."""
+        if self.architecture == "mlp":
+            return 1
+        return self.context_frames or DEFAULT_CONTEXT_FRAMES
 
 
 @dataclass(frozen=True)
@@ -85,16 +136,46 @@ class TrainResult:
         return out * n.y_std + n.y_mean
 
 
-def _build(model_cfg: ModelConfig, n_in: int, n_out: int):
+def _act(name: str):
     import torch.nn as nn
 
-    act = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU, "gelu": nn.GELU}[model_cfg.activation]
+    return {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU, "gelu": nn.GELU}[name]
+
+
+def _mlp(model_cfg: ModelConfig, n_in: int, n_out: int):
+    import torch.nn as nn
+
+    act = _act(model_cfg.activation)
     layers, width = [], n_in
     for h in model_cfg.hidden:
         layers += [nn.Linear(width, h), act()]
         width = h
     layers.append(nn.Linear(width, n_out))
     return nn.Sequential(*layers)
+
+
+def _build(model_cfg: ModelConfig, n_in: int, n_out: int):
+    """The network on standardised inputs: (N, 60) for the mlp, (N, K, 60) windows else."""
+    import torch.nn as nn
+
+    if model_cfg.architecture == "mlp":
+        return _mlp(model_cfg, n_in, n_out)
+    if model_cfg.architecture == "stack":
+        return nn.Sequential(nn.Flatten(1), _mlp(model_cfg, n_in * model_cfg.frames, n_out))
+
+    class RecurrentNet(nn.Module):
+        """A GRU over the window; the MLP head on its state after the current frame."""
+
+        def __init__(self) -> None:
+            super().__init__()
+            self.gru = nn.GRU(n_in, model_cfg.recurrent_units, batch_first=True)
+            self.head = _mlp(model_cfg, model_cfg.recurrent_units, n_out)
+
+        def forward(self, x):
+            states, _ = self.gru(x)
+            return self.head(states[:, -1])
+
+    return RecurrentNet()
 
 
 def train_model(
@@ -119,12 +200,20 @@ def train_model(
                 f"the {name} samples hold values that are not finite (NaN or inf in the "
                 "dataset's inputs or labels): the dataset is damaged"
             )
+    frames = model_cfg.frames
+    for name, part in (("training", train), ("validation", val)):
+        got = 1 if part.x.ndim == 2 else part.x.shape[1]
+        if got != frames:
+            raise ConfigError(
+                f"the {name} samples hold windows of {got} frames; the model "
+                f"({model_cfg.architecture}) takes {frames} (build_samples(context_frames=...))"
+            )
     norm = Normalizer.fit(train)
     xt = torch.from_numpy(norm.inputs(train.x))
     yt = torch.from_numpy((train.y - norm.y_mean) / norm.y_std)
     xv = torch.from_numpy(norm.inputs(val.x))
     yv = val.y
-    net = _build(model_cfg, train.x.shape[1], train.y.shape[1])
+    net = _build(model_cfg, train.x.shape[-1], train.y.shape[1])
     opt = torch.optim.Adam(net.parameters(), lr=train_cfg.learning_rate)
     loss_fn = torch.nn.MSELoss()
     gen = torch.Generator().manual_seed(train_cfg.seed)
@@ -189,16 +278,17 @@ def _exportable(result: TrainResult):
     torch = _torch()
     nn = torch.nn
     norm = result.normalizer
-    linears = [m for m in result.net if hasattr(m, "weight")]
-    act = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU, "gelu": nn.GELU}[
-        result.model_cfg.activation
-    ]
+    temporal = result.model_cfg.architecture != "mlp"
+    linears = [] if temporal else [m for m in result.net if hasattr(m, "weight")]
+    act = _act(result.model_cfg.activation)
 
     class Exported(nn.Module):
         def __init__(self) -> None:
             super().__init__()
             for name in ("x_mean", "x_scale", "y_mean", "y_std"):
                 self.register_buffer(name, torch.from_numpy(np.asarray(getattr(norm, name))))
+            if temporal:  # (N, K, 60) windows; the numpy runtime refuses these
+                self.net = result.net
             for k, layer in enumerate(linears):
                 setattr(self, f"layer{k}", layer)
             self.act = act()
@@ -206,6 +296,8 @@ def _exportable(result: TrainResult):
 
         def forward(self, x):
             h = (x - self.x_mean) * self.x_scale
+            if temporal:
+                return self.net(h) * self.y_std + self.y_mean
             for k in range(self.n):
                 h = getattr(self, f"layer{k}")(h)
                 if k < self.n - 1:
@@ -227,14 +319,18 @@ def _onnx_model(result: TrainResult):
 
     torch = _torch()
     n_in = len(result.normalizer.x_mean)
+    cfg = result.model_cfg
+    shape = (2, n_in) if cfg.architecture == "mlp" else (2, cfg.frames, n_in)
     # the exporter's own notices (deprecations; torchvision's ops it skips) are not ours
     registration = logging.getLogger("torch.onnx._internal.exporter._registration")
     level = registration.level
     registration.setLevel(logging.ERROR)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", FutureWarning)
+        # the GRU's flattened weights, which the exporter reads as constants
+        warnings.filterwarnings("ignore", message=".*_flat_weights", category=UserWarning)
         program = torch.onnx.export(
-            _exportable(result), (torch.zeros(2, n_in),), input_names=["x"],
+            _exportable(result), (torch.zeros(*shape),), input_names=["x"],
             output_names=["v"], dynamic_shapes=({0: torch.export.Dim("batch")},),
             opset_version=18, dynamo=True, verbose=False,
         )  # fmt: skip
@@ -244,12 +340,18 @@ def _onnx_model(result: TrainResult):
     model.producer_name = "slipkit"
     model.producer_version = f"{slipkit.__version__} (torch {torch.__version__})"
     model.model_version = FORMAT_VERSION
-    cfg = result.model_cfg
+    mlp = f"MLP {'x'.join(str(h) for h in cfg.hidden)} {cfg.activation}"
+    structure = {
+        "mlp": f"{mlp} on the current frame",
+        "stack": f"{mlp} on the last {cfg.frames} frames side by side",
+        "gru": f"GRU {cfg.recurrent_units} over the last {cfg.frames} frames, then {mlp}",
+    }[cfg.architecture]
+    window = "" if cfg.architecture == "mlp" else f" x {cfg.frames} frames (oldest first)"
     model.doc_string = (
-        "slipkit deep predictive model (paper 000): the paper's inputs x (batch x "
+        f"slipkit deep predictive model (paper 000): the paper's inputs x (batch{window} x "
         f"{n_in}: static taxels kPa, dynamic, end-effector angle deg, gripper closing) -> "
         f"the next {len(result.normalizer.y_mean)} absolute rotations v (deg, 100 Hz). "
-        f"MLP {'x'.join(str(h) for h in cfg.hidden)} {cfg.activation}; normalisation inside; "
+        f"{structure}; normalisation inside; "
         "schema and training metadata in metadata_props['slipkit']."
     )
     onnx.checker.check_model(model)
@@ -259,8 +361,8 @@ def _onnx_model(result: TrainResult):
 def export_onnx(result: TrainResult, path: str | Path, metadata: dict) -> Path:
     """Write one self-contained ONNX file: normalisation + network, metadata in the file.
 
-    The graph maps the raw 60 inputs (float32, batch x 60) to the 20 predicted absolute
-    rotations in degrees; it is exported with ``torch.onnx.export`` (:func:`_onnx_model`:
+    The graph maps the raw 60 inputs (float32, batch x 60; a temporal model: batch x
+    context_frames x 60, oldest frame first) to the 20 predicted absolute rotations in degrees; it is exported with ``torch.onnx.export`` (:func:`_onnx_model`:
     producer, ``model_version`` and ``doc_string`` filled); ``metadata_props["slipkit"]``
     holds the input schema (feature order, units), the horizon, the normalisation statistics
     and the training metadata.
@@ -276,6 +378,7 @@ def export_onnx(result: TrainResult, path: str | Path, metadata: dict) -> Path:
         "inputs": [{"feature": f, "size": n, "unit": u} for f, n, u in INPUT_FEATURES],
         "n_inputs": int(len(norm.x_mean)),
         "horizon": int(len(norm.y_mean)),
+        "context_frames": result.model_cfg.frames,
         "output_unit": "deg",
         "model": to_dict(result.model_cfg),
         "normalization": {

@@ -8,6 +8,13 @@ differs from the features the caller will feed, weights whose SHA-256 differs fr
 recorded at export (:func:`weights_digest`) or that are not finite, a graph whose input or
 output size differs from the metadata's ``n_inputs`` and ``horizon``, and a model whose
 prediction on a neutral input is not ``horizon`` finite values.
+
+Temporal models (architectures ``stack`` and ``gru``, :mod:`slipkit.pivot.model.dpm`) take
+a window of the last ``context_frames`` frames. The runtime holds that history: call
+:meth:`PredictiveModel.reset` at the start of an episode and
+:meth:`PredictiveModel.predict_step` with every frame (100 Hz) from then on; before the
+window is full the first frame repeats, as in training. For the paper's MLP ``reset`` does
+nothing and ``predict_step(x)`` is ``predict(x)``, so a controller calls both uniformly.
 """
 
 from __future__ import annotations
@@ -81,7 +88,17 @@ class PredictiveModel:
             )
         self.horizon = int(self.metadata["horizon"])
         self.n_inputs = int(self.metadata["n_inputs"])
+        self.architecture = str(self.metadata["model"].get("architecture", "mlp"))
+        #: frames of history the model sees (1: the paper's single-frame MLP)
+        self.context_frames = int(self.metadata.get("context_frames", 1))
+        self._history: np.ndarray | None = None
         _check_graph(proto, path.name, self.metadata)
+        if backend == "numpy" and self.context_frames > 1:
+            raise ConfigError(
+                f"{path.name}: backend = 'numpy' runs the paper's MLP only; this is a temporal "
+                f"model ({self.architecture}, {self.context_frames} frames): use "
+                "backend='onnxruntime'"
+            )
         self.backend = backend
         if backend == "onnxruntime":
             import onnxruntime as ort
@@ -107,6 +124,8 @@ class PredictiveModel:
     def _probe(self, name: str) -> None:
         """A prediction on the normalisation's mean input: ``horizon`` finite values."""
         x = np.asarray(self.metadata["normalization"]["x_mean"], dtype=np.float32)
+        if self.context_frames > 1:
+            x = np.tile(x, (self.context_frames, 1))
         try:
             y = np.asarray(self.predict(x))
         except Exception as err:
@@ -141,13 +160,42 @@ class PredictiveModel:
             raise ConfigError(f"activation {act!r} has no numpy kernel; use backend='onnxruntime'")
         self._act = _ACT[act]
 
-    def predict(self, x: np.ndarray) -> np.ndarray:
-        """(60,) -> (horizon,), or (N, 60) -> (N, horizon)."""
+    def reset(self) -> None:
+        """Forget the frame history (a new episode); nothing to forget for the MLP."""
+        self._history = None
+
+    def predict_step(self, x: np.ndarray) -> np.ndarray:
+        """One frame's 60 inputs -> (horizon,): the prediction from this frame and the
+        history held since :meth:`reset` (the MLP: this frame alone)."""
         x = np.asarray(x, dtype=np.float32)
+        if x.shape != (self.n_inputs,):
+            raise ConfigError(
+                f"predict_step takes one frame of {self.n_inputs} values, got shape {x.shape}"
+            )
+        if self.context_frames == 1:
+            return self.predict(x)
+        if self._history is None:
+            self._history = np.tile(x, (1, self.context_frames, 1))
+        else:
+            self._history[0, :-1] = self._history[0, 1:]
+            self._history[0, -1] = x
+        return self._session_run(self._history)[0]
+
+    def _session_run(self, batch: np.ndarray) -> np.ndarray:
+        return self._run(None, {"x": batch})[0]
+
+    def predict(self, x: np.ndarray) -> np.ndarray:
+        """The MLP: (60,) -> (horizon,), or (N, 60) -> (N, horizon). A temporal model:
+        windows (K, 60) -> (horizon,), or (N, K, 60) -> (N, horizon), oldest frame first."""
+        x = np.asarray(x, dtype=np.float32)
+        if self.context_frames > 1:
+            return self._predict_windows(x)
         single = x.ndim == 1
         batch = x.reshape(1, -1) if single else x
-        if batch.shape[1] != self.n_inputs:
-            raise ConfigError(f"input has {batch.shape[1]} values, the model takes {self.n_inputs}")
+        if batch.ndim != 2 or batch.shape[1] != self.n_inputs:
+            raise ConfigError(
+                f"input has {batch.shape[-1]} values, the model takes {self.n_inputs}"
+            )
         if self.backend == "onnxruntime":
             out = self._run(None, {"x": batch})[0]
         else:
@@ -156,6 +204,19 @@ class PredictiveModel:
                 z = self._act(z @ w + b)
             w, b = self._layers[-1]
             out = (z @ w + b) * self._y_std + self._y_mean
+        return out[0] if single else out
+
+    def _predict_windows(self, x: np.ndarray) -> np.ndarray:
+        single = x.ndim == 2
+        batch = x[None] if single else x
+        k, n = self.context_frames, self.n_inputs
+        if batch.ndim != 3 or batch.shape[1:] != (k, n):
+            raise ConfigError(
+                f"input has shape {x.shape}; this temporal model ({self.architecture}) takes "
+                f"windows ({k}, {n}) or (N, {k}, {n}), oldest frame first, or one frame of "
+                f"{n} values at a time through predict_step"
+            )
+        out = self._session_run(np.ascontiguousarray(batch))
         return out[0] if single else out
 
 
@@ -221,6 +282,11 @@ def _metadata(proto, name: str) -> dict:
         )
     if sum(n for _, n, _ in schema) != meta["n_inputs"]:
         raise ConfigError(f"{name}: metadata n_inputs differs from the sum of the input sizes")
+    frames = meta.get("context_frames", 1)
+    if isinstance(frames, bool) or not isinstance(frames, int) or not 1 <= frames <= 200:
+        raise ConfigError(f"{name}: metadata context_frames must be an integer in [1, 200]")
+    if meta["model"].get("architecture", "mlp") not in ("mlp", "stack", "gru"):
+        raise ConfigError(f"{name}: metadata model.architecture must be mlp, stack or gru")
     hidden = meta["model"].get("hidden")
     if not isinstance(hidden, list) or not isinstance(meta["model"].get("activation"), str):
         raise ConfigError(f"{name}: metadata model must give hidden (a list) and activation")
@@ -258,9 +324,12 @@ def _check_graph(proto, name: str, meta: dict) -> None:
     if len(graph.input) != 1 or len(graph.output) != 1:
         raise ConfigError(f"{name}: the graph must have one input and one output")
     din, dout = _dims(graph.input[0]), _dims(graph.output[0])
-    if len(din) != 2 or din[1] != meta["n_inputs"]:
+    frames = meta.get("context_frames", 1)
+    expected = [meta["n_inputs"]] if frames == 1 else [frames, meta["n_inputs"]]
+    if din[1:] != expected:
         raise ConfigError(
-            f"{name}: the graph's input has shape {din}, the metadata says (batch, {meta['n_inputs']})"
+            f"{name}: the graph's input has shape {din}, the metadata says "
+            f"(batch, {', '.join(str(e) for e in expected)})"
         )
     if len(dout) != 2 or dout[1] not in (None, meta["horizon"]):
         raise ConfigError(
