@@ -266,3 +266,31 @@ def test_the_demonstrator_opens_once_after_the_hold_and_reports_the_command_in_f
     # the frame of the opening was sensed under the hold; the next ones under the opening
     assert commanded == [214] * 6 + [203] * 3
     assert d.diagnostics().t_open == pytest.approx(0.05)
+
+
+def test_demonstrations_from_the_distribution_slip_on_every_object(tmp_path):
+    """8 demonstrations of 4 sampled training objects (each twice): every one slips through
+    the protocol with an opening between the sliding limit and the turning force."""
+    from slipkit.pivot.distribution import sample
+    from slipkit.pivot.feasibility import G, slip_onset_force_n
+
+    cfg = DemoConfig(episodes=8, objects="distribution", n_objects=4, object_seed=5)
+    world = PivotWorldConfig()
+    collect(world, cfg, tmp_path / "d", SERIAL, progress=lambda m: None)
+    _, episodes = read_dataset(tmp_path / "d")
+    objects = sample(4, 5)
+    for ep in episodes:
+        obj = objects[ep.index % 4]
+        assert ep.meta["object"]["name"] == obj.name
+        assert ep.meta["outcome"] == "done"
+        true = ep.arrays["label.true_angle"].ravel()
+        assert abs(true[0] - 10.0) < 1.0 and true[-1] > 150.0
+        lo = obj.mass_kg * G / (2 * obj.friction)
+        hi = slip_onset_force_n(obj, world, cfg.initial_rotation_deg)
+        f = ep.meta["open_force_n"]
+        assert lo + 0.2 * (hi - lo) < f < lo + 0.6 * (hi - lo)
+    assert len({ep.meta["object"]["name"] for ep in episodes}) == 4
+    with pytest.raises(ConfigError, match="object_seed = 10000 .* training objects"):
+        DemoConfig(objects="distribution", object_seed=10000)
+    paper = cfg.paper()
+    assert paper.objects == "paper" and paper.episodes == 100

@@ -46,6 +46,7 @@ __all__ = [
     "DEFAULT_DISTRIBUTION",
     "TRAINING_SEED_LIMIT",
     "sample",
+    "object_at",
     "training_objects",
     "evaluation_objects",
     "check_training_seed",
@@ -90,7 +91,7 @@ class PivotObjectDistribution:
         "25 N hold is within the stroke.",
     )
     grasp_offset_fraction: tuple[float, ...] = param(
-        (0.15, 0.6),
+        (0.25, 0.75),
         ge=0.0,
         le=1.0,
         doc="Grasp offset from the centre of mass as a fraction of the largest valid one "
@@ -149,7 +150,14 @@ def sample(
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ConfigError(f"seed = {seed!r} is out of range: allowed integers >= 0")
     dist = dist or DEFAULT_DISTRIBUTION
-    return tuple(dist.draw(np.random.default_rng([seed, i]), f"s{seed}_{i:03d}") for i in range(n))
+    return tuple(object_at(i, seed, dist) for i in range(n))
+
+
+def object_at(index: int, seed: int, dist: PivotObjectDistribution | None = None) -> ObjectSpec:
+    """Object ``index`` of ``sample(n, seed, dist)`` for any ``n > index``, drawn alone."""
+    return (dist or DEFAULT_DISTRIBUTION).draw(
+        np.random.default_rng([seed, index]), f"s{seed}_{index:03d}"
+    )
 
 
 def check_training_seed(seed: int, field: str = "seed") -> None:

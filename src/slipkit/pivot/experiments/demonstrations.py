@@ -10,15 +10,32 @@ are the object's absolute rotation mapped from its accelerometer (the true angle
 too). Samples with a label below 0 or above 180 degrees are removed when the dataset is
 loaded (:mod:`slipkit.pivot.data.dataset`), not here, so the raw record stays complete.
 
-Spread of slip speeds: every demonstration draws its opening (the grip force of the
-slight opening, turned into a closing value g) and its object from the stated training
-ranges below. A draw that does not slip through 180 degrees (stalls, or the bar slides
-out of the fingers) is recorded as a rejected attempt and redrawn, as an experimenter
-would repeat it; the number of attempts is kept in the episode's metadata.
+Objects (:attr:`DemoConfig.objects`):
+
+* ``paper`` (the paper's protocol, one object family): every demonstration draws its
+  object from the stated training ranges below (mass, length, grasp offset, friction,
+  thickness around the default bar) and its opening as an absolute grip force
+  (``open_force_n``);
+* ``distribution``: ``n_objects`` objects drawn from the documented object distribution
+  (:mod:`slipkit.pivot.distribution`) with a training seed (``object_seed``; the seed
+  policy refuses evaluation seeds), demonstration ``e`` on object ``e % n_objects``. A
+  heavier or slicker object needs a different opening, so the opening is chosen per
+  object from the validated friction law (:mod:`slipkit.pivot.feasibility`): a random
+  fraction (``open_fraction``) of the way from the sliding limit ``m g / (2 mu)`` to the
+  force at which the holding torque equals gravity's torque at the start angle. This uses
+  the object's mass, friction and grasp offset: the opening is set by the recording
+  protocol (teleoperation-like labelled data collection, as an experimenter chooses it
+  for each object), not by a controller under evaluation, which never knows the object.
+
+A draw that does not slip through 180 degrees (stalls, or the bar slides out of the
+fingers) is recorded as a rejected attempt and redrawn (a new opening; in ``paper`` mode
+also a new object), as an experimenter would repeat it; the number of attempts is kept in
+the episode's metadata.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import time
@@ -34,7 +51,9 @@ from slipkit.core.lerobot import DatasetError, atomic_write, read_info
 from slipkit.core.progress import progress as progress_bar
 from slipkit.pivot.control.protocol import Opened, PivotDiagnostics
 from slipkit.pivot.data.lerobot import Stager, finalize, read_dataset
+from slipkit.pivot.distribution import PivotObjectDistribution, check_training_seed, object_at
 from slipkit.pivot.experiments.episode import EndRules, TrialSpec, run_episode
+from slipkit.pivot.feasibility import G, slip_onset_force_n
 from slipkit.pivot.objects import ObjectSpec
 from slipkit.pivot.world import PivotWorld
 
@@ -115,9 +134,38 @@ class DemoConfig:
     thickness_mm: tuple[float, ...] = param(
         (14.0, 18.0), unit="mm", ge=4.0, le=60.0, doc="Training range: thickness."
     )
+    objects: str = param(
+        "paper",
+        choices=("paper", "distribution"),
+        doc="paper: the paper's protocol, objects from the training ranges (mass_kg to "
+        "thickness_mm) and an absolute opening force (open_force_n); distribution: n_objects objects of the documented object "
+        "distribution, the opening chosen per object from the friction law.",
+    )
+    distribution: PivotObjectDistribution = param(
+        PivotObjectDistribution(), doc="distribution: the object distribution drawn from."
+    )
+    n_objects: int = param(
+        20,
+        ge=1,
+        le=10000,
+        doc="distribution: distinct objects; demonstration e uses object e mod n_objects.",
+    )
+    object_seed: int = param(
+        0, ge=0, doc="distribution: training seed of the objects (< 10000: the seed policy)."
+    )
+    open_fraction: tuple[float, ...] = param(
+        (0.25, 0.55),
+        ge=0.0,
+        le=1.0,
+        doc="distribution: the opening's grip force, as a fraction of the way from the "
+        "sliding limit m g / (2 mu) to the force at which the bar starts to turn at the "
+        "start angle (uniform).",
+    )
 
     def __post_init__(self) -> None:
         validate(self)
+        if self.objects == "distribution":
+            check_training_seed(self.object_seed, "object_seed")
         for name in (
             "open_force_n",
             "mass_kg",
@@ -125,6 +173,7 @@ class DemoConfig:
             "grasp_offset_mm",
             "friction",
             "thickness_mm",
+            "open_fraction",
         ):
             lo_hi = getattr(self, name)
             if len(lo_hi) != 2 or lo_hi[0] > lo_hi[1]:
@@ -143,6 +192,26 @@ class DemoConfig:
             friction=u(self.friction),
             thickness_mm=u(self.thickness_mm),
         )
+
+    def paper(self) -> DemoConfig:
+        """The paper's protocol (section III): 100 demonstrations of one object family."""
+        return dataclasses.replace(self, episodes=100, objects="paper")
+
+    def demonstration_object(self, episode: int, rng: np.random.Generator, base: ObjectSpec):
+        """The object of one attempt at demonstration ``episode``."""
+        if self.objects == "paper":
+            return self.draw_object(rng, base)
+        return object_at(episode % self.n_objects, self.object_seed, self.distribution)
+
+    def open_force(self, rng: np.random.Generator, obj: ObjectSpec, world_cfg) -> float:
+        """The grip force (N per pad) of one attempt's slight opening on ``obj``."""
+        if self.objects == "paper":
+            return float(rng.uniform(*self.open_force_n))
+        sliding = obj.mass_kg * G / (2.0 * obj.friction)
+        onset = min(
+            slip_onset_force_n(obj, world_cfg, self.initial_rotation_deg), world_cfg.hold_force_n
+        )
+        return float(sliding + rng.uniform(*self.open_fraction) * (onset - sliding))
 
 
 @dataclass(frozen=True)
@@ -258,8 +327,8 @@ def record_demonstration(world, cfg: DemoConfig, episode: int) -> dict:
     for attempt in range(cfg.max_attempts):
         seed = cfg.seed * 1_000_000 + episode * 100 + attempt
         rng = np.random.default_rng(seed)
-        obj = cfg.draw_object(rng, base)
-        open_force = float(rng.uniform(*cfg.open_force_n))
+        obj = cfg.demonstration_object(episode, rng, base)
+        open_force = cfg.open_force(rng, obj, world.config)
         hold = world.closing_for_force(world.config.hold_force_n, obj)
         opening = world.closing_for_force(open_force, obj)
         spec = _demo_spec(world, cfg, seed, obj, open_force, opening)

@@ -207,6 +207,9 @@ class CollectTaskConfig:
         "episodes": "demonstrations.episodes",
         "seed": "demonstrations.seed",
         "object": "world.object",
+        "objects": "demonstrations.objects",
+        "n_objects": "demonstrations.n_objects",
+        "object_seed": "demonstrations.object_seed",
     },
     output_field="out",
 )
