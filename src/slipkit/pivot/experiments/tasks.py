@@ -29,6 +29,7 @@ from slipkit.core.executor import ExecutorConfig, make_executor
 from slipkit.core.registry import declare_robot, task
 from slipkit.core.runs import read_run_config, write_json
 from slipkit.pivot.data.dataset import DatasetConfig
+from slipkit.pivot.distribution import sample as sample_objects
 from slipkit.pivot.experiments.demonstrations import DemoConfig, collect
 from slipkit.pivot.experiments.episode import EndRules
 from slipkit.pivot.experiments.evaluation import (
@@ -70,7 +71,12 @@ __all__ = [
 
 DEFAULT_DATASET = "data/pivot-demos"
 
-declare_robot("pivot", object_spec=ObjectSpec, world_config=PivotWorldConfig)
+declare_robot(
+    "pivot",
+    object_spec=ObjectSpec,
+    world_config=PivotWorldConfig,
+    sample_objects=lambda n, seed: sample_objects(n, seed),
+)
 _IN_RANGE = bundled_object_set("pivot_in_range")
 
 
@@ -201,6 +207,9 @@ class CollectTaskConfig:
         "episodes": "demonstrations.episodes",
         "seed": "demonstrations.seed",
         "object": "world.object",
+        "objects": "demonstrations.objects",
+        "n_objects": "demonstrations.n_objects",
+        "object_seed": "demonstrations.object_seed",
     },
     output_field="out",
 )
@@ -250,6 +259,8 @@ def _model_config(cfg: TrainTaskConfig, path: str) -> TrainTaskConfig:
         "label_median_frames": "dataset.label_median_frames",
         "hidden": "model.hidden",
         "activation": "model.activation",
+        "architecture": "model.architecture",
+        "context_frames": "model.context_frames",
         "model_config": _model_config,
         "max_epochs": "train.max_epochs",
         "compare_splits": "compare_splits",
