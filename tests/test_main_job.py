@@ -29,10 +29,19 @@ def test_run_folder_holds_config_report_and_plots(quick_run):
         "evaluation",
         "transport",
         "object_sets",
+        "unseen",
+        "calibration_objects",
     ):
         assert key in cfg, key
     report = (quick_run / "report.md").read_text()
-    assert "| within +-5 deg | 50% |" in report and "transport task success | 70%" in report
+    # the headline: the paper's row, the unseen-object conditions first, the bundled set
+    assert "| paper (real UR5 + Robotiq, one object family) | 50% / 80% |" in report
+    head = report[report.index("## Headline") : report.index("## 1.")]
+    assert (
+        head.index("**unseen objects**")
+        < head.index("noise and latency x2")
+        < head.index("bundled set 'in range'")
+    )
     assert "corrective (two-stage, beyond the paper)" in report and "| model_corrective |" in report
     for png in (
         "model/horizon_errors.png",
@@ -40,6 +49,8 @@ def test_run_folder_holds_config_report_and_plots(quick_run):
         "evaluation/final_error_histograms.png",
         "evaluation/angle_traces.png",
         "evaluation/error_vs_target.png",
+        "evaluation/unseen_errors.png",
+        "evaluation/unseen_x2_errors.png",
     ):
         assert (quick_run / png).stat().st_size > 5_000, png
         assert png in report
@@ -72,7 +83,23 @@ def test_every_method_ran_on_the_same_trials(quick_run):
     )
     trials = [sorted(v) for v in by_method.values()]
     assert all(t == trials[0] for t in trials)
-    assert {r["object_set"] for r in rows} == {"in_range", "out_of_range"}
+    assert {r["object_set"] for r in rows} == {"in_range", "unseen", "unseen_x2"}
+    # the unseen objects: drawn with evaluation seeds, never the calibration's (training) ones
+    cfg = json.loads((quick_run / "config.json").read_text())["config"]
+    calibration = {o["name"] for o in cfg["calibration_objects"]}
+    unseen = {r["object"] for r in rows if r["object_set"] == "unseen"}
+    assert len(unseen) == 8 and not unseen & calibration
+    assert all(name.startswith("s10000_") for name in unseen)
+    # the same draws (object, target, seed) at both noise and latency scales
+    pairs = {
+        s: sorted((r["object"], r["target_deg"], r["seed"]) for r in rows if r["object_set"] == s)
+        for s in ("unseen", "unseen_x2")
+    }
+    assert pairs["unseen"] == pairs["unseen_x2"]
+    lat = {
+        s: np.mean([r["command_latency_s"] for r in rows if r["object_set"] == s]) for s in pairs
+    }
+    assert lat["unseen_x2"] > 1.8 * lat["unseen"]
 
 
 def test_the_model_controllers_beat_the_baselines_even_at_quick_size(quick_run):

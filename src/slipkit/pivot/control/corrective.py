@@ -21,6 +21,7 @@ from slipkit.pivot.control.lookahead import AdaptiveLookahead, LookaheadFit, pre
 from slipkit.pivot.control.protocol import (
     CorrectionRecord,
     CorrectionStarted,
+    DropRisk,
     Loosened,
     PivotDiagnostics,
     PivotProtocol,
@@ -287,14 +288,16 @@ class CorrectiveLookahead(AdaptiveLookahead):
         c = self.config
         speed = max(self._speed(t), 0.0)
         reach = self.estimate_deg + speed * self._lead(self.estimate_deg) >= self.final_target_deg
-        if reach or t - self._t_phase >= c.max_correction_s:
+        risk = self.drop_risk()
+        if reach or risk or t - self._t_phase >= c.max_correction_s:
             self.correction_log.append(
                 CorrectionRecord(
                     t, self.estimate_deg, speed, self._lead(self.estimate_deg), self._loosened
                 )
             )
             self.phase, self._t_phase = "settle", t
-            return Action(self.protocol.close_position, (self._reclosed(t),))
+            events = (DropRisk(t, risk),) if risk else ()
+            return Action(self.protocol.close_position, (*events, self._reclosed(t)))
         # the protocol's loosening: while touch sees no turn the grip offset decays
         # exponentially; when the turn restarts it steps back by the backoff
         p = self.protocol

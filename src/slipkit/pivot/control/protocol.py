@@ -32,6 +32,7 @@ import numpy as np
 
 from slipkit.core.config import param, validate
 from slipkit.core.control import Action, Done, Event, Fault
+from slipkit.pivot.control.drop_guard import DropGuard, DropGuardConfig
 from slipkit.pivot.control.estimation import StripeTemplateMatcher, TactileAngleTracker
 from slipkit.pivot.control.health import TaxelHealth, TaxelHealthConfig
 from slipkit.pivot.interface import CLOSING_MAX, CONTROL_DT_S
@@ -41,6 +42,7 @@ __all__ = [
     "Opened",
     "Loosened",
     "SlipDetected",
+    "DropRisk",
     "Reclosed",
     "CorrectionStarted",
     "CorrectionRecord",
@@ -71,6 +73,13 @@ class SlipDetected(Event):
 
     position: int
     turned_deg: float
+
+
+@dataclass(frozen=True)
+class DropRisk(Event):
+    """The drop guard saw translational slip: the protocol re-closes at once."""
+
+    reason: str
 
 
 @dataclass(frozen=True)
@@ -126,6 +135,8 @@ class PivotDiagnostics:
     corrections: int = 0
     rest_estimates_deg: tuple[float, ...] = ()
     correction_log: tuple[CorrectionRecord, ...] = ()
+    #: the drop guard's first reason to re-close ("" = it never fired)
+    drop_risk: str = ""
 
 
 @dataclass(frozen=True)
@@ -184,6 +195,9 @@ class PivotProtocol:
         le=CLOSING_MAX,
         doc="Closing value of the re-close (255: as hard as possible).",
     )
+    drop_guard: DropGuardConfig = param(
+        DropGuardConfig(), doc="Re-close when touch sees translational slip."
+    )
 
     def __post_init__(self) -> None:
         validate(self)
@@ -204,6 +218,7 @@ class PivotController:
     ) -> None:
         self.protocol = protocol or PivotProtocol()
         self.health = TaxelHealth(health)
+        self.drop_guard = DropGuard(self.protocol.drop_guard)
 
     def reset(
         self, target_deg: float, initial_deg: float, open_position: int | None = None
@@ -231,6 +246,8 @@ class PivotController:
         self.response_delay_s = math.nan
         self.last_prediction: np.ndarray | None = None
         self.health.reset()
+        self.drop_guard.reset()
+        self.drop_reason = ""
         self.taxels = np.zeros(0)
         self.dynamic = np.zeros(2)
 
@@ -253,6 +270,7 @@ class PivotController:
             angle_at_close_deg=self.angle_at_close,
             extra_counts=self.extra_counts,
             response_delay_s=self.response_delay_s,
+            drop_risk=self.drop_reason,
         )
 
     def _reclosed(self, t: float) -> Reclosed:
@@ -307,10 +325,37 @@ class PivotController:
             self.phase, self.t_close, self.angle_at_close = "closed", t, self.estimate_deg
             reason = f"touch saw no turn in the {p.search_max_s:g} s after the opening"
             return Action(p.close_position, (self._reclosed(t), Fault(t, reason), Done(t)))
+        risk = self.drop_risk()
+        if risk:
+            self.phase, self.t_close, self.angle_at_close = "closed", t, self.estimate_deg
+            return Action(p.close_position, (DropRisk(t, risk), self._reclosed(t), Done(t)))
         if self.should_close(obs, t - self.t_slip) or t - self.t_slip >= p.max_slip_s:
             self.phase, self.t_close, self.angle_at_close = "closed", t, self.estimate_deg
             return Action(p.close_position, (self._reclosed(t), Done(t)))
         return None
+
+    def touch_speed_deg_s(self) -> float:
+        """The touch estimate's speed over the last turn window (medians of three frames
+        at both ends)."""
+        r = self._recent
+        if len(r) < 4 or r[-1][0] - r[0][0] <= 0.0:
+            return 0.0
+        a1 = float(np.median([a for _, a in r[-3:]]))
+        a0 = float(np.median([a for _, a in r[:3]]))
+        return (a1 - a0) / (r[-2][0] - r[1][0])
+
+    def drop_risk(self) -> str:
+        """The drop guard's verdict on this frame ("" = none); remembered for the record."""
+        t = self._recent[-1][0] if self._recent else math.nan
+        risk = self.drop_guard.update(
+            float(np.mean(self.dynamic)),
+            self.touch_speed_deg_s(),
+            t,
+            float(np.sum(self.taxels)),
+        )
+        if risk and not self.drop_reason:
+            self.drop_reason = risk
+        return risk
 
     def _turned_deg(self) -> float:
         """Turn of the touch estimate over the last turn window (from the hold's median

@@ -136,6 +136,8 @@ class TrialResult:
     time_to_rest_s: float
     #: the reason of the controller's Fault event ("" when none): the trial ended closed
     fault: str = ""
+    #: the drop guard's first reason to re-close ("" = it never fired)
+    drop_risk: str = ""
     #: (time s, true angle deg, touch estimate deg, dropped) per frame, if asked for
     trace: tuple[tuple[float, float, float, float], ...] = field(default=(), repr=False)
 
@@ -306,5 +308,6 @@ def _result(world, controller, spec, obs, run: _Progress, truncated, keep_trace)
         t_close=d.t_close,
         time_to_rest_s=_time_to_rest(run.rows, d.t_close),
         fault=run.fault,
+        drop_risk=d.drop_risk,
         trace=tuple(run.rows) if keep_trace else (),
     )

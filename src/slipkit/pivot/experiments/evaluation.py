@@ -29,6 +29,14 @@ from slipkit.pivot.control.corrective import CorrectiveConfig
 from slipkit.pivot.control.lookahead import LookaheadFit, fit_lookahead, predicted_speed_deg_s
 from slipkit.pivot.control.supervisor import PivotGuardConfig
 from slipkit.pivot.data.lerobot import read_dataset
+from slipkit.pivot.distribution import (
+    DEFAULT_DISTRIBUTION,
+    TRAINING_SEED_LIMIT,
+    PivotObjectDistribution,
+    check_evaluation_seed,
+    evaluation_objects,
+    training_objects,
+)
 from slipkit.pivot.experiments.episode import (
     START_DEG,
     EndRules,
@@ -46,20 +54,29 @@ from slipkit.pivot.experiments.summary import (
     PivotSummary,
     TransportSummary,
     TrialRecord,
+    object_family,
     summarise,
 )
+from slipkit.pivot.feasibility import holdable
 from slipkit.pivot.interface import CONTROL_DT_S
 from slipkit.pivot.model.runtime import PredictiveModel
 from slipkit.pivot.objects import ObjectSet, ObjectSpec
 
 __all__ = [
+    "CALIBRATION_OBJECTS",
     "PivotEvalConfig",
+    "UnseenConfig",
+    "stressed",
     "TransportConfig",
     "open_loop_times",
     "calibrate",
     "evaluate_pivot",
     "evaluate_transport",
 ]
+
+#: the look-ahead calibration's default objects: drawn from the object distribution with a
+#: training seed (never the evaluated objects)
+CALIBRATION_OBJECTS = training_objects(40, seed=1)
 
 
 @dataclass(frozen=True)
@@ -74,6 +91,13 @@ class PivotEvalConfig:
         doc="Target angles (five, spread over the slip, as in the paper's Fig. 1).",
     )
     trials_per_target: int = param(20, ge=1, le=10000, doc="Trials per target and object set.")
+    random_targets_deg: tuple[float, ...] = param(
+        (20.0, 170.0),
+        unit="deg",
+        ge=15.0,
+        le=175.0,
+        doc="Range of the random targets (the calibration's and the unseen-object benchmark's).",
+    )
     calibration_trials: int = param(
         100, ge=3, le=10000, doc="Trials per pass that calibrate the look-ahead."
     )
@@ -114,6 +138,64 @@ class PivotEvalConfig:
 
     def __post_init__(self) -> None:
         validate(self)
+        lo_hi = self.random_targets_deg
+        if len(lo_hi) != 2 or lo_hi[0] > lo_hi[1]:
+            raise ConfigError(
+                f"evaluation.random_targets_deg = {tuple(lo_hi)!r} must be a range (low, high)"
+            )
+
+
+@dataclass(frozen=True)
+class UnseenConfig:
+    """The unseen-object benchmark: objects drawn from the documented distribution with
+    evaluation seeds (never a training seed), one random target each, at the default
+    noise and latency and at ``stress_scales`` times both."""
+
+    objects: int = param(40, ge=0, le=10000, doc="Objects drawn (0: no unseen-object benchmark).")
+    seed: int = param(
+        TRAINING_SEED_LIMIT,
+        ge=TRAINING_SEED_LIMIT,
+        doc="The draw's seed: an evaluation seed (training seeds are below it).",
+    )
+    trials_per_object: int = param(1, ge=1, le=100, doc="Trials (random targets) per object.")
+    stress_scales: tuple[float, ...] = param(
+        (1.0, 2.0),
+        ge=0.0,
+        le=10.0,
+        doc="Conditions: sensor noise (taxels, dynamic channels, accelerometer) and latency "
+        "(command, sensing, compute) times each of these; the same trials in each.",
+    )
+    distribution: PivotObjectDistribution = param(
+        DEFAULT_DISTRIBUTION, doc="The object distribution (slipkit.pivot.distribution)."
+    )
+
+    def __post_init__(self) -> None:
+        validate(self)
+        check_evaluation_seed(self.seed, "unseen.seed")
+
+    def set_name(self, scale: float) -> str:
+        return "unseen" if scale == 1.0 else f"unseen_x{scale:g}"
+
+
+def stressed(world_cfg, cfg: PivotEvalConfig, scale: float):
+    """The world and the trial draws with sensor noise and latencies times ``scale``."""
+    if scale == 1.0:
+        return world_cfg, cfg
+    r = dataclasses.replace
+    world = r(
+        world_cfg,
+        tactile=r(world_cfg.tactile, noise_kpa=world_cfg.tactile.noise_kpa * scale),
+        dynamic=r(world_cfg.dynamic, noise=world_cfg.dynamic.noise * scale),
+        accel_noise_m_s2=world_cfg.accel_noise_m_s2 * scale,
+    )
+    delays = tuple(int(round(k * scale)) for k in cfg.sensing_delay_steps)
+    cfg = r(
+        cfg,
+        command_latency_s=tuple(x * scale for x in cfg.command_latency_s),
+        sensing_delay_steps=delays,
+        compute_latency_s=cfg.compute_latency_s * scale,
+    )
+    return world, cfg
 
 
 @dataclass(frozen=True)
@@ -200,19 +282,22 @@ def transport_task(args: tuple) -> TrialRecord:
 
 # ----------------------------------------------------------------------------- specs
 def draw_specs(
-    cfg: PivotEvalConfig, objects, object_set: str, n: int, targets, salt: int
+    cfg: PivotEvalConfig, objects, object_set: str, n: int, targets, salt: int, cycle=False
 ) -> list[TrialSpec]:
-    """``n`` trials per target (None: a random target) drawn from ``cfg`` and the seed."""
+    """``n`` trials per target (None: a random target in ``cfg.random_targets_deg``) drawn
+    from ``cfg`` and the seed; a random object each, or (``cycle``) the objects in turn."""
     rng = np.random.default_rng([cfg.seed, salt])
     specs = []
+    lo, hi = cfg.random_targets_deg
     for t in targets:
         for _ in range(n):
+            pick = int(rng.integers(len(objects)))
             specs.append(
                 TrialSpec(
                     seed=int(rng.integers(2**31)),
-                    object=objects[int(rng.integers(len(objects)))],
+                    object=objects[len(specs) % len(objects) if cycle else pick],
                     object_set=object_set,
-                    target_deg=float(t if t is not None else rng.uniform(30.0, 170.0)),
+                    target_deg=float(t if t is not None else rng.uniform(lo, hi)),
                     open_force_n=None,  # every controller finds its opening by touch
                     command_latency_s=float(rng.uniform(*cfg.command_latency_s))
                     + cfg.compute_latency_s,
@@ -473,23 +558,81 @@ def run_pivot_trials(ex, tasks, out: Path, progress, label: str = "evaluate") ->
     return records
 
 
+_TARGET_BINS = (20.0, 50.0, 80.0, 110.0, 140.0, 175.0)
+
+
+def _target_groups(records: list[TrialRecord], fixed_targets) -> dict[str, list[TrialRecord]]:
+    """Records by target: each fixed target, or (random targets) by 30-degree range."""
+    targets = {r.spec.target_deg for r in records}
+    if targets <= set(fixed_targets):
+        return {str(t): [r for r in records if r.spec.target_deg == t] for t in fixed_targets}
+    out = {}
+    for lo, hi in zip(_TARGET_BINS[:-1], _TARGET_BINS[1:], strict=True):
+        group = [r for r in records if lo <= r.spec.target_deg < hi]
+        if group:
+            out[f"{lo:g}-{hi:g}"] = group
+    return out
+
+
+def _method_results(rs: list[TrialRecord], cfg: PivotEvalConfig) -> MethodResults:
+    families = sorted({object_family(r.spec.object) for r in rs})
+    return MethodResults(
+        overall=summarise([r.result for r in rs]),
+        per_target={
+            k: summarise([r.result for r in g])
+            for k, g in _target_groups(rs, cfg.targets_deg).items()
+        },
+        per_family={
+            f: summarise([r.result for r in rs if object_family(r.spec.object) == f])
+            for f in families
+        },
+    )
+
+
 def pivot_summary(
     records: list[TrialRecord], cfg: PivotEvalConfig, fit: LookaheadFit, set_names
 ) -> PivotSummary:
-    sets = {}
+    """Every method per object set, over the feasible trials; the infeasible ones counted."""
+    sets, infeasible = {}, {}
     for set_name in set_names:
-        per = {}
-        for m in CONTROLLER_NAMES:
-            rs = [r for r in records if r.method == m and r.spec.object_set == set_name]
-            per[m] = MethodResults(
-                overall=summarise([r.result for r in rs]),
-                per_target={
-                    str(t): summarise([r.result for r in rs if r.spec.target_deg == t])
-                    for t in cfg.targets_deg
-                },
+        in_set = [r for r in records if r.spec.object_set == set_name]
+        first = CONTROLLER_NAMES[0]
+        infeasible[set_name] = sum(1 for r in in_set if r.method == first and not r.feasible)
+        sets[set_name] = {
+            m: _method_results([r for r in in_set if r.method == m and r.feasible], cfg)
+            for m in CONTROLLER_NAMES
+        }
+    return PivotSummary(PAPER, fit, cfg.corrective, sets, infeasible)
+
+
+def _unseen_tasks(world_cfg, cfg: PivotEvalConfig, unseen, methods, model_path, rules):
+    """The unseen-object benchmark's tasks: the same draws at every stress scale."""
+    if unseen is None or unseen.objects == 0:
+        return [], []
+    objects = evaluation_objects(unseen.objects, unseen.seed, unseen.distribution)
+    n = unseen.objects * unseen.trials_per_object
+    base = draw_specs(cfg, objects, "unseen", n, [None], salt=50, cycle=True)
+    tasks, names = [], []
+    for scale in unseen.stress_scales:
+        world_s, cfg_s = stressed(world_cfg, cfg, scale)
+        name = unseen.set_name(scale)
+        names.append(name)
+        for k, spec in enumerate(base):
+            spec = dataclasses.replace(
+                spec,
+                object_set=name,
+                command_latency_s=(spec.command_latency_s - cfg.compute_latency_s) * scale
+                + cfg_s.compute_latency_s,
+                sensing_delay_steps=int(round(spec.sensing_delay_steps * scale)),
             )
-        sets[set_name] = per
-    return PivotSummary(PAPER, fit, cfg.corrective, sets)
+            trace = k < 5  # the first five trials of every condition
+            tasks.append((world_s, spec, methods, str(model_path), rules, trace))
+    return tasks, names
+
+
+def _feasible(task) -> bool:
+    world_cfg, spec = task[0], task[1]
+    return holdable(spec.object, world_cfg, spec.target_deg).holdable
 
 
 def evaluate_pivot(
@@ -502,9 +645,11 @@ def evaluate_pivot(
     executor_cfg=None,
     calibration_objects: tuple[ObjectSpec, ...] | None = None,
     progress=print,
+    unseen: UnseenConfig | None = None,
 ) -> PivotSummary:
     """Calibrate on ``calibration_objects`` (default: the first set), then every controller
-    on every object set; writes trials.jsonl, pivot_summary.json, pivot_table.md, figures."""
+    on every object set at the targets, and on the unseen-object benchmark (``unseen``);
+    writes trials.jsonl, pivot_summary.json, pivot_table.md, figures."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     calib = calibration_objects or object_sets[0].objects
@@ -520,11 +665,20 @@ def evaluate_pivot(
             for k, spec in enumerate(specs):
                 trace = k % n == 0  # the first trial of every target
                 tasks.append((world_cfg, spec, methods, str(model_path), rules, trace))
+        n_fixed = len(tasks)
+        extra, unseen_names = _unseen_tasks(world_cfg, cfg, unseen, methods, model_path, rules)
+        tasks += extra
         records = run_pivot_trials(ex, tasks, out, progress)
-    summary = pivot_summary(records, cfg, fit, [s.name for s in object_sets])
+    feasible = [_feasible(t) for t in tasks]
+    per_task = len(methods)
+    records = [
+        dataclasses.replace(r, feasible=feasible[i // per_task]) for i, r in enumerate(records)
+    ]
+    names = [s.name for s in object_sets] + unseen_names
+    summary = pivot_summary(records, cfg, fit, names)
     n = cfg.trials_per_target
     write_json(out / "pivot_summary.json", summary.to_json())
-    shown = [(t[1], methods) for t in tasks[:: max(1, n)][: cfg.videos]]  # first of each target
+    shown = [(t[1], methods) for t in tasks[: n_fixed : max(1, n)][: cfg.videos]]
     media_or_warning(
         lambda: write_trial_media(world_cfg, shown, str(model_path), rules, out, cfg.rerun),
         "[evaluate] trial videos",

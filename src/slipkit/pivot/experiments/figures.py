@@ -1,4 +1,6 @@
-"""The pivot evaluation's figures (objects inside the training range), from trial records.
+"""The pivot evaluation's figures, from trial records: histograms, error per target and
+angle traces of the first object set at the fixed targets, and for each unseen-object
+condition the final error against the target, per object family.
 
 matplotlib is imported when the figures are drawn (it is slow to import).
 """
@@ -11,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from slipkit.pivot.control.catalog import CONTROLLER_NAMES
+from slipkit.pivot.experiments.summary import object_family
 
 __all__ = ["evaluation_figures"]
 
@@ -81,11 +84,45 @@ def _traces(plt, inr, out: Path) -> None:
     plt.close(fig)
 
 
+def _unseen_errors(plt, records, set_name: str, out: Path) -> None:
+    """Final error against the target for each model controller, coloured by family;
+    drops at the plot's floor, infeasible trials left out."""
+    methods = [m for m in CONTROLLER_NAMES if m.startswith("model_")]
+    fig, axes = plt.subplots(1, len(methods), figsize=(4.5 * len(methods), 3.6), sharey=True)
+    rs = [r for r in records if r.spec.object_set == set_name and r.feasible]
+    families = sorted({object_family(r.spec.object) for r in rs})
+    colours = plt.cm.tab10(np.linspace(0, 1, 10))
+    for ax, m in zip(axes, methods, strict=True):
+        for k, fam in enumerate(families):
+            g = [r for r in rs if r.method == m and object_family(r.spec.object) == fam]
+            err = [
+                -40.0 if r.result.dropped else float(np.clip(r.result.error_deg, -40, 40))
+                for r in g
+            ]
+            ax.scatter([r.spec.target_deg for r in g], err, s=14, color=colours[k % 10], label=fam)
+        ax.axhspan(-5, 5, color="tab:green", alpha=0.15)
+        ax.set_title(_label(m), fontsize=9)
+        ax.set_xlabel("target (deg)")
+    axes[0].set_ylabel("final - target (deg; drops at -40)")
+    axes[-1].legend(fontsize=7)
+    fig.suptitle(f"objects {set_name.replace('_', ' ')}", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(out / f"{set_name}_errors.png", dpi=110)
+    plt.close(fig)
+
+
 def evaluation_figures(records, targets_deg, out: Path) -> None:
-    """Error histograms, median error per target and angle traces, into ``out``."""
+    """Error histograms, median error per target and angle traces of the first object set
+    at the targets, and the unseen-object conditions' errors, into ``out``."""
     from slipkit.pivot.plots import plt
 
-    inr = [r for r in records if r.spec.object_set == "in_range"]
-    _histograms(plt, inr, out)
-    _error_vs_target(plt, inr, targets_deg, out)
-    _traces(plt, inr, out)
+    names = list(dict.fromkeys(r.spec.object_set for r in records))
+    fixed = [n for n in names if not n.startswith("unseen")]
+    if fixed:
+        first = [r for r in records if r.spec.object_set == fixed[0]]
+        _histograms(plt, first, out)
+        _error_vs_target(plt, first, targets_deg, out)
+        _traces(plt, first, out)
+    for name in names:
+        if name.startswith("unseen"):
+            _unseen_errors(plt, records, name, out)

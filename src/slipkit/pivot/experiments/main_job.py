@@ -17,17 +17,21 @@ from pathlib import Path
 from slipkit.core.config import param, validate
 from slipkit.core.runs import write_json, write_text
 from slipkit.pivot.data.dataset import DatasetConfig
+from slipkit.pivot.distribution import evaluation_objects
 from slipkit.pivot.experiments.demonstrations import DemoConfig, collect
 from slipkit.pivot.experiments.evaluation import (
+    CALIBRATION_OBJECTS,
     PivotEvalConfig,
     TransportConfig,
+    UnseenConfig,
     evaluate_pivot,
     evaluate_transport,
 )
 from slipkit.pivot.experiments.predictive import train_pipeline
 from slipkit.pivot.experiments.report import MainReportInputs, main_report
+from slipkit.pivot.feasibility import holdable
 from slipkit.pivot.model.dpm import ModelConfig, TrainConfig
-from slipkit.pivot.objects import ObjectSet, bundled_sets
+from slipkit.pivot.objects import ObjectSet, ObjectSpec, bundled_sets
 from slipkit.pivot.world import PivotWorldConfig
 
 __all__ = ["MainJobConfig", "run_main_job"]
@@ -45,22 +49,41 @@ class MainJobConfig:
     evaluation: PivotEvalConfig = param(PivotEvalConfig(), doc="The pivot evaluation.")
     transport: TransportConfig = param(TransportConfig(), doc="The transport task.")
     object_sets: tuple[ObjectSet, ...] = param(
-        bundled_sets(),
-        doc="Evaluated object sets; the first ('in_range') calibrates and is carried.",
+        bundled_sets(), doc="Object sets evaluated at the targets (the bundled ones)."
+    )
+    unseen: UnseenConfig = param(
+        UnseenConfig(), doc="The unseen-object benchmark; its objects are also carried."
+    )
+    calibration_objects: tuple[ObjectSpec, ...] = param(
+        CALIBRATION_OBJECTS,
+        doc="Objects of the look-ahead calibration (default: 40 drawn from the object "
+        "distribution with training seed 1; never the evaluated objects).",
     )
 
     def __post_init__(self) -> None:
         validate(self)
 
+    def carried_objects(self) -> tuple[ObjectSpec, ...]:
+        """The transport's objects: the unseen benchmark's that the closed gripper holds at
+        90 deg (the validated friction law); the first bundled set without it."""
+        if self.unseen.objects == 0:
+            return self.object_sets[0].objects
+        drawn = evaluation_objects(self.unseen.objects, self.unseen.seed, self.unseen.distribution)
+        held = tuple(o for o in drawn if holdable(o, self.world, 90.0).holdable)
+        return held or self.object_sets[0].objects
+
     def quick(self) -> MainJobConfig:
-        """About a minute: 30 demonstrations, 4 trials per target, 16 calibration trials."""
+        """About a minute: 30 demonstrations, the first bundled set at 4 trials per target,
+        8 unseen objects, 16 calibration trials."""
         return dataclasses.replace(
             self,
+            object_sets=self.object_sets[:1],
             demonstrations=dataclasses.replace(self.demonstrations, episodes=30),
             evaluation=dataclasses.replace(
                 self.evaluation, trials_per_target=4, calibration_trials=16
             ),
             transport=dataclasses.replace(self.transport, trials=8),
+            unseen=dataclasses.replace(self.unseen, objects=min(self.unseen.objects, 8)),
         )
 
     def with_seed(self, seed: int) -> MainJobConfig:
@@ -107,17 +130,16 @@ def run_main_job(cfg: MainJobConfig, run: Path, executor_cfg=None, progress=prin
     )  # fmt: skip
     model_path = run / "model" / "model.onnx"
     progress("[demo] 3/4 evaluating the controller and the baselines")
-    in_range = cfg.object_sets[0].objects
     pivot = _timed(
         timings, "evaluate_s", evaluate_pivot, cfg.world, cfg.evaluation, model_path, dataset,
-        cfg.object_sets, run / "evaluation", executor_cfg, calibration_objects=in_range,
-        progress=progress,
+        cfg.object_sets, run / "evaluation", executor_cfg,
+        calibration_objects=cfg.calibration_objects, progress=progress, unseen=cfg.unseen,
     )  # fmt: skip
     progress("[demo] 4/4 the dynamic transport task")
     transport = _timed(
         timings, "transport_s", evaluate_transport, cfg.world, cfg.transport, cfg.evaluation,
-        model_path, pivot.lookahead_fit, in_range, run / "transport", executor_cfg,
-        progress=progress,
+        model_path, pivot.lookahead_fit, cfg.carried_objects(), run / "transport",
+        executor_cfg, progress=progress,
     )  # fmt: skip
     timings["total_s"] = time.perf_counter() - t0
     write_json(run / "timings.json", timings)

@@ -38,7 +38,29 @@ def _overall_row(m: str, o: MethodSummary) -> list[str]:
     ]
 
 
-def _set_tables(set_name: str, per) -> str:
+def _family_table(per) -> str:
+    families = list(next(iter(per.values())).per_family)
+    if len(families) < 2:
+        return ""
+    return (
+        "\n\nPer object family (shape, mass: light < 0.15 kg <= medium < 0.3 kg <= heavy):\n\n"
+        + markdown_table(
+            ["method", *(f"{f}: +-5 / +-10 (drops/trials)" for f in families)],
+            (
+                [
+                    m,
+                    *(
+                        f"{v.within_5_deg:.0%} / {v.within_10_deg:.0%} ({v.drops}/{v.trials})"
+                        for v in d.per_family.values()
+                    ),
+                ]
+                for m, d in per.items()
+            ),
+        )
+    )
+
+
+def _set_tables(set_name: str, per, infeasible: int = 0) -> str:
     header = [
         "method",
         "within +-5 deg",
@@ -60,12 +82,21 @@ def _set_tables(set_name: str, per) -> str:
         ),
     )
     title = f"**Objects {set_name.replace('_', ' ')}**"
-    return f"{title}\n\n{markdown_table(header, rows)}\n\n{per_target}"
+    if infeasible:
+        title += (
+            f" ({infeasible} trials left out: the fully closed gripper cannot hold the "
+            "object at their target, by the validated friction law)"
+        )
+    tables = f"{title}\n\n{markdown_table(header, rows)}\n\n{per_target}"
+    return tables + _family_table(per)
 
 
 def pivot_tables(summary: PivotSummary) -> str:
-    """The pivot evaluation's tables: overall and per target, for every object set."""
-    return "\n" + "\n\n".join(_set_tables(n, per) for n, per in summary.sets.items())
+    """The pivot evaluation's tables: overall, per target and per object family, for
+    every object set."""
+    return "\n" + "\n\n".join(
+        _set_tables(n, per, summary.infeasible.get(n, 0)) for n, per in summary.sets.items()
+    )
 
 
 @dataclass(frozen=True)
@@ -90,39 +121,62 @@ Wall time: {t["total_s"]:.0f} s (collect {t["collect_s"]:.0f} s, train {t["train
 evaluate {t["evaluate_s"]:.0f} s, transport {t["transport_s"]:.0f} s)."""
 
 
+_HEADLINE_METHODS = (
+    ("model_fixed_lookahead", "fixed look-ahead (paper's controller)"),
+    ("model_adaptive_lookahead", "adaptive look-ahead"),
+    ("model_corrective", "corrective (two-stage, beyond the paper)"),
+    ("reactive", "reactive (no model)"),
+)
+
+
+def _cell(o: MethodSummary) -> str:
+    return f"{o.within_5_deg:.0%} / {o.within_10_deg:.0%} ({o.drops} drops)"
+
+
+def _condition_label(r: MainReportInputs, name: str) -> str:
+    u = r.config.unseen
+    lo, hi = r.config.evaluation.random_targets_deg
+    n = r.pivot.sets[name]["model_corrective"].overall.trials
+    left = r.pivot.infeasible.get(name, 0)
+    out = f" ({left} infeasible left out)" if left else ""
+    if name == "unseen":
+        return f"**unseen objects**: {n} trials, {u.objects} sampled objects, targets {lo:g}-{hi:g} deg{out}"
+    if name.startswith("unseen_x"):
+        return f"unseen objects, noise and latency x{name[len('unseen_x') :]}: {n} trials{out}"
+    n_t = len(r.config.evaluation.targets_deg)
+    return f"bundled set '{name.replace('_', ' ')}': {n} trials, {n_t} targets{out}"
+
+
 def _headline(r: MainReportInputs) -> str:
-    inr = r.pivot.sets["in_range"]
-    cols = [inr[m].overall for m in ("model_fixed_lookahead", "model_adaptive_lookahead")]
-    cols.append(inr["model_corrective"].overall)
-    fx, ad, _ = cols
+    sets = r.pivot.sets
+    order = [n for n in sets if n.startswith("unseen")] + [
+        n for n in sets if not n.startswith("unseen")
+    ]
+    rows = [["paper (real UR5 + Robotiq, one object family)", "-", "-", "50% / 80%", "-", "-"]] + [
+        [_condition_label(r, name)] + [_cell(sets[name][m].overall) for m, _ in _HEADLINE_METHODS]
+        for name in order
+    ]
     table = markdown_table(
-        [
-            "",
-            "paper (real UR5 + Robotiq)",
-            "slipkit, fixed look-ahead (paper's controller)",
-            "slipkit, adaptive look-ahead",
-            "slipkit, corrective (two-stage, beyond the paper)",
-        ],
-        [
-            ["within +-10 deg", f"{PAPER.within_10_deg:.0%}"]
-            + [f"{c.within_10_deg:.0%}" for c in cols],
-            ["within +-5 deg", f"{PAPER.within_5_deg:.0%}"]
-            + [f"{c.within_5_deg:.0%}" for c in cols],
-            ["opening to rest (median, s)", "-"] + [f"{c.median_open_to_rest_s:.2f}" for c in cols],
-            ["transport task success", f"{PAPER.transport_success:.0%}", "-"]
-            + [f"{r.transport.success_rate:.0%}", "-"],
-        ],
+        ["within +-5 / +-10 deg (drops)", *(label for _, label in _HEADLINE_METHODS)],
+        [row[:1] + row[3:4] + row[1:3] + row[4:] if i == 0 else row for i, row in enumerate(rows)],
     )
+    first = sets[order[0]]["model_corrective"].overall
     ev = r.config.evaluation
-    n_targets = len(ev.targets_deg)
     lat = "-".join(f"{x * 1e3:g}" for x in ev.command_latency_s)
     sens = "-".join(f"{x:g}" for x in ev.sensing_delay_steps)
+    t = r.transport
     return f"""## Headline, next to the paper
 
 {table}
 
-Objects inside the training range, {ad.trials} trials per method over {_COUNT_WORDS.get(n_targets, n_targets)} targets, with
-randomised opening, command latency ({lat} ms), sensing delay ({sens} steps), noise and start angle."""
+The paper's 50% / 80% is its fixed look-ahead controller on its one object family. Command
+latency {lat} ms, sensing delay {sens} steps, sensor noise, start angle randomised; every
+controller finds its opening by touch (no preset force). Infeasible: the fully closed
+gripper cannot hold the object still at that target (validated friction law), reported
+apart. Corrective, first condition: median {first.median_open_to_rest_s:.2f} s from the
+opening to rest. Transport (carry while it slips to horizontal): **{t.success_rate:.0%}** of
+{t.trials} within +-{t.config.success_tol_deg:g} deg, {t.drops} drops (paper:
+{PAPER.transport_success:.0%})."""
 
 
 def _model_section(r: MainReportInputs) -> str:
@@ -185,7 +239,7 @@ def trial_videos(n: int, folder: str) -> str:
 
 def _corrective_section(r: MainReportInputs) -> str:
     c = r.pivot.corrective
-    inr = r.pivot.sets["in_range"]
+    inr = r.pivot.sets[next(iter(n for n in r.pivot.sets if not n.startswith("unseen")))]
     co, ad = inr["model_corrective"].overall, inr["model_adaptive_lookahead"].overall
     out = r.pivot.sets.get("out_of_range")
     tail = ""
@@ -203,11 +257,11 @@ Stage 1 is the adaptive look-ahead aimed short of the target by the larger of
 predicted speed. Once touch says the bar rests, the touch estimate of the resting angle
 (never the simulator's) decides: more than {c.tolerance_deg:g} deg short of the target, it
 opens again gently (the grip that let stage 1 slip, scaled by the gravity torque
-sin(rest) / sin(start), then one count looser per {c.step_s:g} s while touch sees no turn) and
+sin(rest) / sin(start), then looser as exp(-t / {c.loosen_time_constant_s:g} s) while touch sees no turn) and
 re-closes when estimate + touch speed x lead reaches the target (lead
 {c.lead_s:g} s x max(sin(angle), 0.3), updated from each correction); at most
 {c.max_corrections} corrections, none after an overshoot. In range: {co.within_5_deg:.0%} within
-+-5 deg, {co.within_10_deg:.0%} within +-10 deg, {co.mean_corrections:.2f} corrections per trial on average
++-5 deg, {co.within_10_deg:.0%} within +-10 deg (bundled set), {co.mean_corrections:.2f} corrections per trial on average
 ({co.corrected_share:.0%} of trials corrected), {co.drops} drops, median {co.median_open_to_rest_s:.2f} s from
 the opening to rest (adaptive: {ad.median_open_to_rest_s:.2f} s).
 {tail}"""

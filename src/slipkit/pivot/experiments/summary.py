@@ -29,6 +29,7 @@ __all__ = [
     "PivotSummary",
     "TransportSummary",
     "summarise",
+    "object_family",
 ]
 
 
@@ -51,6 +52,10 @@ class TrialRecord:
     method: str
     spec: TrialSpec
     result: TrialResult
+    #: whether the fully closed gripper holds the object at the target (the validated
+    #: friction law, :func:`slipkit.pivot.feasibility.holdable`); infeasible trials are
+    #: reported apart, never counted as the controller's
+    feasible: bool = True
 
     def row(self) -> dict[str, Any]:
         """The ``trials.jsonl`` row: the result, the controller and the trial's draw."""
@@ -65,6 +70,8 @@ class TrialRecord:
             "command_latency_s": s.command_latency_s,
             "sensing_delay_steps": s.sensing_delay_steps,
             "open_force_n": s.open_force_n,
+            "feasible": self.feasible,
+            "family": object_family(s.object),
         }
 
 
@@ -113,12 +120,20 @@ def summarise(results: list[TrialResult]) -> MethodSummary:
     )
 
 
+def object_family(obj) -> str:
+    """The object's family in the reports: its shape and its mass class."""
+    mass = "light" if obj.mass_kg < 0.15 else "heavy" if obj.mass_kg >= 0.3 else "medium"
+    return f"{obj.shape} {mass}"
+
+
 @dataclass(frozen=True)
 class MethodResults:
-    """One controller on one object set: overall and per target (keyed by ``str(target)``)."""
+    """One controller on one object set: overall, per target (keyed by ``str(target)``, or
+    a target range ``"lo-hi"`` for random targets) and per object family."""
 
     overall: MethodSummary
     per_target: dict[str, MethodSummary]
+    per_family: dict[str, MethodSummary] = dataclasses.field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -129,6 +144,9 @@ class PivotSummary:
     lookahead_fit: LookaheadFit
     corrective: CorrectiveConfig
     sets: dict[str, dict[str, MethodResults]]
+    #: per object set: trials left out because the fully closed gripper cannot hold the
+    #: object at the target (by the validated friction law)
+    infeasible: dict[str, int] = dataclasses.field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -139,6 +157,7 @@ class PivotSummary:
                 name: {m: dataclasses.asdict(r) for m, r in per.items()}
                 for name, per in self.sets.items()
             },
+            "infeasible": dict(self.infeasible),
         }
 
 

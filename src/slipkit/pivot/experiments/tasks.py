@@ -33,8 +33,10 @@ from slipkit.pivot.distribution import sample as sample_objects
 from slipkit.pivot.experiments.demonstrations import DemoConfig, collect
 from slipkit.pivot.experiments.episode import EndRules
 from slipkit.pivot.experiments.evaluation import (
+    CALIBRATION_OBJECTS,
     PivotEvalConfig,
     TransportConfig,
+    UnseenConfig,
     calibrate,
     draw_specs,
     evaluate_pivot,
@@ -345,9 +347,16 @@ class PivotTaskConfig(_NeedsModel):
     evaluation: PivotEvalConfig = param(PivotEvalConfig(), doc="Trials and their draws.")
     model: str = param("", doc="model.onnx (slipkit train or slipkit demo).")
     data: str = param(DEFAULT_DATASET, doc="Demonstrations dataset (the open-loop baseline).")
-    object_sets: tuple[ObjectSet, ...] = param(bundled_sets(), doc="Evaluated object sets.")
+    object_sets: tuple[ObjectSet, ...] = param(
+        bundled_sets(), doc="Object sets evaluated at the targets."
+    )
+    unseen: UnseenConfig = param(
+        UnseenConfig(), doc="The unseen-object benchmark (objects: 0 = none)."
+    )
     calibration_objects: tuple[ObjectSpec, ...] = param(
-        _IN_RANGE, doc="Objects of the look-ahead calibration (default: the bundled in-range set)."
+        CALIBRATION_OBJECTS,
+        doc="Objects of the look-ahead calibration (default: 40 drawn from the object "
+        "distribution with training seed 1; never the evaluated objects).",
     )
 
     def __post_init__(self) -> None:
@@ -355,7 +364,8 @@ class PivotTaskConfig(_NeedsModel):
 
     def quick(self) -> PivotTaskConfig:
         ev = dataclasses.replace(self.evaluation, trials_per_target=4, calibration_trials=16)
-        return dataclasses.replace(self, evaluation=ev)
+        unseen = dataclasses.replace(self.unseen, objects=min(self.unseen.objects, 8))
+        return dataclasses.replace(self, evaluation=ev, unseen=unseen)
 
     def check(self) -> None:
         """Before the run: the model, the dataset and the Rerun file's folder."""
@@ -364,9 +374,14 @@ class PivotTaskConfig(_NeedsModel):
 
 
 def _objects(cfg: PivotTaskConfig, path: str) -> PivotTaskConfig:
-    """Object set file (YAML/JSON) to evaluate instead of the bundled sets."""
+    """Object set file (YAML/JSON) to evaluate at the targets, instead of the bundled sets
+    and the unseen-object benchmark."""
     objects = tuple(load_object_set(path))
-    return dataclasses.replace(cfg, object_sets=(ObjectSet(Path(path).stem, objects),))
+    return dataclasses.replace(
+        cfg,
+        object_sets=(ObjectSet(Path(path).stem, objects),),
+        unseen=dataclasses.replace(cfg.unseen, objects=0),
+    )
 
 
 @task(
@@ -376,7 +391,9 @@ def _objects(cfg: PivotTaskConfig, path: str) -> PivotTaskConfig:
     resumable=True,
     flags={
         "trials": "evaluation.trials_per_target",
+        "targets": "evaluation.targets_deg",
         "objects": _objects,
+        "unseen_objects": "unseen.objects",
         "calibration_objects": "calibration_objects",
         "seed": "evaluation.seed",
         "model": "model",
@@ -390,7 +407,7 @@ def run_pivot(cfg: PivotTaskConfig, run_dir: Path, executor: ExecutorConfig | No
     check_model_and_data(cfg.model, cfg.data)
     evaluate_pivot(
         cfg.world, cfg.evaluation, cfg.model, cfg.data, cfg.object_sets, run_dir, executor,
-        calibration_objects=cfg.calibration_objects,
+        calibration_objects=cfg.calibration_objects, unseen=cfg.unseen,
     )  # fmt: skip
 
 
@@ -407,7 +424,9 @@ class TransportTaskConfig(_NeedsModel):
     data: str = param(DEFAULT_DATASET, doc="Demonstrations dataset (checked, not used).")
     objects: tuple[ObjectSpec, ...] = param(_IN_RANGE, doc="Carried objects.")
     calibration_objects: tuple[ObjectSpec, ...] = param(
-        _IN_RANGE, doc="Objects of the look-ahead calibration (default: the bundled in-range set)."
+        CALIBRATION_OBJECTS,
+        doc="Objects of the look-ahead calibration (default: 40 drawn from the object "
+        "distribution with training seed 1).",
     )
 
     def __post_init__(self) -> None:
