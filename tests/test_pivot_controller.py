@@ -25,12 +25,11 @@ from slipkit.pivot.control.lookahead import (
 )
 from slipkit.pivot.control.protocol import (
     CorrectionStarted,
-    Loosened,
-    SlipDetected,
     Opened,
     PivotDiagnostics,
     PivotProtocol,
     Reclosed,
+    SlipDetected,
 )
 
 
