@@ -1,9 +1,10 @@
 """The drop guard: translational slip seen by touch closes the gripper before a drop."""
 
+import numpy as np
 import pytest
 
 from slipkit.pivot.control.baselines import ReactiveClose
-from slipkit.pivot.control.drop_guard import DropGuard, DropGuardConfig
+from slipkit.pivot.control.drop_guard import DropGuard, DropGuardConfig, footprint_radius_mm
 from slipkit.pivot.control.protocol import PivotProtocol
 from slipkit.pivot.experiments.episode import EndRules, TrialSpec, run_episode, trial_world
 from slipkit.pivot.objects import ObjectSpec
@@ -11,15 +12,44 @@ from slipkit.pivot.world import PivotWorldConfig
 
 
 def test_rotation_explains_the_dynamic_reading_translation_does_not():
-    guard = DropGuard(DropGuardConfig(rotation_mm=12.0, threshold=15.0, frames=3))
-    # a fast pivot: 300 deg/s explains 12 mm * 5.24 rad/s = 63 a.u. of sliding
-    assert all(guard.update(60.0, 300.0) == "" for _ in range(10))
-    # the same reading with the bar (as touch sees it) at rest: a slide along the pads,
-    # reported on the third frame in a row
-    assert [bool(guard.update(20.0, 0.0)) for _ in range(3)] == [False, False, True]
-    assert guard.excess == pytest.approx(20.0)
+    cfg = DropGuardConfig(
+        rotation_gain=1.0, threshold=25.0, frames=3, max_slide_mm=8.0
+    )  # the slow-slide case below integrates to 8 mm
+    guard = DropGuard(cfg)
+    # a fast pivot: 300 deg/s of a footprint of 8 mm mean radius explains 8 * 5.24 = 42 a.u.
+    assert all(guard.update(40.0, 300.0, 8.0, 0.01 * k) == "" for k in range(100))
+    # the same reading with the bar (as touch sees it) at rest: a fast slide along the
+    # pads, reported on the third frame in a row
     guard.reset()
-    assert guard.update(float("nan"), 0.0) == ""  # an invalid reading is no evidence
+    fast = [bool(guard.update(30.0, 0.0, 8.0, 0.01 * k)) for k in range(3)]
+    assert fast == [False, False, True] and guard.excess == pytest.approx(30.0)
+    # a slow slide, 10 mm/s beyond the rotation: reported once about 8 mm have slid
+    guard.reset()
+    k = next(k for k in range(1000) if guard.update(10.0 + 42.0, 300.0, 8.0, 0.01 * k))
+    assert 0.8 <= 0.01 * k <= 0.82 and guard.slide_mm == pytest.approx(8.0, abs=0.11)
+    guard.reset()
+    assert guard.update(float("nan"), 0.0, 8.0) == ""  # an invalid reading is no evidence
+
+
+def test_a_grip_change_the_arrays_measure_is_no_slide():
+    guard = DropGuard(DropGuardConfig(threshold=6.0, frames=1, force_rate_gain=0.05))
+    # (frames=1: any unexplained reading above 6 a.u. would be reported at once)
+    # the pads' pressures fall from 2000 to 1600 kPa-taxels in 10 ms: 5 N per pad in
+    # 0.01 s = 500 N/s, which the dynamic channels feel as 0.05 * 500 = 25 a.u.
+    assert guard.update(0.0, 0.0, 6.0, 0.00, 2000.0) == ""
+    assert guard.update(24.0, 0.0, 6.0, 0.01, 1600.0) == ""
+    assert guard.excess == pytest.approx(24.0 - 25.0)
+
+
+def test_the_footprint_radius_of_a_stripe():
+    img = np.zeros((2, 7, 4))
+    img[:, :, 1:3] = 10.0  # a 10 mm wide stripe along the pad (7 rows x 5 mm)
+    # mean distance of the 14 taxel centres from the centroid: rows at 0, +-5, +-10,
+    # +-15 mm, columns at +-2.5 mm
+    rows = np.array([-15, -10, -5, 0, 5, 10, 15], float)
+    expect = np.mean(np.hypot(rows, 2.5))
+    assert footprint_radius_mm(img) == pytest.approx(expect)
+    assert np.isnan(footprint_radius_mm(np.zeros((2, 7, 4))))
 
 
 def _slide_trial(guard: bool):

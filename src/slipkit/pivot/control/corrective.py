@@ -288,7 +288,10 @@ class CorrectiveLookahead(AdaptiveLookahead):
         c = self.config
         speed = max(self._speed(t), 0.0)
         reach = self.estimate_deg + speed * self._lead(self.estimate_deg) >= self.final_target_deg
-        risk = self.drop_risk()
+        # the guard from one turn window after the correction's opening on: the grip's own
+        # step is what the dynamic channels feel first
+        settled = t - self._t_phase > self.protocol.turn_window_s
+        risk = self.drop_risk() if settled else ""
         if reach or risk or t - self._t_phase >= c.max_correction_s:
             self.correction_log.append(
                 CorrectionRecord(

@@ -8,8 +8,11 @@ footprint at about ``omega`` times its mean distance from the turning point, a f
 millimetres, so it explains at most ``rotation_mm * omega`` of the reading; a grip change
 explains ``force_rate_gain`` times the normal force's rate, which the static arrays
 measure (a pad's force is its pressures times the taxel area). What neither explains is
-translation. :class:`DropGuard` reports a drop risk when that excess stays above
-``threshold`` for ``frames`` frames in a row; the protocol then re-closes at once. Only
+translation: its integral over time estimates how far the object has slid along the pads.
+:class:`DropGuard` reports a drop risk when that slide exceeds ``max_slide_mm`` (the
+object would leave the fingers a few centimetres later) or when the excess stays above
+``threshold`` for ``frames`` frames in a row (a fast slide); the protocol then re-closes
+at once. Only
 touch (the dynamic channels and the touch estimate's speed) is read; no MuJoCo.
 """
 
@@ -18,9 +21,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from slipkit.core.config import param, validate
+import numpy as np
 
-__all__ = ["DropGuardConfig", "DropGuard"]
+from slipkit.core.config import param, validate
+from slipkit.pivot.control.estimation import taxel_coordinates_mm
+
+__all__ = ["DropGuardConfig", "DropGuard", "footprint_radius_mm"]
 
 
 @dataclass(frozen=True)
@@ -28,22 +34,38 @@ class DropGuardConfig:
     """When the sliding the dynamic channels feel is more than the rotation explains."""
 
     enabled: bool = param(True, doc="Re-close when touch sees translational slip.")
-    rotation_mm: float = param(
-        12.0,
-        unit="mm",
+    rotation_gain: float = param(
+        0.8,
         ge=0.0,
-        le=100.0,
-        doc="Dynamic reading (a.u., ~mm/s) explained per rad/s of the touch-seen rotation: "
-        "an upper bound of the footprint's mean distance from the turning point.",
+        le=10.0,
+        doc="Dynamic reading (a.u., ~mm/s) explained per rad/s of the touch-seen rotation "
+        "and per mm of the footprint's mean radius (pure pivots of the default bar read "
+        "0.4-0.85 of it: the turning point is not the pressure centroid).",
     )
     threshold: float = param(
-        15.0,
+        25.0,
         ge=0.0,
         le=1e4,
         doc="Unexplained dynamic reading (a.u., ~mm/s of translational slip) that counts "
-        "as a drop risk.",
+        "as a fast slide ...",
     )
     frames: int = param(3, ge=1, le=100, doc="... for this many frames in a row.")
+    noise_floor: float = param(
+        3.0,
+        ge=0.0,
+        le=1e4,
+        doc="Unexplained reading below this is noise and not integrated into the slide.",
+    )
+    max_slide_mm: float = param(
+        4.0,
+        unit="mm",
+        gt=0.0,
+        le=1e3,
+        doc="Estimated slide along the pads (the integral of the unexplained reading) that "
+        "counts as a drop risk: the shortest objects of the distribution leave the pad "
+        "after 5-12 mm, and the estimate reads low during fast pivots (the rotation term "
+        "is an upper bound).",
+    )
     force_rate_gain: float = param(
         0.05,
         ge=0.0,
@@ -59,6 +81,23 @@ class DropGuardConfig:
         validate(self)
 
 
+def footprint_radius_mm(
+    taxels_kpa: np.ndarray, pitch_mm: float = 5.0, floor_kpa: float = 1.0
+) -> float:
+    """The load-weighted mean distance (mm) of the footprint from its pressure centroid,
+    both pads summed (nan without contact)."""
+    img = np.asarray(taxels_kpa, dtype=float)
+    if img.ndim == 3:
+        img = img.sum(axis=0)
+    w = np.where(np.isfinite(img) & (img > floor_kpa), img, 0.0)
+    total = w.sum()
+    if total <= 0.0:
+        return math.nan
+    along, across = taxel_coordinates_mm(img.shape[0], img.shape[1], pitch_mm)
+    ca, cc = (w * along).sum() / total, (w * across).sum() / total
+    return float((w * np.hypot(along - ca, across - cc)).sum() / total)
+
+
 class DropGuard:
     """Stateful: :meth:`update` once per frame while the object may slip."""
 
@@ -69,6 +108,8 @@ class DropGuard:
     def reset(self) -> None:
         self._over = 0
         self.excess = 0.0
+        self.slide_mm = 0.0
+        self._last_t = math.nan
         self._forces: list[tuple[float, float]] = []
 
     def _force_rate(self, t: float, pressure_sum_kpa: float) -> float:
@@ -87,23 +128,36 @@ class DropGuard:
         self,
         dynamic: float,
         touch_speed_deg_s: float,
+        radius_mm: float,
         t: float = math.nan,
         pressure_sum_kpa: float = math.nan,
     ) -> str:
         """The drop risk's reason, or "" (``dynamic``: the pads' mean reading;
-        ``pressure_sum_kpa``: both static arrays' sum at time ``t``)."""
+        ``radius_mm``: the footprint's mean radius; ``pressure_sum_kpa``: both static
+        arrays' sum at time ``t``)."""
         c = self.config
         if not c.enabled or not math.isfinite(dynamic):
             return ""
         speed = abs(touch_speed_deg_s) if math.isfinite(touch_speed_deg_s) else 0.0
+        radius = radius_mm if math.isfinite(radius_mm) else 0.0
         rate = 0.0
         if math.isfinite(t) and math.isfinite(pressure_sum_kpa):
             rate = self._force_rate(t, pressure_sum_kpa)
-        self.excess = dynamic - c.rotation_mm * math.radians(speed) - c.force_rate_gain * rate
+        rotation = c.rotation_gain * radius * math.radians(speed)
+        self.excess = dynamic - rotation - c.force_rate_gain * rate
         self._over = self._over + 1 if self.excess > c.threshold else 0
-        if self._over < c.frames:
-            return ""
-        return (
-            f"drop risk: the dynamic channels feel {dynamic:.1f} a.u. of sliding, "
-            f"{self.excess:.1f} more than the {speed:.0f} deg/s rotation touch sees"
-        )
+        dt = t - self._last_t if math.isfinite(t) and math.isfinite(self._last_t) else 0.0
+        self._last_t = t
+        if self.excess > c.noise_floor and 0.0 < dt < 0.1:
+            self.slide_mm += self.excess * dt
+        if self._over >= c.frames:
+            return (
+                f"drop risk: the dynamic channels feel {dynamic:.1f} a.u. of sliding, "
+                f"{self.excess:.1f} more than the {speed:.0f} deg/s rotation touch sees"
+            )
+        if self.slide_mm > c.max_slide_mm:
+            return (
+                f"drop risk: about {self.slide_mm:.1f} mm of slide along the pads that the "
+                "touch-seen rotation does not explain"
+            )
+        return ""

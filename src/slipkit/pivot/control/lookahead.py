@@ -108,25 +108,44 @@ class ModelController(PivotController):
     says :class:`~slipkit.pivot.control.protocol.Reclosed`,
     :class:`~slipkit.core.control.Fault` and :class:`~slipkit.core.control.Done`; its
     phase becomes ``fault`` and it commands nothing more.
+
+    A temporal model (``context_frames`` > 1: a frame stack or a recurrent model) sees
+    every frame from the hold on (:meth:`sense` feeds it), so its context is the trial's;
+    the paper's MLP sees the frame it predicts from.
     """
 
     def __init__(self, model, protocol: PivotProtocol | None = None, health=None) -> None:
         super().__init__(protocol, health)
         self.model = model
+        self._temporal = int(getattr(model, "context_frames", 1)) > 1
 
     def reset(
         self, target_deg: float, initial_deg: float, open_position: int | None = None
     ) -> None:
         super().reset(target_deg, initial_deg, open_position)
         self.fault_reason = ""
+        self._latest: np.ndarray | None = None
+        if self._temporal:
+            self.model.reset()
+
+    def _inputs(self, obs) -> np.ndarray:
+        return np.concatenate(
+            [self.taxels.ravel(), self.dynamic, [obs.ee_angle_deg, obs.grip_closing]]
+        ).astype(np.float32)
+
+    def sense(self, obs) -> np.ndarray:
+        taxels = super().sense(obs)
+        if self._temporal:
+            self._latest = np.asarray(self.model.predict_step(self._inputs(obs)), float).ravel()
+        return taxels
 
     def predict(self, obs) -> np.ndarray | None:
         """The model's prediction on the repaired taxels (:meth:`sense`), or None (and a
         fault to report) if it is not finite."""
-        x = np.concatenate(
-            [self.taxels.ravel(), self.dynamic, [obs.ee_angle_deg, obs.grip_closing]]
-        ).astype(np.float32)
-        v = np.asarray(self.model.predict(x), dtype=float).ravel()
+        if self._temporal:
+            v = self._latest if self._latest is not None else np.full(1, np.nan)
+        else:
+            v = np.asarray(self.model.predict(self._inputs(obs)), dtype=float).ravel()
         if v.size < 5 or not np.all(np.isfinite(v)):
             self.fault_reason = f"the model's prediction is not finite at t = {obs.time_s:.2f} s"
             self.last_prediction = None

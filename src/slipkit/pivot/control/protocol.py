@@ -32,7 +32,7 @@ import numpy as np
 
 from slipkit.core.config import param, validate
 from slipkit.core.control import Action, Done, Event, Fault
-from slipkit.pivot.control.drop_guard import DropGuard, DropGuardConfig
+from slipkit.pivot.control.drop_guard import DropGuard, DropGuardConfig, footprint_radius_mm
 from slipkit.pivot.control.estimation import StripeTemplateMatcher, TactileAngleTracker
 from slipkit.pivot.control.health import TaxelHealth, TaxelHealthConfig
 from slipkit.pivot.interface import CLOSING_MAX, CONTROL_DT_S
@@ -350,6 +350,7 @@ class PivotController:
         risk = self.drop_guard.update(
             float(np.mean(self.dynamic)),
             self.touch_speed_deg_s(),
+            footprint_radius_mm(self.taxels),
             t,
             float(np.sum(self.taxels)),
         )
