@@ -294,3 +294,16 @@ def test_demonstrations_from_the_distribution_slip_on_every_object(tmp_path):
         DemoConfig(objects="distribution", object_seed=10000)
     paper = cfg.paper()
     assert paper.objects == "paper" and paper.episodes == 100
+
+
+def test_demonstrations_of_unseen_objects_are_refused_for_training(tmp_path):
+    from slipkit.pivot.experiments.predictive import train_pipeline
+
+    cfg = DemoConfig(episodes=2, objects="unseen", n_objects=2, object_seed=10_000)
+    collect(PivotWorldConfig(), cfg, tmp_path / "u", SERIAL, progress=lambda m: None)
+    _, episodes = read_dataset(tmp_path / "u")
+    assert [ep.meta["object"]["name"][:10] for ep in episodes] == ["s10000_000", "s10000_001"]
+    with pytest.raises(ConfigError, match="unseen .*seed policy"):
+        train_pipeline(tmp_path / "u", tmp_path / "run", progress=lambda m: None)
+    with pytest.raises(ConfigError, match="object_seed = 9999 .* evaluation objects"):
+        DemoConfig(objects="unseen", object_seed=9999)

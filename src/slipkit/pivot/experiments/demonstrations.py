@@ -25,7 +25,10 @@ Objects (:attr:`DemoConfig.objects`):
   force at which the holding torque equals gravity's torque at the start angle. This uses
   the object's mass, friction and grasp offset: the opening is set by the recording
   protocol (teleoperation-like labelled data collection, as an experimenter chooses it
-  for each object), not by a controller under evaluation, which never knows the object.
+  for each object), not by a controller under evaluation, which never knows the object;
+* ``unseen``: the same from an evaluation seed (``object_seed`` >= 10000), to measure a
+  model on objects it never saw; :func:`slipkit.pivot.experiments.predictive.train_pipeline`
+  refuses to train on such a dataset.
 
 A draw that does not slip through 180 degrees (stalls, or the bar slides out of the
 fingers) is recorded as a rejected attempt and redrawn (a new opening; in ``paper`` mode
@@ -51,7 +54,12 @@ from slipkit.core.lerobot import DatasetError, atomic_write, read_info
 from slipkit.core.progress import progress as progress_bar
 from slipkit.pivot.control.protocol import Opened, PivotDiagnostics
 from slipkit.pivot.data.lerobot import Stager, finalize, read_dataset
-from slipkit.pivot.distribution import PivotObjectDistribution, check_training_seed, object_at
+from slipkit.pivot.distribution import (
+    PivotObjectDistribution,
+    check_evaluation_seed,
+    check_training_seed,
+    object_at,
+)
 from slipkit.pivot.experiments.episode import EndRules, TrialSpec, run_episode
 from slipkit.pivot.feasibility import G, slip_onset_force_n
 from slipkit.pivot.objects import ObjectSpec
@@ -136,10 +144,12 @@ class DemoConfig:
     )
     objects: str = param(
         "paper",
-        choices=("paper", "distribution"),
+        choices=("paper", "distribution", "unseen"),
         doc="paper: the paper's protocol, objects from the training ranges (mass_kg to "
-        "thickness_mm) and an absolute opening force (open_force_n); distribution: n_objects objects of the documented object "
-        "distribution, the opening chosen per object from the friction law.",
+        "thickness_mm) and an absolute opening force (open_force_n); distribution: "
+        "n_objects objects of the documented object distribution, the opening chosen per "
+        "object from the friction law; unseen: the same with an evaluation seed, to measure "
+        "a model on objects it never saw (slipkit train refuses these datasets).",
     )
     distribution: PivotObjectDistribution = param(
         PivotObjectDistribution(), doc="distribution: the object distribution drawn from."
@@ -151,7 +161,10 @@ class DemoConfig:
         doc="distribution: distinct objects; demonstration e uses object e mod n_objects.",
     )
     object_seed: int = param(
-        0, ge=0, doc="distribution: training seed of the objects (< 10000: the seed policy)."
+        0,
+        ge=0,
+        doc="distribution: training seed of the objects (< 10000); unseen: an evaluation "
+        "seed (>= 10000): the seed policy.",
     )
     open_fraction: tuple[float, ...] = param(
         (0.25, 0.55),
@@ -166,6 +179,8 @@ class DemoConfig:
         validate(self)
         if self.objects == "distribution":
             check_training_seed(self.object_seed, "object_seed")
+        if self.objects == "unseen":
+            check_evaluation_seed(self.object_seed, "object_seed")
         for name in (
             "open_force_n",
             "mass_kg",

@@ -46,6 +46,13 @@ def _load(dataset_dir, dataset_cfg: DatasetConfig, context_frames: int = 1):
         raise ConfigError(
             f"{dataset_dir}: recorded world config is not valid here: {err}"
         ) from None
+    demos = info["slipkit"].get("configs", {}).get("demonstrations") or {}
+    if demos.get("objects") == "unseen":
+        raise ConfigError(
+            f"{dataset_dir}: demonstrations of unseen (evaluation) objects, object_seed "
+            f"{demos.get('object_seed')}: the seed policy keeps them out of training; record a "
+            "training set with --objects distribution or paper"
+        )
     samples = build_samples(episodes, dataset_cfg, context_frames)
     return info, episodes, samples
 
