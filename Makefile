@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -q --upgrade pip
 	# torch first, pinned: the CPU build on this disk (an unpinned torch pulls CUDA, GBs).
 	$(PY) -m pip install -q torch==2.13.0
-	$(PY) -m pip install -q -e '.[dev,train,rl,rerun]'
+	$(PY) -m pip install -q -e '.[dev,train,rl,rerun,hardware]'
 	@touch $(STAMP)
 
 $(LEROBOT_STAMP): requirements/lerobot-env.txt

@@ -41,7 +41,7 @@ from slipkit.pivot.interface import (
     PivotGroundTruth,
     PivotObservation,
 )
-from slipkit.pivot.sensors.accelerometer import accel_angle_deg
+from slipkit.pivot.sensors.accelerometer import accel_angle_deg, unwrap_deg
 from slipkit.pivot.world import PivotWorldConfig
 
 __all__ = ["PeriodicClock", "LoopTiming", "HardwarePivot"]
@@ -140,6 +140,9 @@ class HardwarePivot(World[PivotObservation, PivotCommand, PivotGroundTruth]):
         self._last_wake = math.nan
         self._obs: PivotObservation | None = None
         self._accel_angle = math.nan
+        #: (time s, what) of each gripper link loss and recovery, for the run record
+        self.link_log: list[tuple[float, str]] = []
+        self._link_ok = True
 
     # ------------------------------------------------------------------ World
     def reset(self, seed: int | None = None, ee_angle_deg: float = 0.0, **conditions: Any):
@@ -155,6 +158,7 @@ class HardwarePivot(World[PivotObservation, PivotCommand, PivotGroundTruth]):
         self._t0 = self._reading.time_s if self._reading is not None else 0.0
         self.timing = LoopTiming()
         self._accel_angle = math.nan
+        self.link_log, self._link_ok = [], True
         self.clock.start()
         self._last_wake = time.perf_counter()
         return self._observe(self.gripper.status())
@@ -176,6 +180,7 @@ class HardwarePivot(World[PivotObservation, PivotCommand, PivotGroundTruth]):
         self._last_wake = wake
         t_read = time.perf_counter()
         status = self.gripper.status()
+        self._watch_link(status)
         if command is not None and command.grip_position is not None:
             self.timing.round_trip_s.append(sent + time.perf_counter() - t_read)
         self._take_tactile()
@@ -198,6 +203,17 @@ class HardwarePivot(World[PivotObservation, PivotCommand, PivotGroundTruth]):
             close_arm()
 
     # ------------------------------------------------------------------ reading
+    def _watch_link(self, status) -> None:
+        """A lost gripper link stops the arm (a transport must not go on with a gripper out
+        of control); the supervisor's safe close goes out once the link is back."""
+        t = self._obs.time_s if self._obs is not None else 0.0
+        if not status.link_ok and self._link_ok:
+            self.link_log.append((t, "gripper link lost: arm stopped"))
+            self.arm.stop()
+        elif status.link_ok and not self._link_ok:
+            self.link_log.append((t, f"gripper link back ({self.gripper.reconnects} reconnects)"))
+        self._link_ok = status.link_ok
+
     def _take_tactile(self) -> None:
         reading = self.tactile.read()
         if reading is None:
@@ -213,7 +229,9 @@ class HardwarePivot(World[PivotObservation, PivotCommand, PivotGroundTruth]):
         t = (r.time_s - self._t0) if r is not None else 0.0
         accel = self.imu() if self.imu is not None else np.full(3, np.nan)
         if self.imu is not None and np.all(np.isfinite(accel)):
-            self._accel_angle = accel_angle_deg(accel)
+            angle = accel_angle_deg(accel)
+            prev = self._accel_angle
+            self._accel_angle = angle if math.isnan(prev) else unwrap_deg(angle, prev)
         self._obs = PivotObservation(
             time_s=round(t, 9),
             taxels_kpa=taxels,

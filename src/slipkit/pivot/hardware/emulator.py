@@ -92,6 +92,12 @@ class RobotiqRegisters:
         self._last_seen = time.monotonic()
         self.requests = 0
 
+    @property
+    def request(self) -> GripperRequest:
+        """The robot's last request (what the gripper is doing)."""
+        with self._lock:
+            return self._request
+
     def _heard(self) -> None:
         now = time.monotonic()
         if now - self._last_seen > self.watchdog_s:

@@ -244,6 +244,8 @@ class RobotiqGripper:
         #: counters for the run record: reconnects done, requests that failed
         self.reconnects = 0
         self.failed_requests = 0
+        #: the last request found no answer (the next call tries one reconnect)
+        self.link_lost = False
 
     # ------------------------------------------------------------------ link
     def connect(self) -> None:
@@ -263,16 +265,22 @@ class RobotiqGripper:
         return f"tcp {c.host}:{c.port}" if c.transport == "tcp" else f"rtu {c.serial_port}"
 
     def _call(self, fn: str, *args: Any, **kwargs: Any) -> Any:
-        """One Modbus request with the reconnect policy; raises :class:`LinkError`."""
+        """One Modbus request with the reconnect policy; raises :class:`LinkError`.
+
+        A healthy link retries a failed request ``reconnect_attempts`` times, reconnecting
+        before each; a link already known lost gets one reconnect and one try per call, so
+        the control loop keeps its period while the cable is out.
+        """
         from pymodbus.exceptions import ModbusException
 
         c = self.config
         last = ""
-        for attempt in range(c.reconnect_attempts + 1):
-            if attempt:
-                self.reconnects += 1
+        tries = 1 if self.link_lost else c.reconnect_attempts + 1
+        for attempt in range(tries):
+            if attempt or self.link_lost:
                 self._client.close()
-                time.sleep(c.reconnect_backoff_s)
+                if attempt:
+                    time.sleep(c.reconnect_backoff_s)
                 if not self._client.connect():
                     last = "connect refused"
                     continue
@@ -284,8 +292,12 @@ class RobotiqGripper:
             if reply.isError():
                 last = f"exception response {reply}"
                 continue
+            if attempt or self.link_lost:
+                self.reconnects += 1
+            self.link_lost = False
             return reply
         self.failed_requests += 1
+        self.link_lost = True
         raise LinkError(f"gripper: no answer over {self._where()} ({last})")
 
     # ------------------------------------------------------------------ requests
