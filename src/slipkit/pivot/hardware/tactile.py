@@ -209,11 +209,12 @@ class Calibration:
         if missing:
             raise ConfigError(f"calibration file {Path(path).name}: missing {sorted(missing)[0]}")
         try:
-            return cls(np.array(data["offset"], float), np.array(data["gain"], float))
+            offset, gain = np.array(data["offset"], float), np.array(data["gain"], float)
         except (TypeError, ValueError):
             raise ConfigError(
-                f"calibration file {Path(path).name}: offset and gain must be numbers"
+                f"calibration file {Path(path).name}: offset and gain must be nested lists of numbers"
             ) from None
+        return cls(offset, gain)
 
     def save(self, path: str | Path) -> None:
         write_json(Path(path), {"offset": self.offset.tolist(), "gain": self.gain.tolist()})
