@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import pytest
 
-pytest.importorskip("pymodbus")
-
 from slipkit.core.config import ConfigError
 from slipkit.pivot.control.baselines import ReactiveClose
 from slipkit.pivot.experiments.episode import START_DEG, EndRules, TrialSpec, run_episode

@@ -7,8 +7,7 @@ import math
 
 import numpy as np
 import pytest
-
-serial = pytest.importorskip("serial")
+import serial
 
 from slipkit.core.config import ConfigError
 from slipkit.pivot.hardware.tactile import (
