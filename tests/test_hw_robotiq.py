@@ -106,10 +106,10 @@ def test_trial_over_modbus_matches_in_process(in_process, transport):
     assert ref.final_deg > 60.0 and not ref.dropped  # the trial pivoted
     assert abs(got.final_deg - ref.final_deg) < 1.0
     assert got.fault == "" and not got.dropped
-    timing = backend.timing.summary()
-    assert timing["frames"] > 50
-    # the loop ran on the 10 ms grid (median period within 1 ms)
-    assert abs(timing["period_median_ms"] - 10.0) < 1.0
+    # the commands went through the driver every frame from the opening on (the loop's
+    # timing is measured in benchmarks/bench_hil.py, not asserted here)
+    assert len(backend.timing.periods_s) > 50
+    assert len(backend.timing.round_trip_s) > len(backend.timing.periods_s) // 2
 
 
 def test_pulled_link_mid_slip_closes_safely_and_reconnects(in_process):

@@ -113,7 +113,16 @@ def _add_command(sub, command: str, specs: dict[str, TaskSpec]) -> None:
         sp.set_defaults(task=names[0])
     else:
         listing = "; ".join(f"{n}: {s.help}" for n, s in specs.items())
-        sp.add_argument("--task", choices=names, help=listing + " (required)")
+        default = _default_task(specs)
+        note = " (required)" if default is None else f" (default: {default}"
+        if default is not None:
+            chosen = [
+                f"--{s.selected_by.replace('_', '-')} picks {n}"
+                for n, s in specs.items()
+                if s.selected_by
+            ]
+            note += "; " + ", ".join(chosen) + ")"
+        sp.add_argument("--task", choices=names, help=listing + note)
     if any(s.resumable for s in specs.values()):
         names_r = ", ".join(n for n, s in specs.items() if s.resumable)
         sp.add_argument(
@@ -218,9 +227,24 @@ def _new_run_dir(out: str, name: str) -> Path:
         ) from None
 
 
+def _default_task(specs: dict[str, TaskSpec]) -> str | None:
+    """A command's task when ``--task`` is not given and no selecting flag is: its one task
+    without ``selected_by``, when the others have one."""
+    plain = [n for n, s in specs.items() if not s.selected_by]
+    return plain[0] if len(plain) == 1 and len(specs) > 1 else None
+
+
+def _implied_task(args: argparse.Namespace) -> str | None:
+    specs = registry.tasks(args.command)
+    chosen = [n for n, s in specs.items() if s.selected_by and getattr(args, s.selected_by, None)]
+    return chosen[0] if len(chosen) == 1 else _default_task(specs)
+
+
 def _run_task(args: argparse.Namespace) -> int:
     if getattr(args, "resume", None):
         return _resume(args)
+    if getattr(args, "task", None) is None:
+        args.task = _implied_task(args)
     if getattr(args, "task", None) is None:
         names = ", ".join(registry.tasks(args.command))
         raise ConfigError(f"--task is required for {args.command}: one of {names}")

@@ -19,6 +19,7 @@ __all__ = ["TASK_MODULES", "commands", "tasks", "get", "robots"]
 TASK_MODULES: tuple[str, ...] = (
     "slipkit.pivot.experiments.tasks",
     "slipkit.hand.experiments.tasks",
+    "slipkit.pivot.hardware.tasks",
     "slipkit.suites",
     "slipkit.physics",
 )

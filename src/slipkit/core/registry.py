@@ -65,6 +65,9 @@ class TaskSpec:
     #: ``viewer(run_dir, trial, show=True)``: replays trial ``trial`` of a run of this task
     #: (``slipkit view``); None: the task has no viewer.
     viewer: Callable[..., Any] | None = None
+    #: a flag that selects this task when ``--task`` is not given (``slipkit collect
+    #: --hardware hw.yaml``); a command's one task without it is its default task
+    selected_by: str = ""
 
 
 @dataclass(frozen=True)
@@ -93,19 +96,31 @@ def task(
     output_field: str = "",
     resumable: bool = False,
     viewer: Callable[..., Any] | None = None,
+    selected_by: str = "",
 ) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
     """Register ``fn(cfg, run_dir, executor_config)`` as task ``name`` of ``command``."""
     if not dataclasses.is_dataclass(config):
         raise TypeError(f"task {name!r}: config must be a dataclass")
     if output_field and output_field not in {f.name for f in dataclasses.fields(config)}:
         raise TypeError(f"task {name!r}: output_field {output_field!r} is not a config field")
+    if selected_by and selected_by not in (flags or {}):
+        raise TypeError(f"task {name!r}: selected_by {selected_by!r} is not one of its flags")
 
     def deco(fn: Callable[..., Any]) -> Callable[..., Any]:
         key = (command, name)
         if key in _TASKS and _TASKS[key].run is not fn:
             raise ValueError(f"task {command} {name!r} is registered twice")
         _TASKS[key] = TaskSpec(
-            name, command, config, fn, help, dict(flags or {}), output_field, resumable, viewer
+            name,
+            command,
+            config,
+            fn,
+            help,
+            dict(flags or {}),
+            output_field,
+            resumable,
+            viewer,
+            selected_by,
         )
         return fn
 

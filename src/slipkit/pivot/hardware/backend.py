@@ -153,6 +153,7 @@ class HardwarePivot(World[PivotObservation, PivotCommand, PivotGroundTruth]):
         if not status.ready:
             self.gripper.connect()
             self.gripper.activate()
+        self.gripper.sync_request()
         self._reading = None
         self._take_tactile()
         self._t0 = self._reading.time_s if self._reading is not None else 0.0

@@ -338,6 +338,14 @@ class RobotiqGripper:
             return False
         return True
 
+    def sync_request(self) -> GripperRequest:
+        """Adopt the gripper's current request (the output registers read back with
+        function 3): after a reset made elsewhere, a command that keeps a setting keeps the
+        gripper's, not this driver's stale one."""
+        reply = self._call("read_holding_registers", ACTION_REGISTER, count=N_REGISTERS)
+        self._request, self._unsent = decode_request(list(reply.registers)), False
+        return self._request
+
     def read_status(self) -> GripperStatus:
         reply = self._call("read_input_registers", STATUS_REGISTER, count=N_REGISTERS)
         return decode_status(list(reply.registers))
