@@ -15,15 +15,17 @@ def _hw_yaml(tmp_path, transport: str = "tcp"):
     return path
 
 
-def test_run_hardware_records_trials_and_a_dataset(tmp_path):
+def test_run_hardware_records_trials_and_a_dataset(tmp_path, small_model):
     hw = _hw_yaml(tmp_path)
-    code = main(["run", "--hardware", str(hw), "--controller", "reactive", "--target", "90",
+    # the command line, with the model controller (the deadline is generous: the
+    # test machine's load is not what is tested here)
+    code = main(["run", "--hardware", str(hw), "--model", str(small_model), "--target", "90",
                  "--deadline", "0.2", "--out", str(tmp_path / "runs")])  # fmt: skip
     assert code == 0
     (run,) = (tmp_path / "runs").iterdir()
     (row,) = [json.loads(line) for line in (run / "trials.jsonl").read_text().splitlines()]
     assert row["fault"] == "" and not row["dropped"]
-    assert 60.0 < row["final_deg"] < 130.0  # the reactive close stops the bar past the target
+    assert row["final_deg"] > 30.0 and row["closed_at_s"] > 0  # it pivoted, then re-closed
     assert row["timing"]["frames"] > 50
     info, (episode,) = read_dataset(run / "dataset")
     assert info["slipkit"]["configs"]["hardware"]["emulate"] is True
