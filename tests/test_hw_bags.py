@@ -15,13 +15,12 @@ from slipkit.cli import main
 from slipkit.core.bags import load_bag_mapping, read_bag, typestore
 from slipkit.core.config import ConfigError
 from slipkit.hand.hardware.reflex import (
-    EXAMPLE_MAPPING,
     REFLEX_TYPES,
     import_reflex_bags,
     read_reflex,
 )
 from slipkit.pivot.data.lerobot import read_dataset
-from slipkit.pivot.hardware.recording import EXAMPLE_BAG_MAPPING, import_bags
+from slipkit.pivot.hardware.recording import import_bags
 
 G = 9.81
 
@@ -61,9 +60,10 @@ def test_reflex_hand_from_a_ros1_bag(tmp_path):
                 int(1e9 + t * 1e9),
                 store.serialize_ros1(_hand_msg(store, t), "reflex_msgs/msg/Hand"),
             )
-    info = import_reflex_bags([path], EXAMPLE_MAPPING, tmp_path / "reflex")
+    out = tmp_path / "reflex"
+    assert main(["import-bags", "--task", "reflex", "--bags", str(path), "--out", str(out)]) == 0
+    info, (ep,) = read_reflex(out)
     assert info["total_episodes"] == 1
-    _, (ep,) = read_reflex(tmp_path / "reflex")
     p = ep.arrays["observation.pressure"]
     # 250 Hz frames over 0.98 s: 246, each holding the newest 50 Hz message
     assert p.shape == (246, 27)
@@ -135,9 +135,12 @@ def test_ros2_mcap_bags_import_into_a_dataset_that_train_accepts(tmp_path):
     for seed in range(10):
         _ros2_demo(tmp_path / f"demo{seed}", store, seed)
         bags.append(tmp_path / f"demo{seed}")
-    info = import_bags(bags, EXAMPLE_BAG_MAPPING, tmp_path / "demos")
+    out = tmp_path / "demos"
+    assert (
+        main(["import-bags", "--task", "pivot", "--bags", *map(str, bags), "--out", str(out)]) == 0
+    )
+    info, episodes = read_dataset(out)
     assert info["total_episodes"] == 10 and info["total_frames"] == 10 * 80
-    _, episodes = read_dataset(tmp_path / "demos")
     ep = episodes[0]
     labels = ep.arrays["label.accel_angle"]
     assert labels[0] == pytest.approx(10.0, abs=1e-3) and labels[-1] == pytest.approx(
@@ -170,3 +173,13 @@ def test_mapping_errors_name_the_field(tmp_path):
     missing = load_bag_mapping({"channels": {"a": {"topic": "/nothing", "fields": ["data"]}}})
     with pytest.raises(ConfigError, match="no messages on topic /nothing"):
         read_bag(tmp_path / "bag", missing)
+    with pytest.raises(ConfigError, match="channels.static: the pivot import needs it"):
+        import_bags([tmp_path / "bag"], wrong_but_readable(), tmp_path / "ds")
+    with pytest.raises(ConfigError, match="the hand dataset is 250 Hz"):
+        import_reflex_bags([tmp_path / "bag"], wrong_but_readable(), tmp_path / "ds2")
+
+
+def wrong_but_readable():
+    return load_bag_mapping(
+        {"channels": {"dynamic": {"topic": "/tactile/dynamic", "fields": ["data"]}}}
+    )

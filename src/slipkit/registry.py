@@ -20,6 +20,7 @@ TASK_MODULES: tuple[str, ...] = (
     "slipkit.pivot.experiments.tasks",
     "slipkit.hand.experiments.tasks",
     "slipkit.pivot.hardware.tasks",
+    "slipkit.hand.hardware.tasks",
     "slipkit.suites",
     "slipkit.physics",
 )

@@ -6,6 +6,7 @@ on the :class:`~.backend.HardwarePivot` of ``hw.yaml``, behind the same safety s
 pivot's LeRobot dataset (:mod:`.recording`). ``run``: trials of a controller (a model
 controller with ``--model model.onnx``) stopping the object at ``--target``; the run folder
 holds ``trials.jsonl`` (each trial's result, loop timing and link events) and ``dataset/``.
+``import-bags --task pivot``: recorded ROS bags into the same dataset (:mod:`.recording`).
 ``collect``: the paper's demonstrations (hold, open slightly, let the object pivot, the
 recording ends past the end angle or at rest), a human or scripted reset between them,
 into ``--out``, a dataset ``slipkit train`` reads.
@@ -20,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from slipkit.core.bags import load_bag_mapping
 from slipkit.core.config import ConfigError, param, to_dict, validate
 from slipkit.core.executor import ExecutorConfig
 from slipkit.core.registry import task
@@ -33,9 +35,16 @@ from slipkit.pivot.experiments.demonstrations import TASK, DemoConfig, Demonstra
 from slipkit.pivot.experiments.episode import START_DEG, EndRules, TrialSpec, run_episode
 from slipkit.pivot.hardware.backend import HardwarePivot
 from slipkit.pivot.hardware.config import EXAMPLE_HW_YAML, load_hardware, open_hardware
-from slipkit.pivot.hardware.recording import LABELS_NOTE
+from slipkit.pivot.hardware.recording import EXAMPLE_BAG_MAPPING, LABELS_NOTE, import_bags
 
-__all__ = ["HardwareRunConfig", "HardwareCollectConfig", "run_hardware", "collect_hardware"]
+__all__ = [
+    "HardwareRunConfig",
+    "HardwareCollectConfig",
+    "BagImportConfig",
+    "run_hardware",
+    "collect_hardware",
+    "import_pivot_bags",
+]
 
 _CONTROLLERS = ("model_fixed_lookahead", "reactive")
 
@@ -259,3 +268,33 @@ def collect_hardware(cfg: HardwareCollectConfig, out: Path, executor: ExecutorCo
     print(
         f"[collect] dataset {out}: {info['total_episodes']} demonstrations, {info['total_frames']} frames"
     )
+
+
+@dataclass(frozen=True)
+class BagImportConfig:
+    """ROS bags (one per demonstration) into a pivot dataset."""
+
+    bags: tuple[str, ...] = param((), doc="ROS 1 .bag files or ROS 2 bag folders, one per episode.")
+    mapping: str = param(str(EXAMPLE_BAG_MAPPING), doc="The topics-to-channels mapping file.")
+    out: str = param("data/pivot-bags", doc="Dataset folder (LeRobot v3).")
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+    def check(self) -> None:
+        if not self.bags:
+            raise ConfigError("--bags: name at least one bag")
+        load_bag_mapping(self.mapping)
+
+
+@task(
+    "pivot",
+    config=BagImportConfig,
+    command="import-bags",
+    help="import recorded ROS bags (gripper + tactile topics) into a pivot dataset",
+    flags={"bags": "bags", "mapping": "mapping"},
+    output_field="out",
+)
+def import_pivot_bags(cfg: BagImportConfig, out: Path, executor: ExecutorConfig | None = None):
+    info = import_bags(list(cfg.bags), cfg.mapping, out)
+    print(f"[import] {out}: {info['total_episodes']} episodes, {info['total_frames']} frames")
