@@ -153,3 +153,17 @@ def test_ur_arm_against_fake_rtde():
     assert arm.protective_stopped()
     with pytest.raises(ArmFault, match="protective stop"):
         arm.move(ee_angle_deg=10.0)
+
+
+def test_imu_stream_reads_the_newest_accelerometer_frame():
+    from slipkit.pivot.hardware.config import ImuStream
+
+    port = serial.serial_for_url("loop://", timeout=0.05)
+    imu = ImuStream("loop://", port=port)
+    assert np.all(np.isnan(imu()))  # nothing yet
+    g = 9.81
+    for i, deg in enumerate((30.0, 60.0)):
+        a = np.array([g * math.cos(math.radians(deg)), 0.0, g * math.sin(math.radians(deg))])
+        port.write(encode_frame(np.zeros((1, 1, 1)), a, i, 0))
+    np.testing.assert_allclose(imu(), [g * 0.5, 0.0, g * math.sin(math.radians(60.0))], rtol=1e-6)
+    assert imu.decoder.stats.frames == 2

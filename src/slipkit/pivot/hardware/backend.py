@@ -168,7 +168,9 @@ class HardwarePivot(World[PivotObservation, PivotCommand, PivotGroundTruth]):
         t_send = time.perf_counter()
         if command is not None and command.grip_position is not None:
             self.gripper.command(command.grip_position, command.grip_speed, command.grip_force)
-        elif command is not None and (command.grip_speed or command.grip_force) is not None:
+        elif command is not None and (
+            command.grip_speed is not None or command.grip_force is not None
+        ):
             self.gripper.command(None, command.grip_speed, command.grip_force)
         if command is not None and (
             command.ee_angle_deg is not None or command.ee_position_m is not None

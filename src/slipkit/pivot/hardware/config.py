@@ -128,7 +128,8 @@ class ImuStream:
         self._last = np.full(3, np.nan)
 
     def __call__(self) -> np.ndarray:
-        frames = self.decoder.feed(self.port.read(self.port.in_waiting or 1))
+        waiting = self.port.in_waiting  # never waits: the newest complete frame, if any
+        frames = self.decoder.feed(self.port.read(waiting)) if waiting else []
         if frames and len(frames[-1].dynamic) == 3:
             self._last = frames[-1].dynamic.copy()
         return self._last.copy()

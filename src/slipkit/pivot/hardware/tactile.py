@@ -229,7 +229,7 @@ def _reading(raw: _Raw, calibration: Calibration) -> TactileReading:
 class SerialTactileSource:
     """The reference stream reader: frames of the module's format over a serial port
     (any pyserial URL: ``/dev/ttyACM0``, ``loop://``, ``socket://``). ``read`` drains
-    what arrived and returns the newest frame."""
+    what arrived and returns the newest frame without waiting."""
 
     def __init__(
         self,
@@ -255,9 +255,9 @@ class SerialTactileSource:
         return self.decoder.stats
 
     def read(self) -> TactileReading | None:
-        waiting = self.port.in_waiting
-        data = self.port.read(waiting) if waiting else self.port.read(1)
-        frames = self.decoder.feed(data)
+        """The newest complete frame that arrived since the last call, or None; never
+        waits (the loop reads right after its deadline; a partial frame stays buffered)."""
+        frames = []
         while self.port.in_waiting:
             frames += self.decoder.feed(self.port.read(self.port.in_waiting))
         return _reading(frames[-1], self.calibration) if frames else None
