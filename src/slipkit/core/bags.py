@@ -39,9 +39,17 @@ from typing import Any
 
 import numpy as np
 
-from slipkit.core.config import ConfigError, load_mapping, short_repr
+from slipkit.core.config import ConfigError, load_mapping, param, short_repr, validate
 
-__all__ = ["ChannelMap", "BagMapping", "load_bag_mapping", "typestore", "read_bag", "BagData"]
+__all__ = [
+    "ChannelMap",
+    "BagMapping",
+    "load_bag_mapping",
+    "typestore",
+    "read_bag",
+    "BagData",
+    "BagImportConfig",
+]
 
 _PART = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)((?:\[(?:\d+|\*)\])*)$")
 _INDEX = re.compile(r"\[(\d+|\*)\]")
@@ -232,3 +240,23 @@ def read_bag(
         channels[c.name] = values[idx]
     counts = {t: len(v) for t, v in times.items()}
     return BagData((grid - grid[0]) * 1e-9, channels, counts)
+
+
+@dataclass(frozen=True)
+class BagImportConfig:
+    """``slipkit import-bags``: bags (one per episode) through a mapping into a dataset."""
+
+    bags: tuple[str, ...] = param((), doc="ROS 1 .bag files or ROS 2 bag folders, one per episode.")
+    mapping: str = param(
+        "", doc="The topics-to-channels file ('' = the robot's documented example)."
+    )
+    out: str = param("data/bags", doc="Dataset folder (LeRobot v3).")
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+    def check(self) -> None:
+        if not self.bags:
+            raise ConfigError("--bags: name at least one bag")
+        if self.mapping:
+            load_bag_mapping(self.mapping)

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from slipkit.core.bags import load_bag_mapping
+from slipkit.core.bags import BagImportConfig
 from slipkit.core.config import ConfigError, param, to_dict, validate
 from slipkit.core.executor import ExecutorConfig
 from slipkit.core.registry import task
@@ -40,7 +40,6 @@ from slipkit.pivot.hardware.recording import EXAMPLE_BAG_MAPPING, LABELS_NOTE, i
 __all__ = [
     "HardwareRunConfig",
     "HardwareCollectConfig",
-    "BagImportConfig",
     "run_hardware",
     "collect_hardware",
     "import_pivot_bags",
@@ -270,23 +269,6 @@ def collect_hardware(cfg: HardwareCollectConfig, out: Path, executor: ExecutorCo
     )
 
 
-@dataclass(frozen=True)
-class BagImportConfig:
-    """ROS bags (one per demonstration) into a pivot dataset."""
-
-    bags: tuple[str, ...] = param((), doc="ROS 1 .bag files or ROS 2 bag folders, one per episode.")
-    mapping: str = param(str(EXAMPLE_BAG_MAPPING), doc="The topics-to-channels mapping file.")
-    out: str = param("data/pivot-bags", doc="Dataset folder (LeRobot v3).")
-
-    def __post_init__(self) -> None:
-        validate(self)
-
-    def check(self) -> None:
-        if not self.bags:
-            raise ConfigError("--bags: name at least one bag")
-        load_bag_mapping(self.mapping)
-
-
 @task(
     "pivot",
     config=BagImportConfig,
@@ -296,5 +278,5 @@ class BagImportConfig:
     output_field="out",
 )
 def import_pivot_bags(cfg: BagImportConfig, out: Path, executor: ExecutorConfig | None = None):
-    info = import_bags(list(cfg.bags), cfg.mapping, out)
+    info = import_bags(list(cfg.bags), cfg.mapping or EXAMPLE_BAG_MAPPING, out)
     print(f"[import] {out}: {info['total_episodes']} episodes, {info['total_frames']} frames")
