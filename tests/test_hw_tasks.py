@@ -7,6 +7,7 @@ import json
 
 from slipkit.cli import main
 from slipkit.pivot.data.lerobot import read_dataset
+from slipkit.pivot.hardware.emulator import free_port
 
 
 def _hw_yaml(tmp_path, transport: str = "tcp"):
@@ -51,3 +52,13 @@ def test_collect_hardware_and_bad_input(tmp_path, capsys):
     assert main(["collect", "--hardware", str(bad), "--out", str(tmp_path / "x")]) == 2
     assert "hardware.gripper.port = 70000 is out of range" in capsys.readouterr().err
     assert main(["run", "--hardware", str(tmp_path / "none.yaml")]) == 2
+    # real devices that do not answer: a clear error (exit 2), no traceback
+    (tmp_path / "empty.bin").write_bytes(b"")
+    real = tmp_path / "real.yaml"
+    real.write_text(
+        f"gripper:\n  transport: tcp\n  port: {free_port()}\n  timeout_s: 0.05\n"
+        f"tactile:\n  kind: replay\n  replay_file: {tmp_path / 'empty.bin'}\n"
+    )
+    capsys.readouterr()
+    assert main(["run", "--hardware", str(real), "--controller", "reactive"]) == 2
+    assert "--hardware: gripper: cannot connect over tcp 127.0.0.1" in capsys.readouterr().err

@@ -36,6 +36,8 @@ from slipkit.pivot.experiments.episode import START_DEG, EndRules, TrialSpec, ru
 from slipkit.pivot.hardware.backend import HardwarePivot
 from slipkit.pivot.hardware.config import EXAMPLE_HW_YAML, load_hardware, open_hardware
 from slipkit.pivot.hardware.recording import EXAMPLE_BAG_MAPPING, LABELS_NOTE, import_bags
+from slipkit.pivot.hardware.robotiq import LinkError
+from slipkit.pivot.hardware.ur import ArmFault
 
 __all__ = [
     "HardwareRunConfig",
@@ -79,6 +81,14 @@ class HardwareRunConfig:
             raise ConfigError(
                 f"--model {self.model!r}: the {self.controller} controller needs a model.onnx"
             )
+
+
+def _open(hw):
+    """The backend of hw.yaml; a device that does not answer is reported, not raised."""
+    try:
+        return open_hardware(hw)
+    except (LinkError, ArmFault, OSError) as err:
+        raise ConfigError(f"--hardware: {err}") from None
 
 
 def _rules(deadline_s: float, **kw) -> EndRules:
@@ -148,7 +158,7 @@ def _controller(cfg: HardwareRunConfig):
 )
 def run_hardware(cfg: HardwareRunConfig, run_dir: Path, executor: ExecutorConfig | None = None):
     hw = load_hardware(cfg.hardware)
-    backend, rig = open_hardware(hw)
+    backend, rig = _open(hw)
     stager, rows = Stager(run_dir / "dataset"), []
     try:
         for k in range(cfg.trials):
@@ -242,7 +252,7 @@ def _demonstration(backend: HardwarePivot, demo: DemoConfig, hold: int, k: int):
 )
 def collect_hardware(cfg: HardwareCollectConfig, out: Path, executor: ExecutorConfig | None = None):
     hw = load_hardware(cfg.hardware)
-    backend, rig = open_hardware(hw)
+    backend, rig = _open(hw)
     out = Path(out)
     stager = Stager(out)
     stager.clear()
