@@ -106,6 +106,10 @@ def test_trial_over_modbus_matches_in_process(in_process, transport):
     assert ref.final_deg > 60.0 and not ref.dropped  # the trial pivoted
     assert abs(got.final_deg - ref.final_deg) < 1.0
     assert got.fault == "" and not got.dropped
+    # the taxels came as the tactile board's frames over a pty: every one, none corrupt
+    stats = backend.tactile.stats
+    assert stats.frames == len(backend.timing.periods_s) + 1
+    assert stats.bad_checksum == 0 and stats.dropped == 0 and rig.frames_dropped == 0
     # the commands went through the driver every frame from the opening on (the loop's
     # timing is measured in benchmarks/bench_hil.py, not asserted here)
     assert len(backend.timing.periods_s) > 50

@@ -19,9 +19,10 @@ loopback proxy for TCP. Both cables can be pulled (:meth:`cut`) and plugged back
 
 :class:`EmulatedRig` is the "hardware" of the hardware-in-the-loop runs: a
 :class:`~slipkit.pivot.world.PivotWorld` behind the emulator, stepped once per control
-period by its clock (:meth:`EmulatedRig.tick`), with in-process tactile, arm and IMU
-sources reading the world's delivered observation. The driver talks to it only over
-Modbus and cannot tell it from a gripper.
+period by its clock (:meth:`EmulatedRig.tick`); each period's taxels go out as a frame of
+the tactile stream format on a pty (or are read in-process), the arm and the IMU are read
+in-process from the world's delivered observation. The driver talks to it only over Modbus
+and cannot tell it from a gripper.
 """
 
 from __future__ import annotations
@@ -60,7 +61,12 @@ from slipkit.pivot.hardware.robotiq import (
     encode_request,
     encode_status,
 )
-from slipkit.pivot.hardware.tactile import TactileReading
+from slipkit.pivot.hardware.tactile import (
+    Calibration,
+    SerialTactileSource,
+    TactileReading,
+    encode_frame,
+)
 from slipkit.pivot.interface import CLOSING_MAX, CONTROL_DT_S, PivotCommand, PivotObservation
 from slipkit.pivot.world import PivotWorld, PivotWorldConfig
 
@@ -77,6 +83,8 @@ __all__ = [
 ]
 
 _LOOPBACK = "127.0.0.1"
+#: the emulated tactile board's counts: 0.01 kPa each (the world's 0.1 kPa steps exactly)
+TACTILE_CALIBRATION = Calibration.identity(0.01)
 
 
 class RobotiqRegisters:
@@ -368,17 +376,35 @@ class PtyCable:
 
 
 class EmulatedRig:
-    """A pivot world behind a Robotiq emulator, with in-process tactile, arm and IMU.
+    """A pivot world behind a Robotiq emulator and a tactile board, with in-process arm
+    and IMU.
 
     ``transport``: "tcp" (the driver connects to :attr:`gripper_port` on loopback, through a
     pullable :class:`TcpCable`) or "rtu" (the driver opens :attr:`gripper_serial_port`, a
-    pty joined to the emulator's by a :class:`PtyCable`).
+    pty joined to the emulator's by a :class:`PtyCable`). ``tactile``: "serial" (each
+    period's taxels and dynamic channels go out as a frame of the tactile stream format on
+    the pty :attr:`tactile_port`) or "inprocess" (:class:`RigTactile` reads them directly).
     """
 
-    def __init__(self, world_config: PivotWorldConfig | None = None, transport: str = "tcp"):
+    def __init__(
+        self,
+        world_config: PivotWorldConfig | None = None,
+        transport: str = "tcp",
+        tactile: str = "serial",
+    ):
+        if tactile not in ("serial", "inprocess"):
+            raise ConfigError(f"tactile = {tactile!r}: allowed 'serial' or 'inprocess'")
         self.world = PivotWorld(world_config)
         self.registers = RobotiqRegisters()
         self.transport = transport
+        self.tactile = tactile
+        self._frame = 0
+        if tactile == "serial":  # the tactile board: frames on a pty the backend opens
+            self._tactile_fd, self._tactile_slave = os.openpty()
+            tty.setraw(self._tactile_slave)
+            os.set_blocking(self._tactile_fd, False)
+            self.tactile_port = os.ttyname(self._tactile_slave)
+            self.frames_dropped = 0
         self._arm: dict[str, Any] = {}
         self.obs: PivotObservation | None = None
         self._prev_closing = 0.0
@@ -418,6 +444,19 @@ class EmulatedRig:
         moving = abs(obs.grip_closing - self._prev_closing) > 0.5
         self._prev_closing = obs.grip_closing
         self.registers.observe(min(max(obs.grip_closing, 0.0), CLOSING_MAX), force, moving)
+        if self.tactile == "serial":
+            self._send_tactile(obs)
+
+    def _send_tactile(self, obs: PivotObservation) -> None:
+        """The world's taxels as the tactile board's frame (:data:`TACTILE_CALIBRATION`
+        counts); dropped, as by a sensor, when the reader lets the port's buffer fill."""
+        counts = TACTILE_CALIBRATION.counts(obs.taxels_kpa)
+        frame = encode_frame(counts, obs.dynamic, self._frame, round(obs.time_s * 1e6))
+        self._frame += 1
+        try:
+            os.write(self._tactile_fd, frame)
+        except BlockingIOError:
+            self.frames_dropped += 1
 
     def ground_truth(self):
         return self.world.ground_truth()
@@ -442,6 +481,10 @@ class EmulatedRig:
     def close(self) -> None:
         self.emulator.stop()
         self.cable.close()
+        if self.tactile == "serial":
+            for fd in (self._tactile_fd, self._tactile_slave):
+                with contextlib.suppress(OSError):
+                    os.close(fd)
 
 
 class RigTactile:
@@ -493,10 +536,16 @@ def emulated_backend(
         cfg = dataclasses.replace(base, transport="rtu", serial_port=rig.gripper_serial_port)
     driver = RobotiqGripper(cfg)
     driver.connect()
+    if rig.tactile == "serial":
+        tactile = SerialTactileSource(
+            rig.tactile_port, calibration=TACTILE_CALIBRATION, wait_s=period_s / 2
+        )
+    else:
+        tactile = RigTactile(rig)
     return HardwarePivot(
         rig.world.config,
         driver,
-        RigTactile(rig),
+        tactile,
         RigArm(rig),
         PeriodicClock(period_s, on_tick=rig.tick),
         reset_hold=rig.reset,

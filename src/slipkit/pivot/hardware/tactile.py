@@ -31,6 +31,7 @@ frame. pyserial (``slipkit[hardware]``) is imported when a serial source opens.
 from __future__ import annotations
 
 import struct
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
@@ -238,6 +239,7 @@ class SerialTactileSource:
         calibration: Calibration | None = None,
         timeout_s: float = 0.02,
         port: Any = None,
+        wait_s: float = 0.0,
     ) -> None:
         if port is None:
             try:
@@ -249,17 +251,30 @@ class SerialTactileSource:
         self.calibration = calibration or Calibration.identity()
         self.decoder = FrameDecoder()
         self.timeout_s = timeout_s
+        #: with none arrived, wait this long for a frame (0: never wait)
+        self.wait_s = wait_s
 
     @property
     def stats(self) -> StreamStats:
         return self.decoder.stats
 
-    def read(self) -> TactileReading | None:
-        """The newest complete frame that arrived since the last call, or None; never
-        waits (the loop reads right after its deadline; a partial frame stays buffered)."""
+    def _drain(self) -> list:
         frames = []
         while self.port.in_waiting:
             frames += self.decoder.feed(self.port.read(self.port.in_waiting))
+        return frames
+
+    def read(self) -> TactileReading | None:
+        """The newest complete frame that arrived since the last call, or None. Waits at
+        most ``wait_s`` when none has (a partial frame stays buffered)."""
+        frames = self._drain()
+        deadline = time.monotonic() + self.wait_s
+        while not frames and time.monotonic() < deadline:
+            self.port.timeout = max(deadline - time.monotonic(), 0.0)
+            data = self.port.read(1)
+            if not data:
+                break
+            frames = self.decoder.feed(data) + self._drain()
         return _reading(frames[-1], self.calibration) if frames else None
 
     def close(self) -> None:
