@@ -4,7 +4,8 @@ For Modbus TCP (loopback, through the emulator's cable proxy) and Modbus RTU (11
 on a pty pair), runs ``--trials`` trials of the reactive controller at the 10 ms period and
 measures each period (wake to wake), its p99 jitter (|period - 10 ms|), the share of
 overruns (periods longer than 11 ms) and the command round trip (request written + status
-read back, per period). Then times the bare Modbus exchange (one go-to write + one status
+read back, per period), with the median time of each part of a period (the emulator's world
+step, the status read, the command write, the tactile frame read). Then times the bare Modbus exchange (one go-to write + one status
 read, no world) ``--exchanges`` times per transport. Writes benchmarks/results/hil.json.
 """
 
@@ -31,9 +32,15 @@ def _trials(transport: str, n: int) -> dict:
 
     cfg = PivotWorldConfig()
     periods, round_trips = [], []
+    parts: dict[str, list[float]] = {}
     for seed in range(n):
         rig = EmulatedRig(cfg, transport)
         backend = emulated_backend(rig)
+        _timed(rig, "tick", "world_step", parts)
+        backend.clock.on_tick = rig.tick
+        _timed(backend.gripper, "status", "status_read", parts)
+        _timed(backend.gripper, "command", "command_write", parts)
+        _timed(backend.tactile, "read", "tactile_read", parts)
         spec = TrialSpec(seed, cfg.object, "hil", 90.0, 1.5, cfg.gripper.command_latency_s,
                          cfg.sensing_delay_steps, START_DEG)  # fmt: skip
         try:
@@ -51,7 +58,21 @@ def _trials(transport: str, n: int) -> dict:
         "overrun_share": float(np.mean(p > 11.0)),
         "round_trip_median_ms": float(np.median(rt)),
         "round_trip_p99_ms": float(np.percentile(rt, 99)),
+        **{f"{k}_median_ms": float(np.median(v)) * 1e3 for k, v in parts.items()},
     }
+
+
+def _timed(obj, method: str, key: str, into: dict) -> None:
+    """Time every call of ``obj.method`` into ``into[key]`` (s)."""
+    fn = getattr(obj, method)
+
+    def timed(*args, **kwargs):
+        t = time.perf_counter()
+        out = fn(*args, **kwargs)
+        into.setdefault(key, []).append(time.perf_counter() - t)
+        return out
+
+    setattr(obj, method, timed)
 
 
 def _exchanges(transport: str, n: int) -> dict:
