@@ -90,7 +90,8 @@ def _spec(cfg: PivotWorldConfig, seed: int) -> TrialSpec:
 @pytest.fixture(scope="module")
 def in_process():
     cfg = PivotWorldConfig()
-    return cfg, run_episode(PivotWorld(cfg), ReactiveClose(), _spec(cfg, 3), EndRules())
+    ref = run_episode(PivotWorld(cfg), ReactiveClose(), _spec(cfg, 3), EndRules(), keep_trace=True)
+    return cfg, ref
 
 
 @pytest.mark.parametrize("transport", ["tcp", "rtu"])
@@ -99,13 +100,16 @@ def test_trial_over_modbus_matches_in_process(in_process, transport):
     rig = EmulatedRig(cfg, transport)
     backend = emulated_backend(rig)
     try:
-        got = run_episode(backend, ReactiveClose(), _spec(cfg, 3), EndRules())
+        got = run_episode(backend, ReactiveClose(), _spec(cfg, 3), EndRules(), keep_trace=True)
     finally:
         backend.close()
         rig.close()
     assert ref.final_deg > 60.0 and not ref.dropped  # the trial pivoted
     assert abs(got.final_deg - ref.final_deg) < 1.0
     assert got.fault == "" and not got.dropped
+    # lock-step: the same frames, the same true angle in every one (to 1e-6 deg)
+    assert len(got.trace) == len(ref.trace)
+    assert max(abs(a[1] - b[1]) for a, b in zip(got.trace, ref.trace, strict=True)) < 1e-6
     # the taxels came as the tactile board's frames over a pty: every one, none corrupt
     stats = backend.tactile.stats
     assert stats.frames == len(backend.timing.periods_s) + 1
