@@ -152,3 +152,21 @@ def test_pulled_link_mid_slip_closes_safely_and_reconnects(in_process):
     assert not result.dropped
     truth = rig.world.ground_truth()
     assert abs(truth.angular_velocity_deg_s) < 5.0
+
+
+def test_a_gripper_not_ready_after_the_reset_is_refused_not_reactivated():
+    rig = EmulatedRig(PivotWorldConfig(), "tcp", tactile="inprocess")
+    backend = emulated_backend(rig)
+
+    def reset_then_power_cycle(seed, ee_angle_deg, obj):
+        rig.reset(seed, ee_angle_deg, obj)
+        rig.registers.write([0, 0, 0])  # the gripper lost its activation
+
+    backend.reset_hold = reset_then_power_cycle
+    try:
+        with pytest.raises(LinkError, match=r"not ready after the reset \(gSTA 0, no fault\)"):
+            backend.reset(seed=0, ee_angle_deg=10.0)
+        assert not rig.registers.request.activate  # nobody re-activated it behind our back
+    finally:
+        backend.close()
+        rig.close()

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from slipkit.core.world import World
-from slipkit.pivot.hardware.robotiq import RobotiqGripper
+from slipkit.pivot.hardware.robotiq import LinkError, RobotiqGripper
 from slipkit.pivot.hardware.tactile import TactileReading, TactileSource
 from slipkit.pivot.hardware.ur import PivotArm
 from slipkit.pivot.interface import (
@@ -150,9 +150,11 @@ class HardwarePivot(World[PivotObservation, PivotCommand, PivotGroundTruth]):
         the record), then the first observation; the clock starts here."""
         self.reset_hold(seed, ee_angle_deg, conditions.get("object"))
         status = self.gripper.status()
-        if not status.ready:
-            self.gripper.connect()
-            self.gripper.activate()
+        if not status.ready:  # never activate here: activation strokes the fingers fully
+            state = (
+                f"gSTA {status.activation}, {status.fault_text}" if status.link_ok else "no link"
+            )
+            raise LinkError(f"gripper: not ready after the reset ({state})")
         self.gripper.sync_request()
         self._reading = None
         self._take_tactile()

@@ -1,6 +1,7 @@
 # slipkit run/collect --hardware hw.yaml: the pivot rig of paper 000 (UR arm, Robotiq 2F-85,
 # two 4x7 tactile pads with dynamic channels, an accelerometer in the object).
-# Every field is optional (defaults: `slipkit config --command run`); unknown fields are refused.
+# Every field is optional (defaults: HardwareConfig in slipkit/pivot/hardware/config.py);
+# unknown fields and values out of range are refused with the field's name.
 emulate: false            # true: the emulator (the MuJoCo pivot world behind Modbus) is the hardware
 gripper:
   transport: rtu          # rtu: the gripper's USB/RS-485 adapter; tcp: a Modbus TCP gateway

@@ -34,7 +34,7 @@ from slipkit.pivot.data.lerobot import Stager, finalize
 from slipkit.pivot.experiments.demonstrations import TASK, DemoConfig, Demonstrator
 from slipkit.pivot.experiments.episode import START_DEG, EndRules, TrialSpec, run_episode
 from slipkit.pivot.hardware.backend import HardwarePivot
-from slipkit.pivot.hardware.config import EXAMPLE_HW_YAML, load_hardware, open_hardware
+from slipkit.pivot.hardware.config import load_hardware, open_hardware
 from slipkit.pivot.hardware.recording import EXAMPLE_BAG_MAPPING, LABELS_NOTE, import_bags
 from slipkit.pivot.hardware.robotiq import LinkError
 from slipkit.pivot.hardware.ur import ArmFault
@@ -54,7 +54,9 @@ _CONTROLLERS = ("model_fixed_lookahead", "reactive")
 class HardwareRunConfig:
     """Trials on the hardware of ``hardware`` (hw.yaml)."""
 
-    hardware: str = param(str(EXAMPLE_HW_YAML), doc="The hardware file (hw.yaml).")
+    hardware: str = param(
+        "hw.yaml", doc="The hardware file (example: slipkit/pivot/hardware/hw.yaml)."
+    )
     model: str = param("", doc="The predictive model (model.onnx) of the model controller.")
     controller: str = param("model_fixed_lookahead", choices=_CONTROLLERS, doc="The controller.")
     lookahead_steps: float = param(5.0, ge=0.0, le=20.0, doc="The model controller's look-ahead.")
@@ -159,26 +161,14 @@ def _controller(cfg: HardwareRunConfig):
 def run_hardware(cfg: HardwareRunConfig, run_dir: Path, executor: ExecutorConfig | None = None):
     hw = load_hardware(cfg.hardware)
     backend, rig = _open(hw)
-    stager, rows = Stager(run_dir / "dataset"), []
+    stager, rows, lost = Stager(run_dir / "dataset"), [], ""
     try:
         for k in range(cfg.trials):
-            frames = _Frames(backend)
-            spec = _spec(backend, cfg.seed + k, cfg.target_deg, cfg.open_force_n)
-            result = run_episode(
-                backend, _controller(cfg), spec, _rules(cfg.deadline_s), on_frame=frames
-            )
-            episode = frames.episode(k, {"seed": spec.seed, "fault": result.fault})
-            if _finite_labels(episode):
-                stager.write(episode)
-            row = {"trial": k, **result.record(), "timing": backend.timing.summary()}
-            row["link_log"] = backend.link_log
-            rows.append(row)
-            print(
-                f"[run] trial {k}: final {result.final_deg:.1f} deg (target {cfg.target_deg:g}), "
-                f"fault {result.fault or 'none'}, loop p99 jitter "
-                f"{row['timing']['jitter_p99_ms']:.2f} ms",
-                flush=True,
-            )
+            try:
+                rows.append(_trial(backend, cfg, k, stager))
+            except (LinkError, ArmFault) as err:  # beyond the supervisor: the run stops
+                lost = f"trial {k}: {err}"
+                break
     finally:
         backend.close()
         if rig is not None:
@@ -189,6 +179,26 @@ def run_hardware(cfg: HardwareRunConfig, run_dir: Path, executor: ExecutorConfig
         finalize(run_dir / "dataset", TASK, extra, expected_episodes=len(stager.done()))
     else:
         print("[run] no labels (hardware.imu.kind: none): frames are not kept as a dataset")
+    if lost:
+        raise ConfigError(f"hardware: {lost}; finished trials are in {run_dir}")
+
+
+def _trial(backend: HardwarePivot, cfg: HardwareRunConfig, k: int, stager: Stager) -> dict:
+    """Trial ``k``: its record (result, loop timing, link events); its frames staged."""
+    frames = _Frames(backend)
+    spec = _spec(backend, cfg.seed + k, cfg.target_deg, cfg.open_force_n)
+    result = run_episode(backend, _controller(cfg), spec, _rules(cfg.deadline_s), on_frame=frames)
+    episode = frames.episode(k, {"seed": spec.seed, "fault": result.fault})
+    if _finite_labels(episode):
+        stager.write(episode)
+    row = {"trial": k, **result.record(), "timing": backend.timing.summary()}
+    row["link_log"] = backend.link_log
+    print(
+        f"[run] trial {k}: final {result.final_deg:.1f} deg (target {cfg.target_deg:g}), "
+        f"fault {result.fault or 'none'}, loop p99 jitter {row['timing']['jitter_p99_ms']:.2f} ms",
+        flush=True,
+    )
+    return row
 
 
 def _extra(hw, demo_cfg: DemoConfig | None) -> dict:
@@ -205,9 +215,11 @@ def _extra(hw, demo_cfg: DemoConfig | None) -> dict:
 class HardwareCollectConfig:
     """The paper's demonstrations on the hardware of ``hardware``."""
 
-    hardware: str = param(str(EXAMPLE_HW_YAML), doc="The hardware file (hw.yaml).")
+    hardware: str = param(
+        "hw.yaml", doc="The hardware file (example: slipkit/pivot/hardware/hw.yaml)."
+    )
     demonstrations: DemoConfig = param(
-        DemoConfig(episodes=10), doc="The protocol (episodes, hold, opening range, end)."
+        DemoConfig(), doc="The protocol (episodes, hold, opening range, end)."
     )
     out: str = param("data/pivot-hardware", doc="Dataset folder (LeRobot v3).")
 
@@ -258,7 +270,10 @@ def collect_hardware(cfg: HardwareCollectConfig, out: Path, executor: ExecutorCo
     stager.clear()
     try:
         for k in range(cfg.demonstrations.episodes):
-            episode, fault = _demonstration(backend, cfg.demonstrations, hw.hold_closing, k)
+            try:
+                episode, fault = _demonstration(backend, cfg.demonstrations, hw.hold_closing, k)
+            except (LinkError, ArmFault) as err:
+                raise ConfigError(f"hardware: demonstration {k}: {err}") from None
             if not _finite_labels(episode):
                 raise ConfigError("collect --hardware needs labels: set hardware imu.kind: serial")
             stager.write(episode)
