@@ -120,9 +120,10 @@ def test_trial_over_modbus_matches_in_process(in_process, transport):
     assert len(backend.timing.round_trip_s) > len(backend.timing.periods_s) // 2
 
 
-def test_pulled_link_mid_slip_closes_safely_and_reconnects(in_process):
+@pytest.mark.parametrize("transport", ["tcp", "rtu"])
+def test_pulled_link_mid_slip_closes_safely_and_reconnects(in_process, transport):
     cfg, _ = in_process
-    rig = EmulatedRig(cfg, "tcp")
+    rig = EmulatedRig(cfg, transport)
     backend = emulated_backend(rig)
     state = {"cut_at": None, "frames": 0}
 
