@@ -42,11 +42,12 @@ def test_run_hardware_records_trials_and_a_dataset(tmp_path, small_model):
 def test_collect_hardware_and_bad_input(tmp_path, capsys):
     hw = _hw_yaml(tmp_path)
     out = tmp_path / "demos"
-    assert main(["collect", "--hardware", str(hw), "--episodes", "2", "--out", str(out)]) == 0
-    info, episodes = read_dataset(out)
-    assert info["total_episodes"] == 2
-    for ep in episodes:  # each demonstration pivots the bar past the rest angle
-        assert ep.arrays["label.accel_angle"][-1] > 140.0
+    assert main(["collect", "--hardware", str(hw), "--episodes", "1", "--out", str(out)]) == 0
+    info, (ep,) = read_dataset(out)
+    assert info["total_episodes"] == 1 and info["slipkit"]["complete"]
+    # the demonstration pivots the bar from the start past the recording's rest angle
+    labels = ep.arrays["label.accel_angle"]
+    assert labels[0] < 20.0 and labels[-1] > 140.0
     bad = tmp_path / "bad.yaml"
     bad.write_text("gripper:\n  port: 70000\n")
     assert main(["collect", "--hardware", str(bad), "--out", str(tmp_path / "x")]) == 2
