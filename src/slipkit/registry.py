@@ -19,6 +19,8 @@ __all__ = ["TASK_MODULES", "commands", "tasks", "get", "robots"]
 TASK_MODULES: tuple[str, ...] = (
     "slipkit.pivot.experiments.tasks",
     "slipkit.hand.experiments.tasks",
+    "slipkit.pivot.hardware.tasks",
+    "slipkit.hand.hardware.tasks",
     "slipkit.suites",
     "slipkit.physics",
 )
