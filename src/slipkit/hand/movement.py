@@ -19,7 +19,15 @@ import numpy as np
 from slipkit.core.config import MAX_FILE_BYTES, ConfigError, load_mapping, short_repr
 from slipkit.core.runs import write_text
 
-__all__ = ["Movement", "load_movement", "lift_hold_carry"]
+__all__ = [
+    "Movement",
+    "load_movement",
+    "lift_hold_carry",
+    "lift_hold",
+    "lift_shake",
+    "MOTIONS",
+    "make_motion",
+]
 
 
 class Movement:
@@ -158,3 +166,50 @@ def lift_hold_carry(roll_deg: float = 0.0) -> Movement:
     return Movement(
         np.array([(*r, roll_deg) for r in w], dtype=float), f"lift_hold_carry@{roll_deg:g}"
     )
+
+
+def lift_hold(roll_deg: float = 0.0) -> Movement:
+    """Lift only: hold 0.3 s, lift 80 mm in 0.6 s, hold until 4.2 s (the arm still after
+    0.9 s: a pull is met by the grip alone)."""
+    w = [(0.0, 0, 0, 0), (0.3, 0, 0, 0), (0.9, 0, 0, 80), (4.2, 0, 0, 80)]
+    return Movement(np.array([(*r, roll_deg) for r in w], dtype=float), f"lift_hold@{roll_deg:g}")
+
+
+def lift_shake(
+    roll_deg: float = 0.0,
+    amplitude_mm: float = 15.0,
+    frequency_hz: float = 3.0,
+    axis: int = 1,
+) -> Movement:
+    """Lift as :func:`lift_hold`, then shake: from 1.2 s, 1.0 s of back-and-forth along
+    world ``axis`` (0 x, 1 y, 2 z) by +-``amplitude_mm`` at ``frequency_hz`` (cosine blends
+    between the turning points: peak speed pi x amplitude x 2 f), hold until 4.2 s."""
+    if not (0.0 < amplitude_mm <= 100.0 and 0.2 <= frequency_hz <= 10.0 and axis in (0, 1, 2)):
+        raise ConfigError(
+            f"shake: amplitude_mm = {amplitude_mm:g} must lie in (0, 100], frequency_hz = "
+            f"{frequency_hz:g} in [0.2, 10], axis in 0, 1, 2"
+        )
+    rows = [[0.0, 0, 0, 0], [0.3, 0, 0, 0], [0.9, 0, 0, 80], [1.2, 0, 0, 80]]
+    half = 0.5 / frequency_hz
+    n = max(2, int(round(1.0 / half)))
+    for i in range(n):
+        p = [0.0, 0.0, 80.0]
+        p[axis] += amplitude_mm * (1 if i % 2 == 0 else -1)
+        rows.append([1.2 + (i + 0.5) * half, *p])
+    end = 1.2 + (n + 0.5) * half
+    rows.append([end, 0, 0, 80])
+    rows.append([max(4.2, end + 0.5), 0, 0, 80])
+    return Movement(
+        np.array([(*r, roll_deg) for r in rows], dtype=float), f"lift_shake@{roll_deg:g}"
+    )
+
+
+#: The arm motions of the evaluations, by name: each takes the hand's roll (deg).
+MOTIONS = {"carry": lift_hold_carry, "lift": lift_hold, "shake": lift_shake}
+
+
+def make_motion(name: str, roll_deg: float, **kwargs) -> Movement:
+    """The arm motion ``name`` (one of :data:`MOTIONS`) at hand roll ``roll_deg``."""
+    if name not in MOTIONS:
+        raise ConfigError(f"motion {name!r} is not known; allowed: {', '.join(MOTIONS)}")
+    return MOTIONS[name](roll_deg, **kwargs)

@@ -23,6 +23,25 @@ along it; ``length_mm`` runs along z (the finger width direction, the cylinder's
 ``width_mm`` along x (the approach direction). Fields not given take the defaults of
 :class:`HandObjectSpec`; unknown fields and values out of range are refused with the
 field's name and its allowed range.
+
+Two more shapes describe what the four primitives cannot::
+
+    objects:
+      - name: l_bracket
+        shape: compound       # rigid parts, each a box, cylinder or sphere
+        mass_kg: 0.3
+        parts:
+          - {shape: box, size_mm: [40, 50, 60], pos_mm: [0, 0, 0]}
+          - {shape: box, size_mm: [40, 30, 40], pos_mm: [0, -10, 50]}
+      - name: egg
+        shape: mesh           # an STL or OBJ file (MuJoCo's own mesh loader)
+        mesh_file: egg.obj    # a path, or the name of a mesh in hand/bundled/meshes/
+        mesh_scale: 1.0       # mesh units -> mm
+
+A compound object's origin (``pos_mm`` = 0) and a mesh's coordinate origin sit at the grasp
+point (``grasp_depth_mm`` from the palm, between the fingers); part sizes are full extents
+along (x, y, z) of the hand frame, a cylinder part's axis along z. MuJoCo collides a mesh
+through its convex hull: a concave mesh is gripped as its hull.
 """
 
 from __future__ import annotations
@@ -39,6 +58,9 @@ from slipkit.core.objects import load_spec, load_spec_set
 
 __all__ = [
     "HandObjectSpec",
+    "HandPartSpec",
+    "resolve_mesh_file",
+    "mesh_vertices",
     "load_hand_object",
     "load_hand_object_set",
     "DEFAULT_HAND_OBJECTS",
@@ -46,8 +68,64 @@ __all__ = [
 ]
 
 _BUNDLED = Path(__file__).resolve().parent / "bundled"
+#: meshes shipped with slipkit: a ``mesh_file`` that is not a path to a file names one of these
+BUNDLED_MESHES = _BUNDLED / "meshes"
 
-SHAPES = ("cylinder", "sphere", "box", "brick")
+SHAPES = ("cylinder", "sphere", "box", "brick", "compound", "mesh")
+PART_SHAPES = ("box", "cylinder", "sphere")
+MESH_SUFFIXES = (".stl", ".obj")
+
+
+@dataclass(frozen=True)
+class HandPartSpec:
+    """One rigid part of a compound object (hand frame, relative to the grasp point)."""
+
+    shape: str = param("box", choices=PART_SHAPES, doc="box, cylinder (axis along z) or sphere.")
+    size_mm: tuple[float, ...] = param(
+        (40.0, 40.0, 40.0),
+        unit="mm",
+        ge=2.0,
+        le=250.0,
+        doc="Full extents along x, y, z (a cylinder: diameter, -, length; a sphere: diameter).",
+    )
+    pos_mm: tuple[float, ...] = param(
+        (0.0, 0.0, 0.0), unit="mm", ge=-200.0, le=200.0, doc="Part centre from the grasp point."
+    )
+    mass_share: float = param(
+        1.0, gt=0.0, le=1000.0, doc="Relative mass (the parts share the object's mass_kg)."
+    )
+
+    def __post_init__(self) -> None:
+        validate(self)
+        if len(self.size_mm) != 3 or len(self.pos_mm) != 3:
+            raise ConfigError("parts[].size_mm and parts[].pos_mm need 3 values (x, y, z) each")
+
+    @property
+    def half_extent_mm(self) -> np.ndarray:
+        """Half sizes of the part's bounding box along x, y, z."""
+        if self.shape == "sphere":
+            return np.full(3, self.size_mm[0] / 2)
+        if self.shape == "cylinder":
+            r = self.size_mm[0] / 2
+            return np.array([r, r, self.size_mm[2] / 2])
+        return np.asarray(self.size_mm, float) / 2
+
+
+def resolve_mesh_file(name: str) -> Path:
+    """The mesh file ``name``: a path to an existing STL/OBJ file, or the name of a mesh in
+    ``hand/bundled/meshes/``; refused with the allowed values otherwise."""
+    p = Path(name)
+    if p.suffix.lower() not in MESH_SUFFIXES:
+        raise ConfigError(f"mesh_file = {name!r} must be an .stl or .obj file")
+    if p.is_file():
+        return p.resolve()
+    bundled = BUNDLED_MESHES / p.name
+    if bundled.is_file():
+        return bundled
+    known = ", ".join(sorted(q.name for q in BUNDLED_MESHES.glob("*"))) or "none"
+    raise ConfigError(
+        f"mesh_file = {name!r} is neither a file nor a bundled mesh; bundled: {known}"
+    )
 
 
 @dataclass(frozen=True)
@@ -90,6 +168,15 @@ class HandObjectSpec:
     contact_timeconst_s: float = param(
         0.004, unit="s", ge=0.001, le=0.05, doc="Contact softness (MuJoCo solref time constant)."
     )
+    parts: tuple[HandPartSpec, ...] = param(
+        (), doc="Compound objects: their rigid parts (box, cylinder, sphere), at least two."
+    )
+    mesh_file: str = param(
+        "", doc="Mesh objects: an STL or OBJ file, or the name of a bundled mesh."
+    )
+    mesh_scale: float = param(
+        1.0, gt=0.0, le=1000.0, doc="Mesh objects: millimetres per mesh unit."
+    )
     youngs_modulus_kpa: float = param(
         0.0,
         unit="kPa",
@@ -102,11 +189,21 @@ class HandObjectSpec:
 
     def __post_init__(self) -> None:
         validate(self)
-        if self.youngs_modulus_kpa > 0.0 and self.shape == "brick":
+        if self.youngs_modulus_kpa > 0.0 and self.shape not in ("cylinder", "sphere", "box"):
             raise ConfigError(
                 f"object {self.name!r}: youngs_modulus_kpa = {self.youngs_modulus_kpa:g} "
-                "needs shape cylinder, sphere or box (the brick is rigid; 0 = rigid)"
+                f"needs shape cylinder, sphere or box (a {self.shape} is rigid; 0 = rigid)"
             )
+        if self.shape == "compound" and len(self.parts) < 2:
+            raise ConfigError(f"object {self.name!r}: a compound object needs at least 2 parts")
+        if self.shape != "compound" and self.parts:
+            raise ConfigError(f"object {self.name!r}: parts need shape compound")
+        if self.shape == "mesh":
+            if not self.mesh_file:
+                raise ConfigError(f"object {self.name!r}: shape mesh needs mesh_file")
+            resolve_mesh_file(self.mesh_file)
+        elif self.mesh_file:
+            raise ConfigError(f"object {self.name!r}: mesh_file needs shape mesh")
 
     @property
     def deformable(self) -> bool:
@@ -138,12 +235,61 @@ class HandObjectSpec:
 
     @property
     def grasp_size_mm(self) -> float:
-        """Size along the grasp axis (what the fingers close on)."""
+        """Size along the grasp axis (what the fingers close on; a compound or mesh
+        object: its bounding box's)."""
         if self.shape in ("cylinder", "sphere"):
             return self.diameter_mm
         if self.shape == "brick":
             return self.height_mm + self.stud_mm
+        if self.shape in ("compound", "mesh"):
+            lo, hi = self.bounds_mm()
+            return float(hi[1] - lo[1])
         return self.height_mm
+
+    def bounds_mm(self) -> tuple[np.ndarray, np.ndarray]:
+        """The object's bounding box (low, high corners, mm) relative to the grasp point."""
+        if self.shape == "compound":
+            lo = np.min([np.asarray(p.pos_mm) - p.half_extent_mm for p in self.parts], axis=0)
+            hi = np.max([np.asarray(p.pos_mm) + p.half_extent_mm for p in self.parts], axis=0)
+            return lo, hi
+        if self.shape == "mesh":
+            v = mesh_vertices(resolve_mesh_file(self.mesh_file)) * self.mesh_scale
+            return v.min(axis=0), v.max(axis=0)
+        if self.shape in ("cylinder", "sphere"):
+            r = self.diameter_mm / 2
+            half = np.array([r, r, r if self.shape == "sphere" else self.length_mm / 2])
+        else:
+            half = np.array([self.width_mm, self.grasp_size_mm, self.length_mm]) / 2
+        return -half, half
+
+
+def mesh_vertices(path: Path) -> np.ndarray:
+    """The vertices (n, 3) of an OBJ file (``v`` lines) or an STL file (ASCII or binary),
+    in mesh units; a file without vertices is refused."""
+    data = path.read_bytes()
+    if path.suffix.lower() == ".obj":
+        rows = [
+            line.split()[1:4]
+            for line in data.decode("utf-8", "replace").splitlines()
+            if line.startswith("v ")
+        ]
+        v = np.asarray(rows, dtype=float) if rows else np.zeros((0, 3))
+    elif data[:5] == b"solid" and b"vertex" in data[:2000]:
+        rows = [
+            line.split()[1:4]
+            for line in data.decode("utf-8", "replace").splitlines()
+            if line.strip().startswith("vertex")
+        ]
+        v = np.asarray(rows, dtype=float) if rows else np.zeros((0, 3))
+    else:
+        n = int(np.frombuffer(data[80:84], "<u4")[0]) if len(data) >= 84 else 0
+        rec = np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")])
+        if len(data) < 84 + n * rec.itemsize:
+            raise ConfigError(f"mesh file {path.name!r}: truncated binary STL")
+        v = np.frombuffer(data, rec, count=n, offset=84)["v"].reshape(-1, 3).astype(float)
+    if len(v) < 4 or not np.all(np.isfinite(v)):
+        raise ConfigError(f"mesh file {path.name!r}: needs at least 4 finite vertices")
+    return v
 
 
 #: The paper's four kinds of object, sized for the Reflex-class hand.

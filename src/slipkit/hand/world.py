@@ -68,7 +68,7 @@ from slipkit.hand.interface import (
     HandObservation,
 )
 from slipkit.hand.movement import Movement, lift_hold_carry
-from slipkit.hand.objects import HandObjectSpec
+from slipkit.hand.objects import HandObjectSpec, resolve_mesh_file
 from slipkit.hand.sensors.barometer import (
     BarometerConfig,
     BarometerHand,
@@ -83,6 +83,7 @@ __all__ = [
     "HandMujocoConfig",
     "ObjectContacts",
     "DisturbanceConfig",
+    "PULL_PROFILES",
     "HandWorldConfig",
     "HandWorld",
     "build_hand_mjcf",
@@ -188,9 +189,18 @@ class HandMujocoConfig:
             )
 
 
+PULL_PROFILES = ("ramp", "step", "impulse", "sinusoid")
+
+
 @dataclass(frozen=True)
 class DisturbanceConfig:
-    """External disturbances: gravity (always) and a pull, a force ramp on the object."""
+    """External disturbances: gravity (always) and a pull, a force profile on the object.
+
+    Profiles, from ``pull_start_s`` (time since the movement started), for
+    ``pull_duration_s``: ``ramp`` rises at ``pull_rate_n_s`` to ``pull_max_n`` and stays;
+    ``step`` jumps to ``pull_max_n``; ``impulse`` is ``pull_max_n`` for ``pull_duration_s``
+    (a knock); ``sinusoid`` swings between 0 and ``pull_max_n`` at ``pull_frequency_hz``
+    (a periodic tug). After ``pull_duration_s`` the pull is off."""
 
     pull_start_s: float = param(
         2.2, unit="s", ge=0.0, le=60.0, doc="Pull start, from the start of the movement."
@@ -204,11 +214,44 @@ class DisturbanceConfig:
         doc="Pull direction in the world (x, y, z), normalised: default down, someone "
         "pulling the object out of the hand against the grip.",
     )
+    pull_profile: str = param(
+        "ramp", choices=PULL_PROFILES, doc="Force profile: ramp, step, impulse or sinusoid."
+    )
+    pull_duration_s: float = param(
+        60.0,
+        unit="s",
+        gt=0.0,
+        le=60.0,
+        doc="How long the pull lasts (an impulse's length; the others end after it).",
+    )
+    pull_frequency_hz: float = param(1.0, unit="Hz", gt=0.0, le=50.0, doc="A sinusoid's frequency.")
 
     def __post_init__(self) -> None:
         validate(self)
         if len(self.pull_direction) != 3 or not any(self.pull_direction):
             raise ConfigError("disturbance.pull_direction must be 3 values, not all 0")
+
+    def force_n(self, t_s: np.ndarray) -> np.ndarray:
+        """The pull's magnitude (N) at times ``t_s`` since the movement started."""
+        t = np.asarray(t_s, float) - self.pull_start_s
+        on = (t >= 0.0) & (t < self.pull_duration_s)
+        peak = self.pull_max_n
+        if self.pull_profile == "ramp":
+            f = np.minimum(peak, self.pull_rate_n_s * np.maximum(t, 0.0))
+        elif self.pull_profile == "sinusoid":
+            f = peak * 0.5 * (1.0 - np.cos(2.0 * np.pi * self.pull_frequency_hz * t))
+        else:  # step, impulse: the force at once
+            f = np.full_like(t, peak)
+        return np.where(on, f, 0.0)
+
+    @property
+    def rise_rate_n_s(self) -> float:
+        """The fastest rise of the pull (N/s; a step or impulse: one physics step, inf)."""
+        if self.pull_profile == "ramp":
+            return self.pull_rate_n_s
+        if self.pull_profile == "sinusoid":
+            return math.pi * self.pull_frequency_hz * self.pull_max_n
+        return math.inf
 
 
 @dataclass(frozen=True)
@@ -310,6 +353,13 @@ def _object_geoms(obj: HandObjectSpec, contact: str) -> str:
         return reduced_object_geoms(
             obj.shape, size, obj.grasp_size_mm * 5e-4, obj.youngs_modulus_kpa * 1e3, mass, contact
         )
+    if obj.shape == "compound":
+        return _compound_geoms(obj, contact, rgba)
+    if obj.shape == "mesh":
+        return (
+            f'<geom name="object" type="mesh" mesh="object_mesh" mass="{mass:.6g}" '
+            f'contype="13" conaffinity="14" {contact} {rgba}/>'
+        )
     # brick: main box plus 2 x 4 (square) studs on the +y face (the face finger 0 grips)
     stud_h = obj.stud_mm * 1e-3
     stud_r = 1.2 * stud_h
@@ -327,6 +377,33 @@ def _object_geoms(obj: HandObjectSpec, contact: str) -> str:
                 f'{contact} rgba=".9 .2 .2 1"/>'
             )
     return "\n        ".join(geoms)
+
+
+def _compound_geoms(obj: HandObjectSpec, contact: str, rgba: str) -> str:
+    """A compound object's parts as geoms of the object body (the first named ``object``),
+    the object's mass shared by their ``mass_share``."""
+    total = sum(p.mass_share for p in obj.parts)
+    geoms = []
+    for i, part in enumerate(obj.parts):
+        half = part.half_extent_mm * 1e-3
+        size = {"box": half, "cylinder": half[[0, 2]], "sphere": half[:1]}[part.shape]
+        name = "object" if i == 0 else f"object_part{i}"
+        pos = np.asarray(part.pos_mm, float) * 1e-3
+        geoms.append(
+            f'<geom name="{name}" type="{part.shape}" size="{fmt(size)}" pos="{fmt(pos)}" '
+            f'mass="{obj.mass_kg * part.mass_share / total:.6g}" contype="13" '
+            f'conaffinity="14" {contact} {rgba}/>'
+        )
+    return "\n        ".join(geoms)
+
+
+def _object_assets(obj: HandObjectSpec) -> str:
+    """The ``<asset>`` section a mesh object needs (MuJoCo's own STL/OBJ loader)."""
+    if obj.shape != "mesh":
+        return ""
+    path = resolve_mesh_file(obj.mesh_file)
+    s = obj.mesh_scale * 1e-3
+    return f'  <asset>\n    <mesh name="object_mesh" file="{path}" scale="{s:.6g} {s:.6g} {s:.6g}"/>\n  </asset>'
 
 
 def build_hand_mjcf(config: HandWorldConfig, obj: HandObjectSpec) -> str:
@@ -413,6 +490,7 @@ def build_hand_mjcf(config: HandWorldConfig, obj: HandObjectSpec) -> str:
   <option timestep="{ph.timestep_s:.6g}" gravity="0 0 {-ph.gravity_m_s2:.6g}" cone="elliptic" impratio="{ph.impratio:.6g}"
           iterations="{ph.iterations}" noslip_iterations="{ph.noslip_iterations}"
           integrator="implicitfast" solver="Newton"/>
+{_object_assets(obj)}
   <worldbody>
     <light pos="0 -1 2" dir="0 1 -1"/>
     <body name="arm" pos="0 0 1">
@@ -906,14 +984,18 @@ class HandWorld(MujocoWorld[HandObservation, HandCommand, HandGroundTruth]):
         """The pull's force vector on every physics step of the period (None: no pull)."""
         ep, dist = self._ep, self.config.disturbance
         dt = self._model.opt.timestep
-        if not (ep.pull_on and ep.playing and (i0 + n - 1) * dt >= dist.pull_start_s):
+        end_s = dist.pull_start_s + dist.pull_duration_s
+        if not (
+            ep.pull_on
+            and ep.playing
+            and (i0 + n - 1) * dt >= dist.pull_start_s
+            and (i0 - 1) * dt < end_s
+        ):
             if ep.pull_n:
                 ep.pull_n = 0.0
                 self._data.xfrc_applied[self._ids.obj_body, :3] = 0.0
             return None
-        t_play = (i0 + np.arange(n)) * dt
-        ramp = dist.pull_rate_n_s * (t_play - dist.pull_start_s)
-        pull = np.where(t_play >= dist.pull_start_s, np.minimum(dist.pull_max_n, ramp), 0.0)
+        pull = dist.force_n((i0 + np.arange(n)) * dt)
         ep.pull_n = float(pull[-1])
         return pull[:, None] * self._ids.pull_direction
 

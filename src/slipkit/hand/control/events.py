@@ -17,9 +17,12 @@ __all__ = ["Touched", "SlipDetected", "Tightened", "ProbeDone", "Done", "Fault"]
 
 @dataclass(frozen=True)
 class Touched(Event):
-    """A grasping finger's sensor crossed the touch threshold; the finger stopped."""
+    """A grasping finger touched the object and stopped: ``rule`` says what saw it,
+    ``pressure`` (a sensor crossed the touch threshold, the paper's rule) or ``load`` (the
+    fallback: the motor load rose while the proximal encoder stood still)."""
 
     finger: int = 0
+    rule: str = "pressure"
 
 
 @dataclass(frozen=True)

@@ -1,15 +1,27 @@
-"""Touch detection of paper 001: close until a sensor exceeds 1.0.
+"""Touch detection of paper 001: close until a sensor exceeds 1.0, with a fallback.
 
 "This is done by monitoring if the pressure values on any of the sensors exceed a
 threshold of 1.0 (unitless) while the hand is closing on the object." Each grasping
 finger closes at a fixed motor speed and stops as soon as one of its own (proximal, the
 paper's working) sensors exceeds the threshold, so both fingers end at first contact.
-Pure numpy: runs against any world or hardware that reports
-:class:`~slipkit.hand.interface.HandObservation`.
+
+The paper's rule never fires when the object meets a link where no sensor sees it (a large
+box's far edge on the proximal link past its last sensor, or on the distal link, whose
+sensors are not used). The fallback watches what every finger has besides its sensors: a
+blocked proximal link stops its encoder while the motor keeps winding the tendon, and the
+motor load climbs past the load of free closing. When the load exceeds
+``fallback_load_n`` while the proximal encoder has moved less than
+``stall_angle_rad`` over the last ``stall_window_s`` (and the link is short of
+``fallback_max_angle_rad``, where a finger closing on nothing stops at its own limit), the
+finger counts as touched and its target stops there (the finger keeps about that load,
+below the tendon tension at which the distal link starts to curl).
+The :class:`~.events.Touched` event says which rule fired. Pure numpy: runs against any
+world or hardware that reports :class:`~slipkit.hand.interface.HandObservation`.
 """
 
 from __future__ import annotations
 
+import collections
 from dataclasses import dataclass
 
 import numpy as np
@@ -58,6 +70,30 @@ class TouchConfig:
         doc="Motor travel added at touch so the finger keeps resting on the object.",
     )
 
+    fallback: bool = param(
+        True, doc="Also stop on a blocked finger (motor load and encoder) no sensor sees."
+    )
+    fallback_load_n: float = param(
+        15.0,
+        unit="N",
+        gt=0.0,
+        le=1000.0,
+        doc="Fallback: motor load above this (free closing at the default speed: about 6-7 N).",
+    )
+    stall_angle_rad: float = param(
+        0.01, unit="rad", gt=0.0, le=1.0, doc="Fallback: encoder travel below this is a stall."
+    )
+    stall_window_s: float = param(
+        0.04, unit="s", gt=0.0, le=1.0, doc="Fallback: the window the stall is measured over."
+    )
+    fallback_max_angle_rad: float = param(
+        1.4,
+        unit="rad",
+        gt=0.0,
+        le=3.0,
+        doc="Fallback: a stall beyond this proximal angle is the finger's own limit (no object).",
+    )
+
     def __post_init__(self) -> None:
         validate(self)
         if not self.fingers:
@@ -66,11 +102,13 @@ class TouchConfig:
 
 @dataclass(frozen=True)
 class TouchDiagnostics:
-    """Which grasping fingers touched, whether closing gave up, the motor targets."""
+    """Which grasping fingers touched, whether closing gave up, the motor targets, and per
+    touched finger the rule that saw the touch (``pressure`` or ``load``)."""
 
     touched: tuple[int, ...]
     failed: bool
     targets_rad: tuple[float, ...]
+    rules: tuple[str, ...] = ()
 
 
 class TouchCloser:
@@ -89,8 +127,28 @@ class TouchCloser:
     def reset(self) -> None:
         self._targets = np.zeros(N_FINGERS)
         self._touched = {k: False for k in self.config.fingers}
+        self._rules: dict[int, str] = {}
         self._failed = False
+        n = max(2, int(round(self.config.stall_window_s / self.dt_s)) + 1)
+        self._angles: collections.deque = collections.deque(maxlen=n)
         self.health.reset()
+
+    def _blocked(self, obs: HandObservation, k: int) -> bool:
+        """The fallback: finger ``k``'s motor load is high and its proximal encoder stands
+        still (short of the finger's own closing limit)."""
+        cfg = self.config
+        if not cfg.fallback or len(self._angles) < self._angles.maxlen:
+            return False
+        load = float(np.asarray(obs.motor_load_n, float)[k])
+        angles = np.asarray(self._angles, float)[:, k]
+        if not (np.isfinite(load) and np.all(np.isfinite(angles))):
+            return False
+        travel = float(angles.max() - angles.min())
+        return (
+            load > cfg.fallback_load_n
+            and travel < cfg.stall_angle_rad
+            and float(angles[-1]) < cfg.fallback_max_angle_rad
+        )
 
     def step(self, obs: HandObservation) -> Action[HandCommand]:
         """One control period: advance untouched fingers, stop touched ones."""
@@ -99,13 +157,20 @@ class TouchCloser:
         events: list = []
         was_failed = self._failed
         pressure = self.health.pressure(obs.pressure)  # NaN or saturated: not a touch
+        if obs.proximal_angle_rad is not None:
+            self._angles.append(np.asarray(obs.proximal_angle_rad, float).copy())
         for k in cfg.fingers:
             if self._touched[k]:
                 continue
             if float(np.max(pressure[k, sensors])) > cfg.threshold:
                 self._touched[k] = True
+                self._rules[k] = "pressure"
                 self._targets[k] += cfg.contact_preload_rad
-                events.append(Touched(obs.time_s, k))
+                events.append(Touched(obs.time_s, k, "pressure"))
+            elif self._blocked(obs, k):
+                self._touched[k] = True
+                self._rules[k] = "load"  # the target stays: the finger keeps this load
+                events.append(Touched(obs.time_s, k, "load"))
             else:
                 self._targets[k] = min(
                     cfg.max_motor_rad, self._targets[k] + cfg.close_speed_rad_s * self.dt_s
@@ -120,4 +185,9 @@ class TouchCloser:
 
     def diagnostics(self) -> TouchDiagnostics:
         touched = tuple(k for k, v in self._touched.items() if v)
-        return TouchDiagnostics(touched, self._failed, tuple(float(x) for x in self._targets))
+        return TouchDiagnostics(
+            touched,
+            self._failed,
+            tuple(float(x) for x in self._targets),
+            tuple(self._rules[k] for k in touched),
+        )

@@ -20,7 +20,7 @@ import numpy as np
 from slipkit.core.config import ConfigError
 from slipkit.core.control import Action
 from slipkit.core.faults import FaultSpec
-from slipkit.hand.control.events import SlipDetected, Tightened
+from slipkit.hand.control.events import SlipDetected, Tightened, Touched
 from slipkit.hand.control.grip import make_grip
 from slipkit.hand.control.hold import HoldController, HoldDiagnostics
 from slipkit.hand.control.slip_detection import LogisticModel, SlipDetector, make_detector
@@ -55,6 +55,7 @@ __all__ = [
     "OracleDetector",
     "OracleHold",
     "run_trial",
+    "touch_rule_name",
     "ORACLE",
 ]
 
@@ -157,6 +158,8 @@ class HoldTrialResult:
     touch_time_s: float = math.nan
     touch_grip_n: float = math.nan
     contact_to_sensor_mm: float = math.nan
+    #: per grasping finger that touched: the rule that saw it (pressure, load)
+    touch_rules: dict[str, str] = field(default_factory=dict)
     metrics: HoldMetrics | None = None
     final_targets_rad: list[float] = field(default_factory=list)
     #: the safety supervisor's Fault reasons (touch and hold phases)
@@ -179,6 +182,8 @@ class HoldTrialResult:
         }
         if self.faults:
             out["faults"] = list(self.faults)
+        out["touch_rules"] = dict(self.touch_rules)
+        out["touch_rule"] = touch_rule_name(self.touch_rules, self.touch_failed)
         if self.touch_failed:
             return {**out, "touch_failed": True}
         out["touch_time_s"] = self.touch_time_s
@@ -302,6 +307,15 @@ class _HoldTrace:
         return rec, pressures.reshape(-1, N_FINGERS, N_SENSORS)
 
 
+def touch_rule_name(rules: dict[str, str], failed: bool) -> str:
+    """The touch of a grasp in one word: ``pressure`` (the paper's rule on every grasping
+    finger), ``load`` (the fallback on every finger), ``mixed``, or ``failed``."""
+    if failed:
+        return "failed"
+    kinds = set(rules.values())
+    return kinds.pop() if len(kinds) == 1 else "mixed"
+
+
 def _guarded(spec: HoldTrialSpec, ctrl):
     return ctrl if spec.supervisor is None else supervised(ctrl, spec.supervisor)
 
@@ -318,6 +332,9 @@ def _touch(world: HandWorld, obs, result: HoldTrialResult, dt: float, watch=None
         ],
     )
     result.faults += [f.reason for f in supervisor_faults(ep.phases[0].events)]
+    result.touch_rules = {
+        str(e.finger): e.rule for e in ep.phases[0].events if isinstance(e, Touched)
+    }
     if not ep.completed:
         return None, obs
     result.touch_time_s = ep.phases[0].steps * dt

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from slipkit.core.executor import ExecutorConfig
 from slipkit.core.registry import declare_robot, task
+from slipkit.hand.distribution import sample
 from slipkit.hand.experiments.hold import HoldConfig, run_hold
 from slipkit.hand.experiments.rigidity import RigidityConfig, calibrate_rigidity, run_rigidity
 from slipkit.hand.objects import HandObjectSpec
@@ -23,7 +24,12 @@ from slipkit.hand.world import HandWorldConfig
 
 __all__ = ["hold", "rigidity", "calibrate"]
 
-declare_robot("hand", object_spec=HandObjectSpec, world_config=HandWorldConfig)
+declare_robot(
+    "hand",
+    object_spec=HandObjectSpec,
+    world_config=HandWorldConfig,
+    sample_objects=lambda n, seed: sample(n, seed),
+)
 
 
 @task(
