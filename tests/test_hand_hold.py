@@ -77,6 +77,7 @@ def test_miniature_hold_run_writes_trials_report_and_plots(tmp_path):
         levels_rad=(0.0, 0.3, 0.7),
         squeeze_levels_rad=(0.3, 1.5),
         objects=(DEFAULT_HAND_OBJECTS[1],),
+        protocol="objects",  # trained and evaluated on the same sphere
         videos=False,  # tests/test_media.py renders a hand trial
     )
     run = tmp_path / "run"
@@ -142,6 +143,7 @@ def test_task_configs_round_trip_through_config_json(tmp_path):
         assert build_config(spec, path) == cfg
         assert cfg.seed == 3
     hold = build_config(get_task("evaluate", "hold"), quick=True)
-    assert hold.rolls_deg == (90.0,) and hold.mlp_epochs == 150 and len(hold.objects) == 4
+    assert hold.rolls_deg == (90.0,) and hold.mlp_epochs == 150 and hold.objects == ()
+    assert hold.protocol == "general" and (hold.train_scenarios, hold.eval_scenarios) == (6, 4)
     rig = build_config(get_task("evaluate", "rigidity"), quick=True)
     assert len(rig.test_objects) == (len(spec.config().test_objects) + 1) // 2

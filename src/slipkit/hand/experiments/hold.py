@@ -47,6 +47,12 @@ from slipkit.hand.control.slip_detection import (
     LEARNED_DETECTORS,
     LogisticModel,
 )
+from slipkit.hand.distribution import (
+    HandDistribution,
+    HandScenario,
+    check_seed,
+    sample_scenarios,
+)
 from slipkit.hand.experiments.episode import run_records
 from slipkit.hand.experiments.hold_dataset import write_recordings
 from slipkit.hand.experiments.hold_media import write_hold_videos
@@ -58,8 +64,11 @@ from slipkit.hand.experiments.hold_metrics import (
 )
 from slipkit.hand.experiments.hold_report import HoldRunData, minimum_table, write_report
 from slipkit.hand.experiments.hold_trial import ORACLE, ClosedLoopSpec, RecordingSpec, run_trial
+from slipkit.hand.experiments.records import finite_sink, read_rows
 from slipkit.hand.interface import CONTROL_DT_S
+from slipkit.hand.movement import MOTIONS
 from slipkit.hand.objects import DEFAULT_HAND_OBJECTS, HandObjectSpec
+from slipkit.hand.world import PULL_PROFILES, DisturbanceConfig
 
 __all__ = ["HoldConfig", "run_hold", "report_from_run"]
 
@@ -127,18 +136,53 @@ class HoldConfig:
     mlp_epochs: int = param(300, ge=1, le=100_000, doc="Training epochs of the mlp detector.")
     videos: bool = param(True, doc="An MP4 of the first closed-loop trial of every method.")
     objects: tuple[HandObjectSpec, ...] = param(
-        DEFAULT_HAND_OBJECTS, doc="The objects (an object file: one object or a set)."
+        (),
+        doc="The objects evaluated (an object file: one object or a set) x rolls_deg x "
+        "disturbances; none: eval_scenarios drawn from the distribution (protocol general) "
+        "or the four default objects (protocol objects).",
+    )
+    protocol: str = param(
+        "general",
+        choices=("general", "objects"),
+        doc="general: detectors trained and calibrated on train_scenarios drawn with "
+        "train_seed, evaluated on unseen objects and pulls; objects: trained, calibrated "
+        "and evaluated on the same objects (the optimistic protocol of earlier reports).",
+    )
+    distribution: HandDistribution = param(
+        HandDistribution(), doc="The object and disturbance distribution (protocol general)."
+    )
+    train_scenarios: int = param(
+        24, ge=1, le=10000, doc="Training draws (object, roll, motion, pull) of protocol general."
+    )
+    eval_scenarios: int = param(
+        36, ge=1, le=10000, doc="Evaluation draws when no objects are given (protocol general)."
+    )
+    train_seed: int = param(
+        0, ge=0, le=2**31 - 1, doc="Seed of the training draws (a training seed, < 1000000)."
+    )
+    eval_seed: int = param(
+        1_000_000,
+        ge=0,
+        le=2**31 - 1,
+        doc="Seed of the evaluation draws (an evaluation seed, >= 1000000: never a training one).",
+    )
+    pull: DisturbanceConfig = param(
+        DisturbanceConfig(),
+        doc="The pull of the 'pull' disturbance of given objects (profile, peak, direction).",
+    )
+    motion: str = param(
+        "carry", choices=tuple(MOTIONS), doc="The arm motion of given objects: carry, lift, shake."
     )
 
     def __post_init__(self) -> None:
         validate(self)
+        check_seed(self.train_seed, "train", "train_seed")
+        check_seed(self.eval_seed, "eval", "eval_seed")
         bad = [d for d in self.disturbances if d not in ("gravity", "pull")]
         if bad or not self.disturbances:
             raise ConfigError(
                 f"disturbances = {self.disturbances!r}: allowed values are 'gravity', 'pull'"
             )
-        if not self.objects:
-            raise ConfigError("objects must hold at least one object")
 
     def quick(self) -> HoldConfig:
         """Every shape, fingers horizontal, gravity: a smoke run of the whole pipeline."""
@@ -150,38 +194,94 @@ class HoldConfig:
             levels_rad=(0.0, 0.3, 0.7),
             squeeze_levels_rad=(0.3, 1.5),
             mlp_epochs=150,
+            train_scenarios=6,
+            eval_scenarios=4,
         )
+
+    def training_conditions(self) -> list[HandScenario]:
+        """What the detectors are trained and calibrated on."""
+        if self.protocol == "objects":
+            return self.evaluation_conditions()
+        return list(sample_scenarios(self.train_scenarios, self.train_seed, self.distribution))
+
+    def evaluation_conditions(self) -> list[HandScenario]:
+        """What the closed loops are evaluated on: the given objects (or the defaults of
+        protocol objects) x rolls x disturbances, or evaluation draws."""
+        objects = self.objects or (DEFAULT_HAND_OBJECTS if self.protocol == "objects" else ())
+        if not objects:
+            return list(sample_scenarios(self.eval_scenarios, self.eval_seed, self.distribution))
+        return [
+            HandScenario(o, roll, self.motion, None if d == "gravity" else self.pull)
+            for o in objects
+            for roll in self.rolls_deg
+            for d in self.disturbances
+        ]
+
+    @property
+    def general(self) -> bool:
+        return self.protocol == "general"
+
+
+def _label(cfg: HoldConfig, sc: HandScenario) -> str:
+    """A condition's disturbance name: gravity or pull for given objects, the pull profile
+    for drawn scenarios."""
+    if cfg.objects or not cfg.general:
+        return "gravity" if sc.pull is None else "pull"
+    return sc.label
+
+
+def _scenario_fields(cfg: HoldConfig, sc: HandScenario) -> dict:
+    """The trial spec's fields that a scenario sets."""
+    return {
+        "object": sc.object,
+        "object_name": sc.object.name,
+        "roll": round(sc.roll_deg, 3),
+        "disturbance": _label(cfg, sc),
+        "pull": sc.pull,
+        "motion": sc.motion,
+        "shake_amplitude_mm": sc.shake_amplitude_mm,
+        "shake_hz": sc.shake_hz,
+        "slip_vibration": cfg.slip_vibration,
+    }
 
 
 # ---------------------------------------------------------------------- trial lists
 def _recording_specs(cfg: HoldConfig) -> list[RecordingSpec]:
-    """Per condition: one recording per fixed squeeze level, plus one that tightens."""
+    """Per training condition: one recording per fixed squeeze level, plus one that
+    tightens (alternately split train / test); protocol general adds the evaluation
+    conditions' fixed levels (split ``eval``: the least holding grip, never trained on)."""
     specs = []
     variants = [(lv, False) for lv in cfg.levels_rad] + [(0.05, True)]
-    for obj in cfg.objects:
-        for roll in cfg.rolls_deg:
-            for dist in cfg.disturbances:
-                for i, (lv, ramp) in enumerate(variants):
-                    specs.append(
-                        RecordingSpec(
-                            obj,
-                            obj.name,
-                            roll,
-                            dist,
-                            cfg.seed + 1000 * i + 17,
-                            level=lv,
-                            ramp=ramp,
-                            record=True,
-                            split="train" if (i % 2 == 0) else "test",
-                            slip_vibration=cfg.slip_vibration,
-                        )
+    for sc in cfg.training_conditions():
+        for i, (lv, ramp) in enumerate(variants):
+            specs.append(
+                RecordingSpec(
+                    **_scenario_fields(cfg, sc),
+                    seed=cfg.seed + 1000 * i + 17,
+                    level=lv,
+                    ramp=ramp,
+                    record=True,
+                    split="train" if (i % 2 == 0) else "test",
+                )
+            )
+    if cfg.general:
+        for sc in cfg.evaluation_conditions():
+            for i, lv in enumerate(cfg.levels_rad):
+                specs.append(
+                    RecordingSpec(
+                        **_scenario_fields(cfg, sc),
+                        seed=cfg.seed + 1000 * i + 17,
+                        level=lv,
+                        split="eval",
                     )
+                )
     return specs
 
 
 def _squeeze_specs(cfg: HoldConfig) -> list[RecordingSpec]:
     """The squeeze study: the (first) sphere held further out, fingers horizontal."""
-    sphere = next((o for o in cfg.objects if o.shape == "sphere"), None)
+    objects = [sc.object for sc in cfg.evaluation_conditions()] or list(DEFAULT_HAND_OBJECTS)
+    sphere = next((o for o in objects if o.shape == "sphere" and not o.deformable), None)
     if sphere is None:
         return []
     far = sphere.with_(grasp_depth_mm=cfg.squeeze_depth_mm)
@@ -248,32 +348,25 @@ def _closed_specs(cfg: HoldConfig, cal: _Calibration) -> list[ClosedLoopSpec]:
     methods.append((low_t, _PAPER_GRIP))
     cal.thresholds[low_t] = cfg.paper_threshold_counts
     specs = []
-    for obj in cfg.objects:
-        for roll in cfg.rolls_deg:
-            for dist in cfg.disturbances:
-                for trial in range(cfg.trials):
-                    record = (
-                        roll == cfg.rolls_deg[-1] and trial == 0 and dist == cfg.disturbances[0]
+    conditions = cfg.evaluation_conditions()
+    for c, sc in enumerate(conditions):
+        for trial in range(cfg.trials):
+            record = c == len(conditions) - 1 and trial == 0
+            for det, grip in methods:
+                specs.append(
+                    ClosedLoopSpec(
+                        **_scenario_fields(cfg, sc),
+                        seed=cfg.seed + 100_000 + trial,
+                        detector=det.split("(")[0],
+                        grip=grip,
+                        method=f"{det}+{grip}",
+                        threshold=cal.thresholds.get(det),
+                        model=cal.models.get(det),
+                        mass_spread=cfg.mass_spread,
+                        depth_jitter_mm=cfg.depth_jitter_mm,
+                        record=record,
                     )
-                    for det, grip in methods:
-                        specs.append(
-                            ClosedLoopSpec(
-                                obj,
-                                obj.name,
-                                roll,
-                                dist,
-                                cfg.seed + 100_000 + trial,
-                                detector=det.split("(")[0],
-                                grip=grip,
-                                method=f"{det}+{grip}",
-                                threshold=cal.thresholds.get(det),
-                                model=cal.models.get(det),
-                                mass_spread=cfg.mass_spread,
-                                slip_vibration=cfg.slip_vibration,
-                                depth_jitter_mm=cfg.depth_jitter_mm,
-                                record=record,
-                            )
-                        )
+                )
     return specs
 
 
@@ -281,10 +374,10 @@ def _closed_specs(cfg: HoldConfig, cal: _Calibration) -> list[ClosedLoopSpec]:
 def run_hold(cfg: HoldConfig, run_dir: Path, executor_config: ExecutorConfig | None = None) -> Path:
     """Run the whole evaluation into the run folder ``run_dir`` (made by the caller)."""
     run_dir = Path(run_dir)
-    data = HoldRunData(cfg.rolls_deg, cfg.disturbances, cfg.trials)
+    data = _run_data(cfg)
     t_start = time.perf_counter()
     with (run_dir / "trials.jsonl").open("a", encoding="utf-8") as fh:
-        log = jsonl_sink(fh, drop=("trace",))
+        log = finite_sink(jsonl_sink(fh, drop=("trace",)))
         try:
             with make_executor(executor_config) as ex:
                 _stages(cfg, run_dir, ex, log, data)
@@ -305,15 +398,28 @@ def _stages(cfg: HoldConfig, run_dir: Path, ex, log, data: HoldRunData) -> None:
         rows = run_records(ex, run_trial, squeeze, log, "squeeze study", [])
         data.squeeze = sorted(rows, key=lambda r: r["level"])
     recs = [r for r in data.recordings if not r.get("touch_failed")]
-    write_recordings(run_dir / "recordings", recs, {"hold": to_dict(cfg)})  # LeRobot v3
-    data.minimum = minimum_table(recs, cfg.held_slip_mm)
-    cal = _calibrate(cfg, recs, run_dir)
+    training = [r for r in recs if r["split"] in ("train", "test")]
+    write_recordings(run_dir / "recordings", training, {"hold": to_dict(cfg)})  # LeRobot v3
+    reference = [r for r in recs if r["split"] == "eval"] if cfg.general else recs
+    data.minimum = minimum_table(reference, cfg.held_slip_mm)
+    cal = _calibrate(cfg, training, run_dir)
     data.thresholds, data.best, data.roc = cal.thresholds, cal.best, cal.roc
     specs = _closed_specs(cfg, cal)
     print(f"[slipkit] hold: {len(specs)} closed-loop trials ...", flush=True)
     run_records(ex, run_trial, specs, log, "closed loop", data.closed)
     if cfg.videos:
         media_or_warning(lambda: write_hold_videos(run_dir, specs), "[slipkit] hold: videos")
+
+
+def _run_data(cfg: HoldConfig) -> HoldRunData:
+    """The report's axes: the orientations (drawn rolls are reported at the nearest
+    nominal one) and the disturbances of the evaluation conditions."""
+    labels = {_label(cfg, sc) for sc in cfg.evaluation_conditions()}
+    order = ("gravity", "pull", *PULL_PROFILES)
+    disturbances = tuple(d for d in order if d in labels)
+    drawn = cfg.general and not cfg.objects
+    rolls = cfg.distribution.rolls_deg if drawn else cfg.rolls_deg
+    return HoldRunData(rolls, disturbances, cfg.trials, protocol=cfg.protocol)
 
 
 def _finish(run_dir: Path, data: HoldRunData) -> None:
@@ -328,9 +434,9 @@ def report_from_run(run: str | Path) -> Path:
     Ctrl-C, or after the report's tables changed); plots that need traces are kept."""
     run = Path(run)
     cfg = read_run_config(run, HoldConfig)
-    rows = [json.loads(line) for line in (run / "trials.jsonl").read_text().splitlines() if line]
+    rows = read_rows(run / "trials.jsonl")
     old = json.loads((run / "summary.json").read_text()) if (run / "summary.json").exists() else {}
-    data = HoldRunData(cfg.rolls_deg, cfg.disturbances, cfg.trials)
+    data = _run_data(cfg)
     data.squeeze = sorted(
         (r for r in rows if r.get("split") == "squeeze"), key=lambda r: r["level"]
     )

@@ -19,6 +19,7 @@ import numpy as np
 
 from slipkit.core.lerobot import DatasetEpisode, Feature, Schema, Stager, finalize, read_dataset
 from slipkit.hand.interface import CONTROL_DT_S, N_FINGERS, N_SENSORS
+from slipkit.hand.world import PULL_PROFILES
 
 __all__ = ["SCHEMA", "TASKS", "write_recordings", "read_recordings"]
 
@@ -44,6 +45,10 @@ SCHEMA = Schema(
 TASKS = {
     "gravity": "hold the grasped object while the arm lifts and carries it",
     "pull": "hold the grasped object while the arm lifts and carries it and a pull tugs at it",
+    **{
+        profile: f"hold the grasped object while the arm moves and a {profile} pull tugs at it"
+        for profile in PULL_PROFILES
+    },
 }
 _META = ("object_name", "roll", "disturbance", "seed", "level", "ramp", "split", "mass_kg")
 

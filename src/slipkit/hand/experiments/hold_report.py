@@ -20,6 +20,7 @@ from slipkit.core.report import join_sections, markdown_table, num, pct
 from slipkit.core.runs import write_json, write_text
 from slipkit.hand.control.slip_detection import DETECTOR_NAMES
 from slipkit.hand.experiments.hold_trial import ORACLE
+from slipkit.hand.experiments.records import json_ready
 from slipkit.hand.plots import plot_roc, plot_sensor_traces, plot_slip_per_object
 from slipkit.hand.sensors.barometer import BarometerConfig
 from slipkit.hand.world import HandWorldConfig
@@ -59,6 +60,11 @@ class HoldRunData:
     best: str | None = None
     roc: dict[str, dict] | None = None
     wall_s: float = 0.0
+    protocol: str = "objects"
+
+    def roll_group(self, roll: float) -> float:
+        """The reported orientation nearest to a trial's roll (drawn rolls are jittered)."""
+        return min(self.rolls_deg, key=lambda r: abs(r - roll))
 
 
 def _med(xs) -> float:
@@ -173,6 +179,8 @@ class HoldSummary:
     by_object: dict[str, dict[str, MethodSummary]]
     by_disturbance: dict[str, dict[str, MethodSummary]]
     between_sensors: dict[str, BetweenSensors]
+    touch: dict[str, Any] = field(default_factory=dict)
+    protocol: str = "objects"
 
     def to_json(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -225,6 +233,7 @@ def summarise_run(data: HoldRunData) -> HoldSummary:
         (_key(r), r["seed"]) for r in closed if r["method"].startswith(ORACLE) and r["held"]
     }
     mn = data.minimum
+    group = "shape" if data.protocol == "general" else "object_name"
     return HoldSummary(
         squeeze_study=[
             {k: r.get(k) for k in ("level", "median_grip_n", "max_slip_mm", "held")}
@@ -238,21 +247,46 @@ def summarise_run(data: HoldRunData) -> HoldSummary:
         roc_auc={k: v["auc"] for k, v in (data.roc or {}).items()},
         minimum=mn,
         methods={m: summarise(rs, mn, reachable) for m, rs in by_method.items()},
-        by_roll=_grouped(
-            by_method, lambda rs: [(f"{v:g}", v) for v in data.rolls_deg], reachable, mn, "roll"
-        ),
+        by_roll={
+            m: {
+                f"{v:g}": summarise(
+                    [r for r in rs if data.roll_group(r["roll"]) == v], mn, reachable
+                )
+                for v in data.rolls_deg
+            }
+            for m, rs in by_method.items()
+        },
         by_object=_grouped(
             by_method,
-            lambda rs: [(o, o) for o in sorted({r["object_name"] for r in rs})],
+            lambda rs: [(o, o) for o in sorted({r.get(group, "") for r in rs})],
             reachable,
             mn,
-            "object_name",
+            group,
         ),
         by_disturbance=_grouped(
             by_method, lambda rs: [(d, d) for d in data.disturbances], reachable, mn, "disturbance"
         ),
         between_sensors={m: _between_sensors(rs) for m, rs in by_method.items()},
+        touch=touch_summary(data.closed),
+        protocol=data.protocol,
     )
+
+
+def touch_summary(closed: list[dict]) -> dict[str, Any]:
+    """Touch over the closed-loop grasps (one per condition and seed: every method of a
+    trial starts from the same touch): grasps, the share whose touch completed, and how
+    many grasps each rule completed (pressure: the paper's rule on both fingers, load: the
+    fallback on both, mixed)."""
+    grasps: dict[tuple, dict] = {}
+    for r in closed:
+        grasps.setdefault((_key(r), r["seed"]), r)
+    rules = [
+        r.get("touch_rule", "failed" if r.get("touch_failed") else "pressure")
+        for r in grasps.values()
+    ]
+    counts = {k: rules.count(k) for k in ("pressure", "load", "mixed", "failed")}
+    n = len(rules)
+    return {"grasps": n, "completed_share": (n - counts["failed"]) / n if n else None, **counts}
 
 
 def _condition(r: dict) -> tuple:
@@ -310,7 +344,7 @@ def _plots(run: Path, data: HoldRunData, closed: list[dict]) -> list[Path]:
 def write_report(run: Path, data: HoldRunData) -> Path:
     """``summary.json``, the plots and ``report.md`` of a run."""
     s = summarise_run(data)
-    write_json(run / "summary.json", s.to_json())
+    write_json(run / "summary.json", json_ready(s.to_json()))  # null, not NaN
     closed = [r for r in data.closed if not r.get("touch_failed")]
     plots = _plots(run, data, closed)
     sections = [
@@ -324,6 +358,7 @@ def write_report(run: Path, data: HoldRunData) -> Path:
         _between_section(s),
         _minimum_section(s.minimum),
         _done_when(s),
+        _general_done_when(s),
         "## Plots\n\n" + "\n".join(f"![{p.stem}]({p.name})" for p in plots) if plots else "",
         _videos(run),
     ]
@@ -349,7 +384,14 @@ def _videos(run: Path) -> str:
 def _intro(s: HoldSummary, data: HoldRunData) -> str:
     return (
         "# Hold evaluation (paper 001): touch, slip detection, grip stabilisation\n\n"
-        f"{s.recordings} open-loop recordings and {s.closed_loop_trials} closed-loop trials "
+        + (
+            "Protocol **general**: the detectors are trained and calibrated on draws of the "
+            "object and disturbance distribution with training seeds (`slipkit.hand."
+            "distribution`) and evaluated on conditions never used in training.\n\n"
+            if data.protocol == "general"
+            else "Protocol **objects**: trained, calibrated and evaluated on the same objects.\n\n"
+        )
+        + f"{s.recordings} open-loop recordings and {s.closed_loop_trials} closed-loop trials "
         f"in {data.wall_s:.0f} s. Hand orientations (roll about the grasp axis, 0 = fingers "
         f"down): {', '.join(f'{r:g}' for r in data.rolls_deg)} deg; disturbances: "
         f"{', '.join(data.disturbances)}; {data.trials} trial(s) per condition and method.\n\n"
@@ -556,6 +598,59 @@ def _minimum_section(minimum: dict) -> str:
         "its grip force N",
     )
     return "## Minimum grip per condition (recordings)\n\n" + markdown_table(header, rows)
+
+
+#: issue 13's targets on unseen objects and disturbances
+_GENERAL_HELD = 0.95
+_GENERAL_LATENCY_MS = 20.0
+_GENERAL_FINAL_RATIO = 1.3
+
+
+def _general_line(m: str, v: MethodSummary) -> str:
+    checks = [
+        (
+            v.held_share_reachable >= _GENERAL_HELD,
+            f"held {pct(v.held_share_reachable)} of the {v.reachable_trials} oracle-held trials "
+            f"(>= {_GENERAL_HELD:.0%})",
+        ),
+        (
+            v.median_latency_ms <= _GENERAL_LATENCY_MS,
+            f"median latency {num(v.median_latency_ms, '.0f')} ms (<= {_GENERAL_LATENCY_MS:g})",
+        ),
+        (
+            v.false_alarms_steady == 0 and v.false_alarms_motion_per_min == 0,
+            f"false alarms {v.false_alarms_steady} in {v.steady_min:.1f} min of steady holds, "
+            f"{num(v.false_alarms_motion_per_min, '.1f')}/min in arm motion (none)",
+        ),
+        (
+            v.median_final_over_min_held <= _GENERAL_FINAL_RATIO,
+            f"final grip {num(v.median_final_over_min_held, '.2f')}x the least holding grip "
+            f"(median of held trials; <= {_GENERAL_FINAL_RATIO:g})",
+        ),
+    ]
+    met = sum(ok for ok, _ in checks)
+    body = "; ".join(f"{text} {'met' if ok else 'NOT met'}" for ok, text in checks)
+    return f"- {m} ({met}/{len(checks)} met): {body}."
+
+
+def _general_done_when(s: HoldSummary) -> str:
+    """Issue 13's done-when on the evaluated (unseen) conditions, with touch completion."""
+    t = s.touch
+    share = t.get("completed_share")
+    touch = (
+        f"Touch completed in {pct(share)} of {t.get('grasps', 0)} grasps (target 100%): the "
+        f"paper's pressure rule on both fingers in {t.get('pressure', 0)}, the load-and-encoder "
+        f"fallback on both in {t.get('load', 0)}, one of each in {t.get('mixed', 0)}, failed in "
+        f"{t.get('failed', 0)}."
+    )
+    methods = [m for m in s.methods if not m.startswith(ORACLE)]
+    return (
+        "## Generalisation check (issue 13: unseen objects and disturbances)\n\n"
+        + ("Protocol general: detectors trained and calibrated on training draws only; "
+           "these trials are evaluation draws or the user's objects. " if s.protocol == "general"
+           else "Protocol objects: trained and evaluated on the same objects (optimistic). ")
+        + touch + "\n\n" + "\n".join(_general_line(m, s.methods[m]) for m in methods)
+    )  # fmt: skip
 
 
 def _done_when(s: HoldSummary) -> str:

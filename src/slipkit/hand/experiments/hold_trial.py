@@ -43,9 +43,9 @@ from slipkit.hand.interface import (
     HandGroundTruth,
     HandObservation,
 )
-from slipkit.hand.movement import lift_hold_carry
+from slipkit.hand.movement import make_motion
 from slipkit.hand.objects import HandObjectSpec
-from slipkit.hand.world import HandWorld, HandWorldConfig
+from slipkit.hand.world import DisturbanceConfig, HandWorld, HandWorldConfig
 
 __all__ = [
     "HoldTrialSpec",
@@ -87,6 +87,12 @@ class HoldTrialSpec:
     slip_vibration: float = 0.08
     pull_rate: float = 4.0
     record: bool = False
+    #: the pull of a ``disturbance`` other than ``gravity`` (None: the world's default ramp)
+    pull: DisturbanceConfig | None = None
+    #: the arm's motion (:data:`slipkit.hand.movement.MOTIONS`) and a shake's parameters
+    motion: str = "carry"
+    shake_amplitude_mm: float = 15.0
+    shake_hz: float = 3.0
     #: sensor and command faults injected into the world (the fault evaluation)
     injected_faults: tuple[FaultSpec, ...] = ()
     #: the safety supervisor around touch and the hold controller (None: none)
@@ -172,8 +178,10 @@ class HoldTrialResult:
         out: dict[str, Any] = {
             "kind": s.kind,
             "object_name": s.object_name,
+            "shape": s.object.shape,
             "roll": s.roll,
             "disturbance": s.disturbance,
+            "motion": s.motion,
             "seed": s.seed,
             **s._fields(),
             "split": s.split,
@@ -351,9 +359,18 @@ def run_trial(spec: RecordingSpec | ClosedLoopSpec, watch=None) -> HoldTrialResu
     """One trial (a module-level function, so any executor can run it); ``watch(world,
     frame)``, if given, sees every frame of every phase (videos)."""
     world = HandWorld(
-        HandWorldConfig(slip_vibration=spec.slip_vibration, injected_faults=spec.injected_faults)
+        HandWorldConfig(
+            slip_vibration=spec.slip_vibration,
+            injected_faults=spec.injected_faults,
+            disturbance=spec.pull or DisturbanceConfig(),
+        )
     )
-    movement = lift_hold_carry(spec.roll)
+    shake = (
+        {"amplitude_mm": spec.shake_amplitude_mm, "frequency_hz": spec.shake_hz}
+        if spec.motion == "shake"
+        else {}
+    )
+    movement = make_motion(spec.motion, spec.roll, **shake)
     obs, obj = start_episode(
         world,
         spec.object,
@@ -362,7 +379,7 @@ def run_trial(spec: RecordingSpec | ClosedLoopSpec, watch=None) -> HoldTrialResu
         mass_spread=spec.mass_spread,
         depth_jitter_mm=spec.depth_jitter_mm,
         movement=movement,
-        pull=spec.disturbance == "pull",
+        pull=spec.disturbance != "gravity",
     )
     dt = world.control_dt_s
     result = HoldTrialResult(spec, obj.mass_kg, obj.grasp_depth_mm)

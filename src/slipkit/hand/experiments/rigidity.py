@@ -38,6 +38,7 @@ from slipkit.core.executor import ExecutorConfig, make_executor
 from slipkit.core.runs import jsonl_sink, read_run_config, write_json
 from slipkit.hand.control.rigidity import RigidityProbeConfig, calibrate_threshold
 from slipkit.hand.experiments.episode import run_records
+from slipkit.hand.experiments.records import finite_sink, json_ready
 from slipkit.hand.experiments.rigidity_calibration import GripLoads, RigidityCalibration
 from slipkit.hand.experiments.rigidity_report import RigidityRunData, write_report
 from slipkit.hand.experiments.rigidity_trial import CLASS_AWARE, GraspSpec, rigidity_trial
@@ -262,8 +263,8 @@ def calibrate_rigidity(
         (run_dir / "trials.jsonl").open("a", encoding="utf-8") as fh,
         make_executor(executor_config) as ex,
     ):
-        cal = _calibrate(cfg, ex, jsonl_sink(fh))
-    write_json(run_dir / "calibration.json", cal.to_dict())
+        cal = _calibrate(cfg, ex, finite_sink(jsonl_sink(fh)))
+    write_json(run_dir / "calibration.json", json_ready(cal.to_dict()))
     _print_calibration(cal)
     print(f"run folder: {run_dir}")
     return run_dir
@@ -300,7 +301,7 @@ def _grip_specs(cfg: RigidityConfig, cal: RigidityCalibration, loads: GripLoads)
 def _stages(cfg: RigidityConfig, run_dir: Path, ex, log, data: RigidityRunData) -> None:
     if data.cal is None:
         data.cal = _calibrate(cfg, ex, log)
-    write_json(run_dir / "calibration.json", data.cal.to_dict())
+    write_json(run_dir / "calibration.json", json_ready(data.cal.to_dict()))
     _print_calibration(data.cal)
     specs = _probe_specs(cfg, cfg.test_objects, "test", cfg.seed + 10_000)
     print(f"[slipkit] rigidity: {len(specs)} test grasps ...", flush=True)
@@ -330,7 +331,7 @@ def run_rigidity(
     with (run_dir / "trials.jsonl").open("a", encoding="utf-8") as fh:
         try:
             with make_executor(executor_config) as ex:
-                _stages(cfg, run_dir, ex, jsonl_sink(fh), data)
+                _stages(cfg, run_dir, ex, finite_sink(jsonl_sink(fh)), data)
         finally:
             if data.cal is not None and data.test:
                 data.wall_s = time.perf_counter() - t0

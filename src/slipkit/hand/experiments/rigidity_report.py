@@ -28,6 +28,7 @@ from slipkit.hand.control.rigidity import (
     StiffnessClassifier,
     calibrate_threshold,
 )
+from slipkit.hand.experiments.records import json_ready
 from slipkit.hand.experiments.rigidity_calibration import RigidityCalibration
 from slipkit.hand.interface import GRASP_FINGERS
 from slipkit.hand.plots import rigidity_plots
@@ -368,7 +369,7 @@ def write_report(run: Path, data: RigidityRunData) -> Path:
     cal = data.cal
     s = summarise(cal, test, grip, sweep)
     s.wall_time_s = data.wall_s
-    write_json(run / "summary.json", s.to_json())
+    write_json(run / "summary.json", json_ready(s.to_json()))  # null, not NaN
     ok = [r for r in test if not r.get("probe_failed")]
     per_shape = {name: getattr(s, name).per_shape for name, _ in CLASSIFIERS}
     plots = rigidity_plots(run, cal, ok, grip, s.sweep, per_shape, SHAPES)

@@ -1,0 +1,62 @@
+"""JSON for the hand's run files: ``null``, never a bare ``NaN``.
+
+Python's ``json`` writes a non-finite float as ``NaN`` / ``Infinity``, which is not JSON
+(``jq``, browsers and most readers refuse it). The hand's summaries and trial logs go
+through :func:`json_ready` first (a value that was not measured, e.g. the latency of a
+missed slip event, becomes ``null``); :func:`read_rows` reads a trial log back with those
+nulls as NaN again, where the report's statistics expect numbers.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["json_ready", "finite_sink", "read_rows"]
+
+#: trial-log keys whose null means "not measured" (NaN in the statistics)
+_NUMERIC_KEYS = ("touch_time_s", "touch_grip_n", "contact_to_sensor_mm")
+
+
+def json_ready(obj: Any) -> Any:
+    """``obj`` with every non-finite float replaced by None (recursively through
+    mappings, sequences, dataclasses and numpy values)."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        obj = dataclasses.asdict(obj)
+    if isinstance(obj, np.ndarray):
+        obj = obj.tolist()
+    elif isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: json_ready(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_ready(v) for v in obj]
+    return obj
+
+
+def finite_sink(sink: Callable[[dict], None]) -> Callable[[dict], None]:
+    """A results log that writes each record through :func:`json_ready`."""
+    return lambda record: sink(json_ready(record))
+
+
+def _nan_back(row: dict) -> dict:
+    for key in _NUMERIC_KEYS:
+        if key in row and row[key] is None:
+            row[key] = math.nan
+    if isinstance(row.get("latencies_ms"), list):
+        row["latencies_ms"] = [math.nan if x is None else x for x in row["latencies_ms"]]
+    return row
+
+
+def read_rows(path: str | Path) -> list[dict]:
+    """The records of a trial log (JSON lines), nulls of measured values as NaN."""
+    text = Path(path).read_text(encoding="utf-8")
+    return [_nan_back(json.loads(line)) for line in text.splitlines() if line.strip()]
