@@ -146,4 +146,4 @@ def test_task_configs_round_trip_through_config_json(tmp_path):
     assert hold.rolls_deg == (90.0,) and hold.mlp_epochs == 150 and hold.objects == ()
     assert hold.protocol == "general" and (hold.train_scenarios, hold.eval_scenarios) == (6, 4)
     rig = build_config(get_task("evaluate", "rigidity"), quick=True)
-    assert len(rig.test_objects) == (len(spec.config().test_objects) + 1) // 2
+    assert rig.protocol == "general" and (rig.calibration_draws, rig.test_draws) == (8, 6)

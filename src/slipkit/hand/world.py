@@ -206,7 +206,9 @@ class DisturbanceConfig:
         2.2, unit="s", ge=0.0, le=60.0, doc="Pull start, from the start of the movement."
     )
     pull_rate_n_s: float = param(4.0, unit="N/s", ge=0.0, le=200.0, doc="Pull ramp rate.")
-    pull_max_n: float = param(3.0, unit="N", ge=0.0, le=100.0, doc="Pull force at the ramp's end.")
+    pull_max_n: float = param(
+        3.0, unit="N", ge=0.0, le=100.0, doc="Peak pull force (a ramp's end, a step's height)."
+    )
     pull_direction: tuple[float, ...] = param(
         (0.0, 0.0, -1.0),
         ge=-1.0,

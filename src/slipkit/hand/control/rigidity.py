@@ -37,6 +37,7 @@ import numpy as np
 from slipkit.core.config import ConfigError, param, validate
 from slipkit.core.control import Action
 from slipkit.hand.control.events import ProbeDone
+from slipkit.hand.control.touch import StallWatch, TouchConfig
 from slipkit.hand.interface import (
     CONTROL_DT_S,
     GRASP_FINGERS,
@@ -89,6 +90,27 @@ class RigidityProbeConfig:
     fingers: tuple[int, ...] = param(
         GRASP_FINGERS, ge=0, le=N_FINGERS - 1, doc="The grasping fingers."
     )
+    touch_fallback: bool = param(
+        True,
+        doc="Touch also on a blocked finger no sensor sees (motor load and encoder, "
+        "slipkit.hand.control.touch); such a finger squeezes to firm_load_n.",
+    )
+    firm_load_n: float = param(
+        30.0,
+        unit="N",
+        gt=0.0,
+        le=1000.0,
+        doc="The squeeze's end for a finger whose contact no sensor sees (below the load at "
+        "which the distal link curls, 37.5 N here).",
+    )
+    second_squeeze_speed_rad_s: float = param(
+        0.5,
+        unit="rad/s",
+        ge=0.0,
+        le=50.0,
+        doc="A grasp the estimate leaves undecided is squeezed again from touch at this "
+        "slower speed (more samples); 0 = never.",
+    )
 
     def __post_init__(self) -> None:
         validate(self)
@@ -111,6 +133,10 @@ class GraspRecord:
     touch_targets_rad: np.ndarray | None = None
     touch_failed: bool = False
     firm_reached: dict[int, bool] = field(default_factory=dict)
+    #: per grasping finger: the rule that saw its touch (pressure, or load: the fallback)
+    touch_rules: dict[int, str] = field(default_factory=dict)
+    #: the grasp was squeezed a second time (the first left the estimate undecided)
+    second_squeeze: bool = False
     #: step 3 samples: (load (fingers,), proximal angle (fingers,), proximal pressures
     #: (fingers, N_PROXIMAL))
     squeeze: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list)
@@ -150,15 +176,25 @@ class ProbeDiagnostics:
 
 class RigidityProbe:
     """Runs the paper's grasp: :meth:`step` per control period until the action carries
-    :class:`~.events.ProbeDone`; the result is ``diagnostics().record``."""
+    :class:`~.events.ProbeDone`; the result is ``diagnostics().record``.
+
+    Beyond the paper: touch falls back on the motor load and encoder where no sensor sees
+    the contact (:class:`~.touch.StallWatch`; such a finger squeezes to ``firm_load_n``),
+    and a grasp whose compliance ``estimator`` cannot estimate is released to its touch
+    grip and squeezed again, slower (``second_squeeze_speed_rad_s``): the estimate then
+    comes from the second squeeze; the paper's load change stays the first squeeze's."""
 
     name = "rigidity-probe"
 
     def __init__(
-        self, config: RigidityProbeConfig | None = None, dt_s: float = CONTROL_DT_S
+        self,
+        config: RigidityProbeConfig | None = None,
+        dt_s: float = CONTROL_DT_S,
+        estimator: StiffnessEstimator | None = None,
     ) -> None:
         self.config = config or RigidityProbeConfig()
         self.dt_s = dt_s
+        self.estimator = estimator
         self.reset()
 
     def reset(self) -> None:
@@ -167,12 +203,13 @@ class RigidityProbe:
         self._phase = "touch"
         self._reached = {k: False for k in self.config.fingers}
         self._wait = 0.0
+        self._stall = StallWatch(TouchConfig(fallback=self.config.touch_fallback), self.dt_s)
 
     def step(self, obs: HandObservation) -> Action[HandCommand]:
         """One control period (steps 1-3 close, each followed by a settled load reading)."""
-        if self._phase in ("touch", "squeeze"):
+        if self._phase in ("touch", "squeeze", "squeeze2"):
             self._close(obs)
-        elif self._phase.startswith("settle_"):
+        elif self._phase.startswith("settle_") or self._phase == "release":
             self._settle(obs)
         events = (
             (ProbeDone(obs.time_s, self._record.touch_failed),) if self._phase == "done" else ()
@@ -182,27 +219,47 @@ class RigidityProbe:
     def diagnostics(self) -> ProbeDiagnostics:
         return ProbeDiagnostics(self._phase, self._record)
 
+    def _sample(self, obs: HandObservation, prox: np.ndarray) -> None:
+        angle = obs.proximal_angle_rad
+        if angle is None:
+            angle = np.full(N_FINGERS, np.nan)
+        self._record.squeeze.append(
+            (
+                np.asarray(obs.motor_load_n, float).copy(),
+                np.asarray(angle, float).copy(),
+                prox.astype(float).copy(),
+            )
+        )
+
+    def _finger_reached(self, obs: HandObservation, prox: np.ndarray, k: int) -> bool:
+        """Finger ``k`` has reached this closing's end (recording the touch rule)."""
+        cfg, rec = self.config, self._record
+        if self._phase == "touch":
+            if float(np.max(prox[k])) > cfg.touch_threshold:
+                rec.touch_rules[k] = "pressure"
+            elif self._stall.blocked(obs, k):
+                rec.touch_rules[k] = "load"
+            return k in rec.touch_rules
+        if rec.touch_rules.get(k) == "load":
+            return float(np.asarray(obs.motor_load_n, float)[k]) >= cfg.firm_load_n
+        return float(np.max(prox[k])) > cfg.firm_threshold
+
     def _close(self, obs: HandObservation) -> None:
         cfg, rec = self.config, self._record
         prox = np.asarray(obs.pressure)[:, :N_PROXIMAL]
         touch = self._phase == "touch"
-        threshold = cfg.touch_threshold if touch else cfg.firm_threshold
-        speed = cfg.touch_speed_rad_s if touch else cfg.squeeze_speed_rad_s
+        speed = {
+            "touch": cfg.touch_speed_rad_s,
+            "squeeze": cfg.squeeze_speed_rad_s,
+            "squeeze2": cfg.second_squeeze_speed_rad_s,
+        }[self._phase]
+        self._stall.observe(obs)
         if not touch:
-            angle = obs.proximal_angle_rad
-            if angle is None:
-                angle = np.full(N_FINGERS, np.nan)
-            rec.squeeze.append(
-                (
-                    np.asarray(obs.motor_load_n, float).copy(),
-                    np.asarray(angle, float).copy(),
-                    prox.astype(float).copy(),
-                )
-            )
+            self._sample(obs, prox)
         for k in cfg.fingers:
             if self._reached[k]:
                 continue
-            if float(np.max(prox[k])) > threshold:
+            if self._finger_reached(obs, prox, k):
                 self._reached[k] = True
             else:
                 self._targets[k] = min(cfg.max_motor_rad, self._targets[k] + speed * self.dt_s)
@@ -216,25 +273,37 @@ class RigidityProbe:
             self._wait = 0.0
             self._phase = "settle_" + self._phase
 
+    def _undecided(self) -> bool:
+        if self.estimator is None or self.config.second_squeeze_speed_rad_s <= 0.0:
+            return False
+        return not math.isfinite(self.estimator.estimate(self._record).compliance_mm_n)
+
     def _settle(self, obs: HandObservation) -> None:
         cfg, rec = self.config, self._record
         self._wait += self.dt_s
-        if self._wait < cfg.settle_s - 1e-12:
+        if self._wait < cfg.settle_s * (3 if self._phase == "release" else 1) - 1e-12:
             return
         load = np.asarray(obs.motor_load_n, float).copy()
         motor = np.asarray(obs.motor_position_rad, float).copy()
         if self._phase == "settle_touch":
             rec.initial_load_n, rec.initial_motor_rad = load, motor
             rec.touch_targets_rad = self._targets.copy()
-            if rec.touch_failed:
-                self._phase = "done"
-            else:
-                self._phase = "squeeze"
-                self._reached = {k: False for k in cfg.fingers}
-        else:
+            self._phase = "done" if rec.touch_failed else "squeeze"
+            self._reached = {k: False for k in cfg.fingers}
+        elif self._phase == "settle_squeeze":
             rec.final_load_n, rec.final_motor_rad = load, motor
             for k in cfg.fingers:
                 rec.firm_reached.setdefault(k, True)
+            self._phase = "done"
+            if self._undecided():  # release to the touch grip, then squeeze again slower
+                rec.second_squeeze = True
+                self._targets = rec.touch_targets_rad.copy()
+                self._wait, self._phase = 0.0, "release"
+        elif self._phase == "release":
+            rec.squeeze.clear()
+            self._phase = "squeeze2"
+            self._reached = {k: False for k in cfg.fingers}
+        else:  # settle_squeeze2
             self._phase = "done"
 
 
@@ -318,6 +387,14 @@ class FingerModel:
         le=200.0,
         doc="Proximal sensor positions along the link from the joint.",
     )
+    proximal_length_mm: float = param(
+        62.0,
+        unit="mm",
+        gt=0.0,
+        le=200.0,
+        doc="Proximal link length: the contact lever of a finger whose contact no sensor "
+        "sees (touched by the load fallback: the contact sits past the last sensor).",
+    )
 
     def __post_init__(self) -> None:
         validate(self)
@@ -365,7 +442,9 @@ class StiffnessEstimator:
         xs = np.asarray(fm.sensor_x_mm, float)
         total = pres.sum(axis=2)
         along_mm = (pres * xs).sum(axis=2) / np.maximum(total, 1e-9)
-        ok = np.all(total >= self.min_pressure, axis=1)
+        unseen = np.array([record.touch_rules.get(k) == "load" for k in f])
+        along_mm[:, unseen] = fm.proximal_length_mm
+        ok = np.all((total >= self.min_pressure) | unseen[None, :], axis=1)
         ok &= np.all(load * r < self.curl_margin * fm.distal_curl_torque_nm, axis=1)
         if ok.sum() < 3:
             return StiffnessEstimate(math.nan, math.nan, int(ok.sum()), 0.0)

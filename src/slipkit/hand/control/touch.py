@@ -39,7 +39,7 @@ from slipkit.hand.interface import (
     HandObservation,
 )
 
-__all__ = ["TouchConfig", "TouchCloser", "TouchDiagnostics"]
+__all__ = ["TouchConfig", "TouchCloser", "TouchDiagnostics", "StallWatch"]
 
 
 @dataclass(frozen=True)
@@ -111,6 +111,37 @@ class TouchDiagnostics:
     rules: tuple[str, ...] = ()
 
 
+class StallWatch:
+    """The touch fallback's test (see the module docstring): per finger, is the motor
+    loaded past ``fallback_load_n`` while the proximal encoder stands still?"""
+
+    def __init__(self, config: TouchConfig, dt_s: float = CONTROL_DT_S) -> None:
+        self.config = config
+        n = max(2, int(round(config.stall_window_s / dt_s)) + 1)
+        self._angles: collections.deque = collections.deque(maxlen=n)
+
+    def observe(self, obs: HandObservation) -> None:
+        """Keep this period's encoder reading (call once per period)."""
+        if obs.proximal_angle_rad is not None:
+            self._angles.append(np.asarray(obs.proximal_angle_rad, float).copy())
+
+    def blocked(self, obs: HandObservation, k: int) -> bool:
+        """Finger ``k`` is blocked by something no sensor sees (short of its own limit)."""
+        cfg = self.config
+        if not cfg.fallback or len(self._angles) < self._angles.maxlen:
+            return False
+        load = float(np.asarray(obs.motor_load_n, float)[k])
+        angles = np.asarray(self._angles, float)[:, k]
+        if not (np.isfinite(load) and np.all(np.isfinite(angles))):
+            return False
+        travel = float(angles.max() - angles.min())
+        return (
+            load > cfg.fallback_load_n
+            and travel < cfg.stall_angle_rad
+            and float(angles[-1]) < cfg.fallback_max_angle_rad
+        )
+
+
 class TouchCloser:
     """Per-finger closing until touch: :meth:`step` per control period; the action carries
     :class:`~.events.Touched` per finger, then :class:`Done` (every grasping finger
@@ -129,26 +160,8 @@ class TouchCloser:
         self._touched = {k: False for k in self.config.fingers}
         self._rules: dict[int, str] = {}
         self._failed = False
-        n = max(2, int(round(self.config.stall_window_s / self.dt_s)) + 1)
-        self._angles: collections.deque = collections.deque(maxlen=n)
+        self._stall = StallWatch(self.config, self.dt_s)
         self.health.reset()
-
-    def _blocked(self, obs: HandObservation, k: int) -> bool:
-        """The fallback: finger ``k``'s motor load is high and its proximal encoder stands
-        still (short of the finger's own closing limit)."""
-        cfg = self.config
-        if not cfg.fallback or len(self._angles) < self._angles.maxlen:
-            return False
-        load = float(np.asarray(obs.motor_load_n, float)[k])
-        angles = np.asarray(self._angles, float)[:, k]
-        if not (np.isfinite(load) and np.all(np.isfinite(angles))):
-            return False
-        travel = float(angles.max() - angles.min())
-        return (
-            load > cfg.fallback_load_n
-            and travel < cfg.stall_angle_rad
-            and float(angles[-1]) < cfg.fallback_max_angle_rad
-        )
 
     def step(self, obs: HandObservation) -> Action[HandCommand]:
         """One control period: advance untouched fingers, stop touched ones."""
@@ -157,8 +170,7 @@ class TouchCloser:
         events: list = []
         was_failed = self._failed
         pressure = self.health.pressure(obs.pressure)  # NaN or saturated: not a touch
-        if obs.proximal_angle_rad is not None:
-            self._angles.append(np.asarray(obs.proximal_angle_rad, float).copy())
+        self._stall.observe(obs)
         for k in cfg.fingers:
             if self._touched[k]:
                 continue
@@ -167,7 +179,7 @@ class TouchCloser:
                 self._rules[k] = "pressure"
                 self._targets[k] += cfg.contact_preload_rad
                 events.append(Touched(obs.time_s, k, "pressure"))
-            elif self._blocked(obs, k):
+            elif self._stall.blocked(obs, k):
                 self._touched[k] = True
                 self._rules[k] = "load"  # the target stays: the finger keeps this load
                 events.append(Touched(obs.time_s, k, "load"))

@@ -89,7 +89,10 @@ class HoldConfig:
         doc="Hand orientations (roll about the grasp axis; 0 = fingers down).",
     )
     disturbances: tuple[str, ...] = param(
-        ("gravity", "pull"), choices=None, doc="gravity (lift) and/or pull (force ramp)."
+        ("gravity", "pull"),
+        choices=None,
+        doc="Disturbances of given objects: gravity (the arm motion alone) and/or pull (the "
+        "arm motion and the pull profile of the field pull).",
     )
     trials: int = param(5, ge=1, le=1000, doc="Closed-loop trials per condition and method.")
     levels_rad: tuple[float, ...] = param(

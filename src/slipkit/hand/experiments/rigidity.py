@@ -37,6 +37,7 @@ from slipkit.core.config import ConfigError, param, validate
 from slipkit.core.executor import ExecutorConfig, make_executor
 from slipkit.core.runs import jsonl_sink, read_run_config, write_json
 from slipkit.hand.control.rigidity import RigidityProbeConfig, calibrate_threshold
+from slipkit.hand.distribution import HandDistribution, check_seed, sample
 from slipkit.hand.experiments.episode import run_records
 from slipkit.hand.experiments.records import finite_sink, json_ready
 from slipkit.hand.experiments.rigidity_calibration import GripLoads, RigidityCalibration
@@ -71,7 +72,9 @@ _SWEEP_SHAPES = (
 class RigidityConfig:
     """The rigidity evaluation."""
 
-    grasps: int = param(8, ge=1, le=1000, doc="Classification grasps per object.")
+    grasps: int = param(
+        3, ge=1, le=1000, doc="Classification grasps per object (the bundled sets' runs: 8)."
+    )
     hold_trials: int = param(2, ge=0, le=100, doc="Grip-study trials per test object and grip.")
     grip_loads_n: tuple[float, ...] = param(
         (6.0, 10.0, 15.0, 20.0, 25.0, 30.0),
@@ -96,7 +99,7 @@ class RigidityConfig:
         5.5, unit="mm", ge=0.0, le=20.0, doc="Grasp depth + U(-j, j) per grasp."
     )
     sweep_kpa: tuple[float, ...] = param(
-        (50.0, 200.0, 500.0, 1000.0, 2000.0, 5000.0),
+        (50.0, 200.0, 500.0, 700.0, 1000.0, 1400.0, 2000.0, 5000.0),
         unit="kPa",
         gt=0.0,
         le=5000.0,
@@ -106,21 +109,58 @@ class RigidityConfig:
     seed: int = param(0, ge=0, le=2**31 - 1, doc="Base seed.")
     probe: RigidityProbeConfig = param(RigidityProbeConfig())
     calibration_objects: tuple[HandObjectSpec, ...] = param(
-        bundled_object_set("rigidity_calibration"),
-        doc="The labelled calibration objects (an object file).",
+        (),
+        doc="The labelled calibration objects (an object file); none: calibration_draws "
+        "training draws (protocol general) or the bundled rigidity_calibration set.",
     )
     test_objects: tuple[HandObjectSpec, ...] = param(
-        bundled_object_set("rigidity_test"), doc="The held-out test objects (an object file)."
+        (),
+        doc="The held-out test objects (an object file); none: test_draws evaluation draws "
+        "(protocol general) or the bundled rigidity_test set.",
     )
     calibration: str = param(
         "",
         doc="calibration.json of calibrate-rigidity; empty: calibrate in this run.",
     )
+    protocol: str = param(
+        "general",
+        choices=("general", "objects"),
+        doc="general: calibrate on training draws of the distribution, test on evaluation "
+        "draws; objects: the bundled calibration and test sets.",
+    )
+    distribution: HandDistribution = param(
+        HandDistribution(deformable_fraction=0.8),
+        doc="The objects' distribution (protocol general; most round and box shapes soft).",
+    )
+    calibration_draws: int = param(40, ge=2, le=10000, doc="Training draws to calibrate on.")
+    test_draws: int = param(60, ge=1, le=10000, doc="Evaluation draws to test on.")
+    train_seed: int = param(
+        0, ge=0, le=2**31 - 1, doc="Seed of the calibration draws (a training seed)."
+    )
+    eval_seed: int = param(
+        1_000_000, ge=0, le=2**31 - 1, doc="Seed of the test draws (an evaluation seed)."
+    )
 
     def __post_init__(self) -> None:
         validate(self)
-        if not self.calibration_objects or not self.test_objects:
-            raise ConfigError("calibration_objects and test_objects must not be empty")
+        check_seed(self.train_seed, "train", "train_seed")
+        check_seed(self.eval_seed, "eval", "eval_seed")
+
+    def calibration_set(self) -> tuple[HandObjectSpec, ...]:
+        """The labelled objects the thresholds and grip loads are calibrated on."""
+        if self.calibration_objects:
+            return self.calibration_objects
+        if self.protocol == "objects":
+            return bundled_object_set("rigidity_calibration")
+        return sample(self.calibration_draws, self.train_seed, self.distribution)
+
+    def test_set(self) -> tuple[HandObjectSpec, ...]:
+        """The held-out objects the classifiers are tested on."""
+        if self.test_objects:
+            return self.test_objects
+        if self.protocol == "objects":
+            return bundled_object_set("rigidity_test")
+        return sample(self.test_draws, self.eval_seed, self.distribution)
 
     def check(self) -> None:
         """Before the run (and before its folder is made): a given calibration file is valid."""
@@ -136,7 +176,11 @@ class RigidityConfig:
             grip_loads_n=(6.0, 15.0, 25.0),
             sweep_kpa=(200.0, 2000.0),
             sweep_grasps=1,
-            test_objects=self.test_objects[::2],
+            test_objects=(
+                self.test_set()[::2] if self.test_objects or self.protocol == "objects" else ()
+            ),
+            calibration_draws=8,
+            test_draws=6,
         )
 
 
@@ -197,7 +241,7 @@ def _thresholds(rows: list[dict], objects) -> RigidityCalibration:
 def _grip_loads(cfg: RigidityConfig, ex, log) -> GripLoads:
     """The least holding load of every calibration object; the fixed and the deformable
     grip loads from them (times the margin)."""
-    objects = cfg.calibration_objects
+    objects = cfg.calibration_set()
     grid = [
         dataclasses.replace(
             t,
@@ -231,10 +275,11 @@ def _grip_loads(cfg: RigidityConfig, ex, log) -> GripLoads:
 
 def _calibrate(cfg: RigidityConfig, ex, log) -> RigidityCalibration:
     """Stage 1: thresholds from labelled grasps, grip loads from a load grid."""
-    specs = _probe_specs(cfg, cfg.calibration_objects, "calibration", cfg.seed)
+    objects = cfg.calibration_set()
+    specs = _probe_specs(cfg, objects, "calibration", cfg.seed)
     print(f"[slipkit] rigidity: {len(specs)} calibration grasps ...", flush=True)
     rows = run_records(ex, rigidity_trial, specs, log, "calibration", [])
-    cal = _thresholds([r for r in rows if not r.get("probe_failed")], cfg.calibration_objects)
+    cal = _thresholds([r for r in rows if not r.get("probe_failed")], objects)
     if cfg.hold_trials > 0:
         cal = dataclasses.replace(cal, grip_loads=_grip_loads(cfg, ex, log))
     return cal
@@ -292,7 +337,7 @@ def _grip_specs(cfg: RigidityConfig, cal: RigidityCalibration, loads: GripLoads)
             held_slip_mm=cfg.held_slip_mm,
         )
         for t in _probe_specs(
-            cfg, cfg.test_objects, "grip", cfg.seed + 20_000, grasps=cfg.hold_trials
+            cfg, cfg.test_set(), "grip", cfg.seed + 20_000, grasps=cfg.hold_trials
         )
         for grip in _GRIP_STUDY
     ]
@@ -303,7 +348,7 @@ def _stages(cfg: RigidityConfig, run_dir: Path, ex, log, data: RigidityRunData) 
         data.cal = _calibrate(cfg, ex, log)
     write_json(run_dir / "calibration.json", json_ready(data.cal.to_dict()))
     _print_calibration(data.cal)
-    specs = _probe_specs(cfg, cfg.test_objects, "test", cfg.seed + 10_000)
+    specs = _probe_specs(cfg, cfg.test_set(), "test", cfg.seed + 10_000)
     print(f"[slipkit] rigidity: {len(specs)} test grasps ...", flush=True)
     run_records(ex, rigidity_trial, specs, log, "test", data.test)
     sweep = _sweep_specs(cfg)

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from slipkit.core.report import join_sections, markdown_table
+from slipkit.core.report import join_sections, markdown_table, num, pct
 from slipkit.core.runs import write_json, write_text
 from slipkit.hand.control.rigidity import (
     PaperRigidityClassifier,
@@ -31,6 +31,7 @@ from slipkit.hand.control.rigidity import (
 from slipkit.hand.experiments.records import json_ready
 from slipkit.hand.experiments.rigidity_calibration import RigidityCalibration
 from slipkit.hand.interface import GRASP_FINGERS
+from slipkit.hand.objects import SHAPES as _OBJECT_SHAPES
 from slipkit.hand.plots import rigidity_plots
 from slipkit.hand.sensors.barometer import BarometerConfig
 
@@ -45,7 +46,7 @@ __all__ = [
 ]
 
 CLASSIFIERS = (("paper", "paper_deformable"), ("stiffness", "stiffness_deformable"))
-SHAPES = ("cylinder", "sphere", "box", "brick")
+SHAPES = _OBJECT_SHAPES
 _ROUND = ("cylinder", "sphere")
 _SHARP = ("box", "brick")
 #: round deformable objects softer than this (N/mm) count as sponge-soft
@@ -78,7 +79,7 @@ def confusion(rows: list[dict], called: str) -> dict[str, Any]:
     m = np.zeros((2, 2), dtype=int)
     undecided = 0
     for r in rows:
-        if r[called] is None:
+        if r.get(called) is None:  # undecided, or no probe (touch failed): an error
             undecided += 1
             continue
         m[int(bool(r["deformable"])), int(bool(r[called]))] += 1
@@ -148,7 +149,7 @@ def _sweep(cal: RigidityCalibration, sweep_rows: list[dict]) -> list[dict]:
                 "grasps": len(sel),
                 "paper_called_deformable": float(np.mean([r["paper_deformable"] for r in sel])),
                 "stiffness_called_deformable": float(
-                    np.mean([r["stiffness_deformable"] for r in sel])
+                    np.mean([bool(r["stiffness_deformable"]) for r in sel])  # undecided: no
                 ),
                 "median_compliance_mm_n": float(
                     np.median([r["compliance_mm_n"] or 0.0 for r in sel])
@@ -228,6 +229,12 @@ class RigiditySummary:
     paper_groups: dict | None = None
     stiffness_estimate: EstimateSummary | None = None
     rigid_compliance_mm_n: dict | None = None
+    #: issue 13: the measured detection limit, accuracies with every grasp counted
+    detection_limit: dict | None = None
+    all_grasps: dict | None = None
+    by_stiffness_band: dict | None = None
+    touch: dict | None = None
+    second_squeezes: int = 0
     wall_time_s: float = 0.0
 
     def to_json(self) -> dict[str, Any]:
@@ -318,6 +325,68 @@ def _grip_study(grip_rows: list[dict]) -> dict[str, GripStudyCell]:
     }
 
 
+def detection_limit(sweep: list[dict], cal: RigidityCalibration) -> dict[str, Any]:
+    """Where the stiffness classifier stops seeing deformation, measured on the sweep: per
+    shape the squeeze stiffness (N/mm) at which the share called deformable falls through
+    50% (log-interpolated between swept stiffnesses; None: no crossing in the sweep), the
+    lowest of them (``limit_n_mm``: below it every swept shape is seen), and the
+    threshold's own 1 / compliance."""
+    per_shape: dict[str, float | None] = {}
+    for shape in sorted({v["shape"] for v in sweep}):
+        pts = sorted((v["true_stiffness_n_mm"], v["stiffness_called_deformable"])
+                     for v in sweep if v["shape"] == shape)  # fmt: skip
+        per_shape[shape] = None
+        for (k0, c0), (k1, c1) in zip(pts, pts[1:], strict=False):
+            if c0 >= 0.5 > c1:
+                u = (c0 - 0.5) / (c0 - c1)
+                per_shape[shape] = float(math.exp(math.log(k0) + u * math.log(k1 / k0)))
+                break
+    found = [v for v in per_shape.values() if v is not None]
+    return {
+        "per_shape_n_mm": per_shape,
+        "limit_n_mm": min(found) if found else None,
+        "threshold_limit_n_mm": 1.0 / cal.compliance_threshold_mm_n,
+    }
+
+
+def _band(r: dict, limits: dict) -> str:
+    """The grasp's stiffness band against its shape's detection limit (``limits``: shape
+    -> N/mm, ``""`` -> the default)."""
+    if not r["deformable"]:
+        return "rigid"
+    limit = limits.get(r["shape"]) or limits[""]
+    k = r.get("true_stiffness_n_mm") or math.inf
+    if k <= limit / 2:
+        return "soft (<= limit / 2)"
+    return "near the limit (limit / 2 .. limit)" if k <= limit else "beyond the limit"
+
+
+_BANDS = ("rigid", "soft (<= limit / 2)", "near the limit (limit / 2 .. limit)", "beyond the limit")
+
+
+def _every_grasp(s: RigiditySummary, test_rows: list[dict], limit: dict) -> None:
+    """Accuracies over every test grasp (a grasp without touch and an undecided one are
+    errors), per stiffness band against the detection limit of the grasp's shape, and the
+    headline: rigid objects and deformable ones up to the limit."""
+    s.all_grasps, s.by_stiffness_band = {}, {}
+    for name, key in CLASSIFIERS:
+        s.all_grasps[name] = confusion(test_rows, key)
+        s.by_stiffness_band[name] = {
+            b: confusion([r for r in test_rows if _band(r, limit) == b], key)
+            for b in _BANDS
+            if any(_band(r, limit) == b for r in test_rows)
+        }
+        within = [r for r in test_rows if _band(r, limit) != "beyond the limit"]
+        s.all_grasps[f"{name}_within_limit"] = confusion(within, key)
+    rules = [r.get("touch_rules") or {} for r in test_rows if not r.get("probe_failed")]
+    s.touch = {
+        "grasps": len(test_rows),
+        "completed": len(rules),
+        "load_fallback_grasps": sum(1 for t in rules if "load" in t.values()),
+    }
+    s.second_squeezes = sum(1 for r in test_rows if r.get("second_squeeze"))
+
+
 def summarise(
     cal: RigidityCalibration,
     test_rows: list[dict],
@@ -339,6 +408,11 @@ def summarise(
         grip_study=_grip_study(grip_rows),
     )
     _paper_sections(s, rows)
+    if s.sweep:
+        s.detection_limit = detection_limit(s.sweep, cal)
+    lim = s.detection_limit or {}
+    limits = {**(lim.get("per_shape_n_mm") or {}), "": 1.0 / cal.compliance_threshold_mm_n}
+    _every_grasp(s, test_rows, limits)
     soft = [r for r in rows if r["deformable"] and r["compliance_mm_n"]]
     if soft:
         s.stiffness_estimate = _stiffness_estimate(soft)
@@ -376,6 +450,7 @@ def write_report(run: Path, data: RigidityRunData) -> Path:
     sections = [
         _header(s, data),
         _accuracy(s),
+        _every_grasp_section(s),
         _paper_side_by_side(s, data.probe),
         _confusions(s),
         _per_object(s),
@@ -386,10 +461,10 @@ def write_report(run: Path, data: RigidityRunData) -> Path:
     ]
     path = write_text(run / "report.md", join_sections(sections))
     print(
-        f"  accuracy on held-out objects: paper {s.paper.overall['accuracy']:.0%}, "
-        f"stiffness {s.stiffness.overall['accuracy']:.0%}; sharp-edged rigid: paper "
-        f"{s.paper.sharp_edged_rigid['accuracy']:.0%}, stiffness "
-        f"{s.stiffness.sharp_edged_rigid['accuracy']:.0%}"
+        f"  accuracy on held-out objects: paper {pct(s.paper.overall['accuracy'])}, "
+        f"stiffness {pct(s.stiffness.overall['accuracy'])}; sharp-edged rigid: paper "
+        f"{pct(s.paper.sharp_edged_rigid['accuracy'])}, stiffness "
+        f"{pct(s.stiffness.sharp_edged_rigid['accuracy'])}"
     )
     return path
 
@@ -410,7 +485,7 @@ def _header(s: RigiditySummary, data: RigidityRunData) -> str:
         f"{s.grasps} test grasps ({s.probe_failed} without touch), "
         f"{cal.calibration_grasps} calibration grasps; {data.grasps} grasps per "
         f"object, each with its own seed (sensor gains, noise), mass "
-        f"(+-{data.mass_spread:.0%}) and grasp depth (+-{data.depth_jitter_mm:g} mm). "
+        f"(+-{pct(data.mass_spread)}) and grasp depth (+-{data.depth_jitter_mm:g} mm). "
         "Thresholds maximise the balanced accuracy (mean of the rigid and the deformable "
         "recall) on the calibration grasps.\n\n"
         f"The paper's grasp: close until a proximal sensor > {p.touch_threshold:.1f}, record "
@@ -424,7 +499,7 @@ def _header(s: RigiditySummary, data: RigidityRunData) -> str:
 
 
 def _acc(c: dict) -> str:
-    return f"{c['accuracy']:.0%} ({c['n']})"
+    return f"{pct(c['accuracy'])} ({c['n']})"
 
 
 def _accuracy(s: RigiditySummary) -> str:
@@ -433,7 +508,7 @@ def _accuracy(s: RigiditySummary) -> str:
     for name, _ in CLASSIFIERS:
         c: ClassifierSummary = getattr(s, name)
         cells = [_acc(c.per_shape[sh]) if sh in c.per_shape else "-" for sh in SHAPES]
-        overall = f"**{c.overall['accuracy']:.0%}** ({c.overall['n']})"
+        overall = f"**{pct(c.overall['accuracy'])}** ({c.overall['n']})"
         rows.append([name, overall, *cells, _acc(c.sharp_edged_rigid)])
     text = (
         "## Accuracy on the held-out objects\n\n"
@@ -445,16 +520,67 @@ def _accuracy(s: RigiditySummary) -> str:
         b = s.paper_best_threshold
         text += (
             "\n\nThe paper's rule with its threshold chosen on the test grasps themselves "
-            f"({b['threshold_n']:.1f} N) reaches {b['accuracy']:.0%} (balanced)"
+            f"({b['threshold_n']:.1f} N) reaches {pct(b['accuracy'])} (balanced)"
             + (": no threshold fixes it." if b["accuracy"] < _FIXABLE_ACCURACY else ".")
         )
     return text
 
 
+_TARGET_ACCURACY = 0.97
+
+
+def _pct(c: dict) -> str:
+    return f"{pct(c['accuracy'])} ({c['n']})" if c["n"] else "- (0)"
+
+
+def _every_grasp_section(s: RigiditySummary) -> str:
+    """Issue 13's check: every grasp counted (undecided and touch failures are errors),
+    per stiffness band around the measured detection limit."""
+    if not s.all_grasps:
+        return ""
+    lim = s.detection_limit or {}
+    per = ", ".join(
+        f"{sh} {num(v, '.1f')} N/mm" if v is not None else f"{sh} beyond the sweep"
+        for sh, v in (lim.get("per_shape_n_mm") or {}).items()
+    )
+    limit = lim.get("limit_n_mm")
+    head = (
+        "## Every grasp counted, against the detection limit\n\n"
+        + (f"Measured detection limit (the sweep's 50% crossing of the stiffness classifier): "
+           f"{per}; the lowest **{num(limit, '.1f')} N/mm**. Each deformable test object is "
+           "banded against its own shape's limit (a shape without one: the threshold's own "
+           f"1 / compliance, {num(lim.get('threshold_limit_n_mm'), '.1f')} N/mm). "
+           if lim else "No sweep: the bands use the limit 1 / threshold. ")
+        + f"Touch completed in {s.touch['completed']} of {s.touch['grasps']} test grasps "
+        f"({s.touch['load_fallback_grasps']} with the load-and-encoder fallback on a finger); "
+        f"{s.second_squeezes} grasps were squeezed a second time (undecided after the first).\n\n"
+    )  # fmt: skip
+    bands = [b for b in _BANDS if any(b in v for v in s.by_stiffness_band.values())]
+    header = ["classifier", "every grasp", "within the limit", *bands]
+    rows = [
+        [
+            name,
+            _pct(s.all_grasps[name]),
+            _pct(s.all_grasps[f"{name}_within_limit"]),
+            *(_pct(s.by_stiffness_band[name][b]) if b in s.by_stiffness_band[name] else "-"
+              for b in bands),
+        ]
+        for name, _ in CLASSIFIERS
+    ]  # fmt: skip
+    w = s.all_grasps["stiffness_within_limit"]
+    verdict = (
+        f"\n\nDone-when (rigid vs deformable >= {pct(_TARGET_ACCURACY)} with undecided and "
+        f"touch failures as errors, objects within a factor 2 of the limit included): the "
+        f"stiffness classifier reaches {_pct(w)} within the limit: "
+        + ("met." if w["n"] and w["accuracy"] >= _TARGET_ACCURACY else "NOT met.")
+    )
+    return head + markdown_table(header, rows) + verdict
+
+
 def _paper_side_by_side(s: RigiditySummary, probe: RigidityProbeConfig) -> str:
     ps = s.paper.per_shape
-    brick = f"{1 - ps['brick']['accuracy']:.0%} of brick grasps" if "brick" in ps else "-"
-    round_acc = " / ".join(f"{sh} {ps[sh]['accuracy']:.0%}" for sh in _ROUND if sh in ps)
+    brick = f"{pct(1 - ps['brick']['accuracy'])} of brick grasps" if "brick" in ps else "-"
+    round_acc = " / ".join(f"{sh} {pct(ps[sh]['accuracy'])}" for sh in _ROUND if sh in ps)
     table = markdown_table(
         ["finding (paper IV.C)", "paper", "slipkit (the paper's rule, calibrated threshold)"],
         [
@@ -474,8 +600,8 @@ def _sharp_prose(g: dict) -> str:
     sharp, rround = g["sharp_rigid"], g["round_rigid"]
     head = (
         f"Rigid sharp-edged objects (boxes, bricks) are called deformable in "
-        f"{sharp['called_deformable']:.0%} of their grasps, rigid cylinders and spheres in "
-        f"{rround['called_deformable']:.0%}"
+        f"{pct(sharp['called_deformable'])} of their grasps, rigid cylinders and spheres in "
+        f"{pct(rround['called_deformable'])}"
     )
     if sharp["called_deformable"] <= rround["called_deformable"]:
         return head + ": the paper's failure on sharp-edged objects is not reproduced here."
@@ -497,31 +623,31 @@ def _round_prose(s: RigiditySummary, curl: dict, g: dict, probe: RigidityProbeCo
     firm = f"{probe.firm_threshold:.1f}"
     text = (
         "Accuracy on round objects (the paper: accurate) is **not** reproduced in this hand. "
-        f"In {curl['curled_share']:.0%} of the rigid cylinder and sphere grasps the {firm} "
+        f"In {pct(curl['curled_share'])} of the rigid cylinder and sphere grasps the {firm} "
         "level came only after the motor load passed the distal links' curl load: the contact "
-        f"sat between two barometers, each of which then sees {between:.0%} of the load it "
+        f"sat between two barometers, each of which then sees {pct(between)} of the load it "
         "would see on top of it, so the fingers curled around the rigid object as well (median "
         "load change "
         + (f"{lc:.0f} N" if lc is not None else "-")
         + " against "
         + (f"{lf:.0f} N" if lf is not None else "-")
-        + f" without curling; {firm} never reached in {curl['firm_not_reached_share']:.0%})."
+        + f" without curling; {firm} never reached in {pct(curl['firm_not_reached_share'])})."
     )
     if "round_deformable" in g:
         text += (
             " Deformable cylinders and spheres are called rigid in "
-            f"{1 - g['round_deformable']['called_deformable']:.0%} of their grasps."
+            f"{pct(1 - g['round_deformable']['called_deformable'])} of their grasps."
         )
     if s.paper_round_rigid_vs_sponge is not None:
         text += (
             " Against sponge-soft round objects only (squeeze stiffness below "
             f"{_SPONGE_N_MM:g} N/mm) and the rigid ones, it is right in "
-            f"{s.paper_round_rigid_vs_sponge['accuracy']:.0%} of the grasps: the paper's "
+            f"{pct(s.paper_round_rigid_vs_sponge['accuracy'])} of the grasps: the paper's "
             "objects may have been of that kind."
         )
     return text + (
         " Even with its threshold chosen on the round test grasps themselves the rule "
-        f"reaches {best.get('accuracy', math.nan):.0%} (balanced) on them. The {firm} level "
+        f"reaches {pct(best.get('accuracy', math.nan))} (balanced) on them. The {firm} level "
         f"is in this sensor model's units ({bc.counts_per_n:g} counts per newton on a "
         "sensor); the TakkTile's scale is not known, which is the main caveat of this "
         "comparison."
@@ -541,13 +667,13 @@ def _confusions(s: RigiditySummary) -> str:
     for name, _ in CLASSIFIERS:
         parts.append(f"### Confusion matrices: {name}")
         for sh, c in getattr(s, name).per_shape.items():
-            parts += [f"**{sh}** ({c['accuracy']:.0%})", _matrix_md(c)]
+            parts += [f"**{sh}** ({pct(c['accuracy'])})", _matrix_md(c)]
     return "\n\n".join(parts)
 
 
 def _per_object(s: RigiditySummary) -> str:
     rows = [
-        [obj, f"{acc:.0%}", f"{s.stiffness.per_object_accuracy[obj]:.0%}"]
+        [obj, f"{pct(acc)}", f"{pct(s.stiffness.per_object_accuracy[obj])}"]
         for obj, acc in s.paper.per_object_accuracy.items()
     ]
     return "### Per object (share classified correctly)\n\n" + markdown_table(
@@ -568,7 +694,7 @@ def _estimate_section(s: RigiditySummary) -> str:
         "## Continuous stiffness estimate\n\n"
         f"Deformable test grasps with an estimate: {e.grasps} (without: "
         f"{s.deformable_without_estimate}); |relative error| median "
-        f"{e.median_abs_rel_error:.0%}, p90 {e.p90_abs_rel_error:.0%} (signed median "
+        f"{pct(e.median_abs_rel_error)}, p90 {pct(e.p90_abs_rel_error)} (signed median "
         f"{e.median_rel_error:+.0%}). Rigid objects: compliance median "
         f"{rc['median']:.4f} mm/N, p95 |c| {rc['p95_abs']:.4f} mm/N (the contacts' own "
         "softness and the encoders' noise).\n\n"
@@ -594,8 +720,8 @@ def _detection_limit(s: RigiditySummary, cal: RigidityCalibration) -> str:
             f"{v['youngs_modulus_kpa']:g}",
             f"{v['true_stiffness_n_mm']:.1f}",
             v["grasps"],
-            f"{v['paper_called_deformable']:.0%}",
-            f"{v['stiffness_called_deformable']:.0%}",
+            f"{pct(v['paper_called_deformable'])}",
+            f"{pct(v['stiffness_called_deformable'])}",
             f"{v['median_compliance_mm_n']:.3f}",
         ]
         for v in s.sweep
@@ -639,7 +765,7 @@ def _grip_section(s: RigiditySummary, cal: RigidityCalibration) -> str:
                 cls,
                 method,
                 v.trials,
-                f"{v.held:.0%}",
+                f"{pct(v.held)}",
                 f"{v.mean_compression_mm:.2f}",
                 f"{v.median_grip_n:.2f}",
                 f"{v.mean_load_n:.1f}",

@@ -102,6 +102,7 @@ def finger_model(world_cfg: HandWorldConfig) -> FingerModel:
         proximal_spring_nm_rad=f.proximal_spring_nm_rad,
         distal_curl_torque_nm=f.distal_spring_nm_rad * f.distal_preload_rad,
         sensor_x_mm=tuple(float(x) for x in proximal_sensor_x_mm(f, world_cfg.sensors.pitch_mm)),
+        proximal_length_mm=f.proximal_length_mm,
     )
 
 
@@ -119,6 +120,8 @@ def _probe_record(
         "paper_score_n": PaperRigidityClassifier(fingers=GRASP_FINGERS).score(rec),
         "motor_travel_rad": (rec.final_motor_rad - rec.initial_motor_rad)[_GRASP].tolist(),
         "firm_reached": all(rec.firm_reached.get(k, False) for k in GRASP_FINGERS),
+        "touch_rules": {str(k): v for k, v in rec.touch_rules.items()},
+        "second_squeeze": rec.second_squeeze,
         "compliance_mm_n": _finite(est.compliance_mm_n),
         "stiffness_estimate_n_mm": _finite(est.stiffness_n_mm),
         "estimate_samples": est.samples,
@@ -141,7 +144,8 @@ def rigidity_trial(spec: GraspSpec) -> GraspResult:
         movement=movement,
     )
     dt = world.control_dt_s
-    probe = RigidityProbe(spec.probe, dt)
+    finger = finger_model(world_cfg)
+    probe = RigidityProbe(spec.probe, dt, StiffnessEstimator(finger))
     run = run_episode(world, obs, [Phase(supervised(probe), _PROBE_MAX_STEPS)])
     rec = probe.diagnostics().record
     result = GraspResult(
@@ -159,7 +163,6 @@ def rigidity_trial(spec: GraspSpec) -> GraspResult:
     )
     if rec.touch_failed or rec.final_load_n is None:
         return result
-    finger = finger_model(world_cfg)
     est = StiffnessEstimator(finger).estimate(rec)
     compression = float(world.ground_truth().compression_mm.sum())
     result.probe = _probe_record(rec, est, finger, compression)

@@ -36,7 +36,27 @@ declare_robot(
     "hold",
     config=HoldConfig,
     help="touch, slip detection and grip stabilisation of the barometric hand (paper 001)",
-    flags={"seed": "seed", "trials": "trials", "objects": "objects"},
+    flags={
+        "seed": "seed",
+        "trials": "trials",
+        "objects": "objects",
+        "rolls": "rolls_deg",
+        "disturbances": "disturbances",
+        "pull_profile": "pull.pull_profile",
+        "pull_max_n": "pull.pull_max_n",
+        "pull_rate": "pull.pull_rate_n_s",
+        "pull_start": "pull.pull_start_s",
+        "pull_duration": "pull.pull_duration_s",
+        "pull_frequency": "pull.pull_frequency_hz",
+        "pull_direction": "pull.pull_direction",
+        "motion": "motion",
+        "protocol": "protocol",
+        "train_scenarios": "train_scenarios",
+        "eval_scenarios": "eval_scenarios",
+        "train_seed": "train_seed",
+        "eval_seed": "eval_seed",
+        "videos": "videos",
+    },
 )
 def hold(cfg: HoldConfig, run_dir: Path, executor: ExecutorConfig) -> None:
     run_hold(cfg, run_dir, executor)
