@@ -87,7 +87,13 @@ def test_miniature_hold_run_writes_trials_report_and_plots(tmp_path):
     lines = (run / "trials.jsonl").read_text().splitlines()
     # 3 levels + 1 tightening recording, 2 squeeze-out recordings, 8 methods (oracle, low T)
     assert len(lines) == 4 + 2 + 8
-    summary = json.loads((run / "summary.json").read_text())
+
+    def no_nan(token):
+        raise AssertionError(f"summary.json holds a bare {token}")
+
+    summary = json.loads((run / "summary.json").read_text(), parse_constant=no_nan)
+    for line in lines:
+        json.loads(line, parse_constant=no_nan)
     assert set(summary["methods"]) >= {"threshold+paper", "fft+paper", "pattern+paper"}
     # the best learned detector (scikit-learn) with the minimal-force stabiliser holds where
     # the oracle reaction does (the oracle sees the truth through the safety supervisor)
