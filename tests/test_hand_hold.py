@@ -85,8 +85,8 @@ def test_miniature_hold_run_writes_trials_report_and_plots(tmp_path):
     write_json(run / "config.json", config_document(get_task("evaluate", "hold"), cfg))
     run_hold(cfg, run, ExecutorConfig(kind="serial"))
     lines = (run / "trials.jsonl").read_text().splitlines()
-    # 3 levels + 1 tightening recording, 2 squeeze-out recordings, 8 methods (oracle, low T)
-    assert len(lines) == 4 + 2 + 8
+    # 3 levels + 1 tightening recording, 2 squeeze-out recordings, 9 methods (oracle, low T)
+    assert len(lines) == 4 + 2 + 9
 
     def no_nan(token):
         raise AssertionError(f"summary.json holds a bare {token}")

@@ -18,8 +18,11 @@ behind the decision (``score > threshold``), which is what ROC curves sweep.
 * :class:`LearnedDetector`: logistic regression (``learned``) or a one-hidden-layer tanh
   network (``mlp``) on a window of per-finger features (shape change, fluctuation, signed
   load change, centroid shift), trained on simulated grasps labelled by the true slip
-  (:mod:`slipkit.hand.learn`); its score is the log-odds of slip. This module holds the
-  numpy runtime only.
+  (:mod:`slipkit.hand.learn`); its score is the log-odds of slip. ``mlp-motor`` adds what
+  the hand reports besides its barometers: each grasping finger's motor load (its relative
+  change over 1 and 3 samples, its level) and motor position change, and whether the arm is
+  moving (the robot's own state, an efference copy). This module holds the numpy runtime
+  only.
 
 The names of all detectors live here (:data:`DETECTOR_NAMES`). Pure numpy: nothing here
 imports MuJoCo or torch.
@@ -53,6 +56,7 @@ __all__ = [
     "PatternFeatures",
     "LearnedFeatures",
     "learned_feature_names",
+    "FEATURE_SETS",
     "make_detector",
     "DETECTORS",
     "LEARNED_DETECTORS",
@@ -143,6 +147,12 @@ class SlipDetector(abc.ABC):
         self.score = 0.0
         self._recent: collections.deque = collections.deque(maxlen=self.confirm_samples)
 
+    def observe_context(self, motor_position_rad, arm_moving: bool) -> None:
+        """What the hand reports besides pressures and loads, before :meth:`update`
+        (the motor positions and whether the arm moves); detectors that use it keep it
+        (the base detector ignores it)."""
+        return None
+
     @abc.abstractmethod
     def reset(self) -> None:
         """Forget the history (a new grasp)."""
@@ -168,7 +178,12 @@ class SlipDetector(abc.ABC):
         return self.score > self.threshold
 
     def scores(
-        self, pressures: np.ndarray, loads: np.ndarray | None = None, tightening=None
+        self,
+        pressures: np.ndarray,
+        loads: np.ndarray | None = None,
+        tightening=None,
+        motor_positions: np.ndarray | None = None,
+        moving=None,
     ) -> np.ndarray:
         """Offline: the score of every sample of a recorded trace (for ROC curves)."""
         self.reset()
@@ -176,6 +191,8 @@ class SlipDetector(abc.ABC):
         for t in range(len(pressures)):
             load = None if loads is None else loads[t]
             tight = False if tightening is None else bool(tightening[t])
+            position = None if motor_positions is None else motor_positions[t]
+            self.observe_context(position, False if moving is None else bool(moving[t]))
             self.update(pressures[t], load, tight)
             out[t] = self.score
         return out
@@ -320,6 +337,8 @@ class LogisticModel:
     feature_names: tuple[str, ...] = ()
     hidden_weights: np.ndarray | None = None
     hidden_bias: np.ndarray | None = None
+    #: the inputs: ``pressure`` (barometers only) or ``motor`` (plus motor channels, arm)
+    feature_set: str = "pressure"
 
     def logit(self, x: np.ndarray) -> np.ndarray:
         """The score (log-odds of slip); the detector thresholds this."""
@@ -342,6 +361,7 @@ class LogisticModel:
             "threshold": self.threshold,
             "history": self.history,
             "feature_names": list(self.feature_names),
+            "feature_set": self.feature_set,
         }
         if self.hidden_weights is not None:
             data["hidden_weights"] = self.hidden_weights.tolist()
@@ -359,15 +379,19 @@ class LogisticModel:
         n = len(data["mean"])
         hidden = data.get("hidden_weights")
         n_out = len(hidden[0]) if hidden else n
+        fset = data.get("feature_set", "pressure")
+        if fset not in FEATURE_SETS:
+            raise ConfigError(f"{where}: feature_set {fset!r} is not one of {FEATURE_SETS}")
+        expected = _n_learned_features(data["history"], fset)
         if (
             len(data["std"]) != n
-            or n != _n_learned_features(data["history"])
+            or n != expected
             or len(data["weights"]) != n_out
             or (hidden is not None and (len(hidden) != n or len(data["hidden_bias"]) != n_out))
         ):
             raise ConfigError(
                 f"{where}: the weights do not match history = {data['history']} "
-                f"({_n_learned_features(data['history'])} inputs)"
+                f"({expected} inputs of feature set {fset})"
             )
         return cls(
             np.asarray(data["mean"]),
@@ -379,6 +403,7 @@ class LogisticModel:
             tuple(data["feature_names"]),
             None if hidden is None else np.asarray(hidden),
             None if hidden is None else np.asarray(data["hidden_bias"]),
+            fset,
         )
 
     @classmethod
@@ -388,15 +413,22 @@ class LogisticModel:
 
 
 _PER_FINGER = ("shape", "jerk", "load_rate_1", "load_rate_3", "centroid_shift")
+#: the motor feature set's additions: per grasping finger, then the arm
+_MOTOR = ("motor_load_rate_1", "motor_load_rate_3", "log_motor_load", "motor_step_crad")
+FEATURE_SETS = ("pressure", "motor")
 
 
-def _n_learned_features(history: int) -> int:
-    return 2 * len(_PER_FINGER) * history + 3
+def _n_learned_features(history: int, feature_set: str = "pressure") -> int:
+    extra = 2 * len(_MOTOR) + 1 if feature_set == "motor" else 0
+    return 2 * len(_PER_FINGER) * history + 3 + extra
 
 
-def learned_feature_names(history: int) -> tuple[str, ...]:
+def learned_feature_names(history: int, feature_set: str = "pressure") -> tuple[str, ...]:
     names = [f"{n}.f{f}[t-{k}]" for k in range(history) for f in (0, 1) for n in _PER_FINGER]
-    return (*names, "log_load", "max_abs_diff", "tightening")
+    names += ["log_load", "max_abs_diff", "tightening"]
+    if feature_set == "motor":
+        names += [f"{n}.f{f}" for f in (0, 1) for n in _MOTOR] + ["arm_moving"]
+    return tuple(names)
 
 
 class LearnedFeatures:
@@ -407,10 +439,17 @@ class LearnedFeatures:
     plus the log of the total load, the largest single-sensor change and the controller's
     tightening flag."""
 
-    def __init__(self, history: int = 4, fingers=GRASP_FINGERS, use_distal: bool = False) -> None:
+    def __init__(
+        self,
+        history: int = 4,
+        fingers=GRASP_FINGERS,
+        use_distal: bool = False,
+        feature_set: str = "pressure",
+    ) -> None:
         self.history = history
         self.fingers, self.sensors = list(fingers), _sensor_slice(use_distal)
         self.floor = 4.0
+        self.feature_set = feature_set
         self.reset()
 
     def reset(self) -> None:
@@ -419,8 +458,34 @@ class LearnedFeatures:
             [np.zeros(n)] * self.history, maxlen=self.history
         )
         self._hist: collections.deque = collections.deque(maxlen=4)
+        self._loads: collections.deque = collections.deque(maxlen=4)
+        self._positions: collections.deque = collections.deque(maxlen=2)
 
-    def update(self, pressure: np.ndarray, tightening: bool) -> np.ndarray:
+    def motor_features(self, motor_load_n, motor_position_rad, moving: bool) -> np.ndarray:
+        """The motor set's additions: per grasping finger the motor load's relative change
+        over 1 and 3 samples, its log level and the motor's step (centi-radians); then the
+        arm-moving flag. Missing readings count as unchanged."""
+        f = self.fingers
+        load = np.zeros(len(f)) if motor_load_n is None else np.asarray(motor_load_n, float)[f]
+        load = np.nan_to_num(np.maximum(load, 0.0))
+        self._loads.append(load)
+        pos = None if motor_position_rad is None else np.asarray(motor_position_rad, float)[f]
+        self._positions.append(np.zeros(len(f)) if pos is None else np.nan_to_num(pos))
+        old1, old3 = self._loads[-2 if len(self._loads) > 1 else -1], self._loads[0]
+        step = self._positions[-1] - self._positions[0]
+        per = np.column_stack(
+            [(load - old1) / (old1 + 1.0), (load - old3) / (old3 + 1.0), np.log1p(load), 100 * step]
+        )
+        return np.concatenate([per.ravel(), [1.0 if moving else 0.0]])
+
+    def update(
+        self,
+        pressure: np.ndarray,
+        tightening: bool,
+        motor_load_n=None,
+        motor_position_rad=None,
+        moving: bool = False,
+    ) -> np.ndarray:
         p = np.asarray(pressure, float)[self.fingers, self.sensors]
         self._hist.append(p)
         h = self._hist
@@ -443,7 +508,10 @@ class LearnedFeatures:
             diff = float(np.abs(p - p1).max())
         self._win.appendleft(base.ravel())
         ctx = [math.log1p(float(p.sum())), diff, 1.0 if tightening else 0.0]
-        return np.concatenate([np.concatenate(list(self._win)), ctx])
+        out = [np.concatenate(list(self._win)), ctx]
+        if self.feature_set == "motor":
+            out.append(self.motor_features(motor_load_n, motor_position_rad, moving))
+        return np.concatenate(out)
 
 
 class LearnedDetector(SlipDetector):
@@ -454,16 +522,22 @@ class LearnedDetector(SlipDetector):
         super().__init__()
         self.model = model
         self.threshold = model.threshold
-        self._features = LearnedFeatures(model.history)
+        self._features = LearnedFeatures(model.history, feature_set=model.feature_set)
+        self._context: tuple = (None, False)
         self.reset()
 
     def reset(self) -> None:
         self._features.reset()
         self._recent.clear()
         self.score = 0.0
+        self._context = (None, False)
+
+    def observe_context(self, motor_position_rad, arm_moving: bool) -> None:
+        self._context = (motor_position_rad, bool(arm_moving))
 
     def _score(self, pressure, motor_load_n, tightening) -> float:
-        x = self._features.update(pressure, tightening)
+        position, moving = self._context
+        x = self._features.update(pressure, tightening, motor_load_n, position, moving)
         return float(self.model.logit(x[None, :])[0])
 
 
@@ -472,7 +546,7 @@ class LearnedDetector(SlipDetector):
 DETECTORS: dict[str, type[SlipDetector]] = {
     c.name: c for c in (ThresholdDetector, FFTDetector, PatternDetector)
 }
-LEARNED_DETECTORS: tuple[str, ...] = ("learned", "mlp")
+LEARNED_DETECTORS: tuple[str, ...] = ("learned", "mlp", "mlp-motor")
 DETECTOR_NAMES: tuple[str, ...] = (*DETECTORS, *LEARNED_DETECTORS)
 
 

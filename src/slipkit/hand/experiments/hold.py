@@ -94,7 +94,9 @@ class HoldConfig:
         doc="Disturbances of given objects: gravity (the arm motion alone) and/or pull (the "
         "arm motion and the pull profile of the field pull).",
     )
-    trials: int = param(5, ge=1, le=1000, doc="Closed-loop trials per condition and method.")
+    trials: int = param(
+        2, ge=1, le=1000, doc="Closed-loop trials per condition and method (the old runs: 5)."
+    )
     levels_rad: tuple[float, ...] = param(
         (0.0, 0.05, 0.1, 0.15, 0.2, 0.3, 0.45, 0.7, 1.0),
         unit="rad",
@@ -254,15 +256,18 @@ def _recording_specs(cfg: HoldConfig) -> list[RecordingSpec]:
     tightens (alternately split train / test); protocol general adds the evaluation
     conditions' fixed levels (split ``eval``: the least holding grip, never trained on)."""
     specs = []
-    variants = [(lv, False) for lv in cfg.levels_rad] + [(0.05, True)]
+    variants = [(lv, False, "slow") for lv in cfg.levels_rad] + [(0.05, True, "slow")]
+    if cfg.general:  # the closed loops' own grip changes, met in training
+        variants.append((0.05, True, "fast"))
     for sc in cfg.training_conditions():
-        for i, (lv, ramp) in enumerate(variants):
+        for i, (lv, ramp, kind) in enumerate(variants):
             specs.append(
                 RecordingSpec(
                     **_scenario_fields(cfg, sc),
                     seed=cfg.seed + 1000 * i + 17,
                     level=lv,
                     ramp=ramp,
+                    ramp_kind=kind,
                     record=True,
                     split="train" if (i % 2 == 0) else "test",
                 )

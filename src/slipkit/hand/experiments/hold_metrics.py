@@ -172,7 +172,16 @@ def calibrate_detector(
     """The lowest threshold with no false alarm in steady holds and at most
     ``motion_per_min`` during arm motion, on the given (training) recordings."""
     det = make_detector(name, model=model)
-    scores = [det.scores(tr["pressure"].astype(float), None, tr["tight"]) for tr in traces]
+    scores = [
+        det.scores(
+            tr["pressure"].astype(float),
+            tr.get("motor_load"),
+            tr["tight"],
+            tr.get("motor_position"),
+            tr.get("moving"),
+        )
+        for tr in traces
+    ]
     if not traces:
         return det.threshold, scores
     quiet_scores = np.concatenate(
@@ -193,23 +202,42 @@ def calibrate_detector(
     return thr, scores
 
 
+#: per learned detector: its model (logistic or mlp) and its feature set
+_LEARNED_KINDS = dict(
+    zip(
+        LEARNED_DETECTORS,
+        (("logistic", "pressure"), ("mlp", "pressure"), ("mlp", "motor")),
+        strict=True,
+    )
+)
+
+
 def _fit(name: str, x: np.ndarray, y: np.ndarray, epochs: int) -> LogisticModel:
-    """Fit learned detector ``name``: the first of :data:`LEARNED_DETECTORS` is the
-    logistic model, the second the mlp (trained for ``epochs``)."""
-    logistic, mlp = LEARNED_DETECTORS
-    if name == logistic:
-        return train_logistic(x, y)
-    if name == mlp:
-        return train_mlp(x, y, epochs=epochs)
-    raise ConfigError(f"detector {name!r} is not learned; learned: {', '.join(LEARNED_DETECTORS)}")
+    """Fit learned detector ``name`` (:data:`LEARNED_DETECTORS`: the logistic model, the mlp
+    on pressure features, the mlp on pressure and motor features; mlps for ``epochs``)."""
+    if name not in _LEARNED_KINDS:
+        known = ", ".join(LEARNED_DETECTORS)
+        raise ConfigError(f"detector {name!r} is not learned; learned: {known}")
+    kind, fset = _LEARNED_KINDS[name]
+    if kind == "logistic":
+        return train_logistic(x, y, feature_set=fset)
+    return train_mlp(x, y, epochs=epochs, feature_set=fset)
 
 
 def train_detector(traces: list[dict], name: str, epochs: int = 300) -> LogisticModel:
     """Learned detector ``name`` (one of :data:`LEARNED_DETECTORS`) trained on recordings'
     slip and quiet samples."""
     xs, ys = [], []
+    fset = _LEARNED_KINDS.get(name, ("", "pressure"))[1]
     for tr in traces:
-        x = learned_features_of_trace(tr["pressure"].astype(float), tr["tight"])
+        x = learned_features_of_trace(
+            tr["pressure"].astype(float),
+            tr["tight"],
+            feature_set=fset,
+            motor_loads=tr.get("motor_load"),
+            motor_positions=tr.get("motor_position"),
+            moving=tr.get("moving"),
+        )
         q = quiet_mask(tr["label"], tr["speed"], 0.004)
         pos = tr["label"] > 0.5
         keep = pos | q

@@ -57,6 +57,7 @@ __all__ = [
     "run_trial",
     "touch_rule_name",
     "ORACLE",
+    "RAMPS",
 ]
 
 ORACLE = "oracle"
@@ -66,8 +67,13 @@ _TOUCH_SETTLE_STEPS = 25
 _SQUEEZE_SETTLE_STEPS = 40
 _TRACE_KEYS = ("det", "score", "label", "slip_mm", "speed", "grip", "moving", "pull", "tight")
 #: the recording that tightens during the hold: +0.01 rad per period over this window, s
-_RAMP_WINDOW_S = (1.2, 1.5)
-_RAMP_STEP_RAD = 0.01
+#: the recordings that change the grip during the movement, by name: (start s, end s,
+#: motor step per period rad) windows. ``slow``: +2.5 rad/s while the arm holds still;
+#: ``fast``: the closed loops' own rates, +6 rad/s then -0.5 rad/s (the stabiliser's relax)
+RAMPS = {
+    "slow": ((1.2, 1.5, 0.01),),
+    "fast": ((2.3, 2.45, 0.024), (2.6, 3.0, -0.002)),
+}
 
 
 @dataclass(frozen=True)
@@ -112,6 +118,8 @@ class RecordingSpec(HoldTrialSpec):
 
     level: float = 0.0
     ramp: bool = False
+    #: which grip change a ``ramp`` recording makes (:data:`RAMPS`)
+    ramp_kind: str = "slow"
 
     kind: ClassVar[str] = "fixed"
 
@@ -246,18 +254,20 @@ class _FixedSqueeze:
 
     name = "fixed"
 
-    def __init__(self, targets, ramp: bool, dt_s: float) -> None:
+    def __init__(self, targets, ramp: bool, dt_s: float, kind: str = "slow") -> None:
         self._targets = np.asarray(targets, float).copy()
-        self._ramp, self._dt_s, self._k = ramp, dt_s, 0
+        self._windows = RAMPS[kind] if ramp else ()
+        self._dt_s, self._k = dt_s, 0
         self._tightening = False
 
     def step(self, obs: HandObservation) -> Action:
         t = self._k * self._dt_s
         self._k += 1
-        self._tightening = self._ramp and _RAMP_WINDOW_S[0] <= t < _RAMP_WINDOW_S[1]
+        steps = [d for a, b, d in self._windows if a <= t < b]
+        self._tightening = bool(steps)
         if not self._tightening:
             return Action(command(self._targets))
-        self._targets[_GRASP] += _RAMP_STEP_RAD
+        self._targets[_GRASP] = np.maximum(self._targets[_GRASP] + steps[0], 0.0)
         return Action(command(self._targets), (Tightened(obs.time_s),))
 
     def diagnostics(self) -> HoldDiagnostics:
@@ -394,7 +404,7 @@ def run_trial(spec: RecordingSpec | ClosedLoopSpec, watch=None) -> HoldTrialResu
     else:
         targets[_GRASP] += spec.level
         phases.append(Phase(HoldTargets(targets), _SQUEEZE_SETTLE_STEPS, on_frame=seen))
-        ctrl = _FixedSqueeze(targets, bool(spec.ramp), dt)
+        ctrl = _FixedSqueeze(targets, bool(spec.ramp), dt, spec.ramp_kind)
     guarded = _guarded(spec, ctrl)
     trace = _HoldTrace(guarded)
     n = int(round((movement.duration_s + 0.2) / dt))

@@ -24,14 +24,29 @@ __all__ = ["learned_features_of_trace", "train_logistic", "train_mlp"]
 
 
 def learned_features_of_trace(
-    pressures: np.ndarray, tightening: np.ndarray | None, history: int = 4
+    pressures: np.ndarray,
+    tightening: np.ndarray | None,
+    history: int = 4,
+    feature_set: str = "pressure",
+    motor_loads: np.ndarray | None = None,
+    motor_positions: np.ndarray | None = None,
+    moving: np.ndarray | None = None,
 ) -> np.ndarray:
-    """The learned detector's inputs for every sample of a recorded trace."""
-    feats = LearnedFeatures(history)
+    """The learned detector's inputs for every sample of a recorded trace (the motor set
+    also reads the trace's motor loads, motor positions and arm-moving flags)."""
+    feats = LearnedFeatures(history, feature_set=feature_set)
     rows = []
     for t in range(len(pressures)):
         tight = False if tightening is None else bool(tightening[t])
-        rows.append(feats.update(np.asarray(pressures[t], float), tight))
+        rows.append(
+            feats.update(
+                np.asarray(pressures[t], float),
+                tight,
+                None if motor_loads is None else motor_loads[t],
+                None if motor_positions is None else motor_positions[t],
+                False if moving is None else bool(moving[t] > 0.5),
+            )
+        )
     return np.asarray(rows)
 
 
@@ -53,6 +68,7 @@ def train_logistic(
     history: int = 4,
     l2: float = 1e-3,
     threshold: float = 0.0,
+    feature_set: str = "pressure",
 ) -> LogisticModel:
     """Fit a class-balanced logistic regression (scikit-learn, L-BFGS) on standardised
     features: mean class-weighted log-loss + ``l2`` / 2 |w|^2."""
@@ -62,7 +78,8 @@ def train_logistic(
     fit = LogisticRegression(C=1.0 / (l2 * len(y)), max_iter=1000)
     fit.fit(z, y > 0.5, sample_weight=w_sample)
     w, b = fit.coef_[0].astype(float), float(fit.intercept_[0])
-    return LogisticModel(mean, std, w, b, threshold, history, learned_feature_names(history))
+    names = learned_feature_names(history, feature_set)
+    return LogisticModel(mean, std, w, b, threshold, history, names, feature_set=feature_set)
 
 
 def train_mlp(
@@ -75,6 +92,7 @@ def train_mlp(
     l2: float = 1e-4,
     seed: int = 0,
     threshold: float = 0.0,
+    feature_set: str = "pressure",
 ) -> LogisticModel:
     """Fit a class-balanced one-hidden-layer (tanh) classifier with scikit-learn's
     ``MLPClassifier`` (Adam, full batch, ``epochs`` iterations; mean class-weighted log-loss
@@ -94,5 +112,6 @@ def train_mlp(
     (w1, w2), (b1, b2) = fit.coefs_, fit.intercepts_
     return LogisticModel(
         mean, std, w2[:, 0].astype(float), float(b2[0]), threshold, history,
-        learned_feature_names(history), w1.astype(float), b1.astype(float),
+        learned_feature_names(history, feature_set), w1.astype(float), b1.astype(float),
+        feature_set,
     )  # fmt: skip
