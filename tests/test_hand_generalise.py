@@ -104,3 +104,33 @@ def test_json_ready_writes_null_and_reads_nan_back(tmp_path):
     (back,) = read_rows(tmp_path / "t.jsonl")
     assert back["latencies_ms"][0] == 12.0 and math.isnan(back["latencies_ms"][1])
     assert math.isnan(back["touch_time_s"])
+
+
+@pytest.mark.parametrize("soft", [False, True])
+def test_a_rigidity_report_for_a_set_of_one_class(tmp_path, soft):
+    """A test set with no deformable (or no rigid) object still gets its report and a
+    valid summary.json (null, never NaN)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    modulus = ", youngs_modulus_kpa: 100" if soft else ""
+    objects = tmp_path / "set.yaml"
+    objects.write_text(f"objects:\n  - {{name: can, shape: cylinder, mass_kg: 0.1{modulus}}}\n")
+    config = tmp_path / "cfg.json"
+    config.write_text('{"hold_trials": 0, "sweep_grasps": 0, "grasps": 1}')
+    calibration = Path(__file__).parents[1] / "docs" / "rigidity_evaluation" / "calibration.json"
+    exe = Path(sys.executable).with_name("slipkit")
+    cmd = [str(exe), "evaluate", "--task", "rigidity", "--config", str(config)]
+    cmd += ["--objects", str(objects), "--calibration", str(calibration), "--executor", "serial"]
+    r = subprocess.run([*cmd, "--out", str(tmp_path)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    (run,) = [p for p in tmp_path.iterdir() if p.is_dir()]
+    report = (run / "report.md").read_text()
+    assert "Every grasp counted" in report and "nan" not in report
+
+    def no_nan(token):
+        raise AssertionError(token)
+
+    summary = json.loads((run / "summary.json").read_text(), parse_constant=no_nan)
+    assert summary["all_grasps"]["stiffness"]["n"] == 1

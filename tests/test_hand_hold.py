@@ -101,6 +101,7 @@ def test_miniature_hold_run_writes_trials_report_and_plots(tmp_path):
     oracle = summary["methods"]["oracle+paper"]["held_share_all"]
     assert summary["methods"][best]["held_share_all"] == oracle > 0
     report = (run / "report.md").read_text()
+    assert "nan" not in report  # a set without boxes: '-', not 'nan%'
     assert (
         "Side by side" in report
         and "Done-when" in report

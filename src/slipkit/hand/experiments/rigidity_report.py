@@ -685,7 +685,7 @@ def _estimate_section(s: RigiditySummary) -> str:
     e = s.stiffness_estimate
     if e is None:
         return ""
-    rc = s.rigid_compliance_mm_n
+    rc = s.rigid_compliance_mm_n or {}
     rows = [
         [obj, f"{v['true_n_mm']:.2f}", f"{v['estimate_median_n_mm']:.2f}"]
         for obj, v in e.per_object.items()
@@ -695,9 +695,15 @@ def _estimate_section(s: RigiditySummary) -> str:
         f"Deformable test grasps with an estimate: {e.grasps} (without: "
         f"{s.deformable_without_estimate}); |relative error| median "
         f"{pct(e.median_abs_rel_error)}, p90 {pct(e.p90_abs_rel_error)} (signed median "
-        f"{e.median_rel_error:+.0%}). Rigid objects: compliance median "
-        f"{rc['median']:.4f} mm/N, p95 |c| {rc['p95_abs']:.4f} mm/N (the contacts' own "
-        "softness and the encoders' noise).\n\n"
+        f"{num(e.median_rel_error, '+.0%')})."
+        + (
+            f" Rigid objects: compliance median {num(rc.get('median'), '.4f')} mm/N, p95 |c| "
+            f"{num(rc.get('p95_abs'), '.4f')} mm/N (the contacts' own softness and the "
+            "encoders' noise)."
+            if rc
+            else " No rigid test objects."
+        )
+        + "\n\n"
         + markdown_table(["object", "true squeeze stiffness N/mm", "estimate (median) N/mm"], rows)
     )
 
