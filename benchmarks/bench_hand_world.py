@@ -30,10 +30,21 @@ from slipkit.core.control import Done, Fault  # noqa: E402
 from slipkit.hand.control.touch import TouchCloser  # noqa: E402
 from slipkit.hand.interface import GRASP_FINGERS, HandCommand  # noqa: E402
 from slipkit.hand.movement import lift_hold_carry  # noqa: E402
-from slipkit.hand.objects import HandObjectSpec  # noqa: E402
+from slipkit.hand.objects import HandObjectSpec, HandPartSpec  # noqa: E402
 from slipkit.hand.world import HandWorld  # noqa: E402
 
 SOFT = HandObjectSpec(name="soft-can", youngs_modulus_kpa=80.0, mass_kg=0.1)
+#: issue 13's new shapes: a bundled mesh (MuJoCo's convex-hull collisions) and a compound
+MESH = HandObjectSpec(name="egg", shape="mesh", mesh_file="egg.obj", grasp_depth_mm=32)
+COMPOUND = HandObjectSpec(
+    name="l-bracket",
+    shape="compound",
+    grasp_depth_mm=30,
+    parts=(
+        HandPartSpec("box", (40.0, 40.0, 50.0), (0.0, 0.0, 0.0)),
+        HandPartSpec("box", (40.0, 60.0, 30.0), (0.0, -10.0, 40.0)),
+    ),
+)
 
 
 def episode(world: HandWorld, seed: int, obj=None) -> tuple[float, float, int]:
@@ -101,12 +112,16 @@ def main() -> None:
     args = parser.parse_args()
     rigid = measure(None, args.episodes)
     soft = measure(SOFT, args.episodes)
+    shapes = {
+        name: measure(obj, args.episodes) for name, obj in (("mesh", MESH), ("compound", COMPOUND))
+    }
     result = {
         "date": time.strftime("%Y-%m-%d"),
         "machine": machine(f"mujoco {mujoco.__version__}"),
         "load_average_1min": os.getloadavg()[0],
         **rigid,
         **{f"deformable_{k}": v for k, v in soft.items()},
+        **{f"{name}_real_time_factor": v["real_time_factor"] for name, v in shapes.items()},
         "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
     }
     assert np.isfinite(result["real_time_factor"])

@@ -75,7 +75,7 @@ class RigidityConfig:
     grasps: int = param(
         3, ge=1, le=1000, doc="Classification grasps per object (the bundled sets' runs: 8)."
     )
-    hold_trials: int = param(2, ge=0, le=100, doc="Grip-study trials per test object and grip.")
+    hold_trials: int = param(1, ge=0, le=100, doc="Grip-study trials per test object and grip.")
     grip_loads_n: tuple[float, ...] = param(
         (6.0, 10.0, 15.0, 20.0, 25.0, 30.0),
         unit="N",
