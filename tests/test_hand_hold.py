@@ -77,6 +77,7 @@ def test_miniature_hold_run_writes_trials_report_and_plots(tmp_path):
         levels_rad=(0.0, 0.3, 0.7),
         squeeze_levels_rad=(0.3, 1.5),
         objects=(DEFAULT_HAND_OBJECTS[1],),
+        protocol="objects",  # trained and evaluated on the same sphere
         videos=False,  # tests/test_media.py renders a hand trial
     )
     run = tmp_path / "run"
@@ -84,9 +85,15 @@ def test_miniature_hold_run_writes_trials_report_and_plots(tmp_path):
     write_json(run / "config.json", config_document(get_task("evaluate", "hold"), cfg))
     run_hold(cfg, run, ExecutorConfig(kind="serial"))
     lines = (run / "trials.jsonl").read_text().splitlines()
-    # 3 levels + 1 tightening recording, 2 squeeze-out recordings, 8 methods (oracle, low T)
-    assert len(lines) == 4 + 2 + 8
-    summary = json.loads((run / "summary.json").read_text())
+    # 3 levels + 1 tightening recording, 2 squeeze-out recordings, 9 methods (oracle, low T)
+    assert len(lines) == 4 + 2 + 9
+
+    def no_nan(token):
+        raise AssertionError(f"summary.json holds a bare {token}")
+
+    summary = json.loads((run / "summary.json").read_text(), parse_constant=no_nan)
+    for line in lines:
+        json.loads(line, parse_constant=no_nan)
     assert set(summary["methods"]) >= {"threshold+paper", "fft+paper", "pattern+paper"}
     # the best learned detector (scikit-learn) with the minimal-force stabiliser holds where
     # the oracle reaction does (the oracle sees the truth through the safety supervisor)
@@ -94,6 +101,7 @@ def test_miniature_hold_run_writes_trials_report_and_plots(tmp_path):
     oracle = summary["methods"]["oracle+paper"]["held_share_all"]
     assert summary["methods"][best]["held_share_all"] == oracle > 0
     report = (run / "report.md").read_text()
+    assert "nan" not in report  # a set without boxes: '-', not 'nan%'
     assert (
         "Side by side" in report
         and "Done-when" in report
@@ -142,6 +150,7 @@ def test_task_configs_round_trip_through_config_json(tmp_path):
         assert build_config(spec, path) == cfg
         assert cfg.seed == 3
     hold = build_config(get_task("evaluate", "hold"), quick=True)
-    assert hold.rolls_deg == (90.0,) and hold.mlp_epochs == 150 and len(hold.objects) == 4
+    assert hold.rolls_deg == (90.0,) and hold.mlp_epochs == 150 and hold.objects == ()
+    assert hold.protocol == "general" and (hold.train_scenarios, hold.eval_scenarios) == (6, 4)
     rig = build_config(get_task("evaluate", "rigidity"), quick=True)
-    assert len(rig.test_objects) == (len(spec.config().test_objects) + 1) // 2
+    assert rig.protocol == "general" and (rig.calibration_draws, rig.test_draws) == (8, 6)

@@ -20,7 +20,7 @@ import numpy as np
 from slipkit.core.config import ConfigError
 from slipkit.core.control import Action
 from slipkit.core.faults import FaultSpec
-from slipkit.hand.control.events import SlipDetected, Tightened
+from slipkit.hand.control.events import SlipDetected, Tightened, Touched
 from slipkit.hand.control.grip import make_grip
 from slipkit.hand.control.hold import HoldController, HoldDiagnostics
 from slipkit.hand.control.slip_detection import LogisticModel, SlipDetector, make_detector
@@ -43,9 +43,9 @@ from slipkit.hand.interface import (
     HandGroundTruth,
     HandObservation,
 )
-from slipkit.hand.movement import lift_hold_carry
+from slipkit.hand.movement import make_motion
 from slipkit.hand.objects import HandObjectSpec
-from slipkit.hand.world import HandWorld, HandWorldConfig
+from slipkit.hand.world import DisturbanceConfig, HandWorld, HandWorldConfig
 
 __all__ = [
     "HoldTrialSpec",
@@ -55,7 +55,9 @@ __all__ = [
     "OracleDetector",
     "OracleHold",
     "run_trial",
+    "touch_rule_name",
     "ORACLE",
+    "RAMPS",
 ]
 
 ORACLE = "oracle"
@@ -65,8 +67,13 @@ _TOUCH_SETTLE_STEPS = 25
 _SQUEEZE_SETTLE_STEPS = 40
 _TRACE_KEYS = ("det", "score", "label", "slip_mm", "speed", "grip", "moving", "pull", "tight")
 #: the recording that tightens during the hold: +0.01 rad per period over this window, s
-_RAMP_WINDOW_S = (1.2, 1.5)
-_RAMP_STEP_RAD = 0.01
+#: the recordings that change the grip during the movement, by name: (start s, end s,
+#: motor step per period rad) windows. ``slow``: +2.5 rad/s while the arm holds still;
+#: ``fast``: the closed loops' own rates, +6 rad/s then -0.5 rad/s (the stabiliser's relax)
+RAMPS = {
+    "slow": ((1.2, 1.5, 0.01),),
+    "fast": ((2.3, 2.45, 0.024), (2.6, 3.0, -0.002)),
+}
 
 
 @dataclass(frozen=True)
@@ -86,6 +93,12 @@ class HoldTrialSpec:
     slip_vibration: float = 0.08
     pull_rate: float = 4.0
     record: bool = False
+    #: the pull of a ``disturbance`` other than ``gravity`` (None: the world's default ramp)
+    pull: DisturbanceConfig | None = None
+    #: the arm's motion (:data:`slipkit.hand.movement.MOTIONS`) and a shake's parameters
+    motion: str = "carry"
+    shake_amplitude_mm: float = 15.0
+    shake_hz: float = 3.0
     #: sensor and command faults injected into the world (the fault evaluation)
     injected_faults: tuple[FaultSpec, ...] = ()
     #: the safety supervisor around touch and the hold controller (None: none)
@@ -105,6 +118,8 @@ class RecordingSpec(HoldTrialSpec):
 
     level: float = 0.0
     ramp: bool = False
+    #: which grip change a ``ramp`` recording makes (:data:`RAMPS`)
+    ramp_kind: str = "slow"
 
     kind: ClassVar[str] = "fixed"
 
@@ -157,6 +172,8 @@ class HoldTrialResult:
     touch_time_s: float = math.nan
     touch_grip_n: float = math.nan
     contact_to_sensor_mm: float = math.nan
+    #: per grasping finger that touched: the rule that saw it (pressure, load)
+    touch_rules: dict[str, str] = field(default_factory=dict)
     metrics: HoldMetrics | None = None
     final_targets_rad: list[float] = field(default_factory=list)
     #: the safety supervisor's Fault reasons (touch and hold phases)
@@ -169,8 +186,10 @@ class HoldTrialResult:
         out: dict[str, Any] = {
             "kind": s.kind,
             "object_name": s.object_name,
+            "shape": s.object.shape,
             "roll": s.roll,
             "disturbance": s.disturbance,
+            "motion": s.motion,
             "seed": s.seed,
             **s._fields(),
             "split": s.split,
@@ -179,6 +198,8 @@ class HoldTrialResult:
         }
         if self.faults:
             out["faults"] = list(self.faults)
+        out["touch_rules"] = dict(self.touch_rules)
+        out["touch_rule"] = touch_rule_name(self.touch_rules, self.touch_failed)
         if self.touch_failed:
             return {**out, "touch_failed": True}
         out["touch_time_s"] = self.touch_time_s
@@ -233,18 +254,20 @@ class _FixedSqueeze:
 
     name = "fixed"
 
-    def __init__(self, targets, ramp: bool, dt_s: float) -> None:
+    def __init__(self, targets, ramp: bool, dt_s: float, kind: str = "slow") -> None:
         self._targets = np.asarray(targets, float).copy()
-        self._ramp, self._dt_s, self._k = ramp, dt_s, 0
+        self._windows = RAMPS[kind] if ramp else ()
+        self._dt_s, self._k = dt_s, 0
         self._tightening = False
 
     def step(self, obs: HandObservation) -> Action:
         t = self._k * self._dt_s
         self._k += 1
-        self._tightening = self._ramp and _RAMP_WINDOW_S[0] <= t < _RAMP_WINDOW_S[1]
+        steps = [d for a, b, d in self._windows if a <= t < b]
+        self._tightening = bool(steps)
         if not self._tightening:
             return Action(command(self._targets))
-        self._targets[_GRASP] += _RAMP_STEP_RAD
+        self._targets[_GRASP] = np.maximum(self._targets[_GRASP] + steps[0], 0.0)
         return Action(command(self._targets), (Tightened(obs.time_s),))
 
     def diagnostics(self) -> HoldDiagnostics:
@@ -302,6 +325,15 @@ class _HoldTrace:
         return rec, pressures.reshape(-1, N_FINGERS, N_SENSORS)
 
 
+def touch_rule_name(rules: dict[str, str], failed: bool) -> str:
+    """The touch of a grasp in one word: ``pressure`` (the paper's rule on every grasping
+    finger), ``load`` (the fallback on every finger), ``mixed``, or ``failed``."""
+    if failed:
+        return "failed"
+    kinds = set(rules.values())
+    return kinds.pop() if len(kinds) == 1 else "mixed"
+
+
 def _guarded(spec: HoldTrialSpec, ctrl):
     return ctrl if spec.supervisor is None else supervised(ctrl, spec.supervisor)
 
@@ -318,6 +350,9 @@ def _touch(world: HandWorld, obs, result: HoldTrialResult, dt: float, watch=None
         ],
     )
     result.faults += [f.reason for f in supervisor_faults(ep.phases[0].events)]
+    result.touch_rules = {
+        str(e.finger): e.rule for e in ep.phases[0].events if isinstance(e, Touched)
+    }
     if not ep.completed:
         return None, obs
     result.touch_time_s = ep.phases[0].steps * dt
@@ -334,9 +369,18 @@ def run_trial(spec: RecordingSpec | ClosedLoopSpec, watch=None) -> HoldTrialResu
     """One trial (a module-level function, so any executor can run it); ``watch(world,
     frame)``, if given, sees every frame of every phase (videos)."""
     world = HandWorld(
-        HandWorldConfig(slip_vibration=spec.slip_vibration, injected_faults=spec.injected_faults)
+        HandWorldConfig(
+            slip_vibration=spec.slip_vibration,
+            injected_faults=spec.injected_faults,
+            disturbance=spec.pull or DisturbanceConfig(),
+        )
     )
-    movement = lift_hold_carry(spec.roll)
+    shake = (
+        {"amplitude_mm": spec.shake_amplitude_mm, "frequency_hz": spec.shake_hz}
+        if spec.motion == "shake"
+        else {}
+    )
+    movement = make_motion(spec.motion, spec.roll, **shake)
     obs, obj = start_episode(
         world,
         spec.object,
@@ -345,7 +389,7 @@ def run_trial(spec: RecordingSpec | ClosedLoopSpec, watch=None) -> HoldTrialResu
         mass_spread=spec.mass_spread,
         depth_jitter_mm=spec.depth_jitter_mm,
         movement=movement,
-        pull=spec.disturbance == "pull",
+        pull=spec.disturbance != "gravity",
     )
     dt = world.control_dt_s
     result = HoldTrialResult(spec, obj.mass_kg, obj.grasp_depth_mm)
@@ -360,7 +404,7 @@ def run_trial(spec: RecordingSpec | ClosedLoopSpec, watch=None) -> HoldTrialResu
     else:
         targets[_GRASP] += spec.level
         phases.append(Phase(HoldTargets(targets), _SQUEEZE_SETTLE_STEPS, on_frame=seen))
-        ctrl = _FixedSqueeze(targets, bool(spec.ramp), dt)
+        ctrl = _FixedSqueeze(targets, bool(spec.ramp), dt, spec.ramp_kind)
     guarded = _guarded(spec, ctrl)
     trace = _HoldTrace(guarded)
     n = int(round((movement.duration_s + 0.2) / dt))

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from slipkit.core.executor import ExecutorConfig
 from slipkit.core.registry import declare_robot, task
+from slipkit.hand.distribution import sample
 from slipkit.hand.experiments.hold import HoldConfig, run_hold
 from slipkit.hand.experiments.rigidity import RigidityConfig, calibrate_rigidity, run_rigidity
 from slipkit.hand.objects import HandObjectSpec
@@ -23,14 +24,39 @@ from slipkit.hand.world import HandWorldConfig
 
 __all__ = ["hold", "rigidity", "calibrate"]
 
-declare_robot("hand", object_spec=HandObjectSpec, world_config=HandWorldConfig)
+declare_robot(
+    "hand",
+    object_spec=HandObjectSpec,
+    world_config=HandWorldConfig,
+    sample_objects=lambda n, seed: sample(n, seed),
+)
 
 
 @task(
     "hold",
     config=HoldConfig,
     help="touch, slip detection and grip stabilisation of the barometric hand (paper 001)",
-    flags={"seed": "seed", "trials": "trials", "objects": "objects"},
+    flags={
+        "seed": "seed",
+        "trials": "trials",
+        "objects": "objects",
+        "rolls": "rolls_deg",
+        "disturbances": "disturbances",
+        "pull_profile": "pull.pull_profile",
+        "pull_max_n": "pull.pull_max_n",
+        "pull_rate": "pull.pull_rate_n_s",
+        "pull_start": "pull.pull_start_s",
+        "pull_duration": "pull.pull_duration_s",
+        "pull_frequency": "pull.pull_frequency_hz",
+        "pull_direction": "pull.pull_direction",
+        "motion": "motion",
+        "protocol": "protocol",
+        "train_scenarios": "train_scenarios",
+        "eval_scenarios": "eval_scenarios",
+        "train_seed": "train_seed",
+        "eval_seed": "eval_seed",
+        "videos": "videos",
+    },
 )
 def hold(cfg: HoldConfig, run_dir: Path, executor: ExecutorConfig) -> None:
     run_hold(cfg, run_dir, executor)
