@@ -42,7 +42,12 @@ class MainJobConfig:
     """Everything the main job depends on (``quick()`` shrinks it to about a minute)."""
 
     world: PivotWorldConfig = param(PivotWorldConfig(), doc="The simulated robot and object.")
-    demonstrations: DemoConfig = param(DemoConfig(), doc="Demonstrations (the paper: 100).")
+    demonstrations: DemoConfig = param(
+        DemoConfig(objects="distribution", n_objects=100),
+        doc="Demonstrations: 100 (the paper's number) of 100 objects drawn from the object "
+        "distribution (docs/pivot_model: diversity, not the paper's one object family, is "
+        "what carries to unseen objects).",
+    )
     dataset: DatasetConfig = param(DatasetConfig(), doc="Samples, labels and splits.")
     model: ModelConfig = param(ModelConfig(), doc="The network.")
     train: TrainConfig = param(TrainConfig(), doc="Training.")
@@ -78,7 +83,9 @@ class MainJobConfig:
         return dataclasses.replace(
             self,
             object_sets=self.object_sets[:1],
-            demonstrations=dataclasses.replace(self.demonstrations, episodes=30),
+            demonstrations=dataclasses.replace(
+                self.demonstrations, episodes=30, n_objects=min(self.demonstrations.n_objects, 30)
+            ),
             evaluation=dataclasses.replace(
                 self.evaluation, trials_per_target=4, calibration_trials=16
             ),
