@@ -40,20 +40,26 @@ def test_demo_seed_sets_every_seed_and_quick_is_small():
     }
     assert seeds == {7}
     assert cfg.demonstrations.episodes == 30 and cfg.evaluation.trials_per_target == 4
-    assert [s.name for s in cfg.object_sets] == ["in_range", "out_of_range"]
+    # quick: the in-range set at the targets and 8 unseen objects (not the full 40)
+    assert [s.name for s in cfg.object_sets] == ["in_range"] and cfg.unseen.objects == 8
+    full = build_config(spec, overrides={"seed": 7})
+    assert [s.name for s in full.object_sets] == ["in_range", "out_of_range"]
+    assert full.unseen.objects == 40 and full.unseen.seed >= 10000
 
 
-def test_evaluate_objects_file_keeps_the_bundled_calibration_set(tmp_path):
+def test_evaluate_objects_file_calibrates_on_training_draws(tmp_path):
     f = tmp_path / "my.yaml"
     f.write_text("objects:\n  - name: rod\n    mass_kg: 0.3\n")
     spec = get_task("evaluate", "pivot")
     cfg = build_config(spec, overrides={"objects": str(f), "trials": 2})
     assert [s.name for s in cfg.object_sets] == ["my"]
     assert cfg.object_sets[0].objects[0].mass_kg == 0.3
-    # the look-ahead is calibrated on the bundled in-range set, not on the evaluated file
-    assert len(cfg.calibration_objects) > 1
+    # the look-ahead is calibrated on training draws of the distribution, not on the file
+    assert len(cfg.calibration_objects) == 40
     assert "rod" not in [o.name for o in cfg.calibration_objects]
+    assert all(o.name.startswith("s1_") for o in cfg.calibration_objects)
     assert cfg.evaluation.trials_per_target == 2
+    assert cfg.unseen.objects == 0  # the user's objects replace the unseen-object benchmark
 
 
 def test_train_flags_map_onto_the_sub_configs():

@@ -117,9 +117,7 @@ def run_scripted_slip(world: PivotWorld, cfg: ScriptedSlipConfig) -> SlipTrace:
     # the hold's closing value on this object (as the experimenter sets it)
     hold = world.closing_for_force(world.config.hold_force_n)
     controller = ReactiveClose(
-        PivotProtocol(
-            hold_s=cfg.hold_s, max_slip_s=cfg.max_slip_s, max_extra_counts=0, close_position=hold
-        )
+        PivotProtocol(hold_s=cfg.hold_s, max_slip_s=cfg.max_slip_s, close_position=hold)
     )
     spec = TrialSpec(
         seed=cfg.seed,
