@@ -18,6 +18,7 @@ from slipkit.core.executor import ExecutorConfig
 from slipkit.core.registry import task
 from slipkit.core.runs import write_text
 from slipkit.hand.experiments.faults import HandFaultsConfig, evaluate_hand_faults
+from slipkit.pivot.experiments.evaluation import CALIBRATION_OBJECTS
 from slipkit.pivot.experiments.faults import PivotFaultsConfig, evaluate_faults
 from slipkit.pivot.experiments.tasks import DEFAULT_DATASET, check_model_and_data
 from slipkit.pivot.objects import ObjectSpec, bundled_object_set
@@ -40,7 +41,9 @@ class FaultSuiteConfig:
     data: str = param(DEFAULT_DATASET, doc="Demonstrations dataset (the open-loop baseline).")
     objects: tuple[ObjectSpec, ...] = param(_IN_RANGE, doc="Pivot objects of the trials.")
     calibration_objects: tuple[ObjectSpec, ...] = param(
-        _IN_RANGE, doc="Pivot objects of the (fault-free) look-ahead calibration."
+        CALIBRATION_OBJECTS,
+        doc="Pivot objects of the (fault-free) look-ahead calibration (default: training "
+        "draws of the object distribution, never the evaluated objects).",
     )
     hand: HandFaultsConfig = param(HandFaultsConfig(), doc="The hand fault cases and trials.")
 
