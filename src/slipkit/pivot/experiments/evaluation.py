@@ -313,12 +313,20 @@ def draw_specs(
 
 
 # ----------------------------------------------------------------------------- calibration
-def _logged(executor, fn, tasks: list, log: TrialLog | None, prefix: str, to_rows) -> list[dict]:
+def _logged(
+    executor, fn, tasks: list, log: TrialLog | None, prefix: str, to_rows, progress=print
+) -> list[dict]:
     """Run the tasks not yet in ``log`` (keys ``prefix/i``); every task's rows (``to_rows(i,
     result)``, each with its ``key``) in task order, finished ones read back from the log."""
     todo = [i for i in range(len(tasks)) if log is None or f"{prefix}/{i}" not in log]
     fresh: dict[int, list[dict]] = {}
-    for j, res in executor.imap_unordered(fn, [tasks[i] for i in todo]):
+    step = max(1, len(todo) // 5)
+    t0 = time.perf_counter()
+    for n, (j, res) in enumerate(executor.imap_unordered(fn, [tasks[i] for i in todo]), 1):
+        if n % step == 0 or n == len(todo):
+            progress(
+                f"[calibrate] {prefix}: {n}/{len(todo)} trials ({time.perf_counter() - t0:.0f} s)"
+            )
         i = todo[j]
         rows = to_rows(i, res)
         fresh[i] = rows
