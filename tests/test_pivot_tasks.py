@@ -43,8 +43,9 @@ def test_demo_seed_sets_every_seed_and_quick_is_small():
     # quick: the in-range set at the targets and 8 unseen objects (not the full 40)
     assert [s.name for s in cfg.object_sets] == ["in_range"] and cfg.unseen.objects == 8
     full = build_config(spec, overrides={"seed": 7})
-    assert [s.name for s in full.object_sets] == ["in_range", "out_of_range"]
+    assert [s.name for s in full.object_sets] == ["in_range"]
     assert full.unseen.objects == 40 and full.unseen.seed >= 10000
+    assert full.demonstrations.objects == "distribution"
 
 
 def test_evaluate_objects_file_calibrates_on_training_draws(tmp_path):

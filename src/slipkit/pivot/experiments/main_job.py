@@ -43,18 +43,22 @@ class MainJobConfig:
 
     world: PivotWorldConfig = param(PivotWorldConfig(), doc="The simulated robot and object.")
     demonstrations: DemoConfig = param(
-        DemoConfig(objects="distribution", n_objects=100),
-        doc="Demonstrations: 100 (the paper's number) of 100 objects drawn from the object "
-        "distribution (docs/pivot_model: diversity, not the paper's one object family, is "
-        "what carries to unseen objects).",
+        DemoConfig(objects="distribution", episodes=50, n_objects=50),
+        doc="Demonstrations: 50 of 50 objects drawn from the object distribution "
+        "(docs/pivot_model/learning_curve.md: diversity, not the paper's 100 of one object "
+        "family, carries to unseen objects; 50 of 50 is within 10% of the best measured).",
     )
     dataset: DatasetConfig = param(DatasetConfig(), doc="Samples, labels and splits.")
     model: ModelConfig = param(ModelConfig(), doc="The network.")
     train: TrainConfig = param(TrainConfig(), doc="Training.")
-    evaluation: PivotEvalConfig = param(PivotEvalConfig(), doc="The pivot evaluation.")
-    transport: TransportConfig = param(TransportConfig(), doc="The transport task.")
+    evaluation: PivotEvalConfig = param(
+        PivotEvalConfig(trials_per_target=10, calibration_trials=60),
+        doc="The pivot evaluation (10 trials per target on the bundled set: the unseen-object "
+        "benchmark is the headline).",
+    )
+    transport: TransportConfig = param(TransportConfig(trials=20), doc="The transport task.")
     object_sets: tuple[ObjectSet, ...] = param(
-        bundled_sets(), doc="Object sets evaluated at the targets (the bundled ones)."
+        bundled_sets()[:1], doc="Object sets evaluated at the targets (the bundled in-range set)."
     )
     unseen: UnseenConfig = param(
         UnseenConfig(), doc="The unseen-object benchmark; its objects are also carried."
