@@ -264,11 +264,12 @@ def _build(method: ControllerSpec, model_path: str | None):
 def pivot_task(args: tuple) -> list[TrialRecord]:
     """Executor task: every method on one trial spec (same seed, object, latency)."""
     world_cfg, spec, methods, model_path, rules, trace = args
+    feasible = _feasible(args)
     out = []
     for method in methods:
         world = trial_world(world_cfg, spec)
         result = run_episode(world, _build(method, model_path), spec, rules, keep_trace=trace)
-        out.append(TrialRecord(method.kind, spec, result))
+        out.append(TrialRecord(method.kind, spec, result, feasible))
     return out
 
 
@@ -562,7 +563,10 @@ def run_pivot_trials(ex, tasks, out: Path, progress, label: str = "evaluate") ->
                     continue
                 row = log.get(f"{k}/{m.kind}")
                 trace = (traces.get(row["key"]) or {}).get("trace")
-                records.append(TrialRecord(m.kind, task[1], _result_from_row(row, trace)))
+                result = _result_from_row(row, trace)
+                records.append(
+                    TrialRecord(m.kind, task[1], result, bool(row.get("feasible", True)))
+                )
     return records
 
 
@@ -677,11 +681,6 @@ def evaluate_pivot(
         extra, unseen_names = _unseen_tasks(world_cfg, cfg, unseen, methods, model_path, rules)
         tasks += extra
         records = run_pivot_trials(ex, tasks, out, progress)
-    feasible = [_feasible(t) for t in tasks]
-    per_task = len(methods)
-    records = [
-        dataclasses.replace(r, feasible=feasible[i // per_task]) for i, r in enumerate(records)
-    ]
     names = [s.name for s in object_sets] + unseen_names
     summary = pivot_summary(records, cfg, fit, names)
     n = cfg.trials_per_target

@@ -152,13 +152,14 @@ def _headline(r: MainReportInputs) -> str:
     order = [n for n in sets if n.startswith("unseen")] + [
         n for n in sets if not n.startswith("unseen")
     ]
-    rows = [["paper (real UR5 + Robotiq, one object family)", "-", "-", "50% / 80%", "-", "-"]] + [
+    paper = f"{PAPER.within_5_deg:.0%} / {PAPER.within_10_deg:.0%}"
+    rows = [["paper (real UR5 + Robotiq, one object family)", paper, "-", "-", "-"]]
+    rows += [
         [_condition_label(r, name)] + [_cell(sets[name][m].overall) for m, _ in _HEADLINE_METHODS]
         for name in order
     ]
     table = markdown_table(
-        ["within +-5 / +-10 deg (drops)", *(label for _, label in _HEADLINE_METHODS)],
-        [row[:1] + row[3:4] + row[1:3] + row[4:] if i == 0 else row for i, row in enumerate(rows)],
+        ["within +-5 / +-10 deg (drops)", *(label for _, label in _HEADLINE_METHODS)], rows
     )
     first = sets[order[0]]["model_corrective"].overall
     ev = r.config.evaluation
