@@ -153,9 +153,11 @@ class UnseenConfig:
 
     objects: int = param(40, ge=0, le=10000, doc="Objects drawn (0: no unseen-object benchmark).")
     seed: int = param(
-        TRAINING_SEED_LIMIT,
+        2 * TRAINING_SEED_LIMIT,
         ge=TRAINING_SEED_LIMIT,
-        doc="The draw's seed: an evaluation seed (training seeds are below it).",
+        doc="The draw's seed: an evaluation seed (training seeds are below 10000). The "
+        "controllers were developed on the draws of seed 10000; 20000 was first run for the "
+        "reported numbers.",
     )
     trials_per_object: int = param(1, ge=1, le=100, doc="Trials (random targets) per object.")
     stress_scales: tuple[float, ...] = param(
