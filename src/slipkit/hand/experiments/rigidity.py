@@ -129,8 +129,10 @@ class RigidityConfig:
         "draws; objects: the bundled calibration and test sets.",
     )
     distribution: HandDistribution = param(
-        HandDistribution(deformable_fraction=0.8),
-        doc="The objects' distribution (protocol general; most round and box shapes soft).",
+        HandDistribution(deformable_fraction=0.8, youngs_modulus_kpa=(20.0, 1000.0)),
+        doc="The objects' distribution (protocol general): most round and box shapes soft, "
+        "up to 1000 kPa (about 17, 10 and 31 N/mm squeezed: the stiffest of each shape lie "
+        "near or past the hand's detection limit).",
     )
     calibration_draws: int = param(40, ge=2, le=10000, doc="Training draws to calibrate on.")
     test_draws: int = param(60, ge=1, le=10000, doc="Evaluation draws to test on.")
