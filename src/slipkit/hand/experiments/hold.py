@@ -178,6 +178,14 @@ class HoldConfig:
     motion: str = param(
         "carry", choices=tuple(MOTIONS), doc="The arm motion of given objects: carry, lift, shake."
     )
+    motion_false_alarms_per_min: float = param(
+        0.0,
+        unit="1/min",
+        ge=0.0,
+        le=1000.0,
+        doc="Calibration: the false alarms per minute of arm motion a threshold may raise on "
+        "the training recordings (none in steady holds either way; the earlier runs: 3).",
+    )
 
     def __post_init__(self) -> None:
         validate(self)
@@ -332,7 +340,9 @@ def _calibrate(cfg: HoldConfig, recordings: list[dict], run_dir: Path) -> _Calib
     quiet = np.concatenate([quiet_mask(t["label"], t["speed"], dt) for t in test])
     keep = pos | quiet
     for name in DETECTOR_NAMES:
-        thresholds[name], _ = calibrate_detector(name, train, models.get(name), dt)
+        thresholds[name], _ = calibrate_detector(
+            name, train, models.get(name), dt, cfg.motion_false_alarms_per_min
+        )
         _, test_scores = calibrate_detector(name, test, models.get(name), dt)
         fpr, tpr, auc = roc_curve(np.concatenate(test_scores)[keep], pos[keep])
         roc[name] = {"fpr": fpr, "tpr": tpr, "auc": auc}
