@@ -72,6 +72,11 @@ def hold(cfg: HoldConfig, run_dir: Path, executor: ExecutorConfig) -> None:
         "objects": "test_objects",
         "calibration": "calibration",
         "calibration_objects": "calibration_objects",
+        "protocol": "protocol",
+        "train_seed": "train_seed",
+        "eval_seed": "eval_seed",
+        "calibration_draws": "calibration_draws",
+        "test_draws": "test_draws",
     },
 )
 def rigidity(cfg: RigidityConfig, run_dir: Path, executor: ExecutorConfig) -> None:
@@ -83,7 +88,14 @@ def rigidity(cfg: RigidityConfig, run_dir: Path, executor: ExecutorConfig) -> No
     config=RigidityConfig,
     command="calibrate-rigidity",
     help="choose the rigidity classifiers' thresholds and grip loads from labelled grasps",
-    flags={"seed": "seed", "trials": "grasps", "objects": "calibration_objects"},
+    flags={
+        "seed": "seed",
+        "trials": "grasps",
+        "objects": "calibration_objects",
+        "protocol": "protocol",
+        "train_seed": "train_seed",
+        "calibration_draws": "calibration_draws",
+    },
 )
 def calibrate(cfg: RigidityConfig, run_dir: Path, executor: ExecutorConfig) -> None:
     calibrate_rigidity(cfg, run_dir, executor)
