@@ -44,10 +44,11 @@ __all__ = [
     "sample_scenarios",
 ]
 
-#: seeds of training draws (detector training, threshold calibration)
-TRAINING_SEEDS = range(0, 1_000_000)
+#: seeds of training draws (detector training, threshold calibration); the same split as the
+#: pivot's (``slipkit.pivot.distribution.TRAINING_SEED_LIMIT``)
+TRAINING_SEEDS = range(0, 10_000)
 #: seeds of evaluation draws: never used in training
-EVALUATION_SEEDS = range(1_000_000, 2**31)
+EVALUATION_SEEDS = range(10_000, 2**31)
 
 _SHAPES = ("cylinder", "sphere", "box", "brick", "compound", "mesh")
 _DEFORMABLE_SHAPES = ("cylinder", "sphere", "box")

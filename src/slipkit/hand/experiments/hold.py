@@ -163,13 +163,13 @@ class HoldConfig:
         36, ge=1, le=10000, doc="Evaluation draws when no objects are given (protocol general)."
     )
     train_seed: int = param(
-        0, ge=0, le=2**31 - 1, doc="Seed of the training draws (a training seed, < 1000000)."
+        0, ge=0, le=2**31 - 1, doc="Seed of the training draws (a training seed, < 10000)."
     )
     eval_seed: int = param(
         1_000_000,
         ge=0,
         le=2**31 - 1,
-        doc="Seed of the evaluation draws (an evaluation seed, >= 1000000: never a training one).",
+        doc="Seed of the evaluation draws (an evaluation seed, >= 10000: never a training one).",
     )
     pull: DisturbanceConfig = param(
         DisturbanceConfig(),
