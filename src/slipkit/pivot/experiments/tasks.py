@@ -364,7 +364,7 @@ class PivotTaskConfig(_NeedsModel):
 
     def quick(self) -> PivotTaskConfig:
         ev = dataclasses.replace(self.evaluation, trials_per_target=4, calibration_trials=16)
-        unseen = dataclasses.replace(self.unseen, objects=min(self.unseen.objects, 8))
+        unseen = dataclasses.replace(self.unseen, objects=min(self.unseen.objects, 2))
         return dataclasses.replace(self, evaluation=ev, unseen=unseen)
 
     def check(self) -> None:
