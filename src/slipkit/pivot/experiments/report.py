@@ -161,6 +161,11 @@ def _headline(r: MainReportInputs) -> str:
     table = markdown_table(
         ["within +-5 / +-10 deg (drops)", *(label for _, label in _HEADLINE_METHODS)], rows
     )
+    figures = "\n".join(
+        f"![final error against the target, objects {n.replace('_', ' ')}](evaluation/{n}_errors.png)"
+        for n in order
+        if n.startswith("unseen")
+    )
     first = sets[order[0]]["model_corrective"].overall
     ev = r.config.evaluation
     lat = "-".join(f"{x * 1e3:g}" for x in ev.command_latency_s)
@@ -177,7 +182,9 @@ gripper cannot hold the object still at that target (validated friction law), re
 apart. Corrective, first condition: median {first.median_open_to_rest_s:.2f} s from the
 opening to rest. Transport (carry while it slips to horizontal): **{t.success_rate:.0%}** of
 {t.trials} within +-{t.config.success_tol_deg:g} deg, {t.drops} drops (paper:
-{PAPER.transport_success:.0%})."""
+{PAPER.transport_success:.0%}).
+
+{figures}"""
 
 
 def _model_section(r: MainReportInputs) -> str:
