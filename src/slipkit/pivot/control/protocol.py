@@ -282,7 +282,7 @@ class PivotController:
         # the loop's own latency, measured online: from the opening command to the first
         # frame whose total pressure shows the grip loosening
         if (
-            self.phase in ("search", "slip")
+            self.phase == "slip"
             and math.isnan(self.response_delay_s)
             and pressure < 0.9 * self._hold_pressure
         ):
