@@ -1,6 +1,7 @@
 """Demonstrations on disk: LeRobot v3 layout, episode boundaries, resume after Ctrl-C."""
 
 import json
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -24,6 +25,7 @@ from slipkit.pivot.experiments.demonstrations import DemoConfig, Demonstrator, c
 from slipkit.pivot.world import PivotWorldConfig
 
 SERIAL = ExecutorConfig(kind="serial")
+DATASET = Path(__file__).resolve().parent.parent / "data" / "pivot-demos"
 
 
 @pytest.fixture(scope="module")
@@ -268,19 +270,29 @@ def test_the_demonstrator_opens_once_after_the_hold_and_reports_the_command_in_f
     assert d.diagnostics().t_open == pytest.approx(0.05)
 
 
-def test_demonstrations_from_the_distribution_slip_on_every_object(tmp_path):
-    """8 demonstrations of 4 sampled training objects (each twice): every one slips through
-    the protocol with an opening between the sliding limit and the turning force."""
+@pytest.fixture(scope="module")
+def distribution_demos(tmp_path_factory):
+    """12 demonstrations of 12 sampled training objects, and 3 of 3 unseen objects."""
+    root = tmp_path_factory.mktemp("dist")
+    train = DemoConfig(episodes=12, objects="distribution", n_objects=12, object_seed=5)
+    unseen = DemoConfig(episodes=3, objects="unseen", n_objects=3, object_seed=10_000)
+    for name, cfg in (("train", train), ("unseen", unseen)):
+        collect(PivotWorldConfig(), cfg, root / name, SERIAL, progress=lambda m: None)
+    return root, train
+
+
+def test_demonstrations_from_the_distribution_slip_on_every_object(distribution_demos):
+    """Every sampled object slips through the protocol, opened between the sliding limit
+    and the force at which the bar starts to turn."""
     from slipkit.pivot.distribution import sample
     from slipkit.pivot.feasibility import G, slip_onset_force_n
 
-    cfg = DemoConfig(episodes=8, objects="distribution", n_objects=4, object_seed=5)
+    root, cfg = distribution_demos
     world = PivotWorldConfig()
-    collect(world, cfg, tmp_path / "d", SERIAL, progress=lambda m: None)
-    _, episodes = read_dataset(tmp_path / "d")
-    objects = sample(4, 5)
+    _, episodes = read_dataset(root / "train")
+    objects = sample(12, 5)
     for ep in episodes:
-        obj = objects[ep.index % 4]
+        obj = objects[ep.index]
         assert ep.meta["object"]["name"] == obj.name
         assert ep.meta["outcome"] == "done"
         true = ep.arrays["label.true_angle"].ravel()
@@ -289,21 +301,48 @@ def test_demonstrations_from_the_distribution_slip_on_every_object(tmp_path):
         hi = slip_onset_force_n(obj, world, cfg.initial_rotation_deg)
         f = ep.meta["open_force_n"]
         assert lo + 0.2 * (hi - lo) < f < lo + 0.6 * (hi - lo)
-    assert len({ep.meta["object"]["name"] for ep in episodes}) == 4
+    assert len({ep.meta["object"]["shape"] for ep in episodes}) == 2  # boxes and cylinders
     with pytest.raises(ConfigError, match="object_seed = 10000 .* training objects"):
         DemoConfig(objects="distribution", object_seed=10000)
     paper = cfg.paper()
     assert paper.objects == "paper" and paper.episodes == 100
 
 
-def test_demonstrations_of_unseen_objects_are_refused_for_training(tmp_path):
+def test_diverse_demonstrations_teach_unseen_objects_better_than_one_family(distribution_demos):
+    """The same small MLP on 12 demonstrations of 12 sampled objects vs 12 of the paper's
+    one object family (the bundled dataset): on unseen objects its 200 ms error is less
+    than half."""
+    from slipkit.pivot.model.dpm import ModelConfig, TrainConfig, train_model
+
+    root, _ = distribution_demos
+    cfg = DatasetConfig()
+    test = build_samples(read_dataset(root / "unseen")[1], cfg)
+    rmse = {}
+    for name, episodes in (
+        ("diverse", read_dataset(root / "train")[1]),
+        ("paper", read_dataset(DATASET)[1][:12]),
+    ):
+        s = build_samples(episodes, cfg)
+        val = np.isin(s.episode, [episodes[0].index, episodes[1].index])
+        r = train_model(
+            s.take(~val), s.take(val), ModelConfig(hidden=(64, 64)), TrainConfig(max_epochs=40)
+        )
+        rmse[name] = float(np.sqrt(np.mean((r.predict(test.x)[:, -1] - test.y_true[:, -1]) ** 2)))
+    assert rmse["diverse"] < 0.5 * rmse["paper"], rmse
+    assert rmse["diverse"] < 15.0, rmse
+
+
+def test_demonstrations_of_unseen_objects_are_refused_for_training(distribution_demos, tmp_path):
     from slipkit.pivot.experiments.predictive import train_pipeline
 
-    cfg = DemoConfig(episodes=2, objects="unseen", n_objects=2, object_seed=10_000)
-    collect(PivotWorldConfig(), cfg, tmp_path / "u", SERIAL, progress=lambda m: None)
-    _, episodes = read_dataset(tmp_path / "u")
-    assert [ep.meta["object"]["name"][:10] for ep in episodes] == ["s10000_000", "s10000_001"]
+    root, _ = distribution_demos
+    _, episodes = read_dataset(root / "unseen")
+    assert [ep.meta["object"]["name"][:10] for ep in episodes] == [
+        "s10000_000",
+        "s10000_001",
+        "s10000_002",
+    ]
     with pytest.raises(ConfigError, match="unseen .*seed policy"):
-        train_pipeline(tmp_path / "u", tmp_path / "run", progress=lambda m: None)
+        train_pipeline(root / "unseen", tmp_path / "run", progress=lambda m: None)
     with pytest.raises(ConfigError, match="object_seed = 9999 .* evaluation objects"):
         DemoConfig(objects="unseen", object_seed=9999)

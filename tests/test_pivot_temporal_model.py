@@ -18,7 +18,7 @@ DATASET = Path(__file__).resolve().parent.parent / "data" / "pivot-demos"
 
 @pytest.fixture(scope="module")
 def episodes():
-    return read_dataset(DATASET)[1][:24]
+    return read_dataset(DATASET)[1][:12]
 
 
 @pytest.fixture(scope="module", params=["stack", "gru"])
