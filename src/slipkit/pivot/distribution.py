@@ -51,6 +51,7 @@ __all__ = [
     "evaluation_objects",
     "check_training_seed",
     "check_evaluation_seed",
+    "check_ranges",
 ]
 
 #: Seeds below this draw training objects; seeds from it on draw evaluation objects.
@@ -103,12 +104,7 @@ class PivotObjectDistribution:
 
     def __post_init__(self) -> None:
         validate(self)
-        for name in _RANGES:
-            lo_hi = getattr(self, name)
-            if len(lo_hi) != 2 or lo_hi[0] > lo_hi[1]:
-                raise ConfigError(
-                    f"{name} = {tuple(lo_hi)!r} must be a range (low, high) with low <= high"
-                )
+        check_ranges(self, _RANGES)
 
     def draw(self, rng: np.random.Generator, prefix: str) -> ObjectSpec:
         """One object from ``rng``, named ``{prefix}_{shape}`` (values rounded to 0.1 mm,
@@ -131,6 +127,16 @@ class PivotObjectDistribution:
             grasp_offset_mm=offset,
             friction=round(u(self.friction), 2),
         )
+
+
+def check_ranges(cfg, names: tuple[str, ...]) -> None:
+    """Each field of ``names`` is a range ``(low, high)`` with ``low <= high``."""
+    for name in names:
+        lo_hi = getattr(cfg, name)
+        if len(lo_hi) != 2 or lo_hi[0] > lo_hi[1]:
+            raise ConfigError(
+                f"{name} = {tuple(lo_hi)!r} must be a range (low, high) with low <= high"
+            )
 
 
 DEFAULT_DISTRIBUTION = PivotObjectDistribution()

@@ -57,6 +57,7 @@ from slipkit.pivot.data.lerobot import Stager, finalize, read_dataset
 from slipkit.pivot.distribution import (
     PivotObjectDistribution,
     check_evaluation_seed,
+    check_ranges,
     check_training_seed,
     object_at,
 )
@@ -181,20 +182,11 @@ class DemoConfig:
             check_training_seed(self.object_seed, "object_seed")
         if self.objects == "unseen":
             check_evaluation_seed(self.object_seed, "object_seed")
-        for name in (
-            "open_force_n",
-            "mass_kg",
-            "length_mm",
-            "grasp_offset_mm",
-            "friction",
-            "thickness_mm",
-            "open_fraction",
-        ):
-            lo_hi = getattr(self, name)
-            if len(lo_hi) != 2 or lo_hi[0] > lo_hi[1]:
-                raise ConfigError(
-                    f"{name} = {lo_hi!r} must be a range [low, high] with low <= high"
-                )
+        check_ranges(
+            self,
+            ("open_force_n", "mass_kg", "length_mm", "grasp_offset_mm", "friction")
+            + ("thickness_mm", "open_fraction"),
+        )
 
     def draw_object(self, rng: np.random.Generator, base: ObjectSpec) -> ObjectSpec:
         u = lambda r: float(rng.uniform(r[0], r[1]))  # noqa: E731
