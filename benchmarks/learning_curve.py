@@ -124,8 +124,9 @@ def _reference(eval_eps) -> dict:
 
 
 def _recommend(rows: list[dict]) -> dict:
-    """The best row by step-20 RMSE, and the smallest distribution set whose best model is
-    within RECOMMEND_WITHIN of it (fewer demonstrations: a faster ``make demo``)."""
+    """The best row by step-20 RMSE; the recommended default: of the distribution sets
+    within RECOMMEND_WITHIN of it, the fewest demonstrations, then the shortest training
+    (both are ``make demo``'s wall time)."""
     best = min(rows, key=lambda r: r["rmse_step20_deg"])
     ok = [
         r
@@ -133,7 +134,7 @@ def _recommend(rows: list[dict]) -> dict:
         if r["set"] != "paper"
         and r["rmse_step20_deg"] <= best["rmse_step20_deg"] * (1 + RECOMMEND_WITHIN)
     ]
-    pick = min(ok, key=lambda r: (r["demonstrations"], r["rmse_step20_deg"])) if ok else best
+    pick = min(ok, key=lambda r: (r["demonstrations"], r["train_wall_s"])) if ok else best
     return {"best": best, "recommended": pick}
 
 
@@ -215,7 +216,8 @@ the training demonstrations (at most {TRAIN["max_epochs"]} epochs, patience {TRA
 ![learning curve](learning_curve.png)
 
 Best at 200 ms: **{best["architecture"]}** on `{best["set"]}` ({best["rmse_step20_deg"]:.2f} deg).
-Recommended default (the fewest demonstrations within {RECOMMEND_WITHIN:.0%} of the best):
+Recommended default (within {RECOMMEND_WITHIN:.0%} of the best: the fewest demonstrations, then
+the shortest training):
 **{pick["architecture"]}** on {pick["demonstrations"]} demonstrations of {pick["objects_label"]}
 (`slipkit collect --objects distribution --episodes {pick["demonstrations"]} --n-objects
 {pick["objects"]}`, `slipkit train --architecture {pick["architecture"]}`), step-20 RMSE
