@@ -49,6 +49,32 @@ def test_state_files_are_replaced_whole(tmp_path):
     assert has_results(tmp_path / "run")
 
 
+def _strict(text: str):
+    """JSON as the standard defines it: a bare NaN or Infinity is an error."""
+
+    def refuse(name):
+        raise ValueError(f"not JSON: {name}")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+def test_run_files_are_valid_json_and_trial_logs_read_back_their_nan(tmp_path):
+    import numpy as np
+
+    nan, inf = float("nan"), float("inf")
+    write_json(tmp_path / "s.json", {"a": nan, "b": [1.0, -inf], "c": np.float32("nan")})
+    assert _strict((tmp_path / "s.json").read_text()) == {"a": None, "b": [1.0, None], "c": None}
+    row = {"key": "0", "t": nan, "v": [0.5, inf, -inf], "d": {"x": nan}, "none": None}
+    with TrialLog(tmp_path / "t.jsonl", resume=False) as log:
+        log.append(row)
+    (line,) = (tmp_path / "t.jsonl").read_text().splitlines()
+    assert _strict(line)["t"] is None and _strict(line)["none"] is None
+    back = TrialLog(tmp_path / "t.jsonl").get("0")
+    assert np.isnan(back["t"]) and np.isnan(back["d"]["x"]) and back["none"] is None
+    assert back["v"][0] == 0.5 and back["v"][1] == inf and back["v"][2] == -inf
+    assert set(back) == set(row)  # the reserved key does not leak into the rows
+
+
 def _small_suite(model: Path) -> FaultSuiteConfig:
     ev = PivotEvalConfig(targets_deg=(90.0,), trials_per_target=2, calibration_trials=4)
     pivot = PivotFaultsConfig(
@@ -89,6 +115,10 @@ def test_an_interrupted_evaluation_resumes_to_the_same_results(tmp_path, small_m
     assert "read from" in out and "4/4 trials already done" in out
     assert (part / "pivot" / "trials.jsonl").read_text() == before
     assert _summary(part) == _summary(full)
+    for p in [*part.rglob("*.json"), *full.rglob("*.json")]:
+        _strict(p.read_text())  # every file standard JSON (null, never a bare NaN)
+    for p in [*part.rglob("*.jsonl"), *full.rglob("*.jsonl")]:
+        assert all(_strict(line) for line in p.read_text().splitlines())
 
 
 def test_resume_refuses_other_options_and_unresumable_runs(tmp_path, capsys):

@@ -6,12 +6,20 @@ leaves either the previous file or the new one, never a half-written one. Trial 
 go to append-only JSON-lines logs (:class:`TrialLog`), one flushed line per finished
 trial: a run killed at any point resumes from the lines that are complete (a torn last
 line is dropped) without repeating their trials.
+
+Every file written here is valid JSON: Python's ``json`` writes a non-finite float as a bare
+``NaN`` / ``Infinity``, which ``jq``, browsers and most readers refuse. :func:`write_json`
+and :func:`jsonl_sink` write them as ``null`` (:func:`json_ready`); :class:`TrialLog`
+writes them as ``null`` too and lists where they were under the reserved key
+``"_nonfinite"``, so that a resumed run reads back exactly the values it wrote.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as _dt
 import json
+import math
 import os
 from pathlib import Path
 from typing import Any
@@ -28,6 +36,8 @@ __all__ = [
     "write_bytes",
     "run_logged",
     "json_default",
+    "json_ready",
+    "dumps",
     "jsonl_sink",
     "TrialLog",
     "has_results",
@@ -55,6 +65,77 @@ def json_default(obj: Any) -> Any:
     if isinstance(obj, Path):
         return str(obj)
     raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+def json_ready(obj: Any) -> Any:
+    """``obj`` as plain JSON values, every non-finite float replaced by None (recursively
+    through mappings, sequences, dataclasses, numpy values and paths)."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        obj = dataclasses.asdict(obj)
+    if isinstance(obj, (np.ndarray, np.generic, Path)):
+        obj = json_default(obj)
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: json_ready(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_ready(v) for v in obj]
+    return obj
+
+
+def dumps(data: Any, **kwargs) -> str:
+    """``json.dumps`` of :func:`json_ready` data: valid JSON (``null`` for NaN and inf)."""
+    return json.dumps(json_ready(data), allow_nan=False, default=json_default, **kwargs)
+
+
+_NONFINITE = "_nonfinite"
+_FLOAT_NAMES = {"nan": math.nan, "inf": math.inf, "-inf": -math.inf}
+
+
+def _nonfinite_paths(obj: Any, path: tuple, out: list) -> None:
+    """Where ``obj`` (plain JSON values after :func:`json_ready`'s conversions) holds
+    non-finite floats: ``[path, "nan" | "inf" | "-inf"]`` entries."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        obj = dataclasses.asdict(obj)
+    if isinstance(obj, (np.ndarray, np.generic)):
+        obj = json_default(obj)
+    if isinstance(obj, float) and not math.isfinite(obj):
+        out.append([list(path), "nan" if obj != obj else ("inf" if obj > 0 else "-inf")])
+    elif isinstance(obj, dict):
+        for k, v in obj.items():
+            _nonfinite_paths(v, (*path, k), out)
+    elif isinstance(obj, (list, tuple)):
+        for i, v in enumerate(obj):
+            _nonfinite_paths(v, (*path, i), out)
+
+
+def _row_line(row: dict) -> str:
+    """One TrialLog line: valid JSON, the non-finite floats' places under ``_nonfinite``."""
+    places: list = []
+    _nonfinite_paths(row, (), places)
+    body = json_ready(row)
+    if places:
+        body[_NONFINITE] = places
+    return json.dumps(body, allow_nan=False, default=json_default)
+
+
+def _restore_row(row: dict) -> dict:
+    """A TrialLog row as it was appended: the non-finite floats back in their places."""
+    places = row.pop(_NONFINITE, None)
+    if not isinstance(places, list):
+        return row
+    for entry in places:
+        try:
+            path, name = entry
+            *parents, last = path
+            node: Any = row
+            for key in parents:
+                node = node[key]
+            if node[last] is None:
+                node[last] = _FLOAT_NAMES[name]
+        except (ValueError, TypeError, KeyError, IndexError):
+            continue  # a hand-edited log: leave that value as it is
+    return row
 
 
 def _fsync_dir(folder: Path) -> None:
@@ -91,7 +172,8 @@ def write_text(path: str | Path, text: str) -> Path:
 
 
 def write_json(path: str | Path, data: Any) -> Path:
-    return write_text(path, json.dumps(data, indent=2, default=json_default) + "\n")
+    """Write ``data`` as JSON atomically; non-finite floats as ``null`` (valid JSON)."""
+    return write_text(path, dumps(data, indent=2) + "\n")
 
 
 def run_logged(executor, fn, tasks: list, sink, label: str, out: list | None = None) -> list:
@@ -111,12 +193,11 @@ def run_logged(executor, fn, tasks: list, sink, label: str, out: list | None = N
 
 def jsonl_sink(fh, drop: tuple[str, ...] = ()):
     """A results log: each result one JSON line, flushed at once (Ctrl-C keeps it);
-    the keys in ``drop`` (bulky traces) are left out."""
-    import json
+    the keys in ``drop`` (bulky traces) are left out; non-finite floats as ``null``."""
 
     def sink(result: dict) -> None:
         slim = {k: v for k, v in result.items() if k not in drop}
-        fh.write(json.dumps(slim, default=json_default) + "\n")
+        fh.write(dumps(slim) + "\n")
         fh.flush()
 
     return sink
@@ -128,6 +209,8 @@ class TrialLog:
     ``resume=True`` keeps the complete rows of an existing log (a torn last line, from a
     kill mid-write, is dropped and the file rewritten atomically without it);
     ``resume=False`` starts an empty log. :meth:`append` writes and flushes one line.
+    Lines are valid JSON; a row reads back equal to the row appended, non-finite floats
+    included (see the module docstring).
     """
 
     def __init__(self, path: str | Path, resume: bool = True) -> None:
@@ -141,8 +224,8 @@ class TrialLog:
                 except ValueError:
                     continue  # a torn line
                 if isinstance(row, dict) and isinstance(row.get("key"), str):
-                    self._rows[row["key"]] = row
-        body = "".join(json.dumps(r, default=json_default) + "\n" for r in self._rows.values())
+                    self._rows[row["key"]] = _restore_row(row)
+        body = "".join(_row_line(r) + "\n" for r in self._rows.values())
         write_text(self.path, body)
         self._fh = self.path.open("a", encoding="utf-8")
 
@@ -161,7 +244,7 @@ class TrialLog:
     def append(self, row: dict) -> None:
         if not isinstance(row.get("key"), str):
             raise ValueError("a TrialLog row needs a string 'key'")
-        self._fh.write(json.dumps(row, default=json_default) + "\n")
+        self._fh.write(_row_line(row) + "\n")
         self._fh.flush()
         self._rows[row["key"]] = row
 

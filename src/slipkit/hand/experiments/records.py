@@ -9,37 +9,17 @@ nulls as NaN again, where the report's statistics expect numbers.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
-import numpy as np
+from slipkit.core.runs import json_ready
 
 __all__ = ["json_ready", "finite_sink", "read_rows"]
 
 #: trial-log keys whose null means "not measured" (NaN in the statistics)
 _NUMERIC_KEYS = ("touch_time_s", "touch_grip_n", "contact_to_sensor_mm")
-
-
-def json_ready(obj: Any) -> Any:
-    """``obj`` with every non-finite float replaced by None (recursively through
-    mappings, sequences, dataclasses and numpy values)."""
-    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-        obj = dataclasses.asdict(obj)
-    if isinstance(obj, np.ndarray):
-        obj = obj.tolist()
-    elif isinstance(obj, np.generic):
-        obj = obj.item()
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: json_ready(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [json_ready(v) for v in obj]
-    return obj
 
 
 def finite_sink(sink: Callable[[dict], None]) -> Callable[[dict], None]:

@@ -25,7 +25,7 @@ from slipkit.core.bags import BagImportConfig
 from slipkit.core.config import ConfigError, param, to_dict, validate
 from slipkit.core.executor import ExecutorConfig
 from slipkit.core.registry import task
-from slipkit.core.runs import write_json
+from slipkit.core.runs import dumps, write_json, write_text
 from slipkit.core.supervisor import SupervisorConfig
 from slipkit.pivot.control.baselines import ReactiveClose
 from slipkit.pivot.control.lookahead import FixedLookahead
@@ -173,7 +173,7 @@ def run_hardware(cfg: HardwareRunConfig, run_dir: Path, executor: ExecutorConfig
         backend.close()
         if rig is not None:
             rig.close()
-    (run_dir / "trials.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    write_text(run_dir / "trials.jsonl", "".join(dumps(r) + "\n" for r in rows))
     if stager.done():
         extra = _extra(hw, None)
         finalize(run_dir / "dataset", TASK, extra, expected_episodes=len(stager.done()))
