@@ -1,10 +1,13 @@
 # Two commands do all the set-up on a fresh machine: `make demo` and `make test`.
-# Both create .venv if it is missing and install slipkit with its dependencies.
+# Both create .venv if it is missing and install slipkit with its dependencies; `make test`
+# also builds .venv-lerobot, LeRobot's own environment, for the LeRobot round-trip test.
 PYTHON ?= python3
 VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.slipkit-installed
-# LeRobot's own environment, for the LeRobot round-trip test only (requirements/lerobot-env.txt).
+# LeRobot's own environment, for the LeRobot round-trip test only (requirements/lerobot-env.txt):
+# torch 2.14.1 + torchvision 0.29.1 from this machine's wheel store (CUDA builds that run on
+# the CPU; about 6 GB), LeRobot 0.4.4 without its torch pin. .venv keeps torch 2.13.0 CPU.
 LEROBOT_VENV ?= .venv-lerobot
 LEROBOT_STAMP := $(LEROBOT_VENV)/.installed
 export OMP_NUM_THREADS ?= 1
@@ -29,13 +32,13 @@ $(LEROBOT_STAMP): requirements/lerobot-env.txt
 demo: $(STAMP)
 	$(VENV)/bin/slipkit demo
 
-test: $(STAMP)
+# The whole suite, the LeRobot round trip included (SLIPKIT_LEROBOT_PYTHON: there the test
+# fails instead of skipping when LeRobot's environment is missing).
+test: $(STAMP) $(LEROBOT_STAMP)
 	$(VENV)/bin/lint-imports
-	$(PY) -m pytest
+	SLIPKIT_LEROBOT_PYTHON=$(LEROBOT_VENV)/bin/python $(PY) -m pytest
 
-# The LeRobot round trip against the real LeRobot in its own environment. Not part of
-# `make test`: that environment needs a CUDA build of torch 2.14.1 + torchvision (about
-# 5.5 GB; see requirements/lerobot-env.txt), which this project does not pull by default.
+# The LeRobot round trip alone, against the real LeRobot in its own environment.
 test-lerobot: $(STAMP) $(LEROBOT_STAMP)
 	SLIPKIT_LEROBOT_PYTHON=$(LEROBOT_VENV)/bin/python $(PY) -m pytest tests/test_lerobot_roundtrip.py
 

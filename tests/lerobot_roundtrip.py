@@ -1,4 +1,4 @@
-"""Run inside the LeRobot environment (``make .venv-lerobot``), not by pytest directly.
+"""Run inside the LeRobot environment (``make .venv-lerobot/.installed``), not by pytest directly.
 
 ``python tests/lerobot_roundtrip.py DATASET_ROOT OUT.json [HAND_ROOT]``: loads a slipkit
 dataset (and the hand's recordings) with the

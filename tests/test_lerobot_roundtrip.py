@@ -1,9 +1,9 @@
 """The real LeRobot reads slipkit's dataset, and slipkit reads what LeRobot appends.
 
-LeRobot runs in its own environment (``make .venv-lerobot``; requirements/lerobot-env.txt);
-``make test-lerobot`` builds it and points ``SLIPKIT_LEROBOT_PYTHON`` at it, so there the test
-always runs. ``make test`` does not build it (a CUDA build of torch, about 5.5 GB): without
-that environment the test is skipped with the command to build it.
+LeRobot runs in its own environment (``.venv-lerobot``; requirements/lerobot-env.txt);
+``make test`` (and ``make test-lerobot``, this test alone) builds it and points
+``SLIPKIT_LEROBOT_PYTHON`` at it, so there the test always runs and fails if the environment
+is missing. A plain ``pytest`` without that environment skips it with the command to build it.
 """
 
 import json
@@ -25,6 +25,8 @@ from slipkit.pivot.world import PivotWorldConfig
 
 REPO = Path(__file__).resolve().parents[1]
 SCRIPT = REPO / "tests" / "lerobot_roundtrip.py"
+#: the hand's recordings of the test: one per disturbance, each its own task string
+DISTURBANCES = ("gravity", "pull")
 
 
 def _lerobot_python() -> Path:
@@ -32,8 +34,10 @@ def _lerobot_python() -> Path:
     path = Path(given) if given else REPO / ".venv-lerobot" / "bin" / "python"
     if not path.is_file():
         if given:  # make test asked for it: its absence is a failure
-            pytest.fail(f"SLIPKIT_LEROBOT_PYTHON={given} does not exist (make .venv-lerobot)")
-        pytest.skip("no LeRobot environment: make test-lerobot builds it and runs this test")
+            pytest.fail(
+                f"SLIPKIT_LEROBOT_PYTHON={given} does not exist (make .venv-lerobot/.installed)"
+            )
+        pytest.skip("no LeRobot environment: make test (or make test-lerobot) builds it")
     return path
 
 
@@ -53,7 +57,7 @@ def test_lerobot_loads_iterates_and_appends_and_slipkit_reads_it_back(tmp_path):
         run_trial(
             RecordingSpec(DEFAULT_HAND_OBJECTS[1], "obj", 90.0, d, seed=k, level=0.3, record=True)
         ).record()
-        for k, d in enumerate(("gravity", "pull"))
+        for k, d in enumerate(DISTURBANCES)
     ]
     write_recordings(hand_root, recordings, {})
     _, hand_eps = read_recordings(hand_root)
@@ -98,7 +102,7 @@ def test_lerobot_loads_iterates_and_appends_and_slipkit_reads_it_back(tmp_path):
         assert np.array_equal(appended.arrays[key].reshape(len(appended), -1), want), key
     # the hand's recordings: both disturbances' tasks come back as text
     assert seen["hand"]["num_frames"] == sum(len(ep) for ep in hand_eps)
-    assert seen["hand"]["tasks_seen"] == sorted(TASKS.values())
+    assert seen["hand"]["tasks_seen"] == sorted(TASKS[d] for d in DISTURBANCES)
     assert seen["hand"]["state_shape"] == [3, 33]
     for a, b in zip(ours, back[:3], strict=True):  # the recorded ones are unchanged
         assert np.array_equal(a.arrays["observation.state"], b.arrays["observation.state"])
