@@ -5,7 +5,10 @@ and one ``slipkit: error:`` line), never a traceback of another kind, and within
 (hypothesis' deadline). Seeded (``derandomize``), so a failure repeats.
 """
 
+import contextlib
+import hashlib
 import json
+import shutil
 import string
 import time
 from pathlib import Path
@@ -16,6 +19,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from slipkit.cli import main
+from slipkit.core import lerobot as fmt
 from slipkit.core.config import ConfigError, from_dict, load_mapping
 from slipkit.hand.experiments.rigidity_calibration import RigidityCalibration
 from slipkit.hand.movement import load_movement
@@ -291,9 +295,19 @@ _BAD_OPTION = st.sampled_from(
 )
 
 
+@pytest.fixture(scope="module")
+def warm_cli(tmp_path_factory):
+    """One untimed call first: the first command imports the task modules (matplotlib,
+    MuJoCo: seconds on a loaded machine), which is not the time to refuse an input."""
+    with contextlib.suppress(SystemExit):  # argparse's refusal
+        main(["evaluate", "--task", "hold", "--trials", "x"])
+
+
 @FUZZ
 @given(args=_BAD_OPTION, junk=st.text(string.printable, max_size=20), extra=st.booleans())
-def test_the_cli_refuses_bad_options_with_exit_code_2(tmp_path, capsys, args, junk, extra):
+def test_the_cli_refuses_bad_options_with_exit_code_2(
+    tmp_path, capsys, warm_cli, args, junk, extra
+):
     argv = (
         [*args, "--out", str(tmp_path / "out")]
         if args[0] in ("evaluate", "train", "slip") and "--resume" not in args
@@ -311,6 +325,114 @@ def test_the_cli_refuses_bad_options_with_exit_code_2(tmp_path, capsys, args, ju
     assert code == 2, (argv, err[-300:])
     assert "Traceback" not in err and len(err) < 3000
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+
+
+# ------------------------------------------------------------------ datasets
+_SCHEMA = fmt.Schema(
+    "fuzz_robot",
+    100,
+    (
+        fmt.Feature("observation.state", "state", "float32", (3,), ["a", "b", "c"], "u"),
+        fmt.Feature("action", "action", "float32", (1,), ["g"], "counts"),
+    ),
+)
+
+
+@pytest.fixture(scope="module")
+def good_dataset(tmp_path_factory):
+    """A small committed dataset of 3 episodes and what the validating reader returns."""
+    root = tmp_path_factory.mktemp("ds") / "good"
+    stager = fmt.Stager(root, _SCHEMA)
+    for k in range(3):
+        rng = np.random.default_rng(k)
+        n = 15 + 4 * k
+        stager.write({"state": rng.normal(size=(n, 3)).astype(np.float32),
+                      "action": rng.uniform(0, 255, n).astype(np.float32),
+                      "timestamp": np.arange(n) * 0.01, "meta": {"episode_index": k}})  # fmt: skip
+    fmt.finalize(root, _SCHEMA, "fuzz task", {"configs": {"world": {"m": 1.0}}}, 3)
+    return root, _dataset_arrays(root)
+
+
+def _dataset_arrays(root: Path) -> list:
+    _, eps = fmt.read_dataset(root, _SCHEMA)
+    return [(ep.meta, ep.task, {k: v.tolist() for k, v in sorted(ep.arrays.items())}) for ep in eps]
+
+
+def _damage(path: Path, how: str, where: int, junk: bytes) -> None:
+    raw = path.read_bytes()
+    k = where % max(1, len(raw))
+    if how == "delete":
+        path.unlink()
+    elif how == "truncate":
+        path.write_bytes(raw[:k])
+    elif how == "flip":
+        path.write_bytes(raw[:k] + bytes([raw[k] ^ 0xFF]) + raw[k + 1 :] if raw else b"x")
+    elif how == "splice":
+        path.write_bytes(raw[:k] + junk + raw[k + len(junk) :])
+    else:  # "json": one value of a JSON file replaced (other files: junk appended)
+        try:
+            doc = json.loads(raw)
+        except ValueError:
+            path.write_bytes(raw + junk)
+            return
+        node = doc
+        while isinstance(node, dict) and node:
+            key = sorted(node)[k % len(node)]
+            if not isinstance(node[key], dict) or k % 3 == 0:
+                node[key] = json.loads(junk.decode("latin-1")) if junk[:1] == b"[" else junk.hex()
+                break
+            node = node[key]
+        path.write_text(json.dumps(doc))
+
+
+def _rehash(root: Path) -> None:
+    """The manifest made to match the damaged files (what a careless hand edit does)."""
+    doc = json.loads((root / fmt.MANIFEST).read_text())
+    for rel in list(doc["files"]):
+        p = root / rel
+        if p.is_file():
+            raw = p.read_bytes()
+            doc["files"][rel] = {"sha256": hashlib.sha256(raw).hexdigest(), "bytes": len(raw)}
+    (root / fmt.MANIFEST).write_text(json.dumps(doc))
+
+
+@FUZZ
+@given(
+    which=st.integers(0, 100),
+    how=st.sampled_from(["delete", "truncate", "flip", "splice", "json"]),
+    where=st.integers(0, 10**6),
+    junk=st.one_of(st.binary(min_size=1, max_size=40), st.just(b"[1, 2]")),
+    rehash=st.booleans(),
+)
+def test_damaged_datasets_are_refused_or_read_unchanged(
+    tmp_path, good_dataset, which, how, where, junk, rehash
+):
+    good, reference = good_dataset
+    root = tmp_path / "ds"
+    shutil.rmtree(root, ignore_errors=True)
+    shutil.copytree(good, root)
+    files = sorted(p for p in root.rglob("*") if p.is_file())
+    target = files[which % len(files)]
+    before = target.read_bytes()
+    _damage(target, how, where, junk)
+    # the manifest made to match: structural damage only (a flipped byte of a float with a
+    # matching checksum is other, valid data: nothing can tell, by design)
+    rehash = rehash and how in ("delete", "truncate", "json")
+    if rehash and target.name != Path(fmt.MANIFEST).name and (root / fmt.MANIFEST).is_file():
+        _rehash(root)
+    t0 = time.perf_counter()
+    msg = _refused(fmt.read_dataset, root, _SCHEMA)
+    assert time.perf_counter() - t0 < 2.0
+    if msg:
+        assert str(root) in msg, msg  # names the dataset (or its file)
+        return
+    # read without error: the data must be the recorded data, never silently other data
+    changed = not target.is_file() or target.read_bytes() != before
+    checked = target.parts[-2:] != ("meta", "info.json") and target.name not in (
+        "stats.json", "tasks.parquet"
+    )  # fmt: skip
+    assert _dataset_arrays(root) == reference, (target.name, how)
+    assert not (changed and checked and not rehash), (target.name, how)
 
 
 def test_at_least_200_generated_cases_ran():
