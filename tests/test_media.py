@@ -112,3 +112,26 @@ def test_hand_video_shows_the_hold_and_the_barometers(tmp_path):
     scene, pads = slice(0, 320), slice(330, frames[0].shape[1])
     assert frames[0][:, pads].mean() < frames[-1][:, pads].mean()  # touch, then the grip
     assert np.abs(frames[0][:, scene].astype(int) - frames[-1][:, scene]).mean() > 1.0  # moved
+
+
+def test_hand_rerun_file_holds_pressures_motors_commands_truth_and_scene(tmp_path):
+    from rerun.chunk import RrdReader
+
+    from slipkit.hand.experiments.hold_rerun import log_hold_rerun
+    from slipkit.hand.experiments.hold_trial import ClosedLoopSpec
+    from slipkit.hand.objects import DEFAULT_HAND_OBJECTS
+
+    spec = ClosedLoopSpec(DEFAULT_HAND_OBJECTS[1], "obj", 90.0, "gravity", 3,
+                          detector="threshold", grip="paper", method="threshold+paper")  # fmt: skip
+    rrd = log_hold_rerun(tmp_path / "hold.rrd", [spec, spec])  # one trial per method
+    rows: dict[str, int] = {}
+    for chunk in RrdReader(rrd).stream():
+        rows[chunk.entity_path] = rows.get(chunk.entity_path, 0) + chunk.num_rows
+    prefix = "/threshold\\+paper"  # the method's name as one (escaped) entity path part
+    assert sorted({k.split("/")[1] for k in rows if k != "/__properties"}) == [prefix[1:]]
+    n = rows[f"{prefix}/truth/slip_mm"]  # control periods: touch, squeeze, lift, carry
+    assert n > 4.0 / 0.004  # at least the 4.2 s movement at 250 Hz
+    assert all(rows[f"{prefix}/pressure/finger{f}"] == n for f in range(3))
+    assert rows[f"{prefix}/motor/load/finger0"] == n == rows[f"{prefix}/truth/grip_n"]
+    assert 1 <= rows[f"{prefix}/command/finger0"] <= n
+    assert rows[f"{prefix}/scene"] == -(-n // 25)  # 10 images a second of the 250 Hz loop

@@ -26,6 +26,7 @@ __all__ = [
     "write_mp4",
     "require_display",
     "media_or_warning",
+    "check_rerun_file",
 ]
 
 
@@ -36,6 +37,19 @@ def require_display() -> None:
             "MuJoCo's viewer needs a display and none is set (DISPLAY / WAYLAND_DISPLAY); "
             "render off-screen instead (render_mode='rgb_array', trial videos)"
         )
+
+
+def check_rerun_file(path: str) -> None:
+    """``--rerun FILE.rrd`` ('' = none): a .rrd file in an existing folder, and the optional
+    rerun-sdk installed; refused with :class:`ConfigError` otherwise."""
+    if not path:
+        return
+    if Path(path).suffix != ".rrd" or not Path(path).resolve().parent.is_dir():
+        raise ConfigError(f"--rerun {path!r}: give a .rrd file in an existing folder")
+    try:
+        import rerun  # noqa: F401
+    except ImportError:
+        raise ConfigError("--rerun needs rerun-sdk: pip install 'slipkit[rerun]'") from None
 
 
 class SceneRenderer:

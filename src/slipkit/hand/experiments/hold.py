@@ -39,7 +39,7 @@ import numpy as np
 
 from slipkit.core.config import ConfigError, param, to_dict, validate
 from slipkit.core.executor import ExecutorConfig, make_executor
-from slipkit.core.render import media_or_warning
+from slipkit.core.render import check_rerun_file, media_or_warning
 from slipkit.core.runs import jsonl_sink, read_run_config
 from slipkit.hand.control.grip import GRIP_NAMES
 from slipkit.hand.control.slip_detection import (
@@ -63,6 +63,7 @@ from slipkit.hand.experiments.hold_metrics import (
     train_detector,
 )
 from slipkit.hand.experiments.hold_report import HoldRunData, minimum_table, write_report
+from slipkit.hand.experiments.hold_rerun import log_hold_rerun
 from slipkit.hand.experiments.hold_trial import ORACLE, ClosedLoopSpec, RecordingSpec, run_trial
 from slipkit.hand.experiments.records import finite_sink, read_rows
 from slipkit.hand.interface import CONTROL_DT_S
@@ -140,6 +141,9 @@ class HoldConfig:
     )
     mlp_epochs: int = param(300, ge=1, le=100_000, doc="Training epochs of the mlp detector.")
     videos: bool = param(True, doc="An MP4 of the first closed-loop trial of every method.")
+    rerun: str = param(
+        "", doc="Log the first closed-loop trial of every method to this Rerun file (.rrd)."
+    )
     objects: tuple[HandObjectSpec, ...] = param(
         (),
         doc="The objects evaluated (an object file: one object or a set) x rolls_deg x "
@@ -196,6 +200,10 @@ class HoldConfig:
             raise ConfigError(
                 f"disturbances = {self.disturbances!r}: allowed values are 'gravity', 'pull'"
             )
+
+    def check(self) -> None:
+        """Before the run: the Rerun file's folder and rerun-sdk (``--rerun``)."""
+        check_rerun_file(self.rerun)
 
     def quick(self) -> HoldConfig:
         """Every shape, fingers horizontal, gravity: a smoke run of the whole pipeline."""
@@ -427,6 +435,8 @@ def _stages(cfg: HoldConfig, run_dir: Path, ex, log, data: HoldRunData) -> None:
     run_records(ex, run_trial, specs, log, "closed loop", data.closed)
     if cfg.videos:
         media_or_warning(lambda: write_hold_videos(run_dir, specs), "[slipkit] hold: videos")
+    if cfg.rerun:
+        media_or_warning(lambda: log_hold_rerun(cfg.rerun, specs), "[slipkit] hold: Rerun")
 
 
 def _run_data(cfg: HoldConfig) -> HoldRunData:

@@ -56,6 +56,7 @@ declare_robot(
         "train_seed": "train_seed",
         "eval_seed": "eval_seed",
         "videos": "videos",
+        "rerun": "rerun",
     },
 )
 def hold(cfg: HoldConfig, run_dir: Path, executor: ExecutorConfig) -> None:

@@ -27,6 +27,7 @@ from pathlib import Path
 from slipkit.core.config import ConfigError, param, validate
 from slipkit.core.executor import ExecutorConfig, make_executor
 from slipkit.core.registry import declare_robot, task
+from slipkit.core.render import check_rerun_file
 from slipkit.core.runs import read_run_config, write_json
 from slipkit.pivot.data.dataset import DatasetConfig
 from slipkit.pivot.distribution import sample as sample_objects
@@ -328,14 +329,7 @@ def view_pivot_trial(run, trial: int, show: bool = True):
 
 def _check_rerun(path: str) -> None:
     """``--rerun FILE.rrd``: a writable place, and the optional rerun-sdk installed."""
-    if not path:
-        return
-    if Path(path).suffix != ".rrd" or not Path(path).resolve().parent.is_dir():
-        raise ConfigError(f"--rerun {path!r}: give a .rrd file in an existing folder")
-    try:
-        import rerun  # noqa: F401
-    except ImportError:
-        raise ConfigError("--rerun needs rerun-sdk: pip install 'slipkit[rerun]'") from None
+    check_rerun_file(path)
 
 
 # ----------------------------------------------------------------------------- evaluate
