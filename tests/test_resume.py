@@ -201,3 +201,51 @@ def test_out_that_is_a_file_and_the_interrupted_message(tmp_path, capsys, monkey
     assert main(["evaluate", "--task", "hold", "--out", str(tmp_path / "runs")]) == 130
     err = capsys.readouterr().err
     assert "finished results are kept in" in err and "--resume" not in err  # hold cannot resume
+
+
+def test_an_interrupted_rigidity_evaluation_resumes_to_the_same_results(tmp_path, capsys):
+    import dataclasses
+
+    import slipkit.hand.experiments.tasks  # noqa: F401  (registers the hand's tasks)
+    from slipkit.core.registry import build_config, config_document, get_task
+
+    objects = tmp_path / "objects.yaml"
+    objects.write_text(
+        "objects:\n"
+        "  - {name: can, shape: cylinder, diameter_mm: 50, length_mm: 100, mass_kg: 0.3}\n"
+        "  - {name: foam, shape: cylinder, diameter_mm: 50, length_mm: 100, mass_kg: 0.06, "
+        "youngs_modulus_kpa: 40}\n"
+    )
+    spec = get_task("evaluate", "rigidity")
+    cfg = build_config(spec, quick=True, overrides={"objects": str(objects),
+                                                    "calibration_objects": str(objects)})  # fmt: skip
+    cfg = dataclasses.replace(cfg, grasps=1, hold_trials=0, sweep_kpa=())
+    cfg_file = tmp_path / "rigidity.json"
+    write_json(cfg_file, config_document(spec, cfg))
+    args = ["evaluate", "--task", "rigidity", "--config", str(cfg_file), "--executor", "serial"]
+    assert main([*args, "--out", str(tmp_path / "a")]) == 0
+    full = next((tmp_path / "a").iterdir())
+
+    def summary(run):
+        doc = json.loads((run / "summary.json").read_text())
+        doc.pop("wall_time_s")
+        return doc
+
+    rows = (full / "trials.jsonl").read_text().splitlines()
+    splits = [json.loads(r)["split"] for r in rows]
+    cal, test = splits.index("calibration"), splits.index("test")
+    for name, kept, calibrated in (("during-calibration", rows[: cal + 1], False),
+                                   ("during-test", rows[: test + 1], True)):  # fmt: skip
+        part = tmp_path / name
+        part.mkdir()
+        (part / "config.json").write_text((full / "config.json").read_text())
+        if calibrated:
+            (part / "calibration.json").write_text((full / "calibration.json").read_text())
+        torn = rows[len(kept)][:25]  # killed in the middle of the next line
+        (part / "trials.jsonl").write_text("\n".join(kept) + "\n" + torn)
+        capsys.readouterr()
+        assert main(["evaluate", "--resume", str(part), "--executor", "serial"]) == 0
+        assert ("1 grasps already done" in capsys.readouterr().out) == calibrated
+        assert summary(part) == summary(full), name
+        back = [json.loads(r) for r in (part / "trials.jsonl").read_text().splitlines()]
+        assert sorted(r["split"] for r in back) == sorted(splits)  # no row twice, none torn

@@ -20,8 +20,11 @@ Protocol:
    for; deformation (the object's compression) and the hold are measured.
 
 Results stream to ``trials.jsonl`` as they arrive (Ctrl-C keeps finished grasps);
-``calibration.json``, ``summary.json``, ``report.md`` and the plots are written at the end
-(after Ctrl-C from what finished). One grasp: :mod:`.rigidity_trial`; summary and report:
+``calibration.json`` as soon as the calibration is done, ``summary.json``, ``report.md`` and
+the plots at the end (after Ctrl-C from what finished). ``slipkit evaluate --resume RUN_DIR``
+continues an interrupted run: a finished calibration is read back from ``calibration.json``
+(an unfinished one runs again), the finished test, sweep and grip-study grasps from
+``trials.jsonl`` (a torn last line is dropped); only the rest runs. One grasp: :mod:`.rigidity_trial`; summary and report:
 :mod:`.rigidity_report`; the task registration: :mod:`.tasks`.
 """
 
@@ -35,7 +38,7 @@ from pathlib import Path
 
 from slipkit.core.config import ConfigError, param, validate
 from slipkit.core.executor import ExecutorConfig, make_executor
-from slipkit.core.runs import jsonl_sink, read_run_config, write_json
+from slipkit.core.runs import jsonl_sink, read_run_config, write_json, write_text
 from slipkit.hand.control.rigidity import RigidityProbeConfig, calibrate_threshold
 from slipkit.hand.distribution import HandDistribution, check_seed, sample
 from slipkit.hand.experiments.episode import run_records
@@ -345,22 +348,71 @@ def _grip_specs(cfg: RigidityConfig, cal: RigidityCalibration, loads: GripLoads)
     ]
 
 
-def _stages(cfg: RigidityConfig, run_dir: Path, ex, log, data: RigidityRunData) -> None:
+_STAGES = ("test", "sweep", "grip")
+
+
+def _row_key(split, object_name, seed, method) -> str:
+    return json.dumps([split, object_name, seed, method])
+
+
+def _spec_key(spec: GraspSpec) -> str:
+    return _row_key(spec.split, spec.object_name, spec.seed, spec.method)
+
+
+def _resumed_rows(run_dir: Path, calibrated: bool) -> dict[str, dict]:
+    """The finished stage rows of an interrupted run's ``trials.jsonl`` by grasp; the log is
+    rewritten atomically with the complete lines only (without the calibration's rows when
+    the calibration did not finish: it runs again)."""
+    path = run_dir / "trials.jsonl"
+    if not path.is_file():
+        return {}
+    kept, done = [], {}
+    for line in path.read_text(encoding="utf-8", errors="replace").splitlines():
+        try:
+            row = json.loads(line)
+        except ValueError:
+            continue  # a line torn by a kill
+        if not isinstance(row, dict):
+            continue
+        if row.get("split") in _STAGES:
+            done[_row_key(row["split"], row.get("object_name"), row.get("seed"),
+                          row.get("method"))] = row  # fmt: skip
+        elif not calibrated:
+            continue
+        kept.append(line + "\n")
+    write_text(path, "".join(kept))
+    return done
+
+
+def _run_stage(ex, specs, log, label: str, into: list[dict], done: dict[str, dict]) -> None:
+    """The stage's grasps that are not in ``done`` (a resumed run's finished rows)."""
+    keys = [_spec_key(s) for s in specs]
+    if len(set(keys)) != len(keys):  # grasps not told apart by their rows: run them all
+        done = {}
+    into.extend(done[k] for k in keys if k in done)
+    todo = [s for s, k in zip(specs, keys, strict=True) if k not in done]
+    if len(todo) < len(specs):
+        print(f"[slipkit] rigidity: {label}: {len(specs) - len(todo)} grasps already done")
+    run_records(ex, rigidity_trial, todo, log, label, into)
+    into[:] = json_ready(into)  # as the log holds them (null, not NaN): resumed or not
+
+
+def _stages(cfg: RigidityConfig, run_dir: Path, ex, log, data: RigidityRunData, done: dict) -> None:
     if data.cal is None:
         data.cal = _calibrate(cfg, ex, log)
     write_json(run_dir / "calibration.json", json_ready(data.cal.to_dict()))
     _print_calibration(data.cal)
     specs = _probe_specs(cfg, cfg.test_set(), "test", cfg.seed + 10_000)
     print(f"[slipkit] rigidity: {len(specs)} test grasps ...", flush=True)
-    run_records(ex, rigidity_trial, specs, log, "test", data.test)
+    _run_stage(ex, specs, log, "test", data.test, done)
     sweep = _sweep_specs(cfg)
     if sweep:
         print(f"[slipkit] rigidity: {len(sweep)} sweep grasps ...", flush=True)
-        run_records(ex, rigidity_trial, sweep, log, "sweep", data.sweep)
+        _run_stage(ex, sweep, log, "sweep", data.sweep, done)
     if cfg.hold_trials > 0 and data.cal.grip_loads is not None:
         specs = _grip_specs(cfg, data.cal, data.cal.grip_loads)
         print(f"[slipkit] rigidity: {len(specs)} grip-study holds ...", flush=True)
-        run_records(ex, rigidity_trial, specs, log, "grip study", data.grip)
+        _run_stage(ex, specs, log, "grip study", data.grip, done)
 
 
 def _run_data(cfg: RigidityConfig) -> RigidityRunData:
@@ -370,15 +422,20 @@ def _run_data(cfg: RigidityConfig) -> RigidityRunData:
 def run_rigidity(
     cfg: RigidityConfig, run_dir: Path, executor_config: ExecutorConfig | None = None
 ) -> Path:
-    """The whole evaluation into the run folder ``run_dir`` (made by the caller)."""
+    """The whole evaluation into the run folder ``run_dir`` (made by the caller; a folder
+    of an interrupted run resumes, see the module docstring)."""
     run_dir = Path(run_dir)
     data = _run_data(cfg)
     data.cal = RigidityCalibration.load(cfg.calibration) if cfg.calibration else None
+    calibrated = (run_dir / "calibration.json").is_file()
+    if data.cal is None and calibrated:  # resumed after the calibration had finished
+        data.cal = RigidityCalibration.load(run_dir / "calibration.json")
+    done = _resumed_rows(run_dir, calibrated or data.cal is not None)
     t0 = time.perf_counter()
     with (run_dir / "trials.jsonl").open("a", encoding="utf-8") as fh:
         try:
             with make_executor(executor_config) as ex:
-                _stages(cfg, run_dir, ex, finite_sink(jsonl_sink(fh)), data)
+                _stages(cfg, run_dir, ex, finite_sink(jsonl_sink(fh)), data, done)
         finally:
             if data.cal is not None and data.test:
                 data.wall_s = time.perf_counter() - t0

@@ -79,6 +79,7 @@ def hold(cfg: HoldConfig, run_dir: Path, executor: ExecutorConfig) -> None:
         "calibration_draws": "calibration_draws",
         "test_draws": "test_draws",
     },
+    resumable=True,
 )
 def rigidity(cfg: RigidityConfig, run_dir: Path, executor: ExecutorConfig) -> None:
     run_rigidity(cfg, run_dir, executor)
