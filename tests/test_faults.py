@@ -276,3 +276,16 @@ def test_the_hand_world_injects_a_dead_finger_and_nan_as_floats():
     assert np.isnan(obs.pressure[2]).any()
     with pytest.raises(ConfigError, match=r"injected_faults\[0\].group = 3"):
         HandWorldConfig(injected_faults=(FaultSpec("dead", group=3),))
+
+
+def test_new_drops_count_only_the_trials_the_fault_free_run_kept():
+    from slipkit.pivot.experiments.faults import case_summary
+
+    def row(dropped, err=1.0, fault=""):
+        return {"dropped": dropped, "error_deg": err, "fault": fault}
+
+    none = [row(False), row(True), row(False), row(False, 12.0)]
+    faulty = [row(True), row(True), row(False, 3.0, "supervisor: x"), row(False, 2.0, "c raised E")]
+    s = case_summary(faulty, none)
+    assert (s["drops"], s["new_drops"], s["exceptions"], s["fault_trials"]) == (2, 1, 1, 2)
+    assert s["within_5_deg"] == 0.5 and case_summary(none)["new_drops"] == 0

@@ -4,8 +4,8 @@ Each :class:`~slipkit.core.faults.FaultCase` is a set of injected faults (:mod:`
 into the world config; the first has none (the fault-free run). Every case runs every
 method (a slip detector with a grip rule, at the detector's default threshold) on the same
 closed-loop trials (object x orientation x disturbance x seed) of the hold evaluation,
-behind the safety supervisor. Per case and method: held, drops (the object lost),
-controller exceptions (caught by the supervisor) and the supervisor's fault events.
+behind the safety supervisor. Per case and method: held, drops (the object lost), new
+drops (of trials the fault-free run held), controller exceptions (caught by the supervisor) and the supervisor's fault events.
 Resumable: each trial's row goes to ``trials.jsonl`` as it finishes.
 """
 
@@ -132,12 +132,17 @@ def _row(key: str, case: str, result) -> dict[str, Any]:
     }
 
 
-def _summary(rows: list[dict]) -> dict[str, Any]:
+def _summary(rows: list[dict], baseline: list[dict]) -> dict[str, Any]:
+    """One case and method; ``new_drops``: drops of trials that the fault-free run
+    (``baseline``, the same trials in the same order) held."""
     reasons = collections.Counter(f for r in rows for f in r["faults"])
     return {
         "trials": len(rows),
         "held": sum(r["held"] for r in rows) / len(rows) if rows else float("nan"),
         "drops": sum(not r["held"] for r in rows),
+        "new_drops": sum(
+            (not r["held"]) and b["held"] for r, b in zip(rows, baseline, strict=True)
+        ),
         "exceptions": sum(" raised " in f for r in rows for f in r["faults"]),
         "fault_events": sum(reasons.values()),
         "top_fault": reasons.most_common(1)[0][0] if reasons else "",
@@ -167,14 +172,17 @@ def evaluate_hand_faults(
             log.append(_row(todo[j][0], todo[j][1], result))
         rows = [log.get(t[0]) for t in tasks]
     methods = list(dict.fromkeys(s.method for s in base))
+
+    def of(case: str, m: str) -> list[dict]:
+        return [r for r in rows if r["case"] == case and r["method"] == m]
+
+    none = cfg.cases[0].name
     summary = {
-        case.name: {
-            m: _summary([r for r in rows if r["case"] == case.name and r["method"] == m])
-            for m in methods
-        }
+        case.name: {m: _summary(of(case.name, m), of(none, m)) for m in methods}
         for case in cfg.cases
     }
-    header = ["case", "method", "held", "drops", "exceptions", "fault events", "most common fault"]
+    header = ["case", "method", "held", "drops", "new drops", "exceptions", "fault events",
+              "most common fault"]  # fmt: skip
     table = markdown_table(
         header,
         [
@@ -183,6 +191,7 @@ def evaluate_hand_faults(
                 m,
                 f"{s['held']:.0%}",
                 s["drops"],
+                s["new_drops"],
                 s["exceptions"],
                 s["fault_events"],
                 s["top_fault"][:70],

@@ -4,8 +4,9 @@ Each :class:`~slipkit.core.faults.FaultCase` is a set of injected faults (:mod:`
 the world config; the first case has none (the fault-free run). Every case runs every
 controller on the same trial draws (seeds, objects, openings, latencies), behind the
 safety supervisor, after one fault-free calibration of the look-ahead. Per case and
-controller: success (within +-5 and +-10 deg), drops, controller exceptions (caught by
-the supervisor), and the trials that ended on a fault, with their most common reason.
+controller: success (within +-5 and +-10 deg), drops, new drops (of trials the fault-free
+run did not drop), controller exceptions (caught by the supervisor), and the trials that
+ended on a fault, with their most common reason.
 Resumable like the pivot evaluation (``trials.jsonl``, ``calibration.json``).
 """
 
@@ -96,11 +97,20 @@ def _is_exception(reason: str) -> bool:
     return " raised " in reason
 
 
-def case_summary(rows: list[dict]) -> dict[str, Any]:
-    """Success, drops, exceptions and fault events of one case and controller."""
+def case_summary(rows: list[dict], baseline: list[dict] | None = None) -> dict[str, Any]:
+    """Success, drops, exceptions and fault events of one case and controller;
+    ``new_drops``: drops of trials that the fault-free run (``baseline``, the same trials in
+    the same order) did not drop."""
     err = np.array([abs(r["error_deg"]) if not r["dropped"] else np.inf for r in rows])
     reasons = collections.Counter(r["fault"] for r in rows if r["fault"])
+    base = rows if baseline is None else baseline
     return {
+        "new_drops": int(
+            sum(
+                bool(r["dropped"]) and not bool(b["dropped"])
+                for r, b in zip(rows, base, strict=True)
+            )
+        ),
         "trials": len(rows),
         "within_5_deg": float(np.mean(err <= 5.0)) if len(rows) else float("nan"),
         "within_10_deg": float(np.mean(err <= 10.0)) if len(rows) else float("nan"),
@@ -118,6 +128,7 @@ def _table(summary: dict[str, dict[str, dict]]) -> str:
         "within 5",
         "within 10",
         "drops",
+        "new drops",
         "exceptions",
         "faults",
         "most common fault",
@@ -128,7 +139,8 @@ def _table(summary: dict[str, dict[str, dict]]) -> str:
             rows.append(
                 [
                     case, method, f"{s['within_5_deg']:.0%}", f"{s['within_10_deg']:.0%}",
-                    str(s["drops"]), str(s["exceptions"]), f"{s['fault_trials']}/{s['trials']}",
+                    str(s["drops"]), str(s["new_drops"]), str(s["exceptions"]),
+                    f"{s['fault_trials']}/{s['trials']}",
                     s["top_fault"][:70],
                 ]
             )  # fmt: skip
@@ -168,13 +180,21 @@ def evaluate_faults(
         )
         records = run_pivot_trials(ex, tasks, out, progress, label="faults")
     n = len(specs)
-    summary: dict[str, dict[str, dict]] = {}
-    for i, case in enumerate(cfg.cases):
-        mine = records[i * n * len(methods) : (i + 1) * n * len(methods)]
-        summary[case.name] = {
-            m.kind: case_summary([r.result.record() for r in mine if r.method == m.kind])
+    per_case = [
+        {
+            m.kind: [
+                r.result.record()
+                for r in records[i * n * len(methods) : (i + 1) * n * len(methods)]
+                if r.method == m.kind
+            ]
             for m in methods
         }
+        for i in range(len(cfg.cases))
+    ]
+    summary: dict[str, dict[str, dict]] = {
+        case.name: {m.kind: case_summary(per_case[i][m.kind], per_case[0][m.kind]) for m in methods}
+        for i, case in enumerate(cfg.cases)
+    }
     doc = {
         "cases": {c.name: [fault_label(f) for f in c.faults] for c in cfg.cases},
         "summary": summary,
