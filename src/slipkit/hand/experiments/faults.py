@@ -20,6 +20,7 @@ from typing import Any
 from slipkit.core.config import ConfigError, param, validate
 from slipkit.core.executor import make_executor
 from slipkit.core.faults import FaultCase, FaultSpec, fault_label
+from slipkit.core.progress import progress as progress_bar
 from slipkit.core.report import markdown_table
 from slipkit.core.runs import TrialLog, write_json, write_text
 from slipkit.hand.control.grip import GRIP_NAMES
@@ -168,8 +169,10 @@ def evaluate_hand_faults(
         todo = [t for t in tasks if t[0] not in log]
         if len(todo) < len(tasks):
             progress(f"[faults] hand: resuming, {len(tasks) - len(todo)} trials already done")
-        for j, result in ex.imap_unordered(run_trial, [t[2] for t in todo]):
-            log.append(_row(todo[j][0], todo[j][1], result))
+        with progress_bar(len(tasks), "[faults] hand", len(tasks) - len(todo), "trials") as bar:
+            for j, result in ex.imap_unordered(run_trial, [t[2] for t in todo]):
+                log.append(_row(todo[j][0], todo[j][1], result))
+                bar.update()
         rows = [log.get(t[0]) for t in tasks]
     methods = list(dict.fromkeys(s.method for s in base))
 
