@@ -327,6 +327,45 @@ def test_the_cli_refuses_bad_options_with_exit_code_2(
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
 
 
+def _hardware_loaders():
+    from slipkit.core.bags import load_bag_mapping
+    from slipkit.pivot.experiments.predictive import load_model_config
+    from slipkit.pivot.hardware.config import load_hardware
+    from slipkit.pivot.hardware.tactile import Calibration
+
+    return {
+        "hw.yaml": load_hardware,
+        "tactile_calibration.json": Calibration.load,
+        "bag_mapping.yaml": load_bag_mapping,
+        "best_model_config.json": load_model_config,
+    }
+
+
+_FIELD_NAMES = st.sampled_from(
+    ["offset", "gain", "rate_hz", "channels", "hidden", "activation", "architecture",
+     "context_frames", "gripper", "tactile", "port", "baud", "arm", "bogus"]
+)  # fmt: skip
+
+
+@FUZZ
+@given(
+    which=st.sampled_from(sorted(_hardware_loaders())),
+    doc=st.one_of(
+        st.dictionaries(_FIELD_NAMES, _JSONISH, max_size=5),
+        st.dictionaries(_KEYS, _JSONISH, max_size=3),
+        _JSONISH,
+    ),
+    yaml=st.booleans(),
+)
+def test_hardware_bag_and_model_config_files(tmp_path, which, doc, yaml):
+    """hw.yaml, the tactile calibration, a bag mapping, a searched model config."""
+    text = json.dumps(doc, default=str)  # JSON is YAML too
+    path = _write(tmp_path, which if yaml else Path(which).with_suffix(".json").name, text)
+    t0 = time.perf_counter()
+    _refused(_hardware_loaders()[which], path)
+    assert time.perf_counter() - t0 < 2.0
+
+
 # ------------------------------------------------------------------ datasets
 _SCHEMA = fmt.Schema(
     "fuzz_robot",
