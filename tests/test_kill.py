@@ -2,7 +2,9 @@
 
 Opt-in (a few minutes): ``SLIPKIT_KILL_TEST=1 .venv/bin/python -m pytest tests/test_kill.py``.
 A small fault evaluation of both robots (calibration, pivot trials, hand trials) is killed
-with SIGKILL at random moments at least 20 times and resumed after each kill. After every
+with SIGKILL at least 20 times and resumed after each kill: every fourth kill at a random
+moment (start-up included), the others while it works, after 1-6 more finished log lines and
+a random 0-0.5 s (so kills land in every stage and in the middle of writes). After every
 kill: every state file parses (written atomically), every finished log line parses, and
 no worker process of the killed run is left. The resumed run's results equal those of an
 uninterrupted run of the same config.
@@ -102,6 +104,17 @@ def _check_state(run: Path) -> int:
     return rows
 
 
+def _lines(folder: Path) -> int:
+    """Finished log lines (trial rows of every stage) under ``folder`` so far."""
+    n = 0
+    for p in folder.rglob("*.jsonl"):
+        try:
+            n += p.read_bytes().count(b"\n")
+        except OSError:  # replaced while read
+            continue
+    return n
+
+
 def _summaries(run: Path) -> dict:
     return {r: json.loads((run / r / "faults_summary.json").read_text()) for r in ("pivot", "hand")}
 
@@ -116,7 +129,7 @@ def test_sigkill_at_random_points_then_resume_gives_the_same_results(tmp_path, s
     assert ref.returncode == 0, ref.stderr[-2000:]
     reference = _summaries(next((tmp_path / "ref").iterdir()))
     rng = random.Random(14)
-    run, kills, rows_seen, fresh, completed = None, 0, [], 0, 0
+    run, kills, rows_seen, fresh, completed, stages = None, 0, [], 0, 0, []
     while kills < KILLS:
         if run is None:
             fresh += 1
@@ -125,9 +138,18 @@ def test_sigkill_at_random_points_then_resume_gives_the_same_results(tmp_path, s
         else:
             args = _cli("evaluate", "--resume", str(run))
         log = tmp_path / "stderr.txt"
+        folder = out if run is None else run
         with log.open("w") as err:
             proc = subprocess.Popen(args, env=_env(), stdout=subprocess.DEVNULL, stderr=err)
-            time.sleep(rng.uniform(1.5, 7.0))
+            if kills % 4 == 0:  # anywhere: start-up, calibration, trials
+                time.sleep(rng.uniform(0.5, 7.0))
+            else:  # while it works: after 1-6 more finished rows, then 0-0.5 s later
+                target = _lines(folder) + rng.randint(1, 6)
+                deadline = time.monotonic() + 300
+                while proc.poll() is None and _lines(folder) < target:
+                    assert time.monotonic() < deadline, "no progress in 300 s"
+                    time.sleep(0.02)
+                time.sleep(rng.uniform(0.0, 0.5))
             family = _descendants(proc.pid)
             finished = proc.poll() is not None
         if finished:  # it finished before the kill: its results, then a fresh run
@@ -150,6 +172,7 @@ def test_sigkill_at_random_points_then_resume_gives_the_same_results(tmp_path, s
                 continue  # killed before its config.json existed: nothing to resume
             run = folders[0]
         rows_seen.append(_check_state(run))
+        stages.append(rows_seen[-1])
     if run is None:  # the last kill came before a run folder: one more run from scratch
         out = tmp_path / "last"
         args = _cli("evaluate", "--task", "faults", "--config", str(cfg), "--out", str(out))
@@ -165,6 +188,8 @@ def test_sigkill_at_random_points_then_resume_gives_the_same_results(tmp_path, s
     assert done.returncode == 0, done.stderr[-2000:]
     assert _summaries(run) == reference
     assert rows_seen == sorted(rows_seen)  # a kill never lost a finished row
+    assert max(stages) > 0 and len(set(stages)) >= 3  # kills landed at many points of a run
     print(
-        f"{kills} kills, {completed + 1} killed runs resumed to the end; rows after each kill of the last: {rows_seen}"
+        f"{kills} kills, {completed + 1} killed runs resumed to the end; finished rows at each "
+        f"kill: {stages}; of the last run: {rows_seen}"
     )
