@@ -4,7 +4,10 @@ Stage 1 is the adaptive look-ahead (:class:`~slipkit.pivot.control.lookahead.Ada
 aimed short of the target; once the object rests, the touch estimate of the resting angle
 decides whether to open again, gently (the slowest slip that starts), and re-close with a
 small lead when touch says the target is reached; up to ``max_corrections`` times, never
-after an overshoot (gravity turns one way only). Everything it reads is touch and the
+after an overshoot (gravity turns one way only), never when stage 1 neither turned nor slid
+(it is stuck at the gripper's least grip), never below the grip a slide was caught at (times
+the protocol's ``slide_margin``), and never once the drop guard's slide budget for the trial is spent or it
+re-closed ``max_drop_risks`` times (each correction is a new phase of the guard). Everything it reads is touch and the
 finger encoder. Measured lead times and residuals are in the docs, not here.
 """
 
@@ -26,7 +29,7 @@ from slipkit.pivot.control.protocol import (
     PivotDiagnostics,
     PivotProtocol,
 )
-from slipkit.pivot.interface import CONTROL_DT_S
+from slipkit.pivot.interface import CLOSING_MAX, CONTROL_DT_S
 
 __all__ = ["CorrectiveConfig", "CorrectiveLookahead"]
 
@@ -114,10 +117,24 @@ class CorrectiveConfig:
     speed_window_s: float = param(
         0.05, unit="s", gt=0.0, le=1.0, doc="Touch speed = estimate change over this window."
     )
+    smooth_frames: int = param(
+        3,
+        ge=1,
+        le=15,
+        doc="The re-close test reads the median of this many frames of the touch estimate "
+        "(and its change): one frame's jump of the template match does not re-close.",
+    )
     adapt_lead: bool = param(
         True,
         doc="Update lead_s after each correction from what touch saw: (rest - estimate at "
         "the command) / speed at the command.",
+    )
+    max_drop_risks: int = param(
+        2,
+        ge=1,
+        le=20,
+        doc="No further correction once the drop guard has re-closed this many times in "
+        "the trial: the object slides instead of turning at this grip and angle.",
     )
     max_correction_s: float = param(
         2.0, unit="s", gt=0.1, le=30.0, doc="Re-close anyway after this long in a correction."
@@ -163,6 +180,7 @@ class CorrectiveLookahead(AdaptiveLookahead):
         self.final_target_deg = float(target_deg)
         self.target_deg = float(target_deg) - self.config.margin_deg  # stage 1's aim
         self.corrections = 0
+        self.drop_risks = 0  # drop-guard re-closes in this trial
         self.lead_s = self.config.lead_s
         self.rest_estimates_deg: list[float] = []
         self.correction_log: list[CorrectionRecord] = []
@@ -197,26 +215,33 @@ class CorrectiveLookahead(AdaptiveLookahead):
         )
         return self.crosses(v, speed)
 
-    def _correction_grip(self, rest_deg: float) -> int:
-        """The first closing value of a correction: the grip force that let stage 1 slip
-        (counts beyond the contact position measured at the hold), scaled by the gravity
-        torque at the rest angle, plus ``tighter_counts``."""
+    def _correction_offset(self, rest_deg: float) -> float:
+        """A correction's first grip offset (counts beyond the fingers' position): the grip
+        stage 1 slipped at, scaled by the gravity torque at the rest angle over that at the
+        slip's start, plus ``tighter_counts``."""
         c = self.config
-        offset = self.open_position - self._contact  # stage 1's slipping grip (last count)
-        if c.scale_by_gravity and math.isfinite(self._contact):
-            s0 = max(math.sin(math.radians(self.initial_deg)), 0.05)
+        offset = self.slip_offset if math.isfinite(self.slip_offset) else self.slide_offset
+        if c.scale_by_gravity:
+            s0 = self._slip_sin
+            if not math.isfinite(s0):
+                s0 = max(math.sin(math.radians(self.initial_deg)), 0.05)
             s1 = max(math.sin(math.radians(rest_deg)), 0.05)
             offset = offset * s1 / s0
-        if not math.isfinite(self._contact):
-            return int(np.clip(self.open_position + c.tighter_counts, 0, 254))
-        return int(np.clip(round(self._contact + offset) + c.tighter_counts, 0, 254))
+        return max(offset + c.tighter_counts, self.slide_offset)
 
-    def _speed(self, t: float) -> float:
+    def _smoothed(self, t: float) -> tuple[float, float]:
+        """(estimate, speed) from touch, robust to single-frame jumps of the estimate: the
+        median of the last ``smooth_frames`` frames, and the speed between that and the
+        same median ``speed_window_s`` earlier."""
+        n = self.config.smooth_frames
         w = self.config.speed_window_s
-        past = [(tt, a) for tt, a in self._history if tt >= t - w - 1e-9]
-        if len(past) < 2 or past[-1][0] - past[0][0] <= 0:
-            return 0.0
-        return (past[-1][1] - past[0][1]) / (past[-1][0] - past[0][0])
+        now = [a for _, a in self._history[-n:]]
+        est = float(np.median(now)) if now else self.estimate_deg
+        then = [a for tt, a in self._history if tt <= t - w + 1e-9][-n:]
+        if len(then) < 1 or len(self._history) < 2:
+            return est, 0.0
+        # both medians lag by the same (n - 1) / 2 frames
+        return est, (est - float(np.median(then))) / w
 
     def _at_rest(self, t: float) -> bool:
         w = self.config.settle_window_s
@@ -248,6 +273,7 @@ class CorrectiveLookahead(AdaptiveLookahead):
         if self.phase != "closed":
             return action
         # stage 1 re-closed: not done yet, wait for rest and decide on a correction
+        self.drop_risks += any(isinstance(e, DropRisk) for e in action.events)
         self.phase, self._t_phase = "settle", obs.time_s
         return Action(action.command, tuple(e for e in action.events if not isinstance(e, Done)))
 
@@ -273,12 +299,20 @@ class CorrectiveLookahead(AdaptiveLookahead):
         self.rest_estimates_deg.append(rest)
         if self.correction_log and c.adapt_lead:
             self._adapt_lead(rest)
-        if self.final_target_deg - rest > c.tolerance_deg and self.corrections < c.max_corrections:
+        if (
+            self.final_target_deg - rest > c.tolerance_deg
+            and self.corrections < c.max_corrections
+            and not self.drop_guard.spent
+            and self.drop_risks < c.max_drop_risks
+            # stage 1 never turned and never slid: it is stuck at the least grip
+            and (math.isfinite(self.t_slip) or self.slide_offset > 0.0)
+        ):
             self.corrections += 1
             self.phase, self._t_phase = "correct", t
             self._loosened = 0
-            self._grip = self._correction_grip(rest)
-            self._offset = self._grip - self._contact if math.isfinite(self._contact) else 0.0
+            self.drop_guard.new_phase()
+            self._offset = self._correction_offset(rest)
+            self._grip = min(self._loosened_position(), CLOSING_MAX - 1)
             self._turning = False
             return Action(self._grip, (CorrectionStarted(t, self._grip, rest),))
         self.phase = "done"
@@ -286,20 +320,22 @@ class CorrectiveLookahead(AdaptiveLookahead):
 
     def _correct(self, t: float) -> Action[int]:
         c = self.config
-        speed = max(self._speed(t), 0.0)
-        reach = self.estimate_deg + speed * self._lead(self.estimate_deg) >= self.final_target_deg
+        est, speed = self._smoothed(t)
+        speed = max(speed, 0.0)
+        reach = est + speed * self._lead(est) >= self.final_target_deg
         # the guard from one turn window after the correction's opening on: the grip's own
         # step is what the dynamic channels feel first
         settled = t - self._t_phase > self.protocol.turn_window_s
         risk = self.drop_risk() if settled else ""
         if reach or risk or t - self._t_phase >= c.max_correction_s:
             self.correction_log.append(
-                CorrectionRecord(
-                    t, self.estimate_deg, speed, self._lead(self.estimate_deg), self._loosened
-                )
+                CorrectionRecord(t, est, speed, self._lead(est), self._loosened)
             )
             self.phase, self._t_phase = "settle", t
             events = (DropRisk(t, risk),) if risk else ()
+            if risk:
+                self.drop_risks += 1
+                self.note_slide()
             return Action(self.protocol.close_position, (*events, self._reclosed(t)))
         # the protocol's loosening: while touch sees no turn the grip offset decays
         # exponentially; when the turn restarts it steps back by the backoff
@@ -307,13 +343,16 @@ class CorrectiveLookahead(AdaptiveLookahead):
         turning = t - self._t_phase > p.turn_window_s and self._turned_deg() >= c.restart_deg
         if turning and not self._turning:
             self._offset *= math.exp(p.backoff_s / c.loosen_time_constant_s)
-        elif not turning and math.isfinite(self._contact):
+        elif not turning:
             self._offset *= math.exp(-CONTROL_DT_S / c.loosen_time_constant_s)
+        self._offset = max(self._offset, self.slide_offset)
         self._turning = turning
-        grip = self._loosened_position() if math.isfinite(self._contact) else self._grip
+        grip = self._loosened_position()
         if grip == self._grip:
             return Action()
+        events = ()
         if grip < self._grip:
             self._loosened += self._grip - grip
+            events = (Loosened(t, grip),)
         self._grip = grip
-        return Action(grip, (Loosened(t, grip),))
+        return Action(grip, events)

@@ -66,6 +66,14 @@ class DropGuardConfig:
         "after 5-12 mm, and the estimate reads low during fast pivots (the rotation term "
         "is an upper bound).",
     )
+    max_total_slide_mm: float = param(
+        12.0,
+        unit="mm",
+        gt=0.0,
+        le=1e3,
+        doc="Estimated slide summed over the trial's slips (a correction starts a new "
+        "phase: max_slide_mm counts per phase) that counts as a drop risk.",
+    )
     force_rate_gain: float = param(
         0.05,
         ge=0.0,
@@ -106,6 +114,17 @@ class DropGuard:
         self.reset()
 
     def reset(self) -> None:
+        self.total_slide_mm = 0.0
+        self.new_phase()
+
+    @property
+    def spent(self) -> bool:
+        """The trial's slide budget is used up: no further slip should be started."""
+        return self.total_slide_mm > self.config.max_total_slide_mm
+
+    def new_phase(self) -> None:
+        """A new slip of the same trial (a correction): the phase's slide starts at 0, the
+        trial's total goes on."""
         self._over = 0
         self.excess = 0.0
         self.slide_mm = 0.0
@@ -150,14 +169,16 @@ class DropGuard:
         self._last_t = t
         if self.excess > c.noise_floor and 0.0 < dt < 0.1:
             self.slide_mm += self.excess * dt
+            self.total_slide_mm += self.excess * dt
         if self._over >= c.frames:
             return (
                 f"drop risk: the dynamic channels feel {dynamic:.1f} a.u. of sliding, "
                 f"{self.excess:.1f} more than the {speed:.0f} deg/s rotation touch sees"
             )
-        if self.slide_mm > c.max_slide_mm:
+        if self.slide_mm > c.max_slide_mm or self.total_slide_mm > c.max_total_slide_mm:
             return (
                 f"drop risk: about {self.slide_mm:.1f} mm of slide along the pads that the "
-                "touch-seen rotation does not explain"
+                f"touch-seen rotation does not explain ({self.total_slide_mm:.1f} mm in the "
+                "trial)"
             )
         return ""

@@ -148,7 +148,7 @@ class PivotProtocol:
         37.5,
         ge=1.0,
         le=255.0,
-        doc="The firm hold's closing value beyond the contact position (counts; the "
+        doc="The firm hold's closing value beyond the fingers' position (counts; the "
         "gripper's hold force over its servo stiffness): where the opening starts.",
     )
     loosen_time_constant_s: float = param(
@@ -156,7 +156,7 @@ class PivotProtocol:
         unit="s",
         gt=0.0,
         le=10.0,
-        doc="While touch sees no turn, the grip offset beyond the contact decays as "
+        doc="While touch sees no turn, the grip offset beyond the fingers decays as "
         "exp(-t / this): the opening search from the hold, and again whenever the slip stalls.",
     )
     turn_window_s: float = param(
@@ -178,6 +178,29 @@ class PivotProtocol:
         doc="When touch sees the turn (re)start, the grip steps back by what it loosened "
         "over this long (the loop and detection delay): the slip goes on near the least "
         "slipping grip.",
+    )
+    min_offset_counts: float = param(
+        1.0,
+        ge=0.0,
+        le=255.0,
+        doc="The loosening never commands less than this beyond the fingers' measured "
+        "position (counts): the servo's error is the grip force, so this is the least grip.",
+    )
+    gravity_scale_max: float = param(
+        3.0,
+        ge=1.0,
+        le=20.0,
+        doc="Once the slip goes on, the grip offset grows with the gravity torque, "
+        "sin(estimate) / sin(estimate at the slip's start), up to this factor (1: off): "
+        "the friction torque is proportional to the grip force, gravity's to the sine, so "
+        "the slip does not race as the object turns towards horizontal.",
+    )
+    slide_margin: float = param(
+        1.5,
+        ge=1.0,
+        le=10.0,
+        doc="After a drop-risk re-close, later slips of the trial (corrections) never "
+        "loosen below this times the grip offset the slide was caught at.",
     )
     search_max_s: float = param(
         3.0,
@@ -233,7 +256,11 @@ class PivotController:
         self.t_open = math.nan
         self.t_slip = math.nan
         self._contact = math.nan
+        self._finger = math.nan
         self._offset = math.nan
+        self.slip_offset = math.nan
+        self.slide_offset = 0.0  # least grip offset for later slips, after a drop risk
+        self._slip_sin = math.nan
         self._command = -1
         self._turning = False
         self._hold_deg = float(initial_deg)
@@ -258,6 +285,9 @@ class PivotController:
         self.taxels = self.health.repaired(obs.taxels_kpa)
         dyn = np.asarray(obs.dynamic, dtype=float)
         self.dynamic = np.where(np.isfinite(dyn), dyn, 0.0)
+        finger = float(obs.grip_closing)
+        if math.isfinite(finger):
+            self._finger = finger
         self.estimate_deg = self.tracker.update(self.taxels, obs.ee_angle_deg)
         return self.taxels
 
@@ -319,14 +349,17 @@ class PivotController:
     def _close_if_due(self, obs, t: float) -> Action[int] | None:
         """The re-close, once the slip has started and the controller's rule says so."""
         p = self.protocol
-        if not math.isfinite(self.t_slip):
+        # the guard watches the search too (an object may slide before it turns), from
+        # one turn window after the opening on
+        risk = self.drop_risk() if t - self.t_open > p.turn_window_s else ""
+        if not math.isfinite(self.t_slip) and not risk:
             if t - self.t_open < p.search_max_s:
                 return None
             self.phase, self.t_close, self.angle_at_close = "closed", t, self.estimate_deg
             reason = f"touch saw no turn in the {p.search_max_s:g} s after the opening"
             return Action(p.close_position, (self._reclosed(t), Fault(t, reason), Done(t)))
-        risk = self.drop_risk()
         if risk:
+            self.note_slide()
             self.phase, self.t_close, self.angle_at_close = "closed", t, self.estimate_deg
             return Action(p.close_position, (DropRisk(t, risk), self._reclosed(t), Done(t)))
         if self.should_close(obs, t - self.t_slip) or t - self.t_slip >= p.max_slip_s:
@@ -358,6 +391,12 @@ class PivotController:
             self.drop_reason = risk
         return risk
 
+    def note_slide(self) -> None:
+        """The drop guard caught a slide at the current grip: later slips stay tighter."""
+        if math.isfinite(self._offset):
+            floor = self._offset * self.gravity_scale() * self.protocol.slide_margin
+            self.slide_offset = max(self.slide_offset, floor)
+
     def _turned_deg(self) -> float:
         """Turn of the touch estimate over the last turn window (from the hold's median
         before the slip started): medians of five frames at both ends, against outliers."""
@@ -366,8 +405,21 @@ class PivotController:
             return now - self._hold_deg
         return now - float(np.median([a for _, a in self._recent[:5]]))
 
-    def _loosened_position(self) -> int:
-        return int(np.clip(round(self._contact + self._offset), 0, CLOSING_MAX))
+    def _loosened_position(self, scale: float = 1.0) -> int:
+        """The command ``offset * scale`` counts beyond the fingers' measured position (the
+        servo's error, i.e. the grip force), never less than ``min_offset_counts``."""
+        base = self._finger if math.isfinite(self._finger) else self._contact
+        least = math.ceil(base + self.protocol.min_offset_counts - 1e-9)
+        offset = self._offset * scale
+        return int(np.clip(max(round(base + offset), least), 0, CLOSING_MAX))
+
+    def gravity_scale(self) -> float:
+        """How much the gravity torque grew since the slip started (1 before it started),
+        clipped to ``gravity_scale_max``."""
+        if not math.isfinite(self._slip_sin):
+            return 1.0
+        now = max(math.sin(math.radians(self.estimate_deg)), 0.05)
+        return float(np.clip(now / self._slip_sin, 1.0, self.protocol.gravity_scale_max))
 
     def _keep_slipping(self, t: float) -> Action[int]:
         """While touch sees no turn, loosen (the offset decays exponentially); when the
@@ -379,13 +431,16 @@ class PivotController:
             self._offset *= math.exp(p.backoff_s / p.loosen_time_constant_s)
             if not math.isfinite(self.t_slip):
                 self.t_slip = t
+                self._slip_sin = max(math.sin(math.radians(self.estimate_deg)), 0.05)
                 events = (SlipDetected(t, self._loosened_position(), self._turned_deg()),)
         elif not turning and t - self.t_slip < p.turn_window_s:
             turning = True  # a fresh slip: give touch one window to see it going on
         elif not turning:
             self._offset *= math.exp(-CONTROL_DT_S / p.loosen_time_constant_s)
         self._turning = turning
-        command = self._loosened_position()
+        if math.isfinite(self.t_slip):
+            self.slip_offset = self._offset  # the grip the slip goes on at (counts)
+        command = self._loosened_position(self.gravity_scale())
         if command == self._command and not events:
             return Action()
         if command < self._command and math.isfinite(self.t_slip):
