@@ -111,7 +111,10 @@ def test_the_opening_is_found_by_touch_and_steps_back_when_the_turn_starts():
     # seen once the median of three frames turned 1.5 deg: the grip steps back, never looser
     assert 0.81 <= detected.time_s <= 0.84 and detected.position >= search[-1][1]
     after = [x for x in cmds[int(round(detected.time_s * 100)) + 1 :] if x is not None]
-    assert after == [255]  # no more loosening while it turns; then the re-close at 90 deg
+    # no more loosening while it turns: the grip grows with the gravity torque, sin(angle) /
+    # sin(angle at detection), up to 3x (at 90 deg the ratio is past 3); then the re-close
+    assert after[-1] == 255 and np.all(np.diff(after) >= 0) and after[0] >= detected.position
+    assert after[-2] - 207 == pytest.approx(3.0 * (detected.position - 207), abs=3.1)
 
 
 def test_reactive_closes_when_touch_reaches_the_target():

@@ -124,6 +124,15 @@ class CorrectiveConfig:
         doc="The re-close test reads the median of this many frames of the touch estimate "
         "(and its change): one frame's jump of the template match does not re-close.",
     )
+    reference_delay_s: float = param(
+        0.09,
+        unit="s",
+        ge=0.0,
+        le=1.0,
+        doc="The loop delay (measured online, opening command to pressure drop) that "
+        "lead_s and margin_steps were chosen at (the default world's median): a longer "
+        "measured delay adds the difference to the lead and to stage 1's margin.",
+    )
     adapt_lead: bool = param(
         True,
         doc="Update lead_s after each correction from what touch saw: (rest - estimate at "
@@ -200,8 +209,13 @@ class CorrectiveLookahead(AdaptiveLookahead):
             }
         )
 
+    def _extra_delay_s(self) -> float:
+        """How much longer the loop delay measured online is than ``reference_delay_s``."""
+        d = self.response_delay_s
+        return max(d - self.config.reference_delay_s, 0.0) if math.isfinite(d) else 0.0
+
     def _lead(self, angle_deg: float) -> float:
-        return self.lead_s * _gravity_factor(angle_deg)
+        return self.lead_s * _gravity_factor(angle_deg) + self._extra_delay_s()
 
     def should_close(self, obs, t_since_open: float) -> bool:
         """Stage 1: the adaptive rule, aimed short by the larger of the two margins."""
@@ -210,9 +224,8 @@ class CorrectiveLookahead(AdaptiveLookahead):
             return True  # a fault: re-close now (ModelController.step reports it)
         speed = predicted_speed_deg_s(v)
         c = self.config
-        self.target_deg = self.final_target_deg - max(
-            c.margin_deg, c.margin_steps * max(speed, 0.0) * CONTROL_DT_S
-        )
+        ahead_s = c.margin_steps * CONTROL_DT_S + self._extra_delay_s()
+        self.target_deg = self.final_target_deg - max(c.margin_deg, ahead_s * max(speed, 0.0))
         return self.crosses(v, speed)
 
     def _correction_offset(self, rest_deg: float) -> float:
@@ -281,7 +294,7 @@ class CorrectiveLookahead(AdaptiveLookahead):
         c = self.config
         last = self.correction_log[-1]
         if last.speed_deg_s > 5.0:
-            measured = (rest - last.estimate_deg) / last.speed_deg_s
+            measured = (rest - last.estimate_deg) / last.speed_deg_s - self._extra_delay_s()
             measured /= _gravity_factor(last.estimate_deg)
             # never below half the configured lead (overshoots cannot be undone), never
             # above 1.5x it or 0.3 s, whichever is longer

@@ -10,10 +10,14 @@ ambiguity from history.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
+from slipkit.core.config import param, validate
+
 __all__ = [
+    "TrackingFilter",
     "taxel_coordinates_mm",
     "principal_axis_deg",
     "StripeTemplateMatcher",
@@ -121,6 +125,22 @@ class StripeTemplateMatcher:
                     labels.append(ang)
         self._bank = np.asarray(templates, dtype=np.float32)
         self._labels = np.asarray(labels)
+        # the bank is built angle by angle: where each angle's templates start
+        self._starts = np.flatnonzero(np.r_[True, np.diff(self._labels) != 0])
+        self.bin_angles_deg = self._labels[self._starts]
+
+    def angle_scores(self, images_kpa: np.ndarray, threshold_kpa: float = 1.0) -> np.ndarray:
+        """The best similarity per angle bin (:attr:`bin_angles_deg`), or an empty array
+        without contact."""
+        img = np.asarray(images_kpa, dtype=float)
+        if img.ndim == 3:
+            img = np.where(np.isfinite(img), img, 0.0).sum(axis=0)
+        x = np.where(np.isfinite(img) & (img > threshold_kpa), img, 0.0).ravel()
+        norm = np.linalg.norm(x)
+        if norm == 0.0:
+            return np.zeros(0)
+        scores = self._bank @ (x / norm).astype(np.float32)
+        return np.maximum.reduceat(scores, self._starts).astype(float)
 
     def match(self, images_kpa: np.ndarray, threshold_kpa: float = 1.0) -> tuple[float, float]:
         """(angle_deg in [0, 180), similarity in [0, 1]); (nan, 0) without contact."""
@@ -134,6 +154,37 @@ class StripeTemplateMatcher:
         scores = self._bank @ (x / norm).astype(np.float32)
         best = int(np.argmax(scores))
         return float(self._labels[best]), float(scores[best])
+
+
+@dataclass(frozen=True)
+class TrackingFilter:
+    """A temporal filter on the template match: each frame's per-angle similarities are a
+    likelihood, ``exp(sharpness * (score - best))``, combined with a Gaussian prior around
+    the angle predicted from the last estimate and its speed; the estimate is the
+    posterior's mean near its peak (sub-degree). Images that fit many angles alike (a wide
+    footprint covering the pad) then follow the prediction instead of jumping."""
+
+    sharpness: float = param(
+        300.0, gt=0.0, le=1e5, doc="Likelihood exponent per unit of cosine similarity."
+    )
+    prior_sigma_deg: float = param(
+        1.5, unit="deg", gt=0.0, le=90.0, doc="Prior spread around the predicted angle."
+    )
+    speed_sigma: float = param(
+        1.5,
+        ge=0.0,
+        le=10.0,
+        doc="... plus this times the predicted change per frame (fast turns are less sure).",
+    )
+    speed_smoothing: float = param(
+        0.7, ge=0.0, lt=1.0, doc="Exponential smoothing of the estimate's speed per frame."
+    )
+    window_bins: int = param(
+        3, ge=0, le=30, doc="Posterior mean over this many angle bins each side of the peak."
+    )
+
+    def __post_init__(self) -> None:
+        validate(self)
 
 
 class TactileAngleTracker:
@@ -155,11 +206,14 @@ class TactileAngleTracker:
         estimator: StripeTemplateMatcher | None = None,
         pitch_mm: float = 5.0,
         threshold_kpa: float = 1.0,
+        tracking: TrackingFilter | None = None,
     ) -> None:
         self.angle_deg = float(initial_deg)
         self.estimator = estimator
         self.pitch_mm = pitch_mm
         self.threshold_kpa = threshold_kpa
+        self.tracking = tracking
+        self.speed_deg_per_frame = 0.0
 
     def relative_angle(self, taxels_kpa: np.ndarray) -> float:
         """Footprint direction in the tool frame, [0, 180) deg, or nan without contact."""
@@ -169,9 +223,38 @@ class TactileAngleTracker:
         rel, elongation = principal_axis_deg(taxels_kpa, self.pitch_mm, self.threshold_kpa)
         return rel if elongation >= 0.05 else math.nan
 
+    def _tracked(self, taxels_kpa: np.ndarray, ee_angle_deg: float) -> float:
+        """The filtered estimate (world frame) for one frame, or nan without contact."""
+        f = self.tracking
+        scores = self.estimator.angle_scores(taxels_kpa, self.threshold_kpa)
+        if scores.size == 0 or float(np.max(scores)) <= 0.5:
+            return math.nan
+        predicted = self.angle_deg + self.speed_deg_per_frame - ee_angle_deg  # tool frame
+        d = (self.estimator.bin_angles_deg - predicted + 90.0) % 180.0 - 90.0
+        sigma = f.prior_sigma_deg + f.speed_sigma * abs(self.speed_deg_per_frame)
+        log_post = f.sharpness * (scores - np.max(scores)) - 0.5 * (d / sigma) ** 2
+        k = int(np.argmax(log_post))
+        idx = np.arange(k - f.window_bins, k + f.window_bins + 1) % d.size
+        w = np.exp(log_post[idx] - log_post[k])
+        # unwrap the window's offsets around the peak's
+        dk = d[k] + ((d[idx] - d[k] + 90.0) % 180.0 - 90.0)
+        return predicted + float(np.sum(w * dk) / np.sum(w)) + ee_angle_deg
+
     def update(self, taxels_kpa: np.ndarray, ee_angle_deg: float) -> float:
         """One frame; NaN or inf taxels count as unloaded, a non-finite ``a`` keeps the
         last estimate."""
+        if self.tracking is not None and self.estimator is not None:
+            if not math.isfinite(ee_angle_deg):
+                return self.angle_deg
+            new = self._tracked(taxels_kpa, ee_angle_deg)
+            if math.isnan(new):
+                return self.angle_deg
+            a = self.tracking.speed_smoothing
+            self.speed_deg_per_frame = a * self.speed_deg_per_frame + (1 - a) * (
+                new - self.angle_deg
+            )
+            self.angle_deg = new
+            return self.angle_deg
         rel = self.relative_angle(taxels_kpa)
         if math.isnan(rel) or not math.isfinite(ee_angle_deg):
             return self.angle_deg

@@ -33,7 +33,11 @@ import numpy as np
 from slipkit.core.config import param, validate
 from slipkit.core.control import Action, Done, Event, Fault
 from slipkit.pivot.control.drop_guard import DropGuard, DropGuardConfig, footprint_radius_mm
-from slipkit.pivot.control.estimation import StripeTemplateMatcher, TactileAngleTracker
+from slipkit.pivot.control.estimation import (
+    StripeTemplateMatcher,
+    TactileAngleTracker,
+    TrackingFilter,
+)
 from slipkit.pivot.control.health import TaxelHealth, TaxelHealthConfig
 from slipkit.pivot.interface import CLOSING_MAX, CONTROL_DT_S
 
@@ -218,6 +222,11 @@ class PivotProtocol:
         le=CLOSING_MAX,
         doc="Closing value of the re-close (255: as hard as possible).",
     )
+    touch_tracking: TrackingFilter = param(
+        TrackingFilter(),
+        doc="The temporal filter of the touch estimate (the template match's per-angle "
+        "similarities with a prior from the last estimate and its speed).",
+    )
     drop_guard: DropGuardConfig = param(
         DropGuardConfig(), doc="Re-close when touch sees translational slip."
     )
@@ -249,7 +258,9 @@ class PivotController:
         """Start a trial: target angle, the known start angle, and the slight opening's g
         if a recording protocol sets it (None: the opening is found by touch)."""
         self.target_deg = float(target_deg)
-        self.tracker = TactileAngleTracker(initial_deg, estimator=_matcher())
+        self.tracker = TactileAngleTracker(
+            initial_deg, estimator=_matcher(), tracking=self.protocol.touch_tracking
+        )
         self.preset_opening = open_position is not None
         self.open_position = int(open_position) if open_position is not None else -1
         self.phase = "hold"
@@ -334,6 +345,7 @@ class PivotController:
             self.phase, self.t_open = "slip", t
             if self.preset_opening:
                 self.t_slip = t
+                self.slip_offset = self.open_position - self._contact
                 return Action(self.open_position, (Opened(t, self.open_position),))
             self._hold_deg = float(np.median([a for _, a in self._recent]))
             self._offset = p.hold_counts
@@ -351,8 +363,9 @@ class PivotController:
         p = self.protocol
         # the guard watches the search too (an object may slide before it turns), from
         # one turn window after the opening on
-        risk = self.drop_risk() if t - self.t_open > p.turn_window_s else ""
-        if not math.isfinite(self.t_slip) and not risk:
+        searching = not math.isfinite(self.t_slip)
+        risk = self.drop_risk() if not searching or t - self.t_open > p.turn_window_s else ""
+        if searching and not risk:
             if t - self.t_open < p.search_max_s:
                 return None
             self.phase, self.t_close, self.angle_at_close = "closed", t, self.estimate_deg
