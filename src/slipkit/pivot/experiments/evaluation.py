@@ -153,11 +153,11 @@ class UnseenConfig:
 
     objects: int = param(40, ge=0, le=10000, doc="Objects drawn (0: no unseen-object benchmark).")
     seed: int = param(
-        2 * TRAINING_SEED_LIMIT,
+        4 * TRAINING_SEED_LIMIT,
         ge=TRAINING_SEED_LIMIT,
         doc="The draw's seed: an evaluation seed (training seeds are below 10000). The "
-        "controllers were developed on the draws of seed 10000; 20000 was first run for the "
-        "reported numbers.",
+        "controllers were developed on the draws of seeds 10000, 20000 and 30000 (their "
+        "trials were read); 40000 was first run for the reported numbers.",
     )
     trials_per_object: int = param(1, ge=1, le=100, doc="Trials (random targets) per object.")
     stress_scales: tuple[float, ...] = param(
@@ -170,10 +170,21 @@ class UnseenConfig:
     distribution: PivotObjectDistribution = param(
         DEFAULT_DISTRIBUTION, doc="The object distribution (slipkit.pivot.distribution)."
     )
+    skip_methods: tuple[str, ...] = param(
+        ("open_loop_timing",),
+        doc="Methods not run on the unseen objects (the open-loop timing, a fixed delay from "
+        "the opening, is a row of the bundled sets only).",
+    )
 
     def __post_init__(self) -> None:
         validate(self)
         check_evaluation_seed(self.seed, "unseen.seed")
+        unknown = sorted(set(self.skip_methods) - set(CONTROLLER_NAMES))
+        if unknown:
+            raise ConfigError(
+                f"unseen.skip_methods: {unknown} are not methods "
+                f"(allowed: {', '.join(CONTROLLER_NAMES)})"
+            )
 
     def set_name(self, scale: float) -> str:
         return "unseen" if scale == 1.0 else f"unseen_x{scale:g}"
@@ -626,6 +637,7 @@ def _unseen_tasks(world_cfg, cfg: PivotEvalConfig, unseen, methods, model_path, 
     objects = evaluation_objects(unseen.objects, unseen.seed, unseen.distribution)
     n = unseen.objects * unseen.trials_per_object
     base = draw_specs(cfg, objects, "unseen", n, [None], salt=50, cycle=True)
+    methods = tuple(m for m in methods if m.kind not in unseen.skip_methods)
     tasks, names = [], []
     for scale in unseen.stress_scales:
         world_s, cfg_s = stressed(world_cfg, cfg, scale)
