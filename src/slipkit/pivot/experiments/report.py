@@ -187,6 +187,15 @@ opening to rest. Transport (carry while it slips to horizontal): **{t.success_ra
 {figures}"""
 
 
+def _demo_source(demo) -> str:
+    """Where the demonstrations' objects came from, in words."""
+    if demo.objects == "distribution":
+        return f"the paper's protocol on {demo.n_objects} objects of the object distribution"
+    if demo.objects == "paper":
+        return "the paper's protocol on its one object family"
+    return f"the paper's protocol on the {demo.objects} objects"
+
+
 def _model_section(r: MainReportInputs) -> str:
     ds = r.config.dataset
     split = "/".join(
@@ -196,7 +205,7 @@ def _model_section(r: MainReportInputs) -> str:
     by = "by whole demonstrations" if ds.split == "episodes" else "by random samples"
     return f"""## 1. Demonstrations and the model
 
-{r.config.demonstrations.episodes} demonstrations (the paper's protocol), {sum(r.metrics["samples"].values())} samples;
+{r.config.demonstrations.episodes} demonstrations ({_demo_source(r.config.demonstrations)}), {sum(r.metrics["samples"].values())} samples;
 {split} split {by}; labels: {ds.label}. Test RMSE per horizon step
 against the two touch-only baselines:
 
