@@ -15,7 +15,12 @@ from slipkit.core.control import Action, Done, Fault
 from slipkit.pivot.control.baselines import OpenLoopTiming, ReactiveClose
 from slipkit.pivot.control.catalog import CONTROLLER_NAMES, CONTROLLERS, ControllerSpec
 from slipkit.pivot.control.corrective import CorrectiveConfig, CorrectiveLookahead
-from slipkit.pivot.control.estimation import StripeTemplateMatcher, taxel_coordinates_mm
+from slipkit.pivot.control.estimation import (
+    StripeTemplateMatcher,
+    TactileAngleTracker,
+    TrackingFilter,
+    taxel_coordinates_mm,
+)
 from slipkit.pivot.control.lookahead import (
     AdaptiveLookahead,
     FixedLookahead,
@@ -462,3 +467,43 @@ def test_a_non_finite_prediction_is_a_fault_and_the_controller_recloses(kind):
     after = actions[actions.index(a) + 1 :]
     assert after and all(b.command is None and not b.events for b in after)
     assert c.diagnostics().phase == "fault"
+
+
+def test_the_touch_filter_holds_through_a_frame_that_fits_every_angle():
+    matcher = StripeTemplateMatcher()
+    raw = TactileAngleTracker(30.0, estimator=matcher)
+    filtered = TactileAngleTracker(30.0, estimator=matcher, tracking=TrackingFilter())
+    for tracker in (raw, filtered):
+        for _ in range(10):
+            tracker.update(stripe_image(20.0), 10.0)  # at rest, 30 deg (a = 10)
+    start = (raw.angle_deg, filtered.angle_deg)
+    # the pad pressed all over (a wide footprint across the pad): the raw match jumps to
+    # whichever template fits best, the filter stays with its prediction
+    blob = np.full((2, 7, 4), 40.0)
+    blob[:, 0, 0] = 60.0  # not perfectly uniform: some template always fits best
+    raw.update(blob, 10.0)
+    filtered.update(blob, 10.0)
+    assert abs(filtered.angle_deg - start[1]) < 3.5  # a few degrees along the slope
+    assert abs(raw.angle_deg - start[0]) > 30.0
+    # and it follows a real turn: 3 deg per frame for 20 frames, 60 deg
+    for k in range(1, 21):
+        filtered.update(stripe_image(20.0 + 3.0 * k), 10.0)
+    assert abs(filtered.angle_deg - (start[1] + 60.0)) < 4.0
+
+
+def test_the_grip_offset_is_counted_from_where_the_fingers_are():
+    # the servo's error (command - measured finger position) is the grip force: while the
+    # fingers retreat as the pads relax, the command follows them down
+    c = ReactiveClose(PivotProtocol(hold_s=0.1))
+    c.reset(target_deg=90.0, initial_deg=10.0)
+    cmds = []
+    for k in range(60):
+        finger = 207.0 - 0.05 * max(k - 10, 0)  # the pads relax: the fingers open 2.5 counts
+        obs = FakeObs(0.01 * k, stripe_image(0.0, 50.0), np.zeros(2), 10.0, finger)
+        cmd = c.step(obs).command
+        if cmd is not None:
+            cmds.append((k, cmd - finger))
+    p = c.protocol
+    for k, offset in cmds:
+        expect = max(p.hold_counts * math.exp(-(k - 10) * 0.01 / p.loosen_time_constant_s), 1.0)
+        assert offset == pytest.approx(expect, abs=0.55)  # the command is whole counts

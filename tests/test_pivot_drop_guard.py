@@ -81,3 +81,17 @@ def test_the_guard_closes_on_a_slide_that_drops_the_bar_without_it():
     assert guarded.drop_risk.startswith("drop risk") and guarded.closed_at_s < 0.2
     # the bar was caught where it was: it had hardly turned
     assert abs(guarded.final_deg - 10.0) < 3.0
+
+
+def test_each_slip_has_its_own_slide_budget_and_the_trial_a_total():
+    cfg = DropGuardConfig(threshold=1e3, noise_floor=0.0, max_slide_mm=4.0, max_total_slide_mm=6.0)
+    guard = DropGuard(cfg)
+    # 10 a.u. of unexplained reading = 10 mm/s: 3.5 mm in 0.35 s, under the phase budget
+    assert all(guard.update(10.0, 0.0, 6.0, 0.01 * k) == "" for k in range(36))
+    assert guard.slide_mm == pytest.approx(3.5, abs=0.01) and not guard.spent
+    guard.new_phase()  # a correction: the phase starts at 0, the trial's total goes on
+    assert guard.slide_mm == 0.0 and guard.total_slide_mm == pytest.approx(3.5, abs=0.01)
+    k = next(k for k in range(100) if guard.update(10.0, 0.0, 6.0, 1.0 + 0.01 * k))
+    # reported once the total passes 6 mm, with only about 2.5 mm in this phase
+    assert guard.total_slide_mm > 6.0 and guard.slide_mm == pytest.approx(2.6, abs=0.11)
+    assert guard.spent and 0.25 <= 0.01 * k <= 0.27
