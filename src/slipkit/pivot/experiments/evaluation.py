@@ -704,6 +704,14 @@ def evaluate_pivot(
         lambda: write_trial_media(world_cfg, shown, str(model_path), rules, out, cfg.rerun),
         "[evaluate] trial videos",
     )
+    if extra and cfg.videos > 0:  # the unseen benchmark's first trial, every method it runs
+        world_u, spec_u, methods_u = extra[0][:3]
+        media_or_warning(
+            lambda: write_trial_media(
+                world_u, [(spec_u, methods_u)], str(model_path), rules, out / "unseen"
+            ),
+            "[evaluate] unseen-object trial videos",
+        )
     evaluation_figures(records, cfg.targets_deg, out)
     text = pivot_tables(summary)
     write_text(out / "pivot_table.md", text)

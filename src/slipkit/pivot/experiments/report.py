@@ -236,7 +236,25 @@ fixed = {fit.fixed_steps:.2f} steps.
 ![final error histograms](evaluation/final_error_histograms.png)
 ![angle traces](evaluation/angle_traces.png)
 ![error vs target](evaluation/error_vs_target.png)
-{trial_videos(r.config.evaluation.videos, "evaluation/videos")}"""
+{trial_videos(r.config.evaluation.videos, "evaluation/videos")}{_unseen_videos(r)}"""
+
+
+def _unseen_videos(r: MainReportInputs) -> str:
+    """The unseen benchmark's first trial as a video per method it runs."""
+    u = r.config.unseen
+    if u.objects == 0 or r.config.evaluation.videos < 1:
+        return ""
+    folder = "evaluation/unseen/videos"
+    rows = [
+        f'- {m}: <video src="{folder}/{m}-0.mp4" controls width="400"></video> '
+        f"[trial 1]({folder}/{m}-0.mp4)"
+        for m in CONTROLLER_NAMES
+        if m not in u.skip_methods
+    ]
+    return (
+        "\n\nThe unseen-object benchmark's first trial (an object no file of the project "
+        "holds):\n\n" + "\n".join(rows)
+    )
 
 
 def trial_videos(n: int, folder: str) -> str:
@@ -273,11 +291,15 @@ Stage 1 is the adaptive look-ahead aimed short of the target by the larger of
 {c.margin_deg:g} deg and {c.margin_steps:g} control periods at the
 predicted speed. Once touch says the bar rests, the touch estimate of the resting angle
 (never the simulator's) decides: more than {c.tolerance_deg:g} deg short of the target, it
-opens again gently (the grip that let stage 1 slip, scaled by the gravity torque
-sin(rest) / sin(start), then looser as exp(-t / {c.loosen_time_constant_s:g} s) while touch sees no turn) and
-re-closes when estimate + touch speed x lead reaches the target (lead
-{c.lead_s:g} s x max(sin(angle), 0.3), updated from each correction); at most
-{c.max_corrections} corrections, none after an overshoot. In range: {co.within_5_deg:.0%} within
+opens again gently (the grip offset beyond the fingers' measured position that let stage
+1 slip, scaled by the gravity torque sin(rest) / sin(slip start), then looser as
+exp(-t / {c.loosen_time_constant_s:g} s) while touch sees no turn, never below a grip at
+which the drop guard caught a slide) and re-closes when the touch estimate (median of
+{c.smooth_frames} frames) + its speed x lead reaches the target (lead {c.lead_s:g} s x
+max(sin(angle), 0.3) plus the loop delay measured online beyond {c.reference_delay_s:g} s,
+updated from each correction); at most {c.max_corrections} corrections, none after an
+overshoot, none when stage 1 neither turned nor slid, none after
+{c.max_drop_risks} drop-guard re-closes. In range: {co.within_5_deg:.0%} within
 +-5 deg, {co.within_10_deg:.0%} within +-10 deg (bundled set), {co.mean_corrections:.2f} corrections per trial on average
 ({co.corrected_share:.0%} of trials corrected), {co.drops} drops, median {co.median_open_to_rest_s:.2f} s from
 the opening to rest (adaptive: {ad.median_open_to_rest_s:.2f} s).
