@@ -11,7 +11,12 @@ import numpy as np
 from slipkit.core.runs import write_json
 from slipkit.pivot.control.catalog import ControllerSpec
 from slipkit.pivot.experiments.episode import EndRules, run_episode, trial_world
-from slipkit.pivot.experiments.evaluation import PivotEvalConfig, draw_specs
+from slipkit.pivot.experiments.evaluation import (
+    PivotEvalConfig,
+    UnseenConfig,
+    draw_specs,
+    unseen_tasks,
+)
 from slipkit.pivot.experiments.media import trial_video, write_trial_media
 from slipkit.pivot.experiments.summary import TrialRecord
 from slipkit.pivot.experiments.tasks import PivotTaskConfig, view_pivot_trial
@@ -94,6 +99,35 @@ def test_view_replays_a_trial_of_the_run_and_needs_a_display(tmp_path):
                          env=env, capture_output=True, text=True)  # fmt: skip
     assert bad.returncode == 2 and "the run has trials 0..0" in bad.stderr
     assert Path(run / "trials.jsonl").is_file()
+
+
+def test_view_replays_an_unseen_benchmark_trial_in_its_condition(tmp_path):
+    # a row of the unseen benchmark at twice the noise and latency: its draw and its world
+    # (noise x2) are regenerated from the run's config
+    cfg = PivotTaskConfig(
+        evaluation=PivotEvalConfig(targets_deg=(100.0,), trials_per_target=1),
+        object_sets=(ObjectSet("in_range", OBJECTS),),
+        unseen=UnseenConfig(objects=2),
+    )
+    run = tmp_path / "run"
+    run.mkdir()
+    import slipkit.registry  # noqa: F401
+    from slipkit.core.registry import config_document, get_task
+
+    write_json(run / "config.json", config_document(get_task("evaluate", "pivot"), cfg))
+    write_json(run / "controllers.json", {"methods": [REACTIVE.record()]})
+    rules = EndRules(rest_s=cfg.evaluation.rest_s)
+    tasks, names = unseen_tasks(cfg.world, cfg.evaluation, cfg.unseen, (REACTIVE,), "", rules)
+    assert names == ["unseen", "unseen_x2"]
+    world, spec = tasks[-1][0], tasks[-1][1]
+    assert spec.object_set == "unseen_x2" and spec.object.name.startswith("s40000_")
+    assert world.tactile.noise_kpa == 2 * cfg.world.tactile.noise_kpa
+    result = run_episode(trial_world(world, spec), REACTIVE.build(), spec, rules)
+    (run / "trials.jsonl").write_text(
+        json.dumps(TrialRecord("reactive", spec, result).row()) + "\n"
+    )
+    replay = view_pivot_trial(run, 0, show=False)
+    assert replay.result.final_deg == result.final_deg
 
 
 def test_hand_video_shows_the_hold_and_the_barometers(tmp_path):
