@@ -50,6 +50,7 @@ from slipkit.pivot.sensors.tactile import (
     DynamicSensorConfig,
     TaxelArray,
     TaxelArrayConfig,
+    TaxelArrays,
 )
 
 __all__ = [
@@ -493,6 +494,58 @@ class _PivotIds:
         )
 
 
+class _PivotViews:
+    """Numpy views into one compiled model's and data's buffers, taken once per compilation.
+
+    The per-physics-step code reads and writes through them: looking an array up on the
+    MuJoCo model or data costs about as much as the arithmetic it feeds. MuJoCo keeps these
+    buffers in place for the life of the data (``mj_resetData`` clears them in place).
+    """
+
+    __slots__ = (
+        "opt",
+        "gravity",
+        "friction",
+        "obj_qvel",
+        "obj_xmat",
+        "obj_xmat33",
+        "obj_xpos",
+        "obj_xipos",
+        "obj_xfrc",
+        "tcp_xpos",
+        "tool_xmat",
+        "tool_xpos",
+        "imu_xmat",
+        "arm_qpos",
+        "arm_qvel",
+        "ctrl",
+        "skins",
+    )
+
+    def __init__(self, m: mujoco.MjModel, d: mujoco.MjData, ids: _PivotIds) -> None:
+        body, q = ids.obj_body, ids.dadr["object"]
+        self.opt = m.opt
+        self.gravity = m.opt.gravity
+        self.friction = [m.pair_friction[pair] for pair in ids.pairs]
+        self.obj_qvel = d.qvel[q : q + 6]
+        self.obj_xmat = d.xmat[body]
+        self.obj_xmat33 = self.obj_xmat.reshape(3, 3)
+        self.obj_xpos = d.xpos[body]
+        self.obj_xipos = d.xipos[body]
+        self.obj_xfrc = d.xfrc_applied[body]
+        self.tcp_xpos = d.site_xpos[ids.tcp_site]
+        self.tool_xmat = d.xmat[ids.tool_body].reshape(3, 3)
+        self.tool_xpos = d.xpos[ids.tool_body]
+        self.imu_xmat = d.site_xmat[ids.imu_site].reshape(3, 3)
+        self.arm_qpos = d.qpos[0:4]
+        self.arm_qvel = d.qvel[0:4]
+        self.ctrl = d.ctrl
+        # both skins' sensor data, (pad, depth / velocity x / velocity y, sample)
+        start, size = ids.adr["skin_left"]
+        assert ids.adr["skin_right"][0] == start + size, "the skins' sensor data must be adjacent"
+        self.skins = d.sensordata[start : start + 2 * size].reshape(2, 3, ids.n_samples)
+
+
 def _zeros(n: int):
     return dataclasses.field(default_factory=lambda: np.zeros(n))
 
@@ -503,9 +556,12 @@ class _PivotEpisode:
 
     rng: np.random.Generator
     taxels: list[TaxelArray]
+    #: the same arrays, read in one vectorised pass
+    taxel_set: TaxelArrays
     dynamic: list[DynamicSensor]
-    #: each pad's last non-empty depth samples (the footprint the elastomer still shows)
-    last_depth: list[np.ndarray]
+    #: each pad's last non-empty depth samples (the footprint the elastomer still shows),
+    #: (pad, sample)
+    last_depth: np.ndarray
     #: arm angle ``a`` (rad) and its target
     arm_angle: float
     arm_target_angle: float
@@ -547,6 +603,43 @@ class _PivotEpisode:
     ang_vel: float = 0.0
 
 
+@dataclass(frozen=True)
+class _NoiseLayout:
+    """How one frame's block of standard normal draws is laid out: per pad, its taxels
+    then its dynamic channel; then the IMU's three axes (0 where a sensor has no noise)."""
+
+    taxels: int
+    dynamic: int
+    accel: int
+
+    @classmethod
+    def of(cls, config: PivotWorldConfig) -> _NoiseLayout:
+        t = config.tactile
+        return cls(
+            taxels=t.rows * t.cols if t.noise_kpa > 0.0 else 0,
+            dynamic=1 if config.dynamic.noise > 0.0 else 0,
+            accel=3 if config.accel_noise_m_s2 > 0.0 else 0,
+        )
+
+    @property
+    def per_pad(self) -> int:
+        return self.taxels + self.dynamic
+
+    @property
+    def size(self) -> int:
+        return N_PADS * self.per_pad + self.accel
+
+
+@dataclass(frozen=True)
+class _NoiseDraws:
+    """One frame's standard normal draws: all taxels (pad by pad), each pad's dynamic
+    channel, the IMU (None or 0.0 where a sensor has no noise)."""
+
+    taxels: np.ndarray | None
+    dynamic: list[float]
+    accel: np.ndarray | None
+
+
 def _rate_limited(x: float, v: float, target: float, vmax: float, amax: float, dt: float):
     """One step of a time-optimal (trapezoidal) tracker towards ``target``."""
     err = target - x
@@ -580,7 +673,9 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
         self.config = config
         self.object: ObjectSpec = config.object
         self._ids: _PivotIds | None = None
+        self._views: _PivotViews | None = None
         self._ep: _PivotEpisode | None = None
+        self._noise_layout = _NoiseLayout.of(config)
         self._faults = self._fault_layer(None)
 
     def _fault_layer(self, seed: int | None) -> FaultLayer:
@@ -594,6 +689,7 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
 
     def _on_compiled(self) -> None:
         self._ids = _PivotIds.read(self._model, self.config)
+        self._views = _PivotViews(self._model, self._data, self._ids)
         self._set_pin_joint("object")
 
     def _skin_sample_positions_mm(self, side: int) -> tuple[np.ndarray, np.ndarray]:
@@ -715,8 +811,9 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
         return _PivotEpisode(
             rng=rng,
             taxels=taxels,
+            taxel_set=TaxelArrays(taxels),
             dynamic=[DynamicSensor(cfg.dynamic), DynamicSensor(cfg.dynamic)],
-            last_depth=[np.zeros(n), np.zeros(n)],
+            last_depth=np.zeros((2, n)),
             arm_angle=angle,
             arm_target_angle=angle,
             grip_ref_m=2 * contact_gap_m,
@@ -767,12 +864,10 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
 
     def _set_arm_state(self) -> None:
         """Prescribe the arm joints (x, y, z, a): the arm follows its trajectory exactly."""
-        ep = self._ep
-        d = self._data
-        d.qpos[0:3] = ep.arm_pos
-        d.qpos[3] = ep.arm_angle
-        d.qvel[0:3] = ep.arm_vel
-        d.qvel[3] = ep.arm_rate
+        ep, v = self._ep, self._views
+        pos, vel = ep.arm_pos, ep.arm_vel
+        v.arm_qpos[:] = (pos[0], pos[1], pos[2], ep.arm_angle)
+        v.arm_qvel[:] = (vel[0], vel[1], vel[2], ep.arm_rate)
 
     def _apply_force_limit(self) -> None:
         f = self._force_n(self._ep.grip_settings["force"])
@@ -815,50 +910,37 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
 
         Sensors (the costly tactile rendering) are computed on the last sub-step only;
         the pads' normal forces are averaged over every sub-step, which removes the blank
-        frames that finger bounce during fast sliding would otherwise cause.
+        frames that finger bounce during fast sliding would otherwise cause. This runs on
+        every physics step: plain floats and the cached buffer views (:class:`_PivotViews`).
         """
-        ep, ids = self._ep, self._ids
-        m, d, cfg = self._model, self._data, self.config
-        dt = m.opt.timestep
+        ep, ids, v = self._ep, self._ids, self._views
+        m, d = self._model, self._data
+        opt, sensor_flag, act, ctrl = v.opt, ids.sensor_flag, ids.act, v.ctrl
         n_sub = ids.n_sub
-        arm = cfg.arm
         force_l = force_r = 0.0
         f_l, f_r = ep.last_force
-        grip_speed = self._speed_m_s(ep.grip_settings["speed"])
+        step, target = self._grip_motion()
+        moving = self._arm_moving()
+        pending = ep.pending
         for k in range(n_sub):
-            while ep.pending and ep.pending[0][0] <= d.time + 1e-12:
-                self._apply_command(ep.pending.popleft()[1])
-                grip_speed = self._speed_m_s(ep.grip_settings["speed"])
-            target = ep.grip_settings["position"] * cfg.gripper.mm_per_count * 1e-3
-            step = grip_speed * dt
+            if pending and pending[0][0] <= d.time + 1e-12:
+                while pending and pending[0][0] <= d.time + 1e-12:
+                    self._apply_command(pending.popleft()[1])
+                step, target = self._grip_motion()
+                moving = self._arm_moving()
             ep.grip_ref_m += max(-step, min(step, target - ep.grip_ref_m))
-            d.ctrl[ids.act] = ep.grip_ref_m
-            if self._arm_moving():
-                ep.arm_angle, ep.arm_rate = _rate_limited(
-                    ep.arm_angle,
-                    ep.arm_rate,
-                    ep.arm_target_angle,
-                    ids.w_max,
-                    ids.w_acc,
-                    dt,
-                )
-                for i in range(3):
-                    ep.arm_pos[i], ep.arm_vel[i] = _rate_limited(
-                        ep.arm_pos[i],
-                        ep.arm_vel[i],
-                        ep.arm_target_pos[i],
-                        arm.max_linear_speed_m_s,
-                        arm.max_linear_accel_m_s2,
-                        dt,
-                    )
+            ctrl[act] = ep.grip_ref_m
+            if moving:
+                self._move_arm()
+                moving = self._arm_moving()
             self._set_arm_state()
             if pinned:
                 self._pin()
             self._pad_contact_laws(f_l, f_r)
             if k == n_sub - 1:
-                m.opt.disableflags &= ~ids.sensor_flag
+                opt.disableflags &= ~sensor_flag
             else:
-                m.opt.disableflags |= ids.sensor_flag
+                opt.disableflags |= sensor_flag
             mujoco.mj_step(m, d)
             f_l, f_r = self._pad_normal_forces()
             force_l += f_l
@@ -868,33 +950,53 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
         ep.last_force = (f_l, f_r)
         ep.frame_force = np.array([force_l, force_r]) / n_sub
 
+    def _grip_motion(self) -> tuple[float, float]:
+        """The servo reference's largest change per physics step (m) and its target (m)."""
+        ep, g = self._ep, self.config.gripper
+        step = self._speed_m_s(ep.grip_settings["speed"]) * self._model.opt.timestep
+        return step, ep.grip_settings["position"] * g.mm_per_count * 1e-3
+
+    def _move_arm(self) -> None:
+        """One physics step of the arm's rate-limited trajectory towards its targets."""
+        ep, ids, arm = self._ep, self._ids, self.config.arm
+        dt = self._model.opt.timestep
+        ep.arm_angle, ep.arm_rate = _rate_limited(
+            ep.arm_angle, ep.arm_rate, ep.arm_target_angle, ids.w_max, ids.w_acc, dt
+        )
+        for i in range(3):
+            ep.arm_pos[i], ep.arm_vel[i] = _rate_limited(
+                ep.arm_pos[i],
+                ep.arm_vel[i],
+                ep.arm_target_pos[i],
+                arm.max_linear_speed_m_s,
+                arm.max_linear_accel_m_s2,
+                dt,
+            )
+
     def _pad_contact_laws(self, f_l: float, f_r: float) -> None:
         """Set the pads' contact friction and the rubber's viscous resistance for the next
         physics step from the pads' last normal forces (see :class:`PadConfig`). Plain
         floats: this runs on every physics step."""
-        ids, m, d, ep = self._ids, self._model, self._data, self._ep
+        v, ep = self._views, self._ep
         scale, exponent, spin_per_m, slide_damping, spin_damping = ep.pad_law
-        friction = m.pair_friction
-        for pair, f in ((ids.pairs[0], f_l), (ids.pairs[1], f_r)):
-            radius = scale * max(f, _PATCH_MIN_FORCE_N) ** exponent
-            friction[pair, 2] = spin_per_m * radius
-            friction[pair, 3] = friction[pair, 4] = radius
-        body = ids.obj_body
+        radius = scale * max(f_l, _PATCH_MIN_FORCE_N) ** exponent
+        v.friction[0][2:5] = (spin_per_m * radius, radius, radius)
+        radius = scale * max(f_r, _PATCH_MIN_FORCE_N) ** exponent
+        v.friction[1][2:5] = (spin_per_m * radius, radius, radius)
         load = ep.external_load
         total = f_l + f_r
         if total <= 0.0 or not (spin_damping or slide_damping):
-            d.xfrc_applied[body] = load
+            v.obj_xfrc[:] = load
             return
-        q = ids.dadr["object"]
-        wl0, wl1, wl2 = d.qvel[q + 3 : q + 6].tolist()  # angular velocity, body frame
-        r = d.xmat[body].tolist()
+        # linear velocity (world frame) and angular velocity (body frame) of the object
+        v0, _, v2, wl0, wl1, wl2 = v.obj_qvel.tolist()
+        r = v.obj_xmat.tolist()
         w0 = r[0] * wl0 + r[1] * wl1 + r[2] * wl2
         w1 = r[3] * wl0 + r[4] * wl1 + r[5] * wl2
         w2 = r[6] * wl0 + r[7] * wl1 + r[8] * wl2
-        tx, ty, tz = d.site_xpos[ids.tcp_site].tolist()
-        bx, by, bz = d.xpos[body].tolist()
+        tx, ty, tz = v.tcp_xpos.tolist()
+        bx, by, bz = v.obj_xpos.tolist()
         px, py, pz = tx - bx, ty - by, tz - bz
-        v0, _, v2 = d.qvel[q : q + 3].tolist()
         arm_vel = ep.arm_vel
         # the object's velocity at the grasp point relative to the pads, in the pad plane
         # (the grasp axis is world y): v + w x p - v_arm
@@ -902,16 +1004,17 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
         vz = v2 + w0 * py - w1 * px - arm_vel[2]
         c = slide_damping * total
         fx, fz = -c * vx, -c * vz
-        cx, cy, cz = d.xipos[body].tolist()
+        cx, cy, cz = v.obj_xipos.tolist()
         lx, ly, lz = tx - cx, ty - cy, tz - cz  # lever from the centre of mass
         spin = -spin_damping * total * (w1 - ep.arm_rate)
-        d.xfrc_applied[body] = (
-            load[0] + fx,
-            load[1],
-            load[2] + fz,
-            load[3] + ly * fz,
-            load[4] + lz * fx - lx * fz + spin,
-            load[5] - ly * fx,
+        l0, l1, l2, l3, l4, l5 = load.tolist()
+        v.obj_xfrc[:] = (
+            l0 + fx,
+            l1,
+            l2 + fz,
+            l3 + ly * fz,
+            l4 + lz * fx - lx * fz + spin,
+            l5 - ly * fx,
         )
 
     @property
@@ -935,71 +1038,64 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
 
     def _pad_normal_forces(self) -> tuple[float, float]:
         """Normal force (N) between each pad and the object, from the solver's forces."""
-        ids = self._ids
         d = self._data
-        ncon = d.ncon
-        if ncon == 0:
+        if not d.ncon:
             return 0.0, 0.0
         contact = d.contact
-        pairs = contact.geom[:ncon].tolist()
-        efc = d.efc_force  # the first row of an elliptic contact is its normal force
-        normals = [efc[a] for a in contact.efc_address[:ncon].tolist()]
-        left = right = 0.0
+        efc = d.efc_force.tolist()  # the first row of an elliptic contact is its normal force
+        ids = self._ids
         pad_l, pad_r, obj = ids.pad_geoms[0], ids.pad_geoms[1], ids.obj_geom
-        for (g1, g2), fn in zip(pairs, normals, strict=True):
+        left = right = 0.0
+        for (g1, g2), a in zip(contact.geom.tolist(), contact.efc_address.tolist(), strict=True):
             other = g2 if g1 == obj else g1 if g2 == obj else -1
             if other == pad_l:
-                left += fn
+                left += efc[a]
             elif other == pad_r:
-                right += fn
+                right += efc[a]
         return left, right
 
     # ------------------------------------------------------------------ reading
     def _grasp_in_tool(self) -> np.ndarray:
-        ids = self._ids
-        d = self._data
-        r_obj = d.xmat[ids.obj_body].reshape(3, 3)
-        p = d.xpos[ids.obj_body] + r_obj @ self._ep.grasp_local
-        r_tool = d.xmat[ids.tool_body].reshape(3, 3)
-        local = (p - d.xpos[ids.tool_body]) @ r_tool
-        return np.array([local[0], local[2]]) * 1e3
+        v = self._views
+        p = v.obj_xpos + v.obj_xmat33 @ self._ep.grasp_local
+        local = (p - v.tool_xpos) @ v.tool_xmat
+        return local[[0, 2]] * 1e3
 
     def _observe(self) -> PivotObservation:
-        ep, ids = self._ep, self._ids
-        d, cfg, rng = self._data, self.config, ep.rng
-        n = ids.n_samples
-        taxels = np.empty((2, cfg.tactile.rows, cfg.tactile.cols))
-        dyn = np.empty(2)
+        ep, ids, v = self._ep, self._ids, self._views
+        d, cfg = self._data, self.config
         force = ep.frame_force
-        force_rate = (force - ep.force_prev) / CONTROL_DT_S
+        force_rate = ((force - ep.force_prev) / CONTROL_DT_S).tolist()
         ep.force_prev = force.copy()
-        sensordata = d.sensordata
-        for side, name in enumerate(("skin_left", "skin_right")):
-            adr = ids.adr[name][0]
-            depth = sensordata[adr : adr + n]
-            if depth.any():
-                ep.last_depth[side] = depth.copy()
-            elif force[side] > 0.0:
+        forces = force.tolist()
+        draws = self._noise_draws()
+        depth = v.skins[:, 0].copy()  # (pad, sample)
+        for side, hit in enumerate(depth.any(axis=1).tolist()):
+            if hit:
+                ep.last_depth[side] = depth[side]
+            elif forces[side] > 0.0:
                 # The pad bounced off at the instant of the sample but carried load during
                 # the frame: the elastomer still shows the last footprint.
-                depth = ep.last_depth[side]
-            ideal = ep.taxels[side].ideal_image(depth, float(force[side]))
-            taxels[side] = ep.taxels[side].read(ideal, rng)
-            load = depth.sum()
-            if load > 0.0 and force[side] > 0.05:
-                speed = np.hypot(
-                    sensordata[adr + n : adr + 2 * n], sensordata[adr + 2 * n : adr + 3 * n]
-                )
-                slip = float(depth @ speed / load) * 1e3
+                depth[side] = ep.last_depth[side]
+        taxel_set = ep.taxel_set
+        ideal = taxel_set.ideal_images(depth, forces)
+        taxels = taxel_set.read(ideal, draws.taxels)
+        speed = np.hypot(v.skins[:, 1], v.skins[:, 2])
+        dyn = np.empty(2)
+        for side, load in enumerate(depth.sum(axis=1).tolist()):
+            if load > 0.0 and forces[side] > 0.05:
+                slip = float(depth[side] @ speed[side] / load) * 1e3
             else:
                 slip = 0.0
-            dyn[side] = ep.dynamic[side].update(slip, float(force_rate[side]), CONTROL_DT_S, rng)
+            dyn[side] = ep.dynamic[side].update_with_draw(
+                slip, force_rate[side], CONTROL_DT_S, draws.dynamic[side]
+            )
         accel = self._accelerometer()
         if cfg.accel_noise_m_s2 > 0.0:
-            accel += cfg.accel_noise_m_s2 * rng.standard_normal(3)
+            accel += cfg.accel_noise_m_s2 * draws.accel
         ep.accel_reading = accel
         closing = (d.qpos[ids.qfinger[0]] + d.qpos[ids.qfinger[1]]) * 1e3 / cfg.gripper.mm_per_count
-        self._update_truth(force)
+        self._update_truth(forces)
         return PivotObservation(
             time_s=round(d.time - ep.time0, 9),
             taxels_kpa=taxels,
@@ -1008,6 +1104,19 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
             grip_closing=float(closing),
             accelerometer_m_s2=accel,
         )
+
+    def _noise_draws(self) -> _NoiseDraws:
+        """One frame's sensor noise, drawn in one block in the order the sensors were read
+        one at a time: left pad's taxels, its dynamic channel, the right pad's, the IMU."""
+        layout = self._noise_layout
+        if not layout.size:
+            return _NoiseDraws(None, [0.0, 0.0], None)
+        z = self._ep.rng.standard_normal(layout.size)
+        per_pad = z[: 2 * layout.per_pad].reshape(2, layout.per_pad)
+        taxels = per_pad[:, : layout.taxels].ravel() if layout.taxels else None
+        dynamic = per_pad[:, layout.taxels].tolist() if layout.dynamic else [0.0, 0.0]
+        accel = z[2 * layout.per_pad :] if layout.accel else None
+        return _NoiseDraws(taxels, dynamic, accel)
 
     def _site_velocity(self) -> np.ndarray:
         vel = np.zeros(6)
@@ -1023,29 +1132,29 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
         data rate filter); the velocity change over the period is exactly that average, and
         it keeps contact impulses of single physics steps out of the labels.
         """
-        d = self._data
-        v = self._site_velocity()
-        accel_world = (v - self._ep.imu_vel_prev) / CONTROL_DT_S - self._model.opt.gravity
-        self._ep.imu_vel_prev = v
-        return accel_world @ d.site_xmat[self._ids.imu_site].reshape(3, 3)
+        v = self._views
+        vel = self._site_velocity()
+        accel_world = (vel - self._ep.imu_vel_prev) / CONTROL_DT_S - v.gravity
+        self._ep.imu_vel_prev = vel
+        return accel_world @ v.imu_xmat
 
-    def _update_truth(self, force: np.ndarray) -> None:
-        ep = self._ep
-        d = self._data
-        x_axis = d.xmat[self._ids.obj_body].reshape(3, 3)[:, 0]
-        ep.angle_prev = unwrap_deg(math.degrees(math.atan2(x_axis[0], x_axis[2])), ep.angle_prev)
+    def _update_truth(self, force: list[float]) -> None:
+        ep, v = self._ep, self._views
+        r = v.obj_xmat  # the object's x axis is its first column
+        ep.angle_prev = unwrap_deg(math.degrees(math.atan2(r[0], r[6])), ep.angle_prev)
         ep.accel_prev = unwrap_deg(accel_angle_deg(ep.accel_reading), ep.accel_prev)
         vel = np.zeros(6)
         mujoco.mj_objectVelocity(
-            self._model, d, mujoco.mjtObj.mjOBJ_BODY, self._ids.obj_body, vel, 0
+            self._model, self._data, mujoco.mjtObj.mjOBJ_BODY, self._ids.obj_body, vel, 0
         )
         ep.ang_vel = math.degrees(vel[1])
         grasp = self._grasp_in_tool()  # the grasped point in the pad plane (mm)
         slip = grasp - ep.slip_ref
-        ep.slip_speed = float(np.linalg.norm(slip - ep.slip_prev)) / CONTROL_DT_S
+        step = slip - ep.slip_prev
+        ep.slip_speed = math.sqrt(step.dot(step)) / CONTROL_DT_S  # as np.linalg.norm
         ep.slip_prev = slip
-        touching = not force.max() < 0.01
-        self.drop.update(touching, float(np.linalg.norm(slip)), CONTROL_DT_S)
+        touching = not (force[0] < 0.01 and force[1] < 0.01)
+        self.drop.update(touching, math.sqrt(slip.dot(slip)), CONTROL_DT_S)
 
     def ground_truth(self) -> PivotGroundTruth:
         ep = self._ep

@@ -19,8 +19,8 @@ def accel_angle_deg(specific_force_local: np.ndarray) -> float:
     in (-180, 180]. This is the mapping the paper uses for its labels; during fast
     rotation the centripetal acceleration biases it, as on the real object.
     """
-    fx, _, fz = (float(v) for v in specific_force_local)
-    return math.degrees(math.atan2(fz, fx))
+    fx, _, fz = specific_force_local
+    return math.degrees(math.atan2(float(fz), float(fx)))
 
 
 def unwrap_deg(angle_deg: float, previous_deg: float) -> float:

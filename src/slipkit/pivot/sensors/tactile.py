@@ -15,7 +15,13 @@ import numpy as np
 from slipkit.core.config import ConfigError, param, validate
 from slipkit.pivot.interface import TAXEL_COLS, TAXEL_ROWS
 
-__all__ = ["TaxelArrayConfig", "TaxelArray", "DynamicSensorConfig", "DynamicSensor"]
+__all__ = [
+    "TaxelArrayConfig",
+    "TaxelArray",
+    "TaxelArrays",
+    "DynamicSensorConfig",
+    "DynamicSensor",
+]
 
 
 @dataclass(frozen=True)
@@ -125,6 +131,64 @@ class TaxelArray:
         return out.reshape(cfg.rows, cfg.cols)
 
 
+class TaxelArrays:
+    """Several pads' :class:`TaxelArray` of one configuration, read in one vectorised pass.
+
+    The numbers are those of reading each array in turn (:meth:`TaxelArray.ideal_image`,
+    then :meth:`TaxelArray.read` with its share of the noise draws): the same operations
+    run element-wise over all pads at once, which a world that reads every pad on every
+    frame needs (one numpy call costs about as much for 2 x 28 taxels as for 28).
+
+    Args:
+        arrays: the pads' arrays; all share one :class:`TaxelArrayConfig` and sample count.
+    """
+
+    def __init__(self, arrays: list[TaxelArray]) -> None:
+        cfg = arrays[0].config
+        if any(a.config != cfg for a in arrays):
+            raise ConfigError("TaxelArrays: every pad's array must share one TaxelArrayConfig")
+        self.config = cfg
+        self.arrays = list(arrays)
+        per_pad = cfg.rows * cfg.cols
+        self._n_taxels = len(arrays) * per_pad
+        self._flat_index = np.concatenate(
+            [a._flat_index + i * per_pad for i, a in enumerate(arrays)]
+        )
+        self._inv_counts = np.concatenate([a._inv_counts for a in arrays])
+        self.gains = np.concatenate([a.gains for a in arrays])
+        self._dead = self.gains == 0.0
+
+    def ideal_images(self, depth: np.ndarray, normal_force_n: list[float]) -> np.ndarray:
+        """Noise-free pressures (kPa) of every pad, shape (pads, rows * cols).
+
+        ``depth``: (pads, samples) penetration depths; ``normal_force_n``: one per pad.
+        """
+        per_taxel = np.bincount(self._flat_index, weights=depth.ravel(), minlength=self._n_taxels)
+        per_taxel *= self._inv_counts
+        per_taxel = per_taxel.reshape(len(self.arrays), -1)
+        scale = []
+        for total, force in zip(per_taxel.sum(axis=1).tolist(), normal_force_n, strict=True):
+            scale.append(force / total if total > 0.0 and force > 0.0 else 0.0)
+        area = self.config.taxel_area_m2
+        return per_taxel * np.array(scale)[:, None] / area * 1e-3
+
+    def read(self, ideal_kpa: np.ndarray, noise: np.ndarray | None) -> np.ndarray:
+        """What the sensors report, shape (pads, rows, cols); ``noise``: standard normal
+        draws, one per taxel (pad by pad), or None when ``noise_kpa`` is 0."""
+        cfg = self.config
+        out = ideal_kpa.ravel() * self.gains
+        if cfg.noise_kpa > 0.0:
+            out += cfg.noise_kpa * noise
+        np.maximum(out, 0.0, out=out)
+        np.minimum(out, cfg.full_scale_kpa, out=out)
+        if cfg.quantization_kpa > 0.0:
+            out /= cfg.quantization_kpa
+            np.rint(out, out=out)
+            out *= cfg.quantization_kpa
+        out[self._dead] = 0.0
+        return out.reshape(len(self.arrays), cfg.rows, cfg.cols)
+
+
 @dataclass(frozen=True)
 class DynamicSensorConfig:
     """The dynamic (vibration) channel of one finger, in arbitrary units (a.u.).
@@ -166,6 +230,14 @@ class DynamicSensor:
         dt_s: float,
         rng: np.random.Generator,
     ) -> float:
+        draw = rng.standard_normal() if self.config.noise > 0.0 else 0.0
+        return self.update_with_draw(slip_speed_mm_s, force_rate_n_s, dt_s, draw)
+
+    def update_with_draw(
+        self, slip_speed_mm_s: float, force_rate_n_s: float, dt_s: float, draw: float
+    ) -> float:
+        """:meth:`update` with its standard normal noise draw given (a world that draws
+        all of a frame's noise in one block)."""
         cfg = self.config
         drive = cfg.slip_gain * abs(slip_speed_mm_s) + cfg.force_rate_gain * abs(force_rate_n_s)
         if cfg.time_constant_s > 0.0:
@@ -175,5 +247,5 @@ class DynamicSensor:
             self._state = drive
         value = self._state
         if cfg.noise > 0.0:
-            value = abs(value + cfg.noise * rng.standard_normal())
+            value = abs(value + cfg.noise * draw)
         return float(min(value, cfg.full_scale))
