@@ -2,6 +2,7 @@
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -13,24 +14,18 @@ from slipkit.core.config import ConfigError
 from slipkit.core.executor import ExecutorConfig
 from slipkit.pivot.data.dataset import DatasetConfig, build_samples, split_samples
 from slipkit.pivot.data.lerobot import read_dataset
-from slipkit.pivot.experiments.demonstrations import DemoConfig, collect
 from slipkit.pivot.model.runtime import PAPER_INPUTS, PredictiveModel
-from slipkit.pivot.world import PivotWorldConfig
 
 
 @pytest.fixture(scope="module")
-def trained(tmp_path_factory):
-    """The paper's set-up at full size: 100 demonstrations, 70/20/10 by episodes."""
+def trained(tmp_path_factory, bundled_demos):
+    """The paper's set-up at full size: 100 demonstrations (the bundled ones, recorded by
+    ``slipkit collect`` on this world; recording is tested in test_dataset), 70/20/10 by
+    episodes."""
     from slipkit.pivot.experiments.predictive import train_pipeline
 
     root = tmp_path_factory.mktemp("dpm")
-    collect(
-        PivotWorldConfig(),
-        DemoConfig(episodes=100),
-        root / "demos",
-        ExecutorConfig(kind="local"),
-        progress=lambda m: None,
-    )
+    shutil.copytree(bundled_demos, root / "demos")
     metrics = train_pipeline(
         root / "demos", root / "run", compare_splits=False, progress=lambda m: None
     )
@@ -191,20 +186,22 @@ RUN = textwrap.dedent(
 
 def test_evaluate_quick_runs_without_torch(trained, tmp_path):
     """The core install runs the control loop and the evaluation without torch: ``slipkit
-    evaluate --task pivot --quick`` in a fresh interpreter where ``import torch`` fails (a
+    evaluate --task pivot`` (smaller than ``--quick``: half its calibration, one trial at
+    one target on one object) in a fresh interpreter where ``import torch`` fails (a
     ``sitecustomize`` on PYTHONPATH blocks it in the spawned workers too)."""
     root, _ = trained
     block = tmp_path / "block"
     block.mkdir()
     (block / "sitecustomize.py").write_text(BLOCK)
-    config = tmp_path / "small.json"  # the quick preset at one target, on one object set
-    config.write_text(json.dumps({"evaluation": {"targets_deg": [90.0], "videos": 0}}))
+    config = tmp_path / "small.json"  # every step of the evaluation, each small
+    small = {"targets_deg": [90.0], "videos": 0, "calibration_trials": 8}
+    config.write_text(json.dumps({"evaluation": small}))
     objects = tmp_path / "bars.yaml"
     objects.write_text("objects:\n  - name: bar_200g\n    mass_kg: 0.2\n")
     env = {**os.environ, "PYTHONPATH": str(block), "SLIPKIT_PROGRESS": "lines"}
     probe = subprocess.run([sys.executable, "-c", "import torch"], env=env, capture_output=True)
     assert probe.returncode != 0 and b"blocked by the torch-free test" in probe.stderr
-    args = ["evaluate", "--task", "pivot", "--quick", "--config", str(config), "--trials", "1",
+    args = ["evaluate", "--task", "pivot", "--config", str(config), "--trials", "1",
             "--objects", str(objects), "--model", str(root / "run" / "model.onnx"),
             "--data", str(root / "demos"), "--executor", "local", "--workers", "2",
             "--out", str(tmp_path / "runs")]  # fmt: skip

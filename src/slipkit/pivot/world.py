@@ -603,41 +603,19 @@ class _PivotEpisode:
     ang_vel: float = 0.0
 
 
-@dataclass(frozen=True)
 class _NoiseLayout:
     """How one frame's block of standard normal draws is laid out: per pad, its taxels
     then its dynamic channel; then the IMU's three axes (0 where a sensor has no noise)."""
 
-    taxels: int
-    dynamic: int
-    accel: int
+    __slots__ = ("taxels", "dynamic", "accel", "per_pad", "size")
 
-    @classmethod
-    def of(cls, config: PivotWorldConfig) -> _NoiseLayout:
+    def __init__(self, config: PivotWorldConfig) -> None:
         t = config.tactile
-        return cls(
-            taxels=t.rows * t.cols if t.noise_kpa > 0.0 else 0,
-            dynamic=1 if config.dynamic.noise > 0.0 else 0,
-            accel=3 if config.accel_noise_m_s2 > 0.0 else 0,
-        )
-
-    @property
-    def per_pad(self) -> int:
-        return self.taxels + self.dynamic
-
-    @property
-    def size(self) -> int:
-        return N_PADS * self.per_pad + self.accel
-
-
-@dataclass(frozen=True)
-class _NoiseDraws:
-    """One frame's standard normal draws: all taxels (pad by pad), each pad's dynamic
-    channel, the IMU (None or 0.0 where a sensor has no noise)."""
-
-    taxels: np.ndarray | None
-    dynamic: list[float]
-    accel: np.ndarray | None
+        self.taxels = t.rows * t.cols if t.noise_kpa > 0.0 else 0
+        self.dynamic = 1 if config.dynamic.noise > 0.0 else 0
+        self.accel = 3 if config.accel_noise_m_s2 > 0.0 else 0
+        self.per_pad = self.taxels + self.dynamic
+        self.size = N_PADS * self.per_pad + self.accel
 
 
 def _rate_limited(x: float, v: float, target: float, vmax: float, amax: float, dt: float):
@@ -675,7 +653,7 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
         self._ids: _PivotIds | None = None
         self._views: _PivotViews | None = None
         self._ep: _PivotEpisode | None = None
-        self._noise_layout = _NoiseLayout.of(config)
+        self._noise_layout = _NoiseLayout(config)
         self._faults = self._fault_layer(None)
 
     def _fault_layer(self, seed: int | None) -> FaultLayer:
@@ -922,27 +900,34 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
         step, target = self._grip_motion()
         moving = self._arm_moving()
         pending = ep.pending
+        set_arm, laws, normal_forces = (
+            self._set_arm_state,
+            self._pad_contact_laws,
+            self._pad_normal_forces,
+        )
+        mj_step, last = mujoco.mj_step, n_sub - 1
         for k in range(n_sub):
             if pending and pending[0][0] <= d.time + 1e-12:
                 while pending and pending[0][0] <= d.time + 1e-12:
                     self._apply_command(pending.popleft()[1])
                 step, target = self._grip_motion()
                 moving = self._arm_moving()
-            ep.grip_ref_m += max(-step, min(step, target - ep.grip_ref_m))
-            ctrl[act] = ep.grip_ref_m
+            ref = ep.grip_ref_m
+            ref += max(-step, min(step, target - ref))
+            ctrl[act] = ep.grip_ref_m = ref
             if moving:
                 self._move_arm()
                 moving = self._arm_moving()
-            self._set_arm_state()
+            set_arm()
             if pinned:
                 self._pin()
-            self._pad_contact_laws(f_l, f_r)
-            if k == n_sub - 1:
+            laws(f_l, f_r)
+            if k == last:
                 opt.disableflags &= ~sensor_flag
             else:
                 opt.disableflags |= sensor_flag
-            mujoco.mj_step(m, d)
-            f_l, f_r = self._pad_normal_forces()
+            mj_step(m, d)
+            f_l, f_r = normal_forces()
             force_l += f_l
             force_r += f_r
         if pinned:
@@ -1059,7 +1044,7 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
         v = self._views
         p = v.obj_xpos + v.obj_xmat33 @ self._ep.grasp_local
         local = (p - v.tool_xpos) @ v.tool_xmat
-        return local[[0, 2]] * 1e3
+        return local[::2] * 1e3
 
     def _observe(self) -> PivotObservation:
         ep, ids, v = self._ep, self._ids, self._views
@@ -1068,7 +1053,7 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
         force_rate = ((force - ep.force_prev) / CONTROL_DT_S).tolist()
         ep.force_prev = force.copy()
         forces = force.tolist()
-        draws = self._noise_draws()
+        taxel_noise, dynamic_noise, accel_noise = self._noise_draws()
         depth = v.skins[:, 0].copy()  # (pad, sample)
         for side, hit in enumerate(depth.any(axis=1).tolist()):
             if hit:
@@ -1079,7 +1064,7 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
                 depth[side] = ep.last_depth[side]
         taxel_set = ep.taxel_set
         ideal = taxel_set.ideal_images(depth, forces)
-        taxels = taxel_set.read(ideal, draws.taxels)
+        taxels = taxel_set.read(ideal, taxel_noise)
         speed = np.hypot(v.skins[:, 1], v.skins[:, 2])
         dyn = np.empty(2)
         for side, load in enumerate(depth.sum(axis=1).tolist()):
@@ -1088,11 +1073,11 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
             else:
                 slip = 0.0
             dyn[side] = ep.dynamic[side].update_with_draw(
-                slip, force_rate[side], CONTROL_DT_S, draws.dynamic[side]
+                slip, force_rate[side], CONTROL_DT_S, dynamic_noise[side]
             )
         accel = self._accelerometer()
         if cfg.accel_noise_m_s2 > 0.0:
-            accel += cfg.accel_noise_m_s2 * draws.accel
+            accel += cfg.accel_noise_m_s2 * accel_noise
         ep.accel_reading = accel
         closing = (d.qpos[ids.qfinger[0]] + d.qpos[ids.qfinger[1]]) * 1e3 / cfg.gripper.mm_per_count
         self._update_truth(forces)
@@ -1105,18 +1090,20 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
             accelerometer_m_s2=accel,
         )
 
-    def _noise_draws(self) -> _NoiseDraws:
-        """One frame's sensor noise, drawn in one block in the order the sensors were read
-        one at a time: left pad's taxels, its dynamic channel, the right pad's, the IMU."""
+    def _noise_draws(self) -> tuple[np.ndarray | None, list[float], np.ndarray | None]:
+        """One frame's standard normal draws, in one block in the order the sensors drew
+        them one at a time: the left pad's taxels, its dynamic channel, the right pad's,
+        the IMU. Returns (all taxels pad by pad, each pad's dynamic channel, the IMU's),
+        None or 0.0 where a sensor has no noise."""
         layout = self._noise_layout
         if not layout.size:
-            return _NoiseDraws(None, [0.0, 0.0], None)
+            return None, [0.0, 0.0], None
         z = self._ep.rng.standard_normal(layout.size)
-        per_pad = z[: 2 * layout.per_pad].reshape(2, layout.per_pad)
+        n = layout.per_pad
+        per_pad = z[: N_PADS * n].reshape(N_PADS, n)
         taxels = per_pad[:, : layout.taxels].ravel() if layout.taxels else None
         dynamic = per_pad[:, layout.taxels].tolist() if layout.dynamic else [0.0, 0.0]
-        accel = z[2 * layout.per_pad :] if layout.accel else None
-        return _NoiseDraws(taxels, dynamic, accel)
+        return taxels, dynamic, z[N_PADS * n :] if layout.accel else None
 
     def _site_velocity(self) -> np.ndarray:
         vel = np.zeros(6)
