@@ -1065,10 +1065,7 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
         taxel_set = ep.taxel_set
         ideal = taxel_set.ideal_images(depth, forces)
         taxels = taxel_set.read(ideal, taxel_noise)
-        # sliding speed under the footprint (elsewhere it has no weight in the slip below)
-        loaded = depth > 0.0
-        speed = np.zeros_like(depth)
-        speed[loaded] = np.hypot(v.skins[:, 1][loaded], v.skins[:, 2][loaded])
+        speed = np.hypot(v.skins[:, 1], v.skins[:, 2])
         dyn = np.empty(2)
         for side, load in enumerate(depth.sum(axis=1).tolist()):
             if load > 0.0 and forces[side] > 0.05:
