@@ -9,7 +9,12 @@ benchmarks/results/hand_world.json.
 The machine may be shared: besides the wall-clock real-time factor (median over the
 episodes) it reports the process-CPU-time one and the load average while it ran, and the
 costs of ``mj_step`` and of one observation as the 10th percentile of repeated timings
-(the least disturbed). Usage: python benchmarks/bench_hand_world.py [--episodes N]
+(the least disturbed). ``--instructions`` also counts the machine instructions of one
+episode of each (``valgrind --tool=callgrind``: the difference of a run of 1 + 3 episodes
+and one of 1 + 1, halved; repeatable under any load, it takes a few minutes).
+
+Usage: python benchmarks/bench_hand_world.py [--episodes N] [--instructions]
+       python benchmarks/bench_hand_world.py --only-episodes {rigid,deformable} K
 """
 
 from __future__ import annotations
@@ -25,7 +30,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
-from _common import machine, write_result  # noqa: E402
+from _common import callgrind_instructions, machine, write_result  # noqa: E402
 from slipkit.core.control import Done, Fault  # noqa: E402
 from slipkit.hand.control.touch import TouchCloser  # noqa: E402
 from slipkit.hand.interface import GRASP_FINGERS, HandCommand  # noqa: E402
@@ -109,7 +114,15 @@ def measure(obj, episodes: int) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=8)
+    parser.add_argument("--instructions", action="store_true")
+    parser.add_argument("--only-episodes", nargs=2, default=None, help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.only_episodes is not None:  # under callgrind: warm-up + K episodes, no output
+        kind, k = args.only_episodes
+        world, obj = HandWorld(), SOFT if kind == "deformable" else None
+        for s in range(int(k) + 1):
+            episode(world, s, obj)
+        return
     rigid = measure(None, args.episodes)
     soft = measure(SOFT, args.episodes)
     shapes = {
@@ -124,6 +137,11 @@ def main() -> None:
         **{f"{name}_real_time_factor": v["real_time_factor"] for name, v in shapes.items()},
         "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
     }
+    if args.instructions:
+        for kind in ("rigid", "deformable"):
+            counted = callgrind_instructions(__file__, ["--only-episodes", kind], (1, 3))
+            result[f"{kind}_instructions_per_episode_m"] = counted["instructions"] / 1e6
+            result[f"{kind}_mj_step_share_of_instructions"] = counted["mj_step_share"]
     assert np.isfinite(result["real_time_factor"])
     write_result("hand_world", result, width=44)
 

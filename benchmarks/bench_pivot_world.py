@@ -18,21 +18,16 @@ from __future__ import annotations
 
 import argparse
 import os
-import re
 import resource
 import statistics
-import subprocess
-import sys
-import tempfile
 import time
 import timeit
-from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import mujoco  # noqa: E402
 
-from _common import machine, write_result  # noqa: E402
+from _common import callgrind_instructions, machine, write_result  # noqa: E402
 from slipkit.pivot.interface import PivotCommand  # noqa: E402
 from slipkit.pivot.world import PivotWorld  # noqa: E402
 
@@ -53,40 +48,6 @@ def episode(world: PivotWorld, seed: int) -> tuple[float, float]:
             cmd, closed = PivotCommand(grip_position=hold), True
         world.step(cmd)
     return time.perf_counter() - t0, time.process_time() - c0
-
-
-def instructions_per_episode() -> dict:
-    """Instructions (callgrind ``Ir``) of one episode, of which ``mj_step``'s."""
-    counts = {}
-    with tempfile.TemporaryDirectory() as tmp:
-        for k in (1, 3):
-            out = Path(tmp) / f"callgrind.{k}"
-            cmd = [
-                "valgrind",
-                "--tool=callgrind",
-                f"--callgrind-out-file={out}",
-                sys.executable,
-                __file__,
-                "--only-episodes",
-                str(k),
-            ]
-            log = subprocess.run(cmd, capture_output=True, text=True, check=True).stderr
-            total = int(re.search(r"Collected : (\d+)", log).group(1))
-            annotated = subprocess.run(
-                ["callgrind_annotate", "--inclusive=yes", str(out)],
-                capture_output=True,
-                text=True,
-                check=True,
-            ).stdout
-            step = re.search(r"^\s*([\d,]+) .*:mj_step \[", annotated, re.MULTILINE)
-            counts[k] = (total, int(step.group(1).replace(",", "")) if step else 0)
-    total = (counts[3][0] - counts[1][0]) / 2
-    step = (counts[3][1] - counts[1][1]) / 2
-    return {
-        "instructions_per_episode_m": total / 1e6,
-        "instructions_per_control_step_k": total / STEPS / 1e3,
-        "mj_step_share_of_instructions": step / total,
-    }
 
 
 def main() -> None:
@@ -129,7 +90,10 @@ def main() -> None:
         "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
     }
     if args.instructions:
-        result.update(instructions_per_episode())
+        counted = callgrind_instructions(__file__, ["--only-episodes"], (1, 3))
+        result["instructions_per_episode_m"] = counted["instructions"] / 1e6
+        result["instructions_per_control_step_k"] = counted["instructions"] / STEPS / 1e3
+        result["mj_step_share_of_instructions"] = counted["mj_step_share"]
     write_result("pivot_world", result, width=34)
 
 
