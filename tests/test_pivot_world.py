@@ -147,3 +147,27 @@ def test_drop_timer_says_dropped_once_the_bar_leaves_the_pads():
     assert world.ground_truth().dropped  # once dropped, always dropped
     world.reset(seed=0, ee_angle_deg=10.0)
     assert not world.ground_truth().dropped  # until the next episode
+
+
+def test_both_pads_read_in_one_pass_give_each_pads_own_reading():
+    """The world reads both pads at once (TaxelArrays) with one block of noise draws: the
+    numbers must be those of reading each pad's array in turn with its own draws."""
+    from slipkit.pivot.sensors.tactile import TaxelArray, TaxelArrays
+
+    cfg = TaxelArrayConfig(dead_taxel_fraction=0.1, quantization_kpa=0.5)
+    rng = np.random.default_rng(7)
+    along = rng.uniform(-17.4, 17.4, 448)
+    across = rng.uniform(-9.9, 9.9, 448)
+    arrays = [TaxelArray(cfg, along, across, rng), TaxelArray(cfg, along, across, rng)]
+    depth = rng.uniform(0.0, 1e-3, (2, 448)) * (rng.random((2, 448)) < 0.4)
+    depth[1, :] = 0.0  # a pad without contact reads zero before its noise
+    forces = [3.2, 0.0]
+    one = [np.random.default_rng(11), np.random.default_rng(11)]
+    pads = zip(arrays, depth, forces, strict=True)
+    each = [a.read(a.ideal_image(d, f), one[0]) for a, d, f in pads]
+    both = TaxelArrays(arrays)
+    block = one[1].standard_normal(2 * 28)
+    together = both.read(both.ideal_images(depth, forces), block)
+    assert np.array_equal(together, np.stack(each))  # bit for bit
+    assert together[0].sum() > 10.0 and together[1].max() <= cfg.noise_kpa * 5
+    assert (together.reshape(2, -1)[both.gains.reshape(2, -1) == 0.0] == 0.0).all()
