@@ -72,6 +72,7 @@ __all__ = [
     "calibrate",
     "evaluate_pivot",
     "evaluate_transport",
+    "unseen_tasks",
 ]
 
 #: the look-ahead calibration's default objects: drawn from the object distribution with a
@@ -630,7 +631,7 @@ def pivot_summary(
     return PivotSummary(PAPER, fit, cfg.corrective, sets, infeasible)
 
 
-def _unseen_tasks(world_cfg, cfg: PivotEvalConfig, unseen, methods, model_path, rules):
+def unseen_tasks(world_cfg, cfg: PivotEvalConfig, unseen, methods, model_path, rules):
     """The unseen-object benchmark's tasks: the same draws at every stress scale."""
     if unseen is None or unseen.objects == 0:
         return [], []
@@ -692,7 +693,7 @@ def evaluate_pivot(
                 trace = k % n == 0  # the first trial of every target
                 tasks.append((world_cfg, spec, methods, str(model_path), rules, trace))
         n_fixed = len(tasks)
-        extra, unseen_names = _unseen_tasks(world_cfg, cfg, unseen, methods, model_path, rules)
+        extra, unseen_names = unseen_tasks(world_cfg, cfg, unseen, methods, model_path, rules)
         tasks += extra
         records = run_pivot_trials(ex, tasks, out, progress)
     names = [s.name for s in object_sets] + unseen_names

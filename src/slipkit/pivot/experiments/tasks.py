@@ -42,9 +42,10 @@ from slipkit.pivot.experiments.evaluation import (
     draw_specs,
     evaluate_pivot,
     evaluate_transport,
+    unseen_tasks,
 )
 from slipkit.pivot.experiments.main_job import MainJobConfig, run_main_job
-from slipkit.pivot.experiments.media import view_run_trial
+from slipkit.pivot.experiments.media import run_trial_row, view_run_trial
 from slipkit.pivot.experiments.predictive import (
     SearchConfig,
     load_model_config,
@@ -315,7 +316,8 @@ def run_search(
 
 def view_pivot_trial(run, trial: int, show: bool = True):
     """``slipkit view RUN_DIR --trial N`` for a pivot evaluation: trial N of trials.jsonl
-    replayed (its draw regenerated from the run's config.json)."""
+    replayed (its draw regenerated from the run's config.json: the bundled sets' or the
+    unseen benchmark's)."""
     cfg = read_run_config(run, PivotTaskConfig)
     specs = []
     for salt, obj_set in enumerate(cfg.object_sets, start=10):
@@ -324,7 +326,15 @@ def view_pivot_trial(run, trial: int, show: bool = True):
             cfg.evaluation, obj_set.objects, obj_set.name, n, cfg.evaluation.targets_deg, salt
         )
     rules = EndRules(rest_s=cfg.evaluation.rest_s)
-    return view_run_trial(run, trial, specs, cfg.world, cfg.model, rules, show=show)
+    world = cfg.world
+    row = run_trial_row(run, trial)
+    if str(row.get("object_set", "")).startswith("unseen"):
+        # the unseen benchmark's draws, each with its condition's world (noise x scale)
+        unseen, _ = unseen_tasks(cfg.world, cfg.evaluation, cfg.unseen, (), "", rules)
+        for world_u, spec_u, *_ in unseen:
+            if spec_u.seed == row["seed"] and spec_u.object_set == row["object_set"]:
+                world, specs = world_u, [spec_u]
+    return view_run_trial(run, trial, specs, world, cfg.model, rules, show=show)
 
 
 def _check_rerun(path: str) -> None:
