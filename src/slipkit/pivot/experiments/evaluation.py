@@ -402,7 +402,14 @@ def _random_lookahead_pass(world_cfg, cfg, objects, model_path, executor, log=No
         for r in rows
         if r["v_at_close"] is not None and not r["dropped"]
     ]
-    return fit_lookahead(records)
+    try:
+        return fit_lookahead(records)
+    except ValueError:
+        raise ConfigError(
+            f"evaluation.calibration_trials = {cfg.calibration_trials}: {len(records)} of the "
+            "calibration trials re-closed on a prediction, and the look-ahead fit needs at "
+            "least 4 (allowed 3..10000; use more trials)"
+        ) from None
 
 
 def _bias_pass(world_cfg, cfg, objects, model_path, executor, fit, log=None):
