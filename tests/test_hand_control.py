@@ -112,22 +112,28 @@ def test_paper_grip_tightens_while_slipping_and_never_loosens():
     assert targets[0] == pytest.approx(0.3 + 5 * 0.02) and targets[1] == 0.0
 
 
-def test_stabiliser_gives_back_half_of_the_overshoot_then_locks():
-    stab = MinimalForceStabiliser(StabiliserConfig(max_relaxations=1))
+def test_stabiliser_relaxes_until_slip_returns_then_keeps_that_grip_plus_a_margin():
+    """Caught slip: +6 rad/s; quiet: relax at 0.5 rad/s down to the touch grip; slip again
+    while relaxing: the floor becomes that grip + 0.05 rad, and the grip settles there."""
+    stab = MinimalForceStabiliser(StabiliserConfig())
     stab.reset(np.array([0.3, 0.0, 0.3]))
     for _ in range(25):  # 100 ms of slip at 6 rad/s: +0.6 rad
         stab.update(True, 0.004)
-    peak = stab.targets[0]
-    for _ in range(300):
+    assert stab.targets[0] == pytest.approx(0.9) and stab.tightening
+    for _ in range(400):  # 0.12 s settle, then 1.48 s of relaxing: back at the touch grip
         stab.update(False, 0.004)
-    assert peak == pytest.approx(0.9)
-    assert stab.targets[0] == pytest.approx(0.6)  # half of the 0.6 rad added is given back
-    for _ in range(5):  # slip again while holding: tighten, and never relax again
+    assert stab.targets[0] == pytest.approx(0.3) and stab.targets[1] == 0.0
+    assert not stab.tightening
+    for _ in range(25):  # a new slip from the floor: tighten again
         stab.update(True, 0.004)
-    locked = stab.targets[0]
-    for _ in range(300):
+    for _ in range(30 + 50):  # settle, then relax 50 periods: -0.1 rad
         stab.update(False, 0.004)
-    assert stab.targets[0] == pytest.approx(locked)
+    assert stab.targets[0] == pytest.approx(0.8)
+    stab.update(True, 0.004)  # slip returns at 0.8 rad: the floor rises to 0.85
+    assert stab.floor[0] == pytest.approx(0.85) and stab.floor[2] == pytest.approx(0.85)
+    for _ in range(500):
+        stab.update(False, 0.004)
+    assert stab.targets[0] == pytest.approx(0.85) and stab.targets[2] == pytest.approx(0.85)
 
 
 def test_mlp_detector_learns_what_a_linear_model_cannot_and_round_trips(tmp_path):

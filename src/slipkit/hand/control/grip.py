@@ -4,11 +4,10 @@
   tighten its grip until slipping is no longer detected": a fixed motor step per control
   period while the detector calls slip, never loosening.
 * :class:`MinimalForceStabiliser`: tighten fast while slip is detected; once slip has been
-  quiet for a while, give back part of the squeeze added during that slip event (the
-  overshoot that detection and motor delays cause), never below the level at which the
-  event started; if slip returns while relaxing, tighten again and stop relaxing for good
-  after ``max_relaxations``. The paper wants minimal deformation; this keeps the grip near
-  the least force that held.
+  quiet for a while, relax step by step until slip returns or the floor is reached; a
+  slip while relaxing raises the floor to that grip plus a margin (the paper's "just
+  enough": the grip ends near the least force that holds, not at the overshoot that
+  detection and motor delays cause).
 
 Both act on motor position targets of the grasping fingers (the hand's only input) and
 report whether they are changing the grip (``tightening``), which a detector may use to
@@ -90,7 +89,8 @@ class PaperGrip:
 
 @dataclass(frozen=True)
 class StabiliserConfig:
-    """The minimal-force stabiliser."""
+    """The minimal-force stabiliser: tighten while slip is detected, then relax step by step
+    until slip returns (the paper's "just enough")."""
 
     tighten_rate_rad_s: float = param(
         6.0, unit="rad/s", gt=0.0, le=50.0, doc="Motor rate while slip is detected."
@@ -98,15 +98,21 @@ class StabiliserConfig:
     settle_s: float = param(
         0.12, unit="s", ge=0.0, le=5.0, doc="Quiet time (no slip detected) before relaxing."
     )
-    relax_fraction: float = param(
+    relax_rate_rad_s: float = param(
         0.5,
+        unit="rad/s",
         ge=0.0,
-        le=1.0,
-        doc="Share of the squeeze added in the last slip event that is given back.",
+        le=50.0,
+        doc="Relaxing rate after a caught slip, down to the floor (0 = never relax: the "
+        "paper's rule with a faster tightening).",
     )
-    relax_rate_rad_s: float = param(0.5, unit="rad/s", gt=0.0, le=50.0, doc="Relaxing rate.")
-    max_relaxations: int = param(
-        2, ge=0, le=100, doc="Slip events after which the grip is never relaxed again."
+    margin_rad: float = param(
+        0.05,
+        unit="rad",
+        ge=0.0,
+        le=2.0,
+        doc="When slip returns while relaxing, the floor becomes that grip plus this margin: "
+        "the grip never relaxes below it again.",
     )
     max_motor_rad: float = param(6.0, unit="rad", gt=0.0, le=10.0, doc="Motor position limit.")
     fingers: tuple[int, ...] = param(
@@ -118,31 +124,38 @@ class StabiliserConfig:
 
 
 class MinimalForceStabiliser:
+    """Tighten at ``tighten_rate_rad_s`` while slip is detected; after ``settle_s`` without
+    slip, relax at ``relax_rate_rad_s`` down to the floor (at first the touch grip). If slip
+    returns while relaxing, the grip there was not enough: the floor rises to it plus
+    ``margin_rad`` (never lowered), the grip tightens again and later relaxes to the new
+    floor. The grip ends near the least that holds the object against the loads met so
+    far."""
+
     name = "minforce"
 
     def __init__(self, config: StabiliserConfig | None = None) -> None:
         self.config = config or StabiliserConfig()
         self.targets = np.zeros(N_FINGERS)
+        self.floor = np.zeros(N_FINGERS)
         self.tightening = False
+        self.reset(self.targets)
 
     def reset(self, targets: np.ndarray) -> None:
         self.targets = np.asarray(targets, float).copy()
+        self.floor = self.targets.copy()
         self.tightening = False
         self._state = "hold"
-        self._event_start = self.targets.copy()
-        self._relax_to = self.targets.copy()
         self._quiet_s = 0.0
-        self._events = 0
 
     def update(self, slip: bool, dt_s: float) -> np.ndarray:
         cfg = self.config
         f = list(cfg.fingers)
         if slip:
-            if self._state != "tighten":
-                if self._state == "hold":
-                    self._event_start = self.targets.copy()
-                self._events += 1
-                self._state = "tighten"
+            if self._state == "relax":  # relaxed too far: this grip does not hold
+                self.floor[f] = np.minimum(
+                    cfg.max_motor_rad, np.maximum(self.floor[f], self.targets[f] + cfg.margin_rad)
+                )
+            self._state = "tighten"
             self.targets[f] = np.minimum(
                 cfg.max_motor_rad, self.targets[f] + cfg.tighten_rate_rad_s * dt_s
             )
@@ -150,16 +163,11 @@ class MinimalForceStabiliser:
         elif self._state == "tighten":
             self._quiet_s += dt_s
             if self._quiet_s >= cfg.settle_s:
-                if self._events <= cfg.max_relaxations and cfg.relax_fraction > 0.0:
-                    added = self.targets - self._event_start
-                    self._relax_to = self.targets - cfg.relax_fraction * added
-                    self._state = "relax"
-                else:
-                    self._state = "hold"
+                self._state = "relax" if cfg.relax_rate_rad_s > 0.0 else "hold"
         elif self._state == "relax":
             step = cfg.relax_rate_rad_s * dt_s
-            self.targets[f] = np.maximum(self._relax_to[f], self.targets[f] - step)
-            if np.all(self.targets[f] <= self._relax_to[f] + 1e-12):
+            self.targets[f] = np.maximum(self.floor[f], self.targets[f] - step)
+            if np.all(self.targets[f] <= self.floor[f] + 1e-12):
                 self._state = "hold"
         self.tightening = self._state in ("tighten", "relax")
         return self.targets.copy()

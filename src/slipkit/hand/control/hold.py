@@ -58,7 +58,9 @@ class HoldController:
     def step(self, obs: HandObservation) -> Action[HandCommand]:
         pressure = self.health.pressure(obs.pressure)  # invalid readings: last valid ones
         load = self.health.load(obs.motor_load_n)
-        self.detector.observe_context(obs.motor_position_rad, bool(obs.arm_moving))
+        self.detector.observe_context(
+            obs.motor_position_rad, bool(obs.arm_moving), obs.arm_position_m
+        )
         self._slip = bool(self.detector.update(pressure, load, self.grip.tightening))
         self._targets = self.grip.update(self._slip, self.dt_s)
         events: list = []

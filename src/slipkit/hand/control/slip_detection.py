@@ -41,7 +41,7 @@ import numpy as np
 
 from slipkit.core.config import ConfigError, param, validate
 from slipkit.core.runs import write_text
-from slipkit.hand.interface import GRASP_FINGERS, N_FINGERS, N_PROXIMAL
+from slipkit.hand.interface import CONTROL_DT_S, GRASP_FINGERS, N_FINGERS, N_PROXIMAL
 
 __all__ = [
     "ThresholdConfig",
@@ -147,10 +147,10 @@ class SlipDetector(abc.ABC):
         self.score = 0.0
         self._recent: collections.deque = collections.deque(maxlen=self.confirm_samples)
 
-    def observe_context(self, motor_position_rad, arm_moving: bool) -> None:
-        """What the hand reports besides pressures and loads, before :meth:`update`
-        (the motor positions and whether the arm moves); detectors that use it keep it
-        (the base detector ignores it)."""
+    def observe_context(self, motor_position_rad, arm_moving: bool, arm_position_m=None) -> None:
+        """What the hand and arm report besides pressures and loads, before :meth:`update`
+        (the motor positions, whether the arm moves, the arm's hand position); detectors
+        that use it keep it (the base detector ignores it)."""
         return None
 
     @abc.abstractmethod
@@ -184,6 +184,7 @@ class SlipDetector(abc.ABC):
         tightening=None,
         motor_positions: np.ndarray | None = None,
         moving=None,
+        arm_positions: np.ndarray | None = None,
     ) -> np.ndarray:
         """Offline: the score of every sample of a recorded trace (for ROC curves)."""
         self.reset()
@@ -192,7 +193,8 @@ class SlipDetector(abc.ABC):
             load = None if loads is None else loads[t]
             tight = False if tightening is None else bool(tightening[t])
             position = None if motor_positions is None else motor_positions[t]
-            self.observe_context(position, False if moving is None else bool(moving[t]))
+            arm = None if arm_positions is None else arm_positions[t]
+            self.observe_context(position, False if moving is None else bool(moving[t]), arm)
             self.update(pressures[t], load, tight)
             out[t] = self.score
         return out
@@ -415,11 +417,14 @@ class LogisticModel:
 _PER_FINGER = ("shape", "jerk", "load_rate_1", "load_rate_3", "centroid_shift")
 #: the motor feature set's additions: per grasping finger, then the arm
 _MOTOR = ("motor_load_rate_1", "motor_load_rate_3", "log_motor_load", "motor_step_crad")
+#: the arm's own motion (its replayed hand position): acceleration (world x, y, z and its
+#: size, in units of 10 m/s^2) and the change of the acceleration over 3 samples
+_ARM = ("arm_acc_x", "arm_acc_y", "arm_acc_z", "arm_acc", "arm_jerk", "arm_moving")
 FEATURE_SETS = ("pressure", "motor")
 
 
 def _n_learned_features(history: int, feature_set: str = "pressure") -> int:
-    extra = 2 * len(_MOTOR) + 1 if feature_set == "motor" else 0
+    extra = 2 * len(_MOTOR) + len(_ARM) if feature_set == "motor" else 0
     return 2 * len(_PER_FINGER) * history + 3 + extra
 
 
@@ -427,7 +432,7 @@ def learned_feature_names(history: int, feature_set: str = "pressure") -> tuple[
     names = [f"{n}.f{f}[t-{k}]" for k in range(history) for f in (0, 1) for n in _PER_FINGER]
     names += ["log_load", "max_abs_diff", "tightening"]
     if feature_set == "motor":
-        names += [f"{n}.f{f}" for f in (0, 1) for n in _MOTOR] + ["arm_moving"]
+        names += [f"{n}.f{f}" for f in (0, 1) for n in _MOTOR] + list(_ARM)
     return tuple(names)
 
 
@@ -449,6 +454,7 @@ class LearnedFeatures:
         self.history = history
         self.fingers, self.sensors = list(fingers), _sensor_slice(use_distal)
         self.floor = 4.0
+        self.dt_s = CONTROL_DT_S
         self.feature_set = feature_set
         self.reset()
 
@@ -460,11 +466,34 @@ class LearnedFeatures:
         self._hist: collections.deque = collections.deque(maxlen=4)
         self._loads: collections.deque = collections.deque(maxlen=4)
         self._positions: collections.deque = collections.deque(maxlen=2)
+        self._arm: collections.deque = collections.deque(maxlen=3)
+        self._acc: collections.deque = collections.deque(maxlen=4)
 
-    def motor_features(self, motor_load_n, motor_position_rad, moving: bool) -> np.ndarray:
+    def arm_features(self, arm_position_m, moving: bool) -> np.ndarray:
+        """The arm's acceleration (world x, y, z, size; units of 10 m/s^2, from the second
+        difference of its hand positions over the control period), the size of its change
+        over 3 samples, and the arm-moving flag: what lets the detector tell an inertial
+        load from a slip. A missing position counts as still."""
+        pos = (
+            np.zeros(3)
+            if arm_position_m is None
+            else np.nan_to_num(np.asarray(arm_position_m, float))
+        )
+        self._arm.append(pos)
+        acc = np.zeros(3)
+        if len(self._arm) == 3:
+            a = self._arm
+            acc = (a[2] - 2.0 * a[1] + a[0]) / (self.dt_s**2 * 10.0)
+        self._acc.append(acc)
+        jerk = float(np.linalg.norm(acc - self._acc[0]))
+        return np.array([*acc, float(np.linalg.norm(acc)), jerk, 1.0 if moving else 0.0])
+
+    def motor_features(
+        self, motor_load_n, motor_position_rad, moving: bool, arm_position_m=None
+    ) -> np.ndarray:
         """The motor set's additions: per grasping finger the motor load's relative change
         over 1 and 3 samples, its log level and the motor's step (centi-radians); then the
-        arm-moving flag. Missing readings count as unchanged."""
+        arm's motion (:meth:`arm_features`). Missing readings count as unchanged."""
         f = self.fingers
         load = np.zeros(len(f)) if motor_load_n is None else np.asarray(motor_load_n, float)[f]
         load = np.nan_to_num(np.maximum(load, 0.0))
@@ -476,7 +505,7 @@ class LearnedFeatures:
         per = np.column_stack(
             [(load - old1) / (old1 + 1.0), (load - old3) / (old3 + 1.0), np.log1p(load), 100 * step]
         )
-        return np.concatenate([per.ravel(), [1.0 if moving else 0.0]])
+        return np.concatenate([per.ravel(), self.arm_features(arm_position_m, moving)])
 
     def update(
         self,
@@ -485,6 +514,7 @@ class LearnedFeatures:
         motor_load_n=None,
         motor_position_rad=None,
         moving: bool = False,
+        arm_position_m=None,
     ) -> np.ndarray:
         p = np.asarray(pressure, float)[self.fingers, self.sensors]
         self._hist.append(p)
@@ -510,7 +540,9 @@ class LearnedFeatures:
         ctx = [math.log1p(float(p.sum())), diff, 1.0 if tightening else 0.0]
         out = [np.concatenate(list(self._win)), ctx]
         if self.feature_set == "motor":
-            out.append(self.motor_features(motor_load_n, motor_position_rad, moving))
+            out.append(
+                self.motor_features(motor_load_n, motor_position_rad, moving, arm_position_m)
+            )
         return np.concatenate(out)
 
 
@@ -523,21 +555,21 @@ class LearnedDetector(SlipDetector):
         self.model = model
         self.threshold = model.threshold
         self._features = LearnedFeatures(model.history, feature_set=model.feature_set)
-        self._context: tuple = (None, False)
+        self._context: tuple = (None, False, None)
         self.reset()
 
     def reset(self) -> None:
         self._features.reset()
         self._recent.clear()
         self.score = 0.0
-        self._context = (None, False)
+        self._context = (None, False, None)
 
-    def observe_context(self, motor_position_rad, arm_moving: bool) -> None:
-        self._context = (motor_position_rad, bool(arm_moving))
+    def observe_context(self, motor_position_rad, arm_moving: bool, arm_position_m=None) -> None:
+        self._context = (motor_position_rad, bool(arm_moving), arm_position_m)
 
     def _score(self, pressure, motor_load_n, tightening) -> float:
-        position, moving = self._context
-        x = self._features.update(pressure, tightening, motor_load_n, position, moving)
+        position, moving, arm = self._context
+        x = self._features.update(pressure, tightening, motor_load_n, position, moving, arm)
         return float(self.model.logit(x[None, :])[0])
 
 

@@ -265,8 +265,8 @@ def _recording_specs(cfg: HoldConfig) -> list[RecordingSpec]:
     conditions' fixed levels (split ``eval``: the least holding grip, never trained on)."""
     specs = []
     variants = [(lv, False, "slow") for lv in cfg.levels_rad] + [(0.05, True, "slow")]
-    if cfg.general:  # the closed loops' own grip changes, met in training
-        variants.append((0.05, True, "fast"))
+    if cfg.general:  # the closed loops' own grip changes, met in training, at light and firm grips
+        variants += [(0.05, True, "fast"), (0.05, True, "pulses"), (0.7, True, "pulses")]
     for sc in cfg.training_conditions():
         for i, (lv, ramp, kind) in enumerate(variants):
             specs.append(

@@ -22,6 +22,7 @@ __all__ = [
     "slip_events",
     "quiet_mask",
     "grip_change_mask",
+    "slip_positives",
     "trial_metrics",
     "roc_curve",
     "calibrate_detector",
@@ -66,6 +67,20 @@ def quiet_mask(label: np.ndarray, speed_mm_s: np.ndarray, dt: float) -> np.ndarr
     for i in np.flatnonzero(np.asarray(speed_mm_s) >= 1.5):
         quiet[max(0, i - creep_pad) : i + creep_pad + 1] = False
     return quiet
+
+
+def slip_positives(label: np.ndarray, slip_mm: np.ndarray, dt: float) -> np.ndarray:
+    """The training positives: labelled samples of slip events whose object moved a net
+    0.5 mm or more in the hand (an elastic oscillation under an inertial load, labelled
+    where its speed passes the slip speed but returning to where it was, is neither a
+    positive nor a quiet negative)."""
+    out = np.zeros(len(label), dtype=bool)
+    lab = np.asarray(label) > 0.5
+    for a, b in slip_events(label, slip_mm, dt):
+        lo, hi = max(0, a - 1), min(len(slip_mm) - 1, b + 1)
+        if abs(float(slip_mm[hi]) - float(slip_mm[lo])) >= 0.5:
+            out[a : b + 1] = lab[a : b + 1]
+    return out
 
 
 def grip_change_mask(tight: np.ndarray, dt: float) -> np.ndarray:
@@ -179,6 +194,7 @@ def calibrate_detector(
             tr["tight"],
             tr.get("motor_position"),
             tr.get("moving"),
+            tr.get("arm_position"),
         )
         for tr in traces
     ]
@@ -237,9 +253,10 @@ def train_detector(traces: list[dict], name: str, epochs: int = 300) -> Logistic
             motor_loads=tr.get("motor_load"),
             motor_positions=tr.get("motor_position"),
             moving=tr.get("moving"),
+            arm_positions=tr.get("arm_position"),
         )
         q = quiet_mask(tr["label"], tr["speed"], 0.004)
-        pos = tr["label"] > 0.5
+        pos = slip_positives(tr["label"], tr["slip_mm"], 0.004)
         keep = pos | q
         xs.append(x[keep])
         ys.append(pos[keep])

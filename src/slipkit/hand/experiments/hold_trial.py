@@ -70,9 +70,23 @@ _TRACE_KEYS = ("det", "score", "label", "slip_mm", "speed", "grip", "moving", "p
 #: the recordings that change the grip during the movement, by name: (start s, end s,
 #: motor step per period rad) windows. ``slow``: +2.5 rad/s while the arm holds still;
 #: ``fast``: the closed loops' own rates, +6 rad/s then -0.5 rad/s (the stabiliser's relax)
+#: ``pulses``: what a closed loop does while the arm moves, short +6 rad/s bursts (one to
+#: four control periods' worth of alarms) and -0.5 rad/s relaxing, through the lift, the
+#: carry or shake and the pulls
 RAMPS = {
     "slow": ((1.2, 1.5, 0.01),),
     "fast": ((2.3, 2.45, 0.024), (2.6, 3.0, -0.002)),
+    "pulses": (
+        (0.45, 0.49, 0.024),
+        (0.7, 0.72, 0.024),
+        (1.3, 1.36, 0.024),
+        (1.45, 1.75, -0.002),
+        (1.9, 1.93, 0.024),
+        (2.1, 2.14, 0.024),
+        (2.3, 2.8, -0.002),
+        (3.0, 3.04, 0.024),
+        (3.3, 3.8, -0.002),
+    ),
 }
 
 
@@ -295,7 +309,12 @@ class _HoldTrace:
         self._ctrl = ctrl
         self.rows: dict[str, list] = {k: [] for k in _TRACE_KEYS}
         self.pressures: list[np.ndarray] = []
-        self.channels: dict[str, list] = {"motor_load": [], "motor_position": [], "command": []}
+        self.channels: dict[str, list] = {
+            "motor_load": [],
+            "motor_position": [],
+            "command": [],
+            "arm_position": [],
+        }
         self.last = None
         self.dropped = False
 
@@ -305,6 +324,7 @@ class _HoldTrace:
         self.channels["motor_load"].append(np.asarray(obs.motor_load_n, np.float32))
         self.channels["motor_position"].append(np.asarray(obs.motor_position_rad, np.float32))
         self.channels["command"].append(np.asarray(action.command.motor_position_rad, np.float32))
+        self.channels["arm_position"].append(np.asarray(obs.arm_position_m, float))
         rec["det"].append(action.has(SlipDetected))
         rec["tight"].append(action.has(Tightened))
         rec["score"].append(self._ctrl.diagnostics().score)

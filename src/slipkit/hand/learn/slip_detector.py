@@ -31,9 +31,10 @@ def learned_features_of_trace(
     motor_loads: np.ndarray | None = None,
     motor_positions: np.ndarray | None = None,
     moving: np.ndarray | None = None,
+    arm_positions: np.ndarray | None = None,
 ) -> np.ndarray:
     """The learned detector's inputs for every sample of a recorded trace (the motor set
-    also reads the trace's motor loads, motor positions and arm-moving flags)."""
+    also reads the trace's motor loads, motor positions, arm-moving flags and arm positions)."""
     feats = LearnedFeatures(history, feature_set=feature_set)
     rows = []
     for t in range(len(pressures)):
@@ -45,6 +46,7 @@ def learned_features_of_trace(
                 None if motor_loads is None else motor_loads[t],
                 None if motor_positions is None else motor_positions[t],
                 False if moving is None else bool(moving[t] > 0.5),
+                None if arm_positions is None else arm_positions[t],
             )
         )
     return np.asarray(rows)
