@@ -115,7 +115,7 @@ def test_paper_grip_tightens_while_slipping_and_never_loosens():
 def test_stabiliser_relaxes_until_slip_returns_then_keeps_that_grip_plus_a_margin():
     """Caught slip: +6 rad/s; quiet: relax at 0.5 rad/s down to the touch grip; slip again
     while relaxing: the floor becomes that grip + 0.05 rad, and the grip settles there."""
-    stab = MinimalForceStabiliser(StabiliserConfig())
+    stab = MinimalForceStabiliser(StabiliserConfig(relax_gain_per_s=0.0))
     stab.reset(np.array([0.3, 0.0, 0.3]))
     for _ in range(25):  # 100 ms of slip at 6 rad/s: +0.6 rad
         stab.update(True, 0.004)
@@ -134,6 +134,17 @@ def test_stabiliser_relaxes_until_slip_returns_then_keeps_that_grip_plus_a_margi
     for _ in range(500):
         stab.update(False, 0.004)
     assert stab.targets[0] == pytest.approx(0.85) and stab.targets[2] == pytest.approx(0.85)
+    # while the arm moves it waits; the default relaxes 2 rad in under 1.8 s (0.5 rad/s: 4 s)
+    fast = MinimalForceStabiliser()
+    fast.reset(np.array([0.3, 0.0, 0.3]))
+    for _ in range(84):  # +2 rad
+        fast.update(True, 0.004)
+    for _ in range(200):
+        fast.update(False, 0.004, arm_moving=True)
+    assert fast.targets[0] == pytest.approx(0.3 + 84 * 0.024)
+    for _ in range(30 + 450):
+        fast.update(False, 0.004)
+    assert fast.targets[0] == pytest.approx(0.3)
 
 
 def test_mlp_detector_learns_what_a_linear_model_cannot_and_round_trips(tmp_path):

@@ -78,7 +78,7 @@ class PaperGrip:
         self.targets = np.asarray(targets, float).copy()
         self.tightening = False
 
-    def update(self, slip: bool, dt_s: float) -> np.ndarray:
+    def update(self, slip: bool, dt_s: float, arm_moving: bool = False) -> np.ndarray:
         cfg = self.config
         self.tightening = bool(slip)
         if slip:
@@ -106,6 +106,22 @@ class StabiliserConfig:
         doc="Relaxing rate after a caught slip, down to the floor (0 = never relax: the "
         "paper's rule with a faster tightening).",
     )
+    relax_gain_per_s: float = param(
+        1.0,
+        unit="1/s",
+        ge=0.0,
+        le=100.0,
+        doc="Relaxing also gives back this share per second of the squeeze above the floor "
+        "(far above it, e.g. after a long tightening, the grip comes down fast, near it "
+        "slowly).",
+    )
+    relax_max_rad_s: float = param(
+        2.0,
+        unit="rad/s",
+        gt=0.0,
+        le=50.0,
+        doc="The fastest relaxing (faster, the grip's own pressure drop reads as slip).",
+    )
     margin_rad: float = param(
         0.05,
         unit="rad",
@@ -113,6 +129,17 @@ class StabiliserConfig:
         le=2.0,
         doc="When slip returns while relaxing, the floor becomes that grip plus this margin: "
         "the grip never relaxes below it again.",
+    )
+    reprobe: bool = param(
+        True,
+        doc="A new slip while holding (the load changed) lowers the floor to the touch grip "
+        "again: the next relaxing finds the grip the new load needs (False: the floor only "
+        "rises).",
+    )
+    still_to_relax: bool = param(
+        True,
+        doc="Relax only while the arm is still (its own state): a slip under the arm's "
+        "inertial loads says nothing about the grip the object needs at rest.",
     )
     max_motor_rad: float = param(6.0, unit="rad", gt=0.0, le=10.0, doc="Motor position limit.")
     fingers: tuple[int, ...] = param(
@@ -143,18 +170,24 @@ class MinimalForceStabiliser:
     def reset(self, targets: np.ndarray) -> None:
         self.targets = np.asarray(targets, float).copy()
         self.floor = self.targets.copy()
+        self._touch = self.targets.copy()
         self.tightening = False
         self._state = "hold"
         self._quiet_s = 0.0
 
-    def update(self, slip: bool, dt_s: float) -> np.ndarray:
+    def update(self, slip: bool, dt_s: float, arm_moving: bool = False) -> np.ndarray:
+        """One control period: ``slip`` the detector's call, ``arm_moving`` the arm's own
+        state (with ``still_to_relax``, relaxing waits while the arm moves)."""
         cfg = self.config
         f = list(cfg.fingers)
+        wait = cfg.still_to_relax and arm_moving
         if slip:
-            if self._state == "relax":  # relaxed too far: this grip does not hold
+            if self._state == "relax" and not wait:  # relaxed too far: this grip does not hold
                 self.floor[f] = np.minimum(
                     cfg.max_motor_rad, np.maximum(self.floor[f], self.targets[f] + cfg.margin_rad)
                 )
+            elif self._state == "hold" and cfg.reprobe:  # the load changed: probe afresh
+                self.floor[f] = self._touch[f]
             self._state = "tighten"
             self.targets[f] = np.minimum(
                 cfg.max_motor_rad, self.targets[f] + cfg.tighten_rate_rad_s * dt_s
@@ -164,8 +197,12 @@ class MinimalForceStabiliser:
             self._quiet_s += dt_s
             if self._quiet_s >= cfg.settle_s:
                 self._state = "relax" if cfg.relax_rate_rad_s > 0.0 else "hold"
-        elif self._state == "relax":
-            step = cfg.relax_rate_rad_s * dt_s
+        elif self._state == "relax" and not wait:
+            excess = np.maximum(0.0, self.targets[f] - self.floor[f])
+            rate = np.minimum(
+                cfg.relax_max_rad_s, cfg.relax_rate_rad_s + cfg.relax_gain_per_s * excess
+            )
+            step = rate * dt_s
             self.targets[f] = np.maximum(self.floor[f], self.targets[f] - step)
             if np.all(self.targets[f] <= self.floor[f] + 1e-12):
                 self._state = "hold"

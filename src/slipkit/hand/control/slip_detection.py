@@ -548,7 +548,7 @@ class LearnedFeatures:
 
 class LearnedDetector(SlipDetector):
     name = "learned"
-    confirm_samples = 2
+    confirm_samples = 3
 
     def __init__(self, model: LogisticModel) -> None:
         super().__init__()

@@ -200,11 +200,19 @@ def calibrate_detector(
     ]
     if not traces:
         return det.threshold, scores
+    # the candidates: the scores of the samples whose alarms count (quiet, no grip change),
+    # so the last one, just above their largest, raises none
     quiet_scores = np.concatenate(
-        [s[quiet_mask(tr["label"], tr["speed"], dt)] for s, tr in zip(scores, traces, strict=True)]
+        [
+            s[quiet_mask(tr["label"], tr["speed"], dt) & ~grip_change_mask(tr["tight"], dt)]
+            for s, tr in zip(scores, traces, strict=True)
+        ]
     )
+    if quiet_scores.size == 0:
+        return det.threshold, scores
     cands = np.unique(np.quantile(quiet_scores, np.linspace(0.9, 1.0, 201)))
-    cands = np.concatenate([cands, [quiet_scores.max() * 1.05 + 1e-9]])
+    top = quiet_scores.max()
+    cands = np.concatenate([cands, [top + 1e-6 * max(1.0, abs(top))]])
     motion_min = (
         sum(
             float((quiet_mask(tr["label"], tr["speed"], dt) & (tr["moving"] > 0.5)).sum()) * dt
