@@ -129,7 +129,10 @@ def test_stabiliser_relaxes_until_slip_returns_then_keeps_that_grip_plus_a_margi
     for _ in range(30 + 50):  # settle, then relax 50 periods: -0.1 rad
         stab.update(False, 0.004)
     assert stab.targets[0] == pytest.approx(0.8)
-    stab.update(True, 0.004)  # slip returns at 0.8 rad: the floor rises to 0.85
+    stab.update(True, 0.004)  # slip returns at 0.8 rad; a one-sample call moves no floor
+    assert stab.floor[0] == pytest.approx(0.3)
+    for _ in range(4):  # called for 20 ms: the floor rises to 0.8 + 0.05 rad
+        stab.update(True, 0.004)
     assert stab.floor[0] == pytest.approx(0.85) and stab.floor[2] == pytest.approx(0.85)
     for _ in range(500):
         stab.update(False, 0.004)
@@ -145,6 +148,10 @@ def test_stabiliser_relaxes_until_slip_returns_then_keeps_that_grip_plus_a_margi
     for _ in range(30 + 450):
         fast.update(False, 0.004)
     assert fast.targets[0] == pytest.approx(0.3)
+    # a finger at its motor's load limit is not tightened further (no wind-up)
+    before = fast.targets.copy()
+    fast.update(True, 0.004, motor_load_n=np.array([150.0, 0.0, 20.0]))
+    assert fast.targets[0] == before[0] and fast.targets[2] == pytest.approx(before[2] + 0.024)
 
 
 def test_mlp_detector_learns_what_a_linear_model_cannot_and_round_trips(tmp_path):

@@ -78,7 +78,9 @@ class PaperGrip:
         self.targets = np.asarray(targets, float).copy()
         self.tightening = False
 
-    def update(self, slip: bool, dt_s: float, arm_moving: bool = False) -> np.ndarray:
+    def update(
+        self, slip: bool, dt_s: float, arm_moving: bool = False, motor_load_n=None
+    ) -> np.ndarray:
         cfg = self.config
         self.tightening = bool(slip)
         if slip:
@@ -130,11 +132,28 @@ class StabiliserConfig:
         doc="When slip returns while relaxing, the floor becomes that grip plus this margin: "
         "the grip never relaxes below it again.",
     )
+    floor_confirm_s: float = param(
+        0.02,
+        unit="s",
+        ge=0.0,
+        le=1.0,
+        doc="A slip while relaxing raises the floor once it has been called this long (a "
+        "shorter call, e.g. the relaxing's own pressure drop read as slip, tightens a "
+        "little and relaxing goes on to the old floor).",
+    )
     reprobe: bool = param(
         True,
         doc="A new slip while holding (the load changed) lowers the floor to the touch grip "
         "again: the next relaxing finds the grip the new load needs (False: the floor only "
         "rises).",
+    )
+    saturated_load_n: float = param(
+        145.0,
+        unit="N",
+        gt=0.0,
+        le=1000.0,
+        doc="A finger whose motor load reaches this (just below the motor's limit, 150 N "
+        "here) is not tightened further.",
     )
     still_to_relax: bool = param(
         True,
@@ -152,11 +171,13 @@ class StabiliserConfig:
 
 class MinimalForceStabiliser:
     """Tighten at ``tighten_rate_rad_s`` while slip is detected; after ``settle_s`` without
-    slip, relax at ``relax_rate_rad_s`` down to the floor (at first the touch grip). If slip
-    returns while relaxing, the grip there was not enough: the floor rises to it plus
-    ``margin_rad`` (never lowered), the grip tightens again and later relaxes to the new
-    floor. The grip ends near the least that holds the object against the loads met so
-    far."""
+    slip (and, with ``still_to_relax``, with the arm still), relax (``relax_rate_rad_s`` plus
+    ``relax_gain_per_s`` of the excess, at most ``relax_max_rad_s``) down to the floor, at
+    first the touch grip. If slip returns while relaxing and lasts ``floor_confirm_s``, the
+    grip there was not enough: the floor rises to it plus ``margin_rad``, the grip
+    tightens again and later relaxes to the new floor. A new slip while holding (the load
+    changed) lowers the floor to the touch grip again (``reprobe``). The grip ends near the
+    least that holds the object against the current load."""
 
     name = "minforce"
 
@@ -174,26 +195,40 @@ class MinimalForceStabiliser:
         self.tightening = False
         self._state = "hold"
         self._quiet_s = 0.0
+        self._probe: np.ndarray | None = None  # the grip where slip returned while relaxing
+        self._probe_s = 0.0
 
-    def update(self, slip: bool, dt_s: float, arm_moving: bool = False) -> np.ndarray:
+    def update(
+        self, slip: bool, dt_s: float, arm_moving: bool = False, motor_load_n=None
+    ) -> np.ndarray:
         """One control period: ``slip`` the detector's call, ``arm_moving`` the arm's own
-        state (with ``still_to_relax``, relaxing waits while the arm moves)."""
+        state (with ``still_to_relax``, relaxing waits while the arm moves), the motor
+        loads (a finger at its motor's load limit is not tightened further: its target
+        would only run ahead, travel the relaxing must later give back for nothing)."""
         cfg = self.config
         f = list(cfg.fingers)
         wait = cfg.still_to_relax and arm_moving
         if slip:
-            if self._state == "relax" and not wait:  # relaxed too far: this grip does not hold
-                self.floor[f] = np.minimum(
-                    cfg.max_motor_rad, np.maximum(self.floor[f], self.targets[f] + cfg.margin_rad)
-                )
+            if self._state == "relax" and not wait:  # relaxed too far? (once it lasts)
+                self._probe, self._probe_s = self.targets[f].copy(), 0.0
             elif self._state == "hold" and cfg.reprobe:  # the load changed: probe afresh
                 self.floor[f] = self._touch[f]
+            if self._probe is not None:
+                self._probe_s += dt_s
+                if self._probe_s >= cfg.floor_confirm_s - 1e-12:  # this grip does not hold
+                    self.floor[f] = np.minimum(
+                        cfg.max_motor_rad, np.maximum(self.floor[f], self._probe + cfg.margin_rad)
+                    )
+                    self._probe = None
             self._state = "tighten"
-            self.targets[f] = np.minimum(
-                cfg.max_motor_rad, self.targets[f] + cfg.tighten_rate_rad_s * dt_s
-            )
+            step = np.full(len(f), cfg.tighten_rate_rad_s * dt_s)
+            if motor_load_n is not None:
+                load = np.nan_to_num(np.asarray(motor_load_n, float)[f], nan=0.0)
+                step[load >= cfg.saturated_load_n] = 0.0
+            self.targets[f] = np.minimum(cfg.max_motor_rad, self.targets[f] + step)
             self._quiet_s = 0.0
         elif self._state == "tighten":
+            self._probe = None
             self._quiet_s += dt_s
             if self._quiet_s >= cfg.settle_s:
                 self._state = "relax" if cfg.relax_rate_rad_s > 0.0 else "hold"

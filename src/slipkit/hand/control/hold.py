@@ -62,7 +62,7 @@ class HoldController:
             obs.motor_position_rad, bool(obs.arm_moving), obs.arm_position_m
         )
         self._slip = bool(self.detector.update(pressure, load, self.grip.tightening))
-        self._targets = self.grip.update(self._slip, self.dt_s, bool(obs.arm_moving))
+        self._targets = self.grip.update(self._slip, self.dt_s, bool(obs.arm_moving), load)
         events: list = []
         if self._slip:
             events.append(SlipDetected(obs.time_s, float(self.detector.score)))

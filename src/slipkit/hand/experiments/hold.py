@@ -261,12 +261,17 @@ def _scenario_fields(cfg: HoldConfig, sc: HandScenario) -> dict:
 # ---------------------------------------------------------------------- trial lists
 def _recording_specs(cfg: HoldConfig) -> list[RecordingSpec]:
     """Per training condition: one recording per fixed squeeze level, plus one that
-    tightens (alternately split train / test); protocol general adds the evaluation
+    tightens (alternately split train / test); protocol general adds recordings with the
+    closed loops' own grip changes (:data:`~.hold_trial.RAMPS`) and the evaluation
     conditions' fixed levels (split ``eval``: the least holding grip, never trained on)."""
     specs = []
     variants = [(lv, False, "slow") for lv in cfg.levels_rad] + [(0.05, True, "slow")]
     if cfg.general:  # the closed loops' own grip changes, met in training, at light and firm grips
-        variants += [(0.05, True, "fast"), (0.05, True, "pulses"), (0.7, True, "pulses")]
+        variants += [
+            (0.05, True, "fast"),
+            (0.05, True, "pulses"),
+            (0.7, True, "pulses"),
+        ]
     for sc in cfg.training_conditions():
         for i, (lv, ramp, kind) in enumerate(variants):
             specs.append(
