@@ -4,11 +4,10 @@
   tighten its grip until slipping is no longer detected": a fixed motor step per control
   period while the detector calls slip, never loosening.
 * :class:`MinimalForceStabiliser`: tighten fast while slip is detected; once slip has been
-  quiet for a while, give back part of the squeeze added during that slip event (the
-  overshoot that detection and motor delays cause), never below the level at which the
-  event started; if slip returns while relaxing, tighten again and stop relaxing for good
-  after ``max_relaxations``. The paper wants minimal deformation; this keeps the grip near
-  the least force that held.
+  quiet for a while, relax step by step until slip returns or the floor is reached; a
+  slip while relaxing raises the floor to that grip plus a margin (the paper's "just
+  enough": the grip ends near the least force that holds, not at the overshoot that
+  detection and motor delays cause).
 
 Both act on motor position targets of the grasping fingers (the hand's only input) and
 report whether they are changing the grip (``tightening``), which a detector may use to
@@ -79,7 +78,9 @@ class PaperGrip:
         self.targets = np.asarray(targets, float).copy()
         self.tightening = False
 
-    def update(self, slip: bool, dt_s: float) -> np.ndarray:
+    def update(
+        self, slip: bool, dt_s: float, arm_moving: bool = False, motor_load_n=None
+    ) -> np.ndarray:
         cfg = self.config
         self.tightening = bool(slip)
         if slip:
@@ -90,7 +91,8 @@ class PaperGrip:
 
 @dataclass(frozen=True)
 class StabiliserConfig:
-    """The minimal-force stabiliser."""
+    """The minimal-force stabiliser: tighten while slip is detected, then relax step by step
+    until slip returns (the paper's "just enough")."""
 
     tighten_rate_rad_s: float = param(
         6.0, unit="rad/s", gt=0.0, le=50.0, doc="Motor rate while slip is detected."
@@ -98,15 +100,65 @@ class StabiliserConfig:
     settle_s: float = param(
         0.12, unit="s", ge=0.0, le=5.0, doc="Quiet time (no slip detected) before relaxing."
     )
-    relax_fraction: float = param(
+    relax_rate_rad_s: float = param(
         0.5,
+        unit="rad/s",
+        ge=0.0,
+        le=50.0,
+        doc="Relaxing rate after a caught slip, down to the floor (0 = never relax: the "
+        "paper's rule with a faster tightening).",
+    )
+    relax_gain_per_s: float = param(
+        1.0,
+        unit="1/s",
+        ge=0.0,
+        le=100.0,
+        doc="Relaxing also gives back this share per second of the squeeze above the floor "
+        "(far above it, e.g. after a long tightening, the grip comes down fast, near it "
+        "slowly).",
+    )
+    relax_max_rad_s: float = param(
+        2.0,
+        unit="rad/s",
+        gt=0.0,
+        le=50.0,
+        doc="The fastest relaxing (faster, the grip's own pressure drop reads as slip).",
+    )
+    margin_rad: float = param(
+        0.05,
+        unit="rad",
+        ge=0.0,
+        le=2.0,
+        doc="When slip returns while relaxing, the floor becomes that grip plus this margin: "
+        "the grip never relaxes below it again.",
+    )
+    floor_confirm_s: float = param(
+        0.02,
+        unit="s",
         ge=0.0,
         le=1.0,
-        doc="Share of the squeeze added in the last slip event that is given back.",
+        doc="A slip while relaxing raises the floor once it has been called this long (a "
+        "shorter call, e.g. the relaxing's own pressure drop read as slip, tightens a "
+        "little and relaxing goes on to the old floor).",
     )
-    relax_rate_rad_s: float = param(0.5, unit="rad/s", gt=0.0, le=50.0, doc="Relaxing rate.")
-    max_relaxations: int = param(
-        2, ge=0, le=100, doc="Slip events after which the grip is never relaxed again."
+    reprobe: bool = param(
+        True,
+        doc="A new slip while holding (the load changed) lowers the floor to the touch grip "
+        "again: the next relaxing finds the grip the new load needs (False: the floor only "
+        "rises).",
+    )
+    saturated_load_n: float = param(
+        145.0,
+        unit="N",
+        gt=0.0,
+        le=1000.0,
+        doc="A finger whose motor load reaches this (just below the motor's limit, 150 N "
+        "here) is not tightened further.",
+    )
+    still_to_relax: bool = param(
+        True,
+        doc="Relax only while the arm is still (its own state): a slip under the arm's "
+        "inertial loads says nothing about the grip the object needs at rest.",
     )
     max_motor_rad: float = param(6.0, unit="rad", gt=0.0, le=10.0, doc="Motor position limit.")
     fingers: tuple[int, ...] = param(
@@ -118,48 +170,76 @@ class StabiliserConfig:
 
 
 class MinimalForceStabiliser:
+    """Tighten at ``tighten_rate_rad_s`` while slip is detected; after ``settle_s`` without
+    slip (and, with ``still_to_relax``, with the arm still), relax (``relax_rate_rad_s`` plus
+    ``relax_gain_per_s`` of the excess, at most ``relax_max_rad_s``) down to the floor, at
+    first the touch grip. If slip returns while relaxing and lasts ``floor_confirm_s``, the
+    grip there was not enough: the floor rises to it plus ``margin_rad``, the grip
+    tightens again and later relaxes to the new floor. A new slip while holding (the load
+    changed) lowers the floor to the touch grip again (``reprobe``). The grip ends near the
+    least that holds the object against the current load."""
+
     name = "minforce"
 
     def __init__(self, config: StabiliserConfig | None = None) -> None:
         self.config = config or StabiliserConfig()
         self.targets = np.zeros(N_FINGERS)
+        self.floor = np.zeros(N_FINGERS)
         self.tightening = False
+        self.reset(self.targets)
 
     def reset(self, targets: np.ndarray) -> None:
         self.targets = np.asarray(targets, float).copy()
+        self.floor = self.targets.copy()
+        self._touch = self.targets.copy()
         self.tightening = False
         self._state = "hold"
-        self._event_start = self.targets.copy()
-        self._relax_to = self.targets.copy()
         self._quiet_s = 0.0
-        self._events = 0
+        self._probe: np.ndarray | None = None  # the grip where slip returned while relaxing
+        self._probe_s = 0.0
 
-    def update(self, slip: bool, dt_s: float) -> np.ndarray:
+    def update(
+        self, slip: bool, dt_s: float, arm_moving: bool = False, motor_load_n=None
+    ) -> np.ndarray:
+        """One control period: ``slip`` the detector's call, ``arm_moving`` the arm's own
+        state (with ``still_to_relax``, relaxing waits while the arm moves), the motor
+        loads (a finger at its motor's load limit is not tightened further: its target
+        would only run ahead, travel the relaxing must later give back for nothing)."""
         cfg = self.config
         f = list(cfg.fingers)
+        wait = cfg.still_to_relax and arm_moving
         if slip:
-            if self._state != "tighten":
-                if self._state == "hold":
-                    self._event_start = self.targets.copy()
-                self._events += 1
-                self._state = "tighten"
-            self.targets[f] = np.minimum(
-                cfg.max_motor_rad, self.targets[f] + cfg.tighten_rate_rad_s * dt_s
-            )
+            if self._state == "relax" and not wait:  # relaxed too far? (once it lasts)
+                self._probe, self._probe_s = self.targets[f].copy(), 0.0
+            elif self._state == "hold" and cfg.reprobe:  # the load changed: probe afresh
+                self.floor[f] = self._touch[f]
+            if self._probe is not None:
+                self._probe_s += dt_s
+                if self._probe_s >= cfg.floor_confirm_s - 1e-12:  # this grip does not hold
+                    self.floor[f] = np.minimum(
+                        cfg.max_motor_rad, np.maximum(self.floor[f], self._probe + cfg.margin_rad)
+                    )
+                    self._probe = None
+            self._state = "tighten"
+            step = np.full(len(f), cfg.tighten_rate_rad_s * dt_s)
+            if motor_load_n is not None:
+                load = np.nan_to_num(np.asarray(motor_load_n, float)[f], nan=0.0)
+                step[load >= cfg.saturated_load_n] = 0.0
+            self.targets[f] = np.minimum(cfg.max_motor_rad, self.targets[f] + step)
             self._quiet_s = 0.0
         elif self._state == "tighten":
+            self._probe = None
             self._quiet_s += dt_s
             if self._quiet_s >= cfg.settle_s:
-                if self._events <= cfg.max_relaxations and cfg.relax_fraction > 0.0:
-                    added = self.targets - self._event_start
-                    self._relax_to = self.targets - cfg.relax_fraction * added
-                    self._state = "relax"
-                else:
-                    self._state = "hold"
-        elif self._state == "relax":
-            step = cfg.relax_rate_rad_s * dt_s
-            self.targets[f] = np.maximum(self._relax_to[f], self.targets[f] - step)
-            if np.all(self.targets[f] <= self._relax_to[f] + 1e-12):
+                self._state = "relax" if cfg.relax_rate_rad_s > 0.0 else "hold"
+        elif self._state == "relax" and not wait:
+            excess = np.maximum(0.0, self.targets[f] - self.floor[f])
+            rate = np.minimum(
+                cfg.relax_max_rad_s, cfg.relax_rate_rad_s + cfg.relax_gain_per_s * excess
+            )
+            step = rate * dt_s
+            self.targets[f] = np.maximum(self.floor[f], self.targets[f] - step)
+            if np.all(self.targets[f] <= self.floor[f] + 1e-12):
                 self._state = "hold"
         self.tightening = self._state in ("tighten", "relax")
         return self.targets.copy()
