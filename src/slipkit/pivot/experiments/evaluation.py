@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from slipkit.core.config import ConfigError, load_mapping, param, validate
+from slipkit.core.progress import progress as progress_display
 from slipkit.core.executor import make_executor
 from slipkit.core.render import media_or_warning
 from slipkit.core.runs import TrialLog, write_json, write_text
@@ -562,6 +563,11 @@ def run_pivot_trials(ex, tasks, out: Path, progress, label: str = "evaluate") ->
         fresh: dict[int, list[TrialRecord]] = {}
         step = max(1, len(todo) // 10)
         missing = [_missing_methods(tasks[k], k, log) for k in todo]
+        # on a terminal a progress bar (core.progress); in logs the plain lines below
+        bar = progress_display(len(tasks), f"[{label}]", len(tasks) - len(todo), "trial")
+        if bar.mode != "bar":
+            bar.close()
+            bar = None
         for n, (j, res) in enumerate(ex.imap_unordered(pivot_task, missing), 1):
             k = todo[j]
             for r in res:
@@ -570,11 +576,15 @@ def run_pivot_trials(ex, tasks, out: Path, progress, label: str = "evaluate") ->
                     traces.append({"key": key, "trace": [list(x) for x in r.result.trace]})
                 log.append({"key": key, **r.row()})
             fresh[k] = res
-            if n % step == 0 or n == len(todo):
+            if bar is not None:
+                bar.update(1)
+            elif n % step == 0 or n == len(todo):
                 progress(
                     f"[{label}] {len(tasks) - len(todo) + n}/{len(tasks)} trials x "
                     f"{len(tasks[k][2])} methods ({time.perf_counter() - t0:.0f} s)"
                 )
+        if bar is not None:
+            bar.close()
         records: list[TrialRecord] = []
         for k, task in enumerate(tasks):
             for m in task[2]:
