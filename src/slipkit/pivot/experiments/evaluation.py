@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from slipkit.core.config import ConfigError, load_mapping, param, validate
-from slipkit.core.progress import progress as progress_display
 from slipkit.core.executor import make_executor
+from slipkit.core.progress import progress as progress_display
 from slipkit.core.render import media_or_warning
 from slipkit.core.runs import TrialLog, write_json, write_text
 from slipkit.pivot.control.catalog import CONTROLLER_NAMES, ControllerSpec
