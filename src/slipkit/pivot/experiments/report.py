@@ -61,6 +61,8 @@ def _family_table(per) -> str:
 
 
 def _set_tables(set_name: str, per, infeasible: int = 0) -> str:
+    # methods that did not run on this set (unseen.skip_methods) have no rows
+    per = {m: d for m, d in per.items() if d.overall.trials > 0} or per
     header = [
         "method",
         "within +-5 deg",
