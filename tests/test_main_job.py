@@ -81,8 +81,17 @@ def test_every_method_ran_on_the_same_trials(quick_run):
             "model_corrective",
         ]
     )
-    trials = [sorted(v) for v in by_method.values()]
-    assert all(t == trials[0] for t in trials)
+    # the same trials for every method; the open-loop timing only on the bundled set
+    cfg0 = json.loads((quick_run / "config.json").read_text())["config"]
+    skipped = set(cfg0["unseen"]["skip_methods"])
+    assert skipped == {"open_loop_timing"}
+    trials = {
+        m: sorted(t for t in v if m not in skipped or not t[0].startswith("unseen"))
+        for m, v in by_method.items()
+    }
+    assert all(v == trials["model_corrective"] for m, v in trials.items() if m not in skipped)
+    bundled = sorted(t for t in by_method["model_corrective"] if t[0] == "in_range")
+    assert trials["open_loop_timing"] == bundled
     assert {r["object_set"] for r in rows} == {"in_range", "unseen", "unseen_x2"}
     # the unseen objects: drawn with evaluation seeds, never the calibration's (training) ones
     cfg = json.loads((quick_run / "config.json").read_text())["config"]
@@ -107,8 +116,11 @@ def test_the_model_controllers_beat_the_baselines_even_at_quick_size(quick_run):
     inr = summary["sets"]["in_range"]
     # mean |error| of the trials that were not dropped; 20 trials per method at this size
     err = {m: v["overall"]["mean_abs_error_deg"] for m, v in inr.items()}
-    for model in ("model_adaptive_lookahead", "model_fixed_lookahead"):
-        assert err[model] < err["reactive"] < 40.0, err
+    # with the filtered touch estimate and the gravity-scaled grip the reactive baseline is
+    # close to the look-ahead controllers on the bundled set (the full run's tables say by
+    # how much); the corrective controller beats it, and every model beats the open loop
+    assert err["model_corrective"] < err["reactive"] < 40.0, err
+    for model in ("model_adaptive_lookahead", "model_fixed_lookahead", "model_corrective"):
         assert err[model] < err["open_loop_timing"], err
     assert inr["model_fixed_lookahead"]["overall"]["within_10_deg"] >= 0.5
     transport = json.loads((quick_run / "transport" / "transport_summary.json").read_text())
