@@ -19,10 +19,19 @@ def test_rotation_explains_the_dynamic_reading_translation_does_not():
     # a fast pivot: 300 deg/s of a footprint of 8 mm mean radius explains 8 * 5.24 = 42 a.u.
     assert all(guard.update(40.0, 300.0, 8.0, 0.01 * k) == "" for k in range(100))
     # the same reading with the bar (as touch sees it) at rest: a fast slide along the
-    # pads, reported on the third frame in a row
+    # pads, reported on the second frame over the threshold (2 of the last 3)
     guard.reset()
     fast = [bool(guard.update(30.0, 0.0, 8.0, 0.01 * k)) for k in range(3)]
-    assert fast == [False, False, True] and guard.excess == pytest.approx(30.0)
+    assert fast == [False, True, True] and guard.excess == pytest.approx(30.0)
+    # a light grip's chattering contact reads a fast slide high and low in turn: 2 of 3
+    # frames over the threshold report it; every frame in a row (min_frames_over=3) never
+    for need, expect in ((2, [False, False, True]), (3, [False, False, False])):
+        g = DropGuard(DropGuardConfig(threshold=25.0, frames=3, min_frames_over=need))
+        seen = [bool(g.update(v, 0.0, 8.0, 0.01 * k)) for k, v in enumerate([30.0, 10.0, 30.0])]
+        assert seen == expect
+    # a single spike is not a slide
+    guard.reset()
+    assert not any(guard.update(v, 0.0, 8.0, 0.01 * k) for k, v in enumerate([60.0, 1, 1, 1]))
     # a slow slide, 10 mm/s beyond the rotation: reported once about 8 mm have slid
     guard.reset()
     k = next(k for k in range(1000) if guard.update(10.0 + 42.0, 300.0, 8.0, 0.01 * k))

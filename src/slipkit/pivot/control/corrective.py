@@ -146,13 +146,31 @@ class CorrectiveConfig:
         "the trial: the object slides instead of turning at this grip and angle.",
     )
     max_correction_s: float = param(
-        2.0, unit="s", gt=0.1, le=30.0, doc="Re-close anyway after this long in a correction."
+        2.0,
+        unit="s",
+        gt=0.1,
+        le=30.0,
+        doc="Re-close after this long in a correction unless touch sees the object turning "
+        "(a correction that never restarted, or stalled) ...",
+    )
+    max_turning_correction_s: float = param(
+        6.0,
+        unit="s",
+        gt=0.1,
+        le=30.0,
+        doc="... and after this long in any case: a slow, steady turn (a grip held tight "
+        "after a caught slide) goes on to the target instead of being cut into short "
+        "corrections.",
     )
 
     def __post_init__(self) -> None:
         validate(self)
         if self.max_settle_s < self.min_settle_s:
             raise ConfigError("corrective.max_settle_s must be >= corrective.min_settle_s")
+        if self.max_turning_correction_s < self.max_correction_s:
+            raise ConfigError(
+                "corrective.max_turning_correction_s must be >= corrective.max_correction_s"
+            )
 
 
 def _gravity_factor(angle_deg: float) -> float:
@@ -340,7 +358,11 @@ class CorrectiveLookahead(AdaptiveLookahead):
         # step is what the dynamic channels feel first
         settled = t - self._t_phase > self.protocol.turn_window_s
         risk = self.drop_risk() if settled else ""
-        if reach or risk or t - self._t_phase >= c.max_correction_s:
+        in_phase = t - self._t_phase
+        timed_out = in_phase >= c.max_turning_correction_s or (
+            in_phase >= c.max_correction_s and not self._turning
+        )
+        if reach or risk or timed_out:
             self.correction_log.append(
                 CorrectionRecord(t, est, speed, self._lead(est), self._loosened)
             )

@@ -11,7 +11,7 @@ measure (a pad's force is its pressures times the taxel area). What neither expl
 translation: its integral over time estimates how far the object has slid along the pads.
 :class:`DropGuard` reports a drop risk when that slide exceeds ``max_slide_mm`` (the
 object would leave the fingers a few centimetres later) or when the excess stays above
-``threshold`` for ``frames`` frames in a row (a fast slide); the protocol then re-closes
+``threshold`` in ``min_frames_over`` of the last ``frames`` frames (a fast slide); the protocol then re-closes
 at once. Only
 touch (the dynamic channels and the touch estimate's speed) is read; no MuJoCo.
 """
@@ -49,7 +49,16 @@ class DropGuardConfig:
         doc="Unexplained dynamic reading (a.u., ~mm/s of translational slip) that counts "
         "as a fast slide ...",
     )
-    frames: int = param(3, ge=1, le=100, doc="... for this many frames in a row.")
+    frames: int = param(
+        3, ge=1, le=100, doc="... in at least min_frames_over of the last this many frames ..."
+    )
+    min_frames_over: int = param(
+        2,
+        ge=1,
+        le=100,
+        doc="... frames (a light grip's contact chatters, so a fast slide can read high and "
+        "low in turn; at least frames = min_frames_over: every frame in a row).",
+    )
     noise_floor: float = param(
         3.0,
         ge=0.0,
@@ -125,7 +134,7 @@ class DropGuard:
     def new_phase(self) -> None:
         """A new slip of the same trial (a correction): the phase's slide starts at 0, the
         trial's total goes on."""
-        self._over = 0
+        self._over: list[bool] = []
         self.excess = 0.0
         self.slide_mm = 0.0
         self._last_t = math.nan
@@ -164,13 +173,13 @@ class DropGuard:
             rate = self._force_rate(t, pressure_sum_kpa)
         rotation = c.rotation_gain * radius * math.radians(speed)
         self.excess = dynamic - rotation - c.force_rate_gain * rate
-        self._over = self._over + 1 if self.excess > c.threshold else 0
+        self._over = [*self._over, self.excess > c.threshold][-c.frames :]
         dt = t - self._last_t if math.isfinite(t) and math.isfinite(self._last_t) else 0.0
         self._last_t = t
         if self.excess > c.noise_floor and 0.0 < dt < 0.1:
             self.slide_mm += self.excess * dt
             self.total_slide_mm += self.excess * dt
-        if self._over >= c.frames:
+        if sum(self._over) >= min(c.min_frames_over, c.frames):
             return (
                 f"drop risk: the dynamic channels feel {dynamic:.1f} a.u. of sliding, "
                 f"{self.excess:.1f} more than the {speed:.0f} deg/s rotation touch sees"
