@@ -66,7 +66,7 @@ class DropGuardConfig:
         doc="Unexplained reading below this is noise and not integrated into the slide.",
     )
     max_slide_mm: float = param(
-        4.0,
+        3.0,
         unit="mm",
         gt=0.0,
         le=1e3,
