@@ -139,7 +139,7 @@ class CorrectiveConfig:
         "the command) / speed at the command.",
     )
     max_drop_risks: int = param(
-        2,
+        3,
         ge=1,
         le=20,
         doc="No further correction once the drop guard has re-closed this many times in "
