@@ -7,7 +7,7 @@ Controllers and hardware backends import these types; the simulated world in
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -96,6 +96,9 @@ class PivotObservation:
     ee_angle_deg: measured end-effector angle ``a``.
     grip_closing: measured finger position in gripper counts (0 open .. 255 closed).
     accelerometer_m_s2: raw reading of the object's accelerometer (object frame).
+    tool_position_m / tool_velocity_m_s / tool_accel_m_s2: the arm's own TCP state (base
+    frame: position from the arm's home, velocity, and the velocity's change over the last
+    frame), as the arm reports it; zeros when the arm does not move (or does not report).
     """
 
     time_s: float
@@ -104,6 +107,9 @@ class PivotObservation:
     ee_angle_deg: float
     grip_closing: float
     accelerometer_m_s2: np.ndarray
+    tool_position_m: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    tool_velocity_m_s: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    tool_accel_m_s2: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     def paper_inputs(self) -> np.ndarray:
         """The 60-vector (s, d, a, g) of the paper's equation (1), float32."""

@@ -580,6 +580,8 @@ class _PivotEpisode:
     arm_vel: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
     arm_target_pos: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
     arm_rate: float = 0.0
+    #: the arm's velocity at the last observation (m/s): its change is the reported acceleration
+    arm_vel_observed: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
     #: commands waiting out the gripper's latency: (due time s, command)
     pending: collections.deque = dataclasses.field(default_factory=collections.deque)
     #: episode start, MuJoCo time (s)
@@ -1081,6 +1083,9 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
         ep.accel_reading = accel
         closing = (d.qpos[ids.qfinger[0]] + d.qpos[ids.qfinger[1]]) * 1e3 / cfg.gripper.mm_per_count
         self._update_truth(forces)
+        vel = np.array(ep.arm_vel)
+        tool_accel = (vel - ep.arm_vel_observed) / CONTROL_DT_S
+        ep.arm_vel_observed = list(ep.arm_vel)
         return PivotObservation(
             time_s=round(d.time - ep.time0, 9),
             taxels_kpa=taxels,
@@ -1088,6 +1093,9 @@ class PivotWorld(MujocoWorld[PivotObservation, PivotCommand, PivotGroundTruth]):
             ee_angle_deg=math.degrees(ep.arm_angle),
             grip_closing=float(closing),
             accelerometer_m_s2=accel,
+            tool_position_m=np.array(ep.arm_pos),
+            tool_velocity_m_s=vel,
+            tool_accel_m_s2=tool_accel,
         )
 
     def _noise_draws(self) -> tuple[np.ndarray | None, list[float], np.ndarray | None]:

@@ -32,6 +32,7 @@ import numpy as np
 
 from slipkit.core.config import param, validate
 from slipkit.core.control import Action, Done, Event, Fault
+from slipkit.pivot.control.arm_motion import ArmMotion, ArmMotionConfig
 from slipkit.pivot.control.drop_guard import DropGuard, DropGuardConfig, footprint_radius_mm
 from slipkit.pivot.control.estimation import (
     StripeTemplateMatcher,
@@ -230,6 +231,9 @@ class PivotProtocol:
     drop_guard: DropGuardConfig = param(
         DropGuardConfig(), doc="Re-close when touch sees translational slip."
     )
+    arm_motion: ArmMotionConfig = param(  # hook: slipkit.pivot.control.arm_motion
+        ArmMotionConfig(), doc="No loosening while the arm's own TCP accelerates."
+    )
 
     def __post_init__(self) -> None:
         validate(self)
@@ -251,6 +255,7 @@ class PivotController:
         self.protocol = protocol or PivotProtocol()
         self.health = TaxelHealth(health)
         self.drop_guard = DropGuard(self.protocol.drop_guard)
+        self.arm_motion = ArmMotion(self.protocol.arm_motion)  # hook: arm_motion
 
     def reset(
         self, target_deg: float, initial_deg: float, open_position: int | None = None
@@ -285,6 +290,7 @@ class PivotController:
         self.last_prediction: np.ndarray | None = None
         self.health.reset()
         self.drop_guard.reset()
+        self.arm_motion.reset()  # hook: arm_motion
         self.drop_reason = ""
         self.taxels = np.zeros(0)
         self.dynamic = np.zeros(2)
@@ -300,6 +306,7 @@ class PivotController:
         if math.isfinite(finger):
             self._finger = finger
         self.estimate_deg = self.tracker.update(self.taxels, obs.ee_angle_deg)
+        self.arm_motion.update(obs)  # hook: arm_motion
         return self.taxels
 
     def diagnostics(self) -> PivotDiagnostics:
@@ -327,7 +334,8 @@ class PivotController:
             and math.isnan(self.response_delay_s)
             and pressure < 0.9 * self._hold_pressure
         ):
-            self.response_delay_s = t - self.t_open
+            # hook: arm_motion (the loosening resumed when the arm became steady)
+            self.response_delay_s = t - max(self.t_open, self.arm_motion.t_resumed)
 
     def step(self, obs) -> Action[int]:
         """One 100 Hz observation in, a gripper closing value (or None) and events out."""
@@ -448,7 +456,8 @@ class PivotController:
                 events = (SlipDetected(t, self._loosened_position(), self._turned_deg()),)
         elif not turning and t - self.t_slip < p.turn_window_s:
             turning = True  # a fresh slip: give touch one window to see it going on
-        elif not turning:
+        # hook: arm_motion (no loosening while the arm accelerates)
+        elif not turning and self.arm_motion.steady(t):
             self._offset *= math.exp(-CONTROL_DT_S / p.loosen_time_constant_s)
         self._turning = turning
         if math.isfinite(self.t_slip):

@@ -236,6 +236,12 @@ class TransportConfig:
         10.0, unit="deg", gt=0.0, le=45.0, doc="Success band around 90 deg."
     )
     seed: int = param(0, ge=0, doc="Trial seeds.")
+    controller: str = param(
+        "model_corrective",
+        choices=("model_adaptive_lookahead", "model_corrective"),
+        doc="The controller that carries the object (the corrective one with the "
+        "evaluation's corrective settings).",
+    )
 
     def __post_init__(self) -> None:
         validate(self)
@@ -764,7 +770,8 @@ def evaluate_transport(
     specs = draw_specs(
         dataclasses.replace(eval_cfg, seed=cfg.seed), objects, "transport", cfg.trials, [90.0], 99
     )
-    method = ControllerSpec("model_adaptive_lookahead", fit=fit)
+    corrective = eval_cfg.corrective if cfg.controller == "model_corrective" else None
+    method = ControllerSpec(cfg.controller, fit=fit, corrective=corrective)
     rules = EndRules(rest_s=max(eval_cfg.rest_s, 1.0), supervisor=eval_cfg.supervisor)
     tasks = []
     for s in specs:
