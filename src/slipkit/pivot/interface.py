@@ -96,9 +96,10 @@ class PivotObservation:
     ee_angle_deg: measured end-effector angle ``a``.
     grip_closing: measured finger position in gripper counts (0 open .. 255 closed).
     accelerometer_m_s2: raw reading of the object's accelerometer (object frame).
-    tool_position_m / tool_velocity_m_s / tool_accel_m_s2: the arm's own TCP state (base
-    frame: position from the arm's home, velocity, and the velocity's change over the last
-    frame), as the arm reports it; zeros when the arm does not move (or does not report).
+    tool_position_m / tool_velocity_m_s / tool_accel_m_s2: the arm's own TCP state, as the
+    arm reports it (m, m/s, m/s^2; the velocity's change over the last frame; the simulated
+    world's position is counted from the arm's home, hardware's is the base frame's);
+    velocity and acceleration are zeros while the arm does not move.
     """
 
     time_s: float

@@ -307,6 +307,8 @@ class CorrectiveLookahead(AdaptiveLookahead):
         waited = t - self._t_phase
         if waited < c.min_settle_s or (waited < c.max_settle_s and not self._at_rest(t)):
             return Action()
+        if not self.arm_motion.steady(t):  # hook: arm_motion (no correction while it accelerates)
+            return Action()
         w = c.settle_window_s
         rest = float(np.median([a for tt, a in self._history if tt >= t - w - 1e-9]))
         self.rest_estimates_deg.append(rest)
@@ -356,7 +358,7 @@ class CorrectiveLookahead(AdaptiveLookahead):
         turning = t - self._t_phase > p.turn_window_s and self._turned_deg() >= c.restart_deg
         if turning and not self._turning:
             self._offset *= math.exp(p.backoff_s / c.loosen_time_constant_s)
-        elif not turning:
+        elif not turning and self.arm_motion.steady(t):  # hook: arm_motion
             self._offset *= math.exp(-CONTROL_DT_S / c.loosen_time_constant_s)
         self._offset = max(self._offset, self.slide_offset)
         self._turning = turning

@@ -140,6 +140,7 @@ class HardwarePivot(World[PivotObservation, PivotCommand, PivotGroundTruth]):
         self._last_wake = math.nan
         self._obs: PivotObservation | None = None
         self._accel_angle = math.nan
+        self._tool: tuple[float, np.ndarray, np.ndarray] | None = None  # (t, position, velocity)
         #: (time s, what) of each gripper link loss and recovery, for the run record
         self.link_log: list[tuple[float, str]] = []
         self._link_ok = True
@@ -161,6 +162,7 @@ class HardwarePivot(World[PivotObservation, PivotCommand, PivotGroundTruth]):
         self._t0 = self._reading.time_s if self._reading is not None else 0.0
         self.timing = LoopTiming()
         self._accel_angle = math.nan
+        self._tool = None
         self.link_log, self._link_ok = [], True
         self.clock.start()
         self._last_wake = time.perf_counter()
@@ -237,6 +239,7 @@ class HardwarePivot(World[PivotObservation, PivotCommand, PivotGroundTruth]):
             angle = accel_angle_deg(accel)
             prev = self._accel_angle
             self._accel_angle = angle if math.isnan(prev) else unwrap_deg(angle, prev)
+        position, velocity, tool_accel = self._tool_state(t)
         self._obs = PivotObservation(
             time_s=round(t, 9),
             taxels_kpa=taxels,
@@ -244,5 +247,20 @@ class HardwarePivot(World[PivotObservation, PivotCommand, PivotGroundTruth]):
             ee_angle_deg=float(self.arm.ee_angle_deg()),
             grip_closing=float(status.position),
             accelerometer_m_s2=np.asarray(accel, float),
+            tool_position_m=position,
+            tool_velocity_m_s=velocity,
+            tool_accel_m_s2=tool_accel,
         )
         return self._obs
+
+    def _tool_state(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The TCP's position (the arm's reported pose), and its velocity and acceleration
+        from the change between frames (zeros on the first frame)."""
+        position = np.asarray(self.arm.tcp_pose()[:3], dtype=float)
+        velocity, accel = np.zeros(3), np.zeros(3)
+        if self._tool is not None and t > self._tool[0]:
+            t0, p0, v0 = self._tool
+            velocity = (position - p0) / (t - t0)
+            accel = (velocity - v0) / (t - t0)
+        self._tool = (t, position, velocity)
+        return position, velocity, accel
