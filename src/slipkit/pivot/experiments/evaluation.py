@@ -73,6 +73,7 @@ __all__ = [
     "calibrate",
     "evaluate_pivot",
     "evaluate_transport",
+    "carried_objects",
     "unseen_tasks",
 ]
 
@@ -219,9 +220,12 @@ class TransportConfig:
 
     The arm moves the tool horizontally by ``distance_m`` towards -x (so its acceleration
     tips the bar forwards, the way the slip turns it) with a trapezoidal profile whose
-    acceleration limit is drawn per trial; the gripper opens as the move starts, and the
-    controller re-closes to stop the bar at 90 deg. The start is the demonstrations' (10 deg
-    from vertical), so the same model applies. Success: the final angle within
+    acceleration limit is drawn per trial; the move starts with the opening, and the
+    controller (``controller``) stops the bar at 90 deg. Its protocol reads the arm's own
+    TCP acceleration and loosens only while the arm is steady (cruise or at rest,
+    :mod:`slipkit.pivot.control.arm_motion`): the opening search and the corrections hold
+    their grip while the arm accelerates or decelerates. The start is the demonstrations'
+    (10 deg from vertical), so the same model applies. Success: the final angle within
     ``success_tol_deg`` of horizontal and the object not dropped.
     """
 
@@ -744,6 +748,13 @@ def evaluate_pivot(
 
 
 # ----------------------------------------------------------------------------- transport
+def carried_objects(world_cfg, unseen: UnseenConfig) -> tuple[ObjectSpec, ...]:
+    """The transport's objects: the unseen draw's that the fully closed gripper holds at
+    90 deg (the validated friction law, :func:`~slipkit.pivot.feasibility.holdable`)."""
+    drawn = evaluation_objects(unseen.objects, unseen.seed, unseen.distribution)
+    return tuple(o for o in drawn if holdable(o, world_cfg, 90.0).holdable)
+
+
 class _TransportRow:
     """The fields of a transport trial's row that its summary reads."""
 
@@ -763,7 +774,9 @@ def evaluate_transport(
     executor_cfg=None,
     progress=print,
 ) -> TransportSummary:
-    """The adaptive look-ahead (calibrated ``fit``) stops the carried bar at 90 deg."""
+    """``cfg.controller`` (calibrated ``fit``; the corrective one with ``eval_cfg.corrective``)
+    stops the carried bar at 90 deg; writes ``transport_trials.jsonl`` (resumable) and
+    ``transport_summary.json``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng([cfg.seed, 99])

@@ -39,6 +39,7 @@ from slipkit.pivot.experiments.evaluation import (
     TransportConfig,
     UnseenConfig,
     calibrate,
+    carried_objects,
     draw_specs,
     evaluate_pivot,
     evaluate_transport,
@@ -57,7 +58,6 @@ from slipkit.pivot.model.dpm import ModelConfig, TrainConfig
 from slipkit.pivot.objects import (
     ObjectSet,
     ObjectSpec,
-    bundled_object_set,
     bundled_sets,
     load_object_set,
 )
@@ -81,7 +81,6 @@ declare_robot(
     world_config=PivotWorldConfig,
     sample_objects=lambda n, seed: sample_objects(n, seed),
 )
-_IN_RANGE = bundled_object_set("pivot_in_range")
 
 
 def check_model_and_data(model: str, data: str | None) -> None:
@@ -417,7 +416,8 @@ def run_pivot(cfg: PivotTaskConfig, run_dir: Path, executor: ExecutorConfig | No
 
 @dataclass(frozen=True)
 class TransportTaskConfig(_NeedsModel):
-    """The transport task, after the look-ahead calibration."""
+    """The transport task, after the look-ahead calibration: by default on the unseen
+    objects the demo carries (``unseen``'s draw, those the closed gripper holds at 90 deg)."""
 
     world: PivotWorldConfig = param(PivotWorldConfig(), doc="The simulated robot.")
     transport: TransportConfig = param(TransportConfig(), doc="The transport trials.")
@@ -426,7 +426,14 @@ class TransportTaskConfig(_NeedsModel):
     )
     model: str = param("", doc="model.onnx (slipkit train or slipkit demo).")
     data: str = param(DEFAULT_DATASET, doc="Demonstrations dataset (checked, not used).")
-    objects: tuple[ObjectSpec, ...] = param(_IN_RANGE, doc="Carried objects.")
+    objects: tuple[ObjectSpec, ...] = param(
+        (),
+        doc="Carried objects (empty: the unseen draw's that the closed gripper holds at 90 deg).",
+    )
+    unseen: UnseenConfig = param(
+        UnseenConfig(),
+        doc="The unseen draw carried when ``objects`` is empty (its objects and seed only).",
+    )
     calibration_objects: tuple[ObjectSpec, ...] = param(
         CALIBRATION_OBJECTS,
         doc="Objects of the look-ahead calibration (default: 40 drawn from the object "
@@ -435,6 +442,19 @@ class TransportTaskConfig(_NeedsModel):
 
     def __post_init__(self) -> None:
         validate(self)
+        if not self.objects and not self.carried():
+            raise ConfigError(
+                "objects: none given and unseen.objects draws none the closed gripper holds "
+                "at 90 deg: give objects or unseen.objects >= 1"
+            )
+
+    def carried(self) -> tuple[ObjectSpec, ...]:
+        """The carried objects: ``objects``, or the unseen draw's holdable ones."""
+        if self.objects:
+            return self.objects
+        if self.unseen.objects == 0:
+            return ()
+        return carried_objects(self.world, self.unseen)
 
     def quick(self) -> TransportTaskConfig:
         r = dataclasses.replace
@@ -459,6 +479,7 @@ def _transport_seed(cfg: TransportTaskConfig, seed: int) -> TransportTaskConfig:
     flags={
         "trials": "transport.trials",
         "objects": "objects",
+        "unseen_objects": "unseen.objects",
         "calibration_objects": "calibration_objects",
         "seed": _transport_seed,
         "model": "model",
@@ -474,5 +495,5 @@ def run_transport(
             cfg.world, cfg.calibration, cfg.calibration_objects, cfg.model, ex, run_dir=run_dir
         )
     evaluate_transport(
-        cfg.world, cfg.transport, cfg.calibration, cfg.model, fit, cfg.objects, run_dir, executor
+        cfg.world, cfg.transport, cfg.calibration, cfg.model, fit, cfg.carried(), run_dir, executor
     )
