@@ -56,6 +56,19 @@ def test_arm_motion_is_steady_only_steady_s_after_the_acceleration():
     assert disabled.steady(0.0)
 
 
+def test_the_loop_delay_is_measured_from_where_the_loosening_resumed():
+    m = ArmMotion(ArmMotionConfig(steady_s=0.0))
+    m.update(_obs(0.20))
+    # a still arm: from the opening and the hold's pressure
+    assert m.delay_reference(0.20, 95.0, 0.20, 100.0) == (0.20, 100.0)
+    m.update(_obs(0.25, (4.0, 0.0, 0.0)))  # the arm speeds up after the opening ...
+    assert m.delay_reference(0.25, 90.0, 0.20, 100.0) == (0.20, 100.0)
+    m.update(_obs(0.60))  # ... and is steady again: the loosening resumes here, at 80
+    assert m.delay_reference(0.60, 80.0, 0.20, 100.0) == (0.60, 80.0)
+    m.update(_obs(0.61))
+    assert m.delay_reference(0.61, 75.0, 0.20, 100.0) == (0.60, 80.0)
+
+
 def test_arm_motion_config_refuses_out_of_range_values():
     with pytest.raises(ConfigError, match="accel_threshold_m_s2"):
         ArmMotionConfig(accel_threshold_m_s2=-1.0)

@@ -66,6 +66,7 @@ class ArmMotion:
         self.unsteady_s = 0.0  # time the arm was not steady so far (s)
         #: the last time the arm became steady again after it was not (-inf: never)
         self.t_resumed = -math.inf
+        self._resume_pressure = math.nan
         self._t = math.nan
         self._steady = True
 
@@ -84,6 +85,7 @@ class ArmMotion:
         steady = self.steady(t)
         if steady and not self._steady:
             self.t_resumed = t
+            self._resume_pressure = math.nan
         self._steady = steady
 
     def steady(self, t: float) -> bool:
@@ -91,3 +93,17 @@ class ArmMotion:
         when disabled)."""
         c = self.config
         return not c.enabled or t - self.t_last_accel > c.steady_s + 1e-9
+
+    def delay_reference(
+        self, t: float, pressure: float, t_open: float, hold_pressure: float
+    ) -> tuple[float, float]:
+        """Where the protocol's online loop-delay measurement starts: (time, total taxel
+        pressure) of the opening, or of the frame the loosening resumed when the arm became
+        steady after the opening (the loosening of the first frames, before the arm's
+        acceleration was reported, is then in the reference pressure too). Call it every
+        frame until the delay is measured."""
+        if not self.t_resumed > t_open:
+            return t_open, hold_pressure
+        if math.isnan(self._resume_pressure) and t >= self.t_resumed:
+            self._resume_pressure = pressure
+        return self.t_resumed, self._resume_pressure

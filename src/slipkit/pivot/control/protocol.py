@@ -329,13 +329,12 @@ class PivotController:
     def _measure_delay(self, t: float, pressure: float) -> None:
         # the loop's own latency, measured online: from the opening command to the first
         # frame whose total pressure shows the grip loosening
-        if (
-            self.phase == "slip"
-            and math.isnan(self.response_delay_s)
-            and pressure < 0.9 * self._hold_pressure
-        ):
-            # hook: arm_motion (the loosening resumed when the arm became steady)
-            self.response_delay_s = t - max(self.t_open, self.arm_motion.t_resumed)
+        if self.phase != "slip" or not math.isnan(self.response_delay_s):
+            return
+        # hook: arm_motion (from where the loosening resumed once the arm was steady)
+        t0, p0 = self.arm_motion.delay_reference(t, pressure, self.t_open, self._hold_pressure)
+        if pressure < 0.9 * p0:
+            self.response_delay_s = t - t0
 
     def step(self, obs) -> Action[int]:
         """One 100 Hz observation in, a gripper closing value (or None) and events out."""
