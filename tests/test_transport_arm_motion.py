@@ -200,3 +200,19 @@ def test_the_transport_carries_the_holdable_unseen_draw():
     carried = carried_objects(PivotWorldConfig(), unseen)
     drawn = {o.name for o in evaluation_objects(12, 30000)}
     assert 0 < len(carried) <= 12 and {o.name for o in carried} <= drawn
+
+
+def test_evaluate_transport_flags_choose_the_carried_objects(tmp_path):
+    import slipkit.pivot.experiments.tasks  # noqa: F401  (registers the pivot tasks)
+    from slipkit.core.registry import build_config, get_task
+
+    spec = get_task("evaluate", "transport")
+    cfg = build_config(spec, overrides={"unseen_objects": 6})
+    default_seed = _Unseen().seed
+    assert {o.name for o in cfg.carried()} <= {o.name for o in evaluation_objects(6, default_seed)}
+    f = tmp_path / "mine.yaml"
+    f.write_text("objects:\n  - name: rod\n    mass_kg: 0.3\n")
+    mine = build_config(spec, overrides={"objects": str(f)})
+    assert [o.name for o in mine.carried()] == ["rod"]
+    with pytest.raises(ConfigError, match="unseen.objects"):
+        build_config(spec, overrides={"unseen_objects": 0})
