@@ -73,6 +73,7 @@ __all__ = [
     "calibrate",
     "evaluate_pivot",
     "evaluate_transport",
+    "carried_objects",
     "unseen_tasks",
 ]
 
@@ -219,9 +220,12 @@ class TransportConfig:
 
     The arm moves the tool horizontally by ``distance_m`` towards -x (so its acceleration
     tips the bar forwards, the way the slip turns it) with a trapezoidal profile whose
-    acceleration limit is drawn per trial; the gripper opens as the move starts, and the
-    controller re-closes to stop the bar at 90 deg. The start is the demonstrations' (10 deg
-    from vertical), so the same model applies. Success: the final angle within
+    acceleration limit is drawn per trial; the move starts with the opening, and the
+    controller (``controller``) stops the bar at 90 deg. Its protocol reads the arm's own
+    TCP acceleration and loosens only while the arm is steady (cruise or at rest,
+    :mod:`slipkit.pivot.control.arm_motion`): the opening search and the corrections hold
+    their grip while the arm accelerates or decelerates. The start is the demonstrations'
+    (10 deg from vertical), so the same model applies. Success: the final angle within
     ``success_tol_deg`` of horizontal and the object not dropped.
     """
 
@@ -236,6 +240,12 @@ class TransportConfig:
         10.0, unit="deg", gt=0.0, le=45.0, doc="Success band around 90 deg."
     )
     seed: int = param(0, ge=0, doc="Trial seeds.")
+    controller: str = param(
+        "model_corrective",
+        choices=("model_adaptive_lookahead", "model_corrective"),
+        doc="The controller that carries the object (the corrective one with the "
+        "evaluation's corrective settings).",
+    )
 
     def __post_init__(self) -> None:
         validate(self)
@@ -738,6 +748,13 @@ def evaluate_pivot(
 
 
 # ----------------------------------------------------------------------------- transport
+def carried_objects(world_cfg, unseen: UnseenConfig) -> tuple[ObjectSpec, ...]:
+    """The transport's objects: the unseen draw's that the fully closed gripper holds at
+    90 deg (the validated friction law, :func:`~slipkit.pivot.feasibility.holdable`)."""
+    drawn = evaluation_objects(unseen.objects, unseen.seed, unseen.distribution)
+    return tuple(o for o in drawn if holdable(o, world_cfg, 90.0).holdable)
+
+
 class _TransportRow:
     """The fields of a transport trial's row that its summary reads."""
 
@@ -757,14 +774,17 @@ def evaluate_transport(
     executor_cfg=None,
     progress=print,
 ) -> TransportSummary:
-    """The adaptive look-ahead (calibrated ``fit``) stops the carried bar at 90 deg."""
+    """``cfg.controller`` (calibrated ``fit``; the corrective one with ``eval_cfg.corrective``)
+    stops the carried bar at 90 deg; writes ``transport_trials.jsonl`` (resumable) and
+    ``transport_summary.json``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng([cfg.seed, 99])
     specs = draw_specs(
         dataclasses.replace(eval_cfg, seed=cfg.seed), objects, "transport", cfg.trials, [90.0], 99
     )
-    method = ControllerSpec("model_adaptive_lookahead", fit=fit)
+    corrective = eval_cfg.corrective if cfg.controller == "model_corrective" else None
+    method = ControllerSpec(cfg.controller, fit=fit, corrective=corrective)
     rules = EndRules(rest_s=max(eval_cfg.rest_s, 1.0), supervisor=eval_cfg.supervisor)
     tasks = []
     for s in specs:
