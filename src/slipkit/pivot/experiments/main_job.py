@@ -17,19 +17,18 @@ from pathlib import Path
 from slipkit.core.config import param, validate
 from slipkit.core.runs import write_json, write_text
 from slipkit.pivot.data.dataset import DatasetConfig
-from slipkit.pivot.distribution import evaluation_objects
 from slipkit.pivot.experiments.demonstrations import DemoConfig, collect
 from slipkit.pivot.experiments.evaluation import (
     CALIBRATION_OBJECTS,
     PivotEvalConfig,
     TransportConfig,
     UnseenConfig,
+    carried_objects,
     evaluate_pivot,
     evaluate_transport,
 )
 from slipkit.pivot.experiments.predictive import train_pipeline
 from slipkit.pivot.experiments.report import MainReportInputs, main_report
-from slipkit.pivot.feasibility import holdable
 from slipkit.pivot.model.dpm import ModelConfig, TrainConfig
 from slipkit.pivot.objects import ObjectSet, ObjectSpec, bundled_sets
 from slipkit.pivot.world import PivotWorldConfig
@@ -77,9 +76,7 @@ class MainJobConfig:
         90 deg (the validated friction law); the first bundled set without it."""
         if self.unseen.objects == 0:
             return self.object_sets[0].objects
-        drawn = evaluation_objects(self.unseen.objects, self.unseen.seed, self.unseen.distribution)
-        held = tuple(o for o in drawn if holdable(o, self.world, 90.0).holdable)
-        return held or self.object_sets[0].objects
+        return carried_objects(self.world, self.unseen) or self.object_sets[0].objects
 
     def quick(self) -> MainJobConfig:
         """About a minute: 30 demonstrations, the first bundled set at 4 trials per target,
