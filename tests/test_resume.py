@@ -126,9 +126,9 @@ def test_resume_refuses_other_options_and_unresumable_runs(tmp_path, capsys):
     run.mkdir()
     assert main(["evaluate", "--resume", str(run)]) == 2
     assert "not a run folder (no config.json)" in capsys.readouterr().err
-    write_json(run / "config.json", {"command": "evaluate", "task": "hold", "config": {}})
+    write_json(run / "config.json", {"command": "evaluate", "task": "physics", "config": {}})
     assert main(["evaluate", "--resume", str(run)]) == 2
-    assert "task 'hold' cannot resume" in capsys.readouterr().err
+    assert "task 'physics' cannot resume" in capsys.readouterr().err
     assert main(["evaluate", "--resume", str(run), "--trials", "3"]) == 2
     assert "--trials is not allowed with it" in capsys.readouterr().err
 
@@ -200,7 +200,7 @@ def test_out_that_is_a_file_and_the_interrupted_message(tmp_path, capsys, monkey
     monkeypatch.setattr(hand_tasks, "run_hold", stopped_later)
     assert main(["evaluate", "--task", "hold", "--out", str(tmp_path / "runs")]) == 130
     err = capsys.readouterr().err
-    assert "finished results are kept in" in err and "--resume" not in err  # hold cannot resume
+    assert "finished results are kept in" in err and f"--resume {tmp_path / 'runs'}" in err
 
 
 def test_an_interrupted_rigidity_evaluation_resumes_to_the_same_results(tmp_path, capsys):
@@ -249,3 +249,76 @@ def test_an_interrupted_rigidity_evaluation_resumes_to_the_same_results(tmp_path
         assert summary(part) == summary(full), name
         back = [json.loads(r) for r in (part / "trials.jsonl").read_text().splitlines()]
         assert sorted(r["split"] for r in back) == sorted(splits)  # no row twice, none torn
+
+
+def _tiny_hold(tmp_path: Path) -> Path:
+    """A hold evaluation small enough for a test: one object and orientation, two fixed
+    squeezes and a tightening (the recordings), one trial per closed-loop method."""
+    import dataclasses
+
+    import slipkit.hand.experiments.tasks  # noqa: F401  (registers the hand's tasks)
+    from slipkit.core.registry import build_config, config_document, get_task
+    from slipkit.hand.objects import DEFAULT_HAND_OBJECTS
+
+    spec = get_task("evaluate", "hold")
+    sphere = next(o for o in DEFAULT_HAND_OBJECTS if o.shape == "sphere")
+    cfg = dataclasses.replace(
+        build_config(spec, quick=True, overrides={}),
+        protocol="objects", objects=(sphere,), rolls_deg=(0.0,), trials=1, motion="lift",
+        levels_rad=(0.0, 0.3), squeeze_levels_rad=(), mlp_epochs=20, videos=False,
+    )  # fmt: skip
+    path = tmp_path / "hold.json"
+    write_json(path, config_document(spec, cfg))
+    return path
+
+
+def test_an_interrupted_hold_evaluation_resumes_to_the_same_results(tmp_path, capsys, monkeypatch):
+    from slipkit.hand.experiments.hold_resume import HoldRunLog
+
+    args = ["evaluate", "--task", "hold", "--config", str(_tiny_hold(tmp_path))]
+    assert main([*args, "--executor", "serial", "--out", str(tmp_path / "a")]) == 0
+    full = next((tmp_path / "a").iterdir())
+
+    def summary(run):
+        doc = json.loads((run / "summary.json").read_text())
+        doc.pop("wall_time_s")
+        return doc
+
+    keep = HoldRunLog._keep
+    finished = {"n": 0, "stop": 2}
+
+    def interrupted(self, key, record):  # Ctrl-C once `stop` more trials have finished
+        row = keep(self, key, record)
+        finished["n"] += 1
+        if finished["n"] == finished["stop"]:
+            raise KeyboardInterrupt
+        return row
+
+    monkeypatch.setattr(HoldRunLog, "_keep", interrupted)
+    # during the recordings (2 of 3 done): no calibration yet
+    assert main([*args, "--executor", "serial", "--out", str(tmp_path / "b")]) == 130
+    part = next((tmp_path / "b").iterdir())
+    assert not (part / "calibration.json").exists() and len(list((part / "traces").iterdir())) == 2
+    # resumed, and interrupted again during the closed loop (4 of 9 done)
+    finished.update(n=0, stop=5)
+    capsys.readouterr()
+    assert main(["evaluate", "--resume", str(part), "--executor", "serial"]) == 130
+    assert "recordings: 2/3 trials already done" in capsys.readouterr().out
+    with (part / "trials.jsonl").open("a") as fh:
+        fh.write('{"key": "closed/4", "kind": "clo')  # and killed in the middle of a line
+    finished.update(n=0, stop=-1)
+    assert main(["evaluate", "--resume", str(part), "--executor", "serial"]) == 0
+    out = capsys.readouterr().out
+    assert "calibration read from" in out and "closed loop: 4/9 trials already done" in out
+    assert summary(part) == summary(full)
+    assert not list((part / "traces").glob("recordings-*"))  # removed once calibrated
+    lines = (part / "trials.jsonl").read_text().splitlines()
+    keys = [_strict(line)["key"] for line in lines]
+    assert len(keys) == len(set(keys)) == 12  # 3 recordings and 9 closed loops, each once
+    # resumed once more with everything finished: nothing runs, the same results
+    assert main(["evaluate", "--resume", str(part), "--executor", "serial"]) == 0
+    assert "closed loop: 9/9 trials already done" in capsys.readouterr().out
+    assert (part / "trials.jsonl").read_text().splitlines() == lines
+    assert summary(part) == summary(full)
+    for p in [*part.rglob("*.json"), *full.rglob("*.json")]:
+        _strict(p.read_text())

@@ -40,6 +40,9 @@ __all__ = [
     "dumps",
     "jsonl_sink",
     "TrialLog",
+    "dumps_exact",
+    "loads_exact",
+    "read_log",
     "has_results",
 ]
 
@@ -138,6 +141,37 @@ def _restore_row(row: dict) -> dict:
     return row
 
 
+def dumps_exact(data: dict) -> str:
+    """One line of valid JSON that :func:`loads_exact` reads back equal to ``data``, its
+    non-finite floats included (listed under the reserved key ``"_nonfinite"``)."""
+    return _row_line(data)
+
+
+def loads_exact(text: str) -> dict:
+    """The mapping :func:`dumps_exact` wrote (non-finite floats back in their places)."""
+    doc = json.loads(text)
+    if not isinstance(doc, dict):
+        raise ValueError("not a JSON object")
+    return _restore_row(doc)
+
+
+def read_log(path: str | Path) -> list[dict]:
+    """The complete rows of a JSON-lines results log, in order, as they were appended
+    (non-finite floats restored where the line lists them); a torn line is skipped, and
+    of rows with the same ``"key"`` only the last is kept (in the place of the first)."""
+    rows: dict[Any, dict] = {}
+    text = Path(path).read_text(encoding="utf-8", errors="replace")
+    for i, line in enumerate(text.splitlines()):
+        try:
+            row = json.loads(line)
+        except ValueError:
+            continue  # a torn line
+        if isinstance(row, dict):
+            key = row.get("key")
+            rows[key if isinstance(key, str) else i] = _restore_row(row)
+    return list(rows.values())
+
+
 def _fsync_dir(folder: Path) -> None:
     try:
         fd = os.open(folder, os.O_RDONLY)
@@ -208,9 +242,11 @@ class TrialLog:
 
     ``resume=True`` keeps the complete rows of an existing log (a torn last line, from a
     kill mid-write, is dropped and the file rewritten atomically without it);
-    ``resume=False`` starts an empty log. :meth:`append` writes and flushes one line.
-    Lines are valid JSON; a row reads back equal to the row appended, non-finite floats
-    included (see the module docstring).
+    ``resume=False`` starts an empty log. :meth:`append` writes and flushes one line;
+    :meth:`discard` drops rows (the log rewritten atomically). Lines are valid JSON; a row
+    reads back equal to the row appended, non-finite floats included (see the module
+    docstring), and :meth:`get` gives every row as it reads back (plain JSON values), so a
+    run and its resumption see the same rows.
     """
 
     def __init__(self, path: str | Path, resume: bool = True) -> None:
@@ -225,9 +261,22 @@ class TrialLog:
                     continue  # a torn line
                 if isinstance(row, dict) and isinstance(row.get("key"), str):
                     self._rows[row["key"]] = _restore_row(row)
+        self._rewrite()
+
+    def _rewrite(self) -> None:
         body = "".join(_row_line(r) + "\n" for r in self._rows.values())
         write_text(self.path, body)
         self._fh = self.path.open("a", encoding="utf-8")
+
+    def discard(self, keys) -> None:
+        """Drop the rows of ``keys`` (those that will run again); the log is rewritten
+        atomically without them."""
+        gone = [k for k in keys if k in self._rows]
+        if gone:
+            for k in gone:
+                del self._rows[k]
+            self._fh.close()
+            self._rewrite()
 
     def __contains__(self, key: str) -> bool:
         return key in self._rows
@@ -244,9 +293,10 @@ class TrialLog:
     def append(self, row: dict) -> None:
         if not isinstance(row.get("key"), str):
             raise ValueError("a TrialLog row needs a string 'key'")
-        self._fh.write(_row_line(row) + "\n")
+        line = _row_line(row)
+        self._fh.write(line + "\n")
         self._fh.flush()
-        self._rows[row["key"]] = row
+        self._rows[row["key"]] = _restore_row(json.loads(line))
 
     def close(self) -> None:
         self._fh.close()

@@ -21,8 +21,10 @@ Protocol, per condition (object x hand orientation x disturbance):
 
 The recordings are also written as a LeRobot v3 dataset (``recordings/``, :mod:`.hold_dataset`).
 Results are written as they arrive (``trials.jsonl``), so Ctrl-C keeps finished trials;
-``summary.json``, ``report.md`` and the plots are written at the end (also after Ctrl-C,
-from what finished). One trial: :mod:`.hold_trial`; metrics and the detectors'
+the calibration as soon as it is done (``calibration.json``); ``summary.json``, ``report.md``
+and the plots at the end (also after Ctrl-C, from what finished). ``slipkit evaluate
+--resume RUN_DIR`` continues an interrupted run without repeating finished work
+(:mod:`.hold_resume`). One trial: :mod:`.hold_trial`; metrics and the detectors'
 calibration: :mod:`.hold_metrics`; summary and report: :mod:`.hold_report`; the task
 registration: :mod:`.tasks`.
 """
@@ -40,7 +42,7 @@ import numpy as np
 from slipkit.core.config import ConfigError, param, to_dict, validate
 from slipkit.core.executor import ExecutorConfig, make_executor
 from slipkit.core.render import check_rerun_file, media_or_warning
-from slipkit.core.runs import jsonl_sink, read_run_config
+from slipkit.core.runs import read_run_config
 from slipkit.hand.control.grip import GRIP_NAMES
 from slipkit.hand.control.slip_detection import (
     DETECTOR_NAMES,
@@ -53,7 +55,6 @@ from slipkit.hand.distribution import (
     check_seed,
     sample_scenarios,
 )
-from slipkit.hand.experiments.episode import run_records
 from slipkit.hand.experiments.hold_dataset import write_recordings
 from slipkit.hand.experiments.hold_media import write_hold_videos
 from slipkit.hand.experiments.hold_metrics import (
@@ -64,8 +65,9 @@ from slipkit.hand.experiments.hold_metrics import (
 )
 from slipkit.hand.experiments.hold_report import HoldRunData, minimum_table, write_report
 from slipkit.hand.experiments.hold_rerun import log_hold_rerun
-from slipkit.hand.experiments.hold_trial import ORACLE, ClosedLoopSpec, RecordingSpec, run_trial
-from slipkit.hand.experiments.records import finite_sink, read_rows
+from slipkit.hand.experiments.hold_resume import CALIBRATION_FILE, HoldRunLog
+from slipkit.hand.experiments.hold_trial import ORACLE, ClosedLoopSpec, RecordingSpec
+from slipkit.hand.experiments.records import read_rows
 from slipkit.hand.interface import CONTROL_DT_S
 from slipkit.hand.movement import MOTIONS
 from slipkit.hand.objects import DEFAULT_HAND_OBJECTS, HandObjectSpec
@@ -403,15 +405,15 @@ def _closed_specs(cfg: HoldConfig, cal: _Calibration) -> list[ClosedLoopSpec]:
 
 # ---------------------------------------------------------------------- the run
 def run_hold(cfg: HoldConfig, run_dir: Path, executor_config: ExecutorConfig | None = None) -> Path:
-    """Run the whole evaluation into the run folder ``run_dir`` (made by the caller)."""
+    """Run the whole evaluation into the run folder ``run_dir`` (made by the caller; the
+    folder of an interrupted run resumes: :mod:`.hold_resume`)."""
     run_dir = Path(run_dir)
     data = _run_data(cfg)
     t_start = time.perf_counter()
-    with (run_dir / "trials.jsonl").open("a", encoding="utf-8") as fh:
-        log = finite_sink(jsonl_sink(fh, drop=("trace",)))
+    with HoldRunLog(run_dir) as runlog:
         try:
             with make_executor(executor_config) as ex:
-                _stages(cfg, run_dir, ex, log, data)
+                _stages(cfg, run_dir, ex, runlog, data)
         finally:
             if data.recordings:
                 data.wall_s = time.perf_counter() - t_start
@@ -420,24 +422,30 @@ def run_hold(cfg: HoldConfig, run_dir: Path, executor_config: ExecutorConfig | N
     return run_dir
 
 
-def _stages(cfg: HoldConfig, run_dir: Path, ex, log, data: HoldRunData) -> None:
+def _stages(cfg: HoldConfig, run_dir: Path, ex, runlog: HoldRunLog, data: HoldRunData) -> None:
+    saved = runlog.load_calibration()  # a resumed run whose calibration had finished
     specs = _recording_specs(cfg)
     print(f"[slipkit] hold: {len(specs)} recordings (fixed grips) ...", flush=True)
-    run_records(ex, run_trial, specs, log, "recordings", data.recordings)
+    runlog.run_stage(ex, specs, "recordings", "recordings", data.recordings, saved is None)
     squeeze = _squeeze_specs(cfg) if cfg.squeeze_levels_rad else []
     if squeeze:
-        rows = run_records(ex, run_trial, squeeze, log, "squeeze study", [])
+        rows = runlog.run_stage(ex, squeeze, "squeeze", "squeeze study", [])
         data.squeeze = sorted(rows, key=lambda r: r["level"])
     recs = [r for r in data.recordings if not r.get("touch_failed")]
     training = [r for r in recs if r["split"] in ("train", "test")]
-    write_recordings(run_dir / "recordings", training, {"hold": to_dict(cfg)})  # LeRobot v3
+    if saved is None:
+        write_recordings(run_dir / "recordings", training, {"hold": to_dict(cfg)})  # LeRobot v3
     reference = [r for r in recs if r["split"] == "eval"] if cfg.general else recs
     data.minimum = minimum_table(reference, cfg.held_slip_mm)
-    cal = _calibrate(cfg, training, run_dir)
+    if saved is None:
+        saved = runlog.save_calibration(_calibrate(cfg, training, run_dir))
+    else:
+        print(f"  calibration read from {run_dir / CALIBRATION_FILE}", flush=True)
+    cal = _Calibration(**saved)
     data.thresholds, data.best, data.roc = cal.thresholds, cal.best, cal.roc
     specs = _closed_specs(cfg, cal)
     print(f"[slipkit] hold: {len(specs)} closed-loop trials ...", flush=True)
-    run_records(ex, run_trial, specs, log, "closed loop", data.closed)
+    runlog.run_stage(ex, specs, "closed", "closed loop", data.closed)
     if cfg.videos:
         media_or_warning(lambda: write_hold_videos(run_dir, specs), "[slipkit] hold: videos")
     if cfg.rerun:

@@ -9,12 +9,11 @@ nulls as NaN again, where the report's statistics expect numbers.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Callable
 from pathlib import Path
 
-from slipkit.core.runs import json_ready
+from slipkit.core.runs import json_ready, read_log
 
 __all__ = ["json_ready", "finite_sink", "read_rows"]
 
@@ -37,6 +36,7 @@ def _nan_back(row: dict) -> dict:
 
 
 def read_rows(path: str | Path) -> list[dict]:
-    """The records of a trial log (JSON lines), nulls of measured values as NaN."""
-    text = Path(path).read_text(encoding="utf-8")
-    return [_nan_back(json.loads(line)) for line in text.splitlines() if line.strip()]
+    """The records of a trial log (JSON lines; :func:`~slipkit.core.runs.read_log`: a torn
+    line skipped, a keyed row's last line kept, non-finite values restored where the line
+    lists them), nulls of measured values as NaN."""
+    return [_nan_back(row) for row in read_log(path)]

@@ -58,6 +58,7 @@ declare_robot(
         "videos": "videos",
         "rerun": "rerun",
     },
+    resumable=True,
 )
 def hold(cfg: HoldConfig, run_dir: Path, executor: ExecutorConfig) -> None:
     run_hold(cfg, run_dir, executor)
