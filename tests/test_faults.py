@@ -289,3 +289,32 @@ def test_new_drops_count_only_the_trials_the_fault_free_run_kept():
     s = case_summary(faulty, none)
     assert (s["drops"], s["new_drops"], s["exceptions"], s["fault_trials"]) == (2, 1, 1, 2)
     assert s["within_5_deg"] == 0.5 and case_summary(none)["new_drops"] == 0
+
+
+def test_a_drop_without_a_fault_is_diagnosed_holdable_and_unseen_by_the_supervisor(tmp_path):
+    """The hand's one fault-free drop (issue 14): the paper's threshold detector with the
+    paper's grip lets the box slide out at roll 0 (fingers down); the same grasp holds at a
+    fixed squeeze, and with the true slip driving the same grip rule; the supervisor sees
+    no fault (every reading valid, the pressure still there while the box slides)."""
+    import json
+
+    from slipkit.core.executor import ExecutorConfig
+    from slipkit.core.faults import FaultCase
+    from slipkit.hand.experiments.faults import HandFaultsConfig, evaluate_hand_faults
+    from slipkit.hand.objects import DEFAULT_HAND_OBJECTS
+
+    box = tuple(o for o in DEFAULT_HAND_OBJECTS if o.name == "box")
+    cfg = HandFaultsConfig(
+        objects=box, rolls_deg=(0.0,), trials=1, detectors=("threshold",), grips=("paper",),
+        cases=(FaultCase("none"),),
+    )  # fmt: skip
+    summary = evaluate_hand_faults(cfg, tmp_path, ExecutorConfig(kind="serial"))
+    assert summary["none"]["threshold+paper"]["drops"] == 1
+    (d,) = json.loads((tmp_path / "faults_summary.json").read_text())["fault_free_drops"]
+    assert (d["object_name"], d["roll"], d["seed"], d["faults"]) == ("box", 0.0, 7, [])
+    assert d["oracle_paper_held"] is True
+    least = d["least_holding_squeeze_rad"]
+    assert least is not None and least > d["supervisor_tighten_rad"]  # one tightening is short
+    assert d["alarm_frames"] < 0.1 * d["sliding_frames"]  # the detector called it on few periods
+    assert d["pressure_counts_sliding"] > 0.5 * d["pressure_counts_still"]  # contact kept
+    assert "### Drops without a fault" in (tmp_path / "faults_table.md").read_text()

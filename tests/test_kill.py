@@ -2,7 +2,8 @@
 
 Opt-in (a few minutes): ``SLIPKIT_KILL_TEST=1 .venv/bin/python -m pytest tests/test_kill.py``.
 A small fault evaluation of both robots (calibration, pivot trials, hand trials) is killed
-with SIGKILL at least 20 times and resumed after each kill: every fourth kill at a random
+with SIGKILL at least 20 times, and a tiny hold evaluation (recordings, the detectors'
+calibration, closed-loop trials) at least 12 times; each is resumed after each kill: every fourth kill at a random
 moment (start-up included), the others while it works, after 1-6 more finished log lines and
 a random 0-0.5 s (so kills land in every stage and in the middle of writes). After every
 kill: every state file parses (written atomically), every finished log line parses, and
@@ -38,6 +39,7 @@ pytestmark = [
 ]
 
 KILLS = 20
+HOLD_KILLS = 12
 
 
 def _config(model: Path) -> dict:
@@ -119,22 +121,50 @@ def _summaries(run: Path) -> dict:
     return {r: json.loads((run / r / "faults_summary.json").read_text()) for r in ("pivot", "hand")}
 
 
-def test_sigkill_at_random_points_then_resume_gives_the_same_results(tmp_path, small_model):
-    cfg = tmp_path / "suite.json"
-    cfg.write_text(json.dumps(_config(small_model)))
+def _summary(run: Path) -> dict:
+    doc = json.loads((run / "summary.json").read_text())
+    doc.pop("wall_time_s")
+    return doc
+
+
+def _hold_config(path: Path) -> Path:
+    """A tiny hold evaluation: one object and orientation, two fixed squeezes and a
+    tightening, one closed-loop trial per method."""
+    import dataclasses
+
+    import slipkit.hand.experiments.tasks  # noqa: F401  (registers the hand's tasks)
+    from slipkit.core.registry import build_config, config_document, get_task
+    from slipkit.core.runs import write_json
+
+    spec = get_task("evaluate", "hold")
+    sphere = next(o for o in DEFAULT_HAND_OBJECTS if o.shape == "sphere")
+    cfg = dataclasses.replace(
+        build_config(spec, quick=True, overrides={}),
+        protocol="objects", objects=(sphere,), rolls_deg=(0.0,), trials=1, motion="lift",
+        levels_rad=(0.0, 0.3), squeeze_levels_rad=(), mlp_epochs=20, videos=False,
+    )  # fmt: skip
+    write_json(path, config_document(spec, cfg))
+    return path
+
+
+def _kill_loop(tmp_path: Path, task: str, cfg: Path, summaries, kills_wanted: int) -> str:
+    """Start, SIGKILL and resume ``evaluate --task task --config cfg`` until
+    ``kills_wanted`` kills; every state checked after each kill, the final results
+    compared with an uninterrupted run's (``summaries(run)``)."""
+    start = ["evaluate", "--task", task, "--config", str(cfg)]
     ref = subprocess.run(
-        _cli("evaluate", "--task", "faults", "--config", str(cfg), "--out", str(tmp_path / "ref")),
+        _cli(*start, "--out", str(tmp_path / "ref")),
         env=_env(), capture_output=True, text=True, timeout=900,
     )  # fmt: skip
     assert ref.returncode == 0, ref.stderr[-2000:]
-    reference = _summaries(next((tmp_path / "ref").iterdir()))
+    reference = summaries(next((tmp_path / "ref").iterdir()))
     rng = random.Random(14)
     run, kills, rows_seen, fresh, completed, stages = None, 0, [], 0, 0, []
-    while kills < KILLS:
+    while kills < kills_wanted:
         if run is None:
             fresh += 1
             out = tmp_path / f"k{fresh}"
-            args = _cli("evaluate", "--task", "faults", "--config", str(cfg), "--out", str(out))
+            args = _cli(*start, "--out", str(out))
         else:
             args = _cli("evaluate", "--resume", str(run))
         log = tmp_path / "stderr.txt"
@@ -155,17 +185,14 @@ def test_sigkill_at_random_points_then_resume_gives_the_same_results(tmp_path, s
         if finished:  # it finished before the kill: its results, then a fresh run
             assert proc.returncode == 0, log.read_text()[-2000:]
             if run is not None:
-                assert _summaries(run) == reference
+                assert summaries(run) == reference
                 completed += 1
             run, rows_seen = None, []
             continue
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=30)
         kills += 1
-        deadline = time.monotonic() + 10.0
-        while any(_alive(p) for p in family) and time.monotonic() < deadline:
-            time.sleep(0.1)
-        assert not [p for p in family if _alive(p)], "workers outlived the killed run"
+        _no_survivors(family)
         if run is None:
             folders = [f for f in sorted(out.glob("*")) if (f / "config.json").is_file()]
             if not folders:
@@ -175,21 +202,36 @@ def test_sigkill_at_random_points_then_resume_gives_the_same_results(tmp_path, s
         stages.append(rows_seen[-1])
     if run is None:  # the last kill came before a run folder: one more run from scratch
         out = tmp_path / "last"
-        args = _cli("evaluate", "--task", "faults", "--config", str(cfg), "--out", str(out))
-        assert subprocess.run(args, env=_env(), capture_output=True, timeout=900).returncode == 0
+        assert subprocess.run(_cli(*start, "--out", str(out)), env=_env(),
+                              capture_output=True, timeout=900).returncode == 0  # fmt: skip
         run = next(out.iterdir())
     done = subprocess.run(
-        _cli("evaluate", "--resume", str(run)),
-        env=_env(),
-        capture_output=True,
-        text=True,
+        _cli("evaluate", "--resume", str(run)), env=_env(), capture_output=True, text=True,
         timeout=900,
-    )
+    )  # fmt: skip
     assert done.returncode == 0, done.stderr[-2000:]
-    assert _summaries(run) == reference
+    assert summaries(run) == reference
     assert rows_seen == sorted(rows_seen)  # a kill never lost a finished row
     assert max(stages) > 0 and len(set(stages)) >= 3  # kills landed at many points of a run
-    print(
-        f"{kills} kills, {completed + 1} killed runs resumed to the end; finished rows at each "
-        f"kill: {stages}; of the last run: {rows_seen}"
+    return (
+        f"{task}: {kills} kills, {completed + 1} killed runs resumed to the end; finished rows "
+        f"at each kill: {stages}; of the last run: {rows_seen}"
     )
+
+
+def _no_survivors(family: set[int]) -> None:
+    deadline = time.monotonic() + 10.0
+    while any(_alive(p) for p in family) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not [p for p in family if _alive(p)], "workers outlived the killed run"
+
+
+def test_sigkill_at_random_points_then_resume_gives_the_same_results(tmp_path, small_model):
+    cfg = tmp_path / "suite.json"
+    cfg.write_text(json.dumps(_config(small_model)))
+    print(_kill_loop(tmp_path, "faults", cfg, _summaries, KILLS))
+
+
+def test_sigkill_of_a_hold_evaluation_then_resume_gives_the_same_results(tmp_path):
+    cfg = _hold_config(tmp_path / "hold.json")
+    print(_kill_loop(tmp_path, "hold", cfg, _summary, HOLD_KILLS))

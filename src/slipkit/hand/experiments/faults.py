@@ -17,6 +17,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from slipkit.core.config import ConfigError, param, validate
 from slipkit.core.executor import make_executor
 from slipkit.core.faults import FaultCase, FaultSpec, fault_label
@@ -26,7 +28,7 @@ from slipkit.core.runs import TrialLog, write_json, write_text
 from slipkit.hand.control.grip import GRIP_NAMES
 from slipkit.hand.control.slip_detection import DETECTOR_NAMES, LEARNED_DETECTORS
 from slipkit.hand.control.supervisor import HandGuardConfig
-from slipkit.hand.experiments.hold_trial import ClosedLoopSpec, run_trial
+from slipkit.hand.experiments.hold_trial import ORACLE, ClosedLoopSpec, RecordingSpec, run_trial
 from slipkit.hand.objects import DEFAULT_HAND_OBJECTS, HandObjectSpec
 
 __all__ = ["HandFaultsConfig", "default_hand_cases", "evaluate_hand_faults"]
@@ -135,7 +137,7 @@ def _row(key: str, case: str, result) -> dict[str, Any]:
 
 def _summary(rows: list[dict], baseline: list[dict]) -> dict[str, Any]:
     """One case and method; ``new_drops``: drops of trials that the fault-free run
-    (``baseline``, the same trials in the same order) held."""
+    (``baseline``, the same trials in the same order) held (the fault-caused drops)."""
     reasons = collections.Counter(f for r in rows for f in r["faults"])
     return {
         "trials": len(rows),
@@ -150,63 +152,194 @@ def _summary(rows: list[dict], baseline: list[dict]) -> dict[str, Any]:
     }
 
 
+def _run(ex, log: TrialLog, tasks: list[tuple], label: str, row, progress) -> None:
+    """The ``(key, case, spec)`` tasks not in ``log`` yet; ``row(key, case, result)``."""
+    todo = [t for t in tasks if t[0] not in log]
+    if len(todo) < len(tasks):
+        progress(f"[faults] hand: {label}: resuming, {len(tasks) - len(todo)} trials already done")
+    with progress_bar(
+        len(tasks), f"[faults] hand: {label}", len(tasks) - len(todo), "trials"
+    ) as bar:
+        for j, result in ex.imap_unordered(run_trial, [t[2] for t in todo]):
+            log.append(row(todo[j][0], todo[j][1], result))
+            bar.update()
+
+
+# ---------------------------------------------------------------------- drops without a fault
+#: the fixed squeezes (rad beyond touch) tried on a trial that drops without a fault
+DIAGNOSIS_LEVELS_RAD = (0.05, 0.1, 0.15, 0.2, 0.3, 0.5, 0.7, 1.0)
+#: slip speeds above this count as sliding in the diagnosis, mm/s
+_SLIDING_MM_S = 5.0
+
+
+def _diagnosis_tasks(cfg: HandFaultsConfig, base: list, dropped: list[int]) -> list[tuple]:
+    """Per fault-free drop (trial ``i`` of ``base``): the same trial again with its trace,
+    with the oracle (the true slip, no delay) driving the paper's grip rule, and at fixed
+    squeezes (the open loop: what grip holds it at all)."""
+    tasks = []
+    for i in dropped:
+        s = base[i]
+        tasks.append((f"diagnosis/{i}/trace", "diagnosis", dataclasses.replace(s, record=True)))
+        oracle = dataclasses.replace(s, detector=ORACLE, grip="paper", method=f"{ORACLE}+paper")
+        tasks.append((f"diagnosis/{i}/oracle", "diagnosis", oracle))
+        for lv in DIAGNOSIS_LEVELS_RAD:
+            fixed = RecordingSpec(
+                s.object, s.object_name, s.roll, s.disturbance, s.seed,
+                mass_spread=s.mass_spread, depth_jitter_mm=s.depth_jitter_mm,
+                supervisor=s.supervisor, level=lv,
+            )  # fmt: skip
+            tasks.append((f"diagnosis/{i}/level/{lv:g}", "diagnosis", fixed))
+    return tasks
+
+
+def _diagnosis_row(key: str, case: str, result) -> dict[str, Any]:
+    """A diagnosis trial's row; the traced one adds what the supervisor could see: the
+    grasping fingers' summed pressure and the motor loads, still (before the arm moves)
+    and while the object slides."""
+    m = result.metrics
+    row = {
+        "key": key,
+        "case": case,
+        "held": bool(m.held) if m is not None else False,
+        "max_slip_mm": m.max_slip_mm if m is not None else None,
+        "faults": list(result.faults),
+    }
+    tr = result.trace
+    if tr is not None:
+        fingers = list(result.spec.supervisor.fingers if result.spec.supervisor else (0, 2))
+        pressure = tr["pressure"].astype(float)[:, fingers].sum(axis=(1, 2))
+        load = tr["motor_load"].astype(float)[:, fingers].mean(axis=1)
+        moving = tr["moving"] > 0.5
+        still = ~np.maximum.accumulate(moving) if len(moving) else moving
+        sliding = tr["speed"] > _SLIDING_MM_S
+        for name, x in (("pressure_counts", pressure), ("motor_load_n", load)):
+            for part, mask in (("still", still), ("sliding", sliding)):
+                row[f"{name}_{part}"] = float(np.mean(x[mask])) if mask.any() else None
+        row["alarm_frames"] = int(np.sum(tr["det"] > 0.5))
+        row["sliding_frames"] = int(np.sum(sliding))
+    return row
+
+
+def _diagnoses(cfg: HandFaultsConfig, base: list, rows: dict[str, dict]) -> list[dict]:
+    """The fault-free drops, each with its diagnosis (see :func:`_diagnosis_tasks`)."""
+    out = []
+    for key, r in rows.items():
+        if not key.startswith("diagnosis/") or not key.endswith("/trace"):
+            continue
+        i = int(key.split("/")[1])
+        held = [lv for lv in DIAGNOSIS_LEVELS_RAD if rows[f"diagnosis/{i}/level/{lv:g}"]["held"]]
+        s = base[i]
+        out.append(
+            {
+                "trial": i,
+                "method": s.method,
+                "object_name": s.object_name,
+                "roll": s.roll,
+                "seed": s.seed,
+                "least_holding_squeeze_rad": held[0] if held else None,
+                "supervisor_tighten_rad": cfg.supervisor.tighten_rad,
+                "oracle_paper_held": rows[f"diagnosis/{i}/oracle"]["held"],
+                **{k: v for k, v in r.items() if k not in ("key", "case", "held")},
+            }
+        )
+    return out
+
+
+def _diagnosis_table(diag: list[dict]) -> str:
+    header = ["method", "object", "roll", "seed", "supervisor events", "alarm frames",
+              "least fixed squeeze that holds", "supervisor's tightening", "oracle + paper",
+              "pressure still / sliding", "motor load still / sliding"]  # fmt: skip
+
+    def pair(d: dict, name: str, fmt: str) -> str:
+        a, b = d[f"{name}_still"], d[f"{name}_sliding"]
+        return " / ".join("-" if x is None else format(x, fmt) for x in (a, b))
+
+    rows = [
+        [
+            d["method"], d["object_name"], f"{d['roll']:g}", d["seed"], len(d["faults"]),
+            f"{d['alarm_frames']} of {d['sliding_frames']} sliding",
+            "none" if d["least_holding_squeeze_rad"] is None
+            else f"{d['least_holding_squeeze_rad']:g} rad",
+            f"{d['supervisor_tighten_rad']:g} rad",
+            "held" if d["oracle_paper_held"] else "dropped",
+            pair(d, "pressure_counts", ".1f") + " counts", pair(d, "motor_load_n", ".2f") + " N",
+        ]
+        for d in diag
+    ]  # fmt: skip
+    return markdown_table(header, rows)
+
+
+# ---------------------------------------------------------------------- the evaluation
+def _table(summary: dict[str, dict[str, dict]]) -> str:
+    header = ["case", "method", "held", "drops", "fault-caused drops", "exceptions",
+              "fault events", "most common fault"]  # fmt: skip
+    return markdown_table(
+        header,
+        [
+            [c, m, f"{s['held']:.0%}", s["drops"], s["new_drops"], s["exceptions"],
+             s["fault_events"], s["top_fault"][:70]]
+            for c, per in summary.items()
+            for m, s in per.items()
+        ],
+    )  # fmt: skip
+
+
+_LEGEND = (
+    "drops: every trial that lost the object; fault-caused drops: drops of trials that the "
+    "fault-free run (case {none!r}, the same trials) held. Drops without a fault are listed "
+    "below with what the supervisor saw."
+)
+_DIAGNOSIS_INTRO = (
+    "### Drops without a fault\n\n"
+    "Trials that drop in the fault-free run: the supervisor's events and the control "
+    "periods in which the detector called slip, of those in which the object slid (faster "
+    f"than {_SLIDING_MM_S:g} mm/s); the least fixed squeeze (motor travel beyond touch, open loop) "
+    "that holds the same object, seed and grasp; the supervisor's tightening on a fault; the "
+    "same trial with the oracle (the true slip, no delay) driving the paper's grip rule; and "
+    "what the supervisor could see: the grasping fingers' summed pressure and mean motor "
+    "load while the hand was still and while the object slid out."
+)
+
+
 def evaluate_hand_faults(
     cfg: HandFaultsConfig, out_dir, executor_cfg=None, progress=print
 ) -> dict[str, dict[str, dict]]:
-    """Every case x trial x method; writes ``trials.jsonl``, ``faults_summary.json`` and
-    ``faults_table.md`` into ``out_dir``; returns ``{case: {method: summary}}``."""
+    """Every case x trial x method, then the diagnosis of every drop of the fault-free run;
+    writes ``trials.jsonl``, ``faults_summary.json`` and ``faults_table.md`` into
+    ``out_dir``; returns ``{case: {method: summary}}``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     base = _specs(cfg)
-    tasks = []
-    for case in cfg.cases:
-        for i, s in enumerate(base):
-            tasks.append(
-                (f"{case.name}/{i}", case.name, dataclasses.replace(s, injected_faults=case.faults))
-            )
+    tasks = [
+        (f"{case.name}/{i}", case.name, dataclasses.replace(s, injected_faults=case.faults))
+        for case in cfg.cases
+        for i, s in enumerate(base)
+    ]
     progress(f"[faults] hand: {len(cfg.cases)} cases x {len(base)} trials")
+    none = cfg.cases[0].name
     with make_executor(executor_cfg) as ex, TrialLog(out / "trials.jsonl") as log:
-        todo = [t for t in tasks if t[0] not in log]
-        if len(todo) < len(tasks):
-            progress(f"[faults] hand: resuming, {len(tasks) - len(todo)} trials already done")
-        with progress_bar(len(tasks), "[faults] hand", len(tasks) - len(todo), "trials") as bar:
-            for j, result in ex.imap_unordered(run_trial, [t[2] for t in todo]):
-                log.append(_row(todo[j][0], todo[j][1], result))
-                bar.update()
+        _run(ex, log, tasks, "cases", _row, progress)
         rows = [log.get(t[0]) for t in tasks]
+        dropped = [i for i, r in enumerate(rows[: len(base)]) if not r["held"]]
+        _run(ex, log, _diagnosis_tasks(cfg, base, dropped), "diagnosis", _diagnosis_row, progress)
+        diag = _diagnoses(cfg, base, {r["key"]: r for r in log.rows()})
     methods = list(dict.fromkeys(s.method for s in base))
 
     def of(case: str, m: str) -> list[dict]:
         return [r for r in rows if r["case"] == case and r["method"] == m]
 
-    none = cfg.cases[0].name
     summary = {
         case.name: {m: _summary(of(case.name, m), of(none, m)) for m in methods}
         for case in cfg.cases
     }
-    header = ["case", "method", "held", "drops", "new drops", "exceptions", "fault events",
-              "most common fault"]  # fmt: skip
-    table = markdown_table(
-        header,
-        [
-            [
-                c,
-                m,
-                f"{s['held']:.0%}",
-                s["drops"],
-                s["new_drops"],
-                s["exceptions"],
-                s["fault_events"],
-                s["top_fault"][:70],
-            ]
-            for c, per in summary.items()
-            for m, s in per.items()
-        ],
-    )
     doc = {
         "cases": {c.name: [fault_label(f) for f in c.faults] for c in cfg.cases},
         "summary": summary,
+        "fault_free_drops": diag,
     }
     write_json(out / "faults_summary.json", doc)
-    write_text(out / "faults_table.md", table + "\n")
+    text = _table(summary) + "\n\n" + _LEGEND.format(none=none) + "\n"
+    if diag:
+        text += "\n" + _DIAGNOSIS_INTRO + "\n\n" + _diagnosis_table(diag) + "\n"
+    write_text(out / "faults_table.md", text)
     return summary

@@ -4,8 +4,8 @@ Each :class:`~slipkit.core.faults.FaultCase` is a set of injected faults (:mod:`
 the world config; the first case has none (the fault-free run). Every case runs every
 controller on the same trial draws (seeds, objects, openings, latencies), behind the
 safety supervisor, after one fault-free calibration of the look-ahead. Per case and
-controller: success (within +-5 and +-10 deg), drops, new drops (of trials the fault-free
-run did not drop), controller exceptions (caught by the supervisor), and the trials that
+controller: success (within +-5 and +-10 deg), drops, fault-caused drops (``new_drops``: of
+trials the fault-free run did not drop), controller exceptions (caught by the supervisor), and the trials that
 ended on a fault, with their most common reason.
 Resumable like the pivot evaluation (``trials.jsonl``, ``calibration.json``).
 """
@@ -128,7 +128,7 @@ def _table(summary: dict[str, dict[str, dict]]) -> str:
         "within 5",
         "within 10",
         "drops",
-        "new drops",
+        "fault-caused drops",
         "exceptions",
         "faults",
         "most common fault",
@@ -200,5 +200,9 @@ def evaluate_faults(
         "summary": summary,
     }
     write_json(out / "faults_summary.json", doc)
-    write_text(out / "faults_table.md", _table(summary) + "\n")
+    legend = (
+        "drops: every trial that dropped the bar; fault-caused drops: drops of trials that "
+        f"the fault-free run (case {cfg.cases[0].name!r}, the same trials) did not drop."
+    )
+    write_text(out / "faults_table.md", _table(summary) + "\n\n" + legend + "\n")
     return summary
