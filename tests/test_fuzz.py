@@ -221,6 +221,48 @@ def test_lookahead_calibration_files(tmp_path, doc):
     _refused(_load_fit, p)
 
 
+_HOLD_MODEL = {"kind": "slipkit.logistic_slip_detector", "mean": [0.0], "std": [1.0],
+               "weights": [1.0], "bias": 0.0, "threshold": 0.0, "history": 4}  # fmt: skip
+
+
+@FUZZ
+@given(
+    doc=st.one_of(
+        st.dictionaries(_KEYS, _JSONISH, max_size=3),
+        st.fixed_dictionaries(
+            {
+                "thresholds": st.one_of(_JSONISH, st.dictionaries(_KEYS, _SCALARS, max_size=3)),
+                "models": st.one_of(
+                    _JSONISH,
+                    st.dictionaries(
+                        _KEYS,
+                        st.dictionaries(st.sampled_from(sorted(_HOLD_MODEL)), _JSONISH, max_size=8),
+                        max_size=2,
+                    ),
+                ),
+                "roc": st.one_of(
+                    _JSONISH,
+                    st.dictionaries(
+                        _KEYS,
+                        st.dictionaries(st.sampled_from(["fpr", "tpr", "auc"]), _JSONISH),
+                        max_size=2,
+                    ),
+                ),
+                "best": _JSONISH,
+            }
+        ),
+    ),
+    raw=st.booleans(),
+)
+def test_hold_calibration_files_of_a_resumed_run(tmp_path, doc, raw):
+    from slipkit.hand.experiments.hold_resume import CALIBRATION_FILE, HoldRunLog
+
+    text = json.dumps(doc, default=str)
+    (tmp_path / CALIBRATION_FILE).write_text(text[: len(text) // 2] if raw else text)
+    with HoldRunLog(tmp_path) as runlog:
+        _refused(runlog.load_calibration)
+
+
 @FUZZ
 @given(rows=st.lists(st.lists(_SCALARS, max_size=6), max_size=5), csv=st.booleans())
 def test_movement_files(tmp_path, rows, csv):

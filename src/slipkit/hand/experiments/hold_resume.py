@@ -167,7 +167,7 @@ class HoldRunLog:
                 },
                 "best": str(doc["best"]),
             }
-        except (ValueError, KeyError, TypeError, AttributeError) as err:
+        except (ValueError, KeyError, TypeError, AttributeError, OverflowError) as err:
             raise ConfigError(
                 f"{path}: not a calibration this run wrote ({type(err).__name__}: "
                 f"{str(err)[:200]}); start the evaluation again in a new folder"
