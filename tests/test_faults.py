@@ -2,6 +2,7 @@
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -318,3 +319,33 @@ def test_a_drop_without_a_fault_is_diagnosed_holdable_and_unseen_by_the_supervis
     assert d["alarm_frames"] < 0.1 * d["sliding_frames"]  # the detector called it on few periods
     assert d["pressure_counts_sliding"] > 0.5 * d["pressure_counts_still"]  # contact kept
     assert "### Drops without a fault" in (tmp_path / "faults_table.md").read_text()
+
+
+def test_the_hand_suite_takes_the_best_detector_of_a_hold_run_or_refuses_it(tmp_path):
+    import json
+    import shutil
+
+    from slipkit.hand.experiments.faults import HandFaultsConfig, _specs, learned_loop
+
+    trained = Path(__file__).parents[1] / "docs" / "hold_evaluation" / "general"
+    shutil.copy(trained / "mlp-motor_detector.json", tmp_path)
+
+    def summary(best, threshold):
+        doc = {"best_detector": best, "thresholds": {best: threshold}}
+        (tmp_path / "summary.json").write_text(json.dumps(doc))
+
+    summary("mlp-motor", 2.5)
+    name, threshold, model = learned_loop(tmp_path)
+    assert (name, threshold, model.feature_set) == ("mlp-motor", 2.5, "motor")
+    cfg = HandFaultsConfig(rolls_deg=(90.0,), trials=1, learned_from=str(tmp_path))
+    methods = [s.method for s in _specs(cfg)]
+    assert methods[:3] == ["threshold+paper", "pattern+minforce", "mlp-motor+minforce"]
+    for best, value, match in (
+        ("mlp-motor", float("nan"), r"thresholds\['mlp-motor'\] = nan is not finite"),
+        ("mlp-motor", "low", "is not a number"),
+        ("energy", 1.0, "best_detector = 'energy' is not one of"),
+        ("mlp", 1.0, "mlp_detector.json"),
+    ):
+        summary(best, value)
+        with pytest.raises(ConfigError, match=match):
+            learned_loop(tmp_path)

@@ -58,9 +58,12 @@ class FaultSuiteConfig:
         return dataclasses.replace(self, pivot=self.pivot.quick(), hand=self.hand.quick())
 
     def check(self) -> None:
-        """Before the run: the pivot's model and dataset exist (if the pivot is evaluated)."""
+        """Before the run: the pivot's model and dataset exist (if the pivot is evaluated),
+        the hand's hold run of ``hand.learned_from`` holds a usable detector (if given)."""
         if "pivot" in self.robots:
             check_model_and_data(self.model, self.data)
+        if "hand" in self.robots:
+            self.hand.check()
 
 
 def _robots(cfg: FaultSuiteConfig, value: str) -> FaultSuiteConfig:
@@ -81,7 +84,13 @@ def _trials(cfg: FaultSuiteConfig, n: int) -> FaultSuiteConfig:
     config=FaultSuiteConfig,
     help="every fault (dead pad or finger, NaN, stuck, saturated, stall, lost frames and "
     "commands, latency) on the same trials as the fault-free run, both robots",
-    flags={"model": "model", "data": "data", "robots": _robots, "trials": _trials},
+    flags={
+        "model": "model",
+        "data": "data",
+        "robots": _robots,
+        "trials": _trials,
+        "learned_from": "hand.learned_from",
+    },
     resumable=True,
 )
 def run_faults(

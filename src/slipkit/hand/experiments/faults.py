@@ -13,26 +13,28 @@ from __future__ import annotations
 
 import collections
 import dataclasses
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from slipkit.core.config import ConfigError, param, validate
+from slipkit.core.config import ConfigError, load_mapping, param, validate
 from slipkit.core.executor import make_executor
 from slipkit.core.faults import FaultCase, FaultSpec, fault_label
 from slipkit.core.progress import progress as progress_bar
 from slipkit.core.report import markdown_table
 from slipkit.core.runs import TrialLog, write_json, write_text
 from slipkit.hand.control.grip import GRIP_NAMES
-from slipkit.hand.control.slip_detection import DETECTOR_NAMES, LEARNED_DETECTORS
+from slipkit.hand.control.slip_detection import DETECTOR_NAMES, LEARNED_DETECTORS, LogisticModel
 from slipkit.hand.control.supervisor import HandGuardConfig
 from slipkit.hand.experiments.hold_trial import ORACLE, ClosedLoopSpec, RecordingSpec, run_trial
 from slipkit.hand.objects import DEFAULT_HAND_OBJECTS, HandObjectSpec
 
 __all__ = ["HandFaultsConfig", "default_hand_cases", "evaluate_hand_faults"]
 
+_MINFORCE = "minforce"
 #: touch and settling take about 0.5 s of episode time; the arm's movement follows
 _IN_HOLD_S = 1.0
 
@@ -80,6 +82,13 @@ class HandFaultsConfig:
     cases: tuple[FaultCase, ...] = param(default_hand_cases(), doc="The fault cases.")
     supervisor: HandGuardConfig = param(HandGuardConfig(), doc="The safety supervisor.")
     seed: int = param(0, ge=0, le=2**31 - 1, doc="Base seed.")
+    learned_from: str = param(
+        "",
+        doc="A hold evaluation's run folder (or its copy under docs/hold_evaluation): the "
+        "suite adds that run's best detector (summary.json's best_detector; a trained one from "
+        "<name>_detector.json) at its calibrated threshold, with the minimal-force stabiliser: "
+        "the hold evaluation's own loop. Empty: only the loops of detectors and grips.",
+    )
 
     def __post_init__(self) -> None:
         validate(self)
@@ -99,24 +108,76 @@ class HandFaultsConfig:
     def quick(self) -> HandFaultsConfig:
         return dataclasses.replace(self, rolls_deg=(90.0,), trials=1)
 
+    def check(self) -> None:
+        """Before the run: the hold run of ``learned_from`` holds a usable detector."""
+        if self.learned_from:
+            learned_loop(self.learned_from)
+
+
+def learned_loop(folder: str | Path) -> tuple[str, float, LogisticModel | None]:
+    """The best detector of the hold run in ``folder``: its name, calibrated threshold and
+    trained model (None for a detector that is not learned)."""
+    root = Path(folder)
+    doc = load_mapping(root / "summary.json")
+    best, thresholds = doc.get("best_detector"), doc.get("thresholds")
+    where = f"{root / 'summary.json'}"
+    if best not in DETECTOR_NAMES:
+        raise ConfigError(f"{where}: best_detector = {best!r} is not one of {DETECTOR_NAMES}")
+    threshold = thresholds.get(best) if isinstance(thresholds, dict) else None
+    if isinstance(threshold, bool) or not isinstance(threshold, (int, float)):
+        raise ConfigError(f"{where}: thresholds[{best!r}] = {threshold!r} is not a number")
+    if not math.isfinite(threshold):
+        raise ConfigError(f"{where}: thresholds[{best!r}] = {threshold!r} is not finite")
+    if best not in LEARNED_DETECTORS:
+        return best, float(threshold), None
+    path = root / f"{best}_detector.json"
+    try:
+        model = LogisticModel.from_json(path)
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise ConfigError(f"{path}: not a trained detector ({type(err).__name__})") from None
+    return best, float(threshold), model
+
+
+def _loops(cfg: HandFaultsConfig) -> list[tuple[str, str, float | None, Any]]:
+    """(detector, grip, threshold, model) of every hold loop evaluated."""
+    loops: list[tuple[str, str, float | None, Any]] = [
+        (det, grip, None, None) for det, grip in zip(cfg.detectors, cfg.grips, strict=True)
+    ]
+    if cfg.learned_from:
+        best, threshold, model = learned_loop(cfg.learned_from)
+        loops.append((best, _MINFORCE, threshold, model))
+    return loops
+
 
 def _specs(cfg: HandFaultsConfig) -> list[ClosedLoopSpec]:
     """The closed-loop trials of one case (the same for every case)."""
     out = []
+    loops = _loops(cfg)
     for obj in cfg.objects:
         for roll in cfg.rolls_deg:
             for dist in cfg.disturbances:
                 for k in range(cfg.trials):
-                    for det, grip in zip(cfg.detectors, cfg.grips, strict=True):
+                    for det, grip, threshold, model in loops:
                         out.append(
                             ClosedLoopSpec(
                                 obj, obj.name, roll, dist, cfg.seed + 7 + 101 * k,
                                 mass_spread=0.15, depth_jitter_mm=5.5,
                                 supervisor=cfg.supervisor,
                                 detector=det, grip=grip, method=f"{det}+{grip}",
+                                threshold=threshold, model=model,
                             )
                         )  # fmt: skip
     return out
+
+
+def _identity(spec) -> dict[str, Any]:
+    """What a trial's row must show to be the row of ``spec`` (a resumed run's check)."""
+    return {
+        "method": getattr(spec, "method", None),
+        "object_name": spec.object_name,
+        "roll": spec.roll,
+        "seed": spec.seed,
+    }
 
 
 def _row(key: str, case: str, result) -> dict[str, Any]:
@@ -124,10 +185,7 @@ def _row(key: str, case: str, result) -> dict[str, Any]:
     return {
         "key": key,
         "case": case,
-        "method": result.spec.method,
-        "object_name": result.spec.object_name,
-        "roll": result.spec.roll,
-        "seed": result.spec.seed,
+        **_identity(result.spec),
         "touch_failed": result.touch_failed,
         "held": held,
         "max_slip_mm": result.metrics.max_slip_mm if result.metrics is not None else None,
@@ -153,7 +211,14 @@ def _summary(rows: list[dict], baseline: list[dict]) -> dict[str, Any]:
 
 
 def _run(ex, log: TrialLog, tasks: list[tuple], label: str, row, progress) -> None:
-    """The ``(key, case, spec)`` tasks not in ``log`` yet; ``row(key, case, result)``."""
+    """The ``(key, case, spec)`` tasks not in ``log`` yet (or whose row is another trial's:
+    dropped and run again); ``row(key, case, result)``."""
+
+    def finished(key: str, spec) -> bool:
+        row = log.get(key)
+        return row is not None and all(row.get(k) == v for k, v in _identity(spec).items())
+
+    log.discard([t[0] for t in tasks if not finished(t[0], t[2])])
     todo = [t for t in tasks if t[0] not in log]
     if len(todo) < len(tasks):
         progress(f"[faults] hand: {label}: resuming, {len(tasks) - len(todo)} trials already done")
@@ -200,6 +265,7 @@ def _diagnosis_row(key: str, case: str, result) -> dict[str, Any]:
     row = {
         "key": key,
         "case": case,
+        **_identity(result.spec),
         "held": bool(m.held) if m is not None else False,
         "max_slip_mm": m.max_slip_mm if m is not None else None,
         "faults": list(result.faults),
@@ -239,7 +305,7 @@ def _diagnoses(cfg: HandFaultsConfig, base: list, rows: dict[str, dict]) -> list
                 "least_holding_squeeze_rad": held[0] if held else None,
                 "supervisor_tighten_rad": cfg.supervisor.tighten_rad,
                 "oracle_paper_held": rows[f"diagnosis/{i}/oracle"]["held"],
-                **{k: v for k, v in r.items() if k not in ("key", "case", "held")},
+                **{k: v for k, v in r.items() if k not in ("key", "case", "held", *_identity(s))},
             }
         )
     return out
