@@ -322,3 +322,12 @@ def test_an_interrupted_hold_evaluation_resumes_to_the_same_results(tmp_path, ca
     assert summary(part) == summary(full)
     for p in [*part.rglob("*.json"), *full.rglob("*.json")]:
         _strict(p.read_text())
+    # a log of an older slipkit (no keys) is refused, not overwritten
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / "config.json").write_text((full / "config.json").read_text())
+    unkeyed = '{"kind": "fixed", "object_name": "sphere"}\n'
+    (old / "trials.jsonl").write_text(unkeyed)
+    assert main(["evaluate", "--resume", str(old), "--executor", "serial"]) == 2
+    assert "an older slipkit (rows without a key)" in capsys.readouterr().err
+    assert (old / "trials.jsonl").read_text() == unkeyed

@@ -62,11 +62,29 @@ def _identity(spec) -> dict[str, Any]:
     return json.loads(json.dumps(json_ready(ident)))
 
 
+def _refuse_unkeyed(path: Path) -> None:
+    """A log of an older slipkit (rows without a key) cannot resume: refused, not dropped."""
+    if not path.is_file():
+        return
+    with path.open(encoding="utf-8", errors="replace") as fh:
+        first = fh.readline()
+    try:
+        row = json.loads(first)
+    except ValueError:
+        return  # empty, or a line torn by a kill
+    if isinstance(row, dict) and not isinstance(row.get("key"), str):
+        raise ConfigError(
+            f"{path}: a results log of an older slipkit (rows without a key): that run cannot "
+            "resume; start the evaluation again in a new folder"
+        )
+
+
 class HoldRunLog:
     """The run folder's results log, traces and calibration (see the module docstring)."""
 
     def __init__(self, run_dir: str | Path) -> None:
         self.run_dir = Path(run_dir)
+        _refuse_unkeyed(self.run_dir / "trials.jsonl")
         self.log = TrialLog(self.run_dir / "trials.jsonl")  # a resumed run keeps its rows
         self._traces = self.run_dir / _TRACES
 
