@@ -8,18 +8,24 @@ one NaN, negative or saturated). Bad sensing is transient: the hand holds its la
 targets, tightened once by ``tighten_rad`` when the fault starts, until sensing is good
 again and the controller takes over. A controller exception or a missed deadline latches:
 the hand holds for the rest of the phase. Invalid single sensors are no fault: the
-controllers hold their last valid readings (:class:`~.health.PressureHealth`). No MuJoCo.
+controllers hold their last valid readings (:class:`~.health.PressureHealth`). A *dead*
+grasping finger (no reading of it changes for ``dead_frames`` new frames while its motor is
+loaded: a working barometer under load is never that still) leaves the controller
+running but blind on that finger: the guard then lets it hold or tighten, never loosen
+(its commands are kept at or above the grip of the moment the finger died, tightened once
+by ``tighten_rad``), with one Fault event, until the finger's readings move again. No MuJoCo.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
 from slipkit.core.config import param, validate
 from slipkit.core.control import Action, Fault
-from slipkit.core.supervisor import Supervisor, SupervisorConfig, Verdict
+from slipkit.core.supervisor import SUPERVISOR_PREFIX, Supervisor, SupervisorConfig, Verdict
 from slipkit.hand.interface import (
     GRASP_FINGERS,
     MOTOR_MAX_RAD,
@@ -56,6 +62,20 @@ class HandGuardConfig:
     fingers: tuple[int, ...] = param(
         GRASP_FINGERS, ge=0, le=N_FINGERS - 1, doc="The grasping fingers."
     )
+    dead_frames: int = param(
+        25,
+        ge=2,
+        le=100_000,
+        doc="A grasping finger none of whose readings changes for this many new frames (time "
+        "stamp advanced) while its motor load is at least dead_load_n is dead: no loosening.",
+    )
+    dead_load_n: float = param(
+        2.0,
+        unit="N",
+        ge=0.0,
+        le=1e4,
+        doc="The motor load above which a finger presses on something.",
+    )
 
     def __post_init__(self) -> None:
         validate(self)
@@ -71,6 +91,26 @@ class HandGuard:
     def reset(self) -> None:
         self._targets: np.ndarray | None = None
         self._held: np.ndarray | None = None
+        self._last_p: np.ndarray | None = None
+        self._last_t = -np.inf
+        self._still = np.zeros(N_FINGERS, dtype=int)
+        self._dead: list[int] = []
+        self._floor: np.ndarray | None = None
+
+    def _watch_fingers(self, obs: HandObservation, p: np.ndarray) -> None:
+        """Count, per grasping finger, the new frames in which none of its readings changed;
+        the fingers dead now (still for ``dead_frames`` under load)."""
+        c = self.config
+        t = float(obs.time_s)
+        if t > self._last_t:  # a repeated frame (stall, dropped frame) is no evidence
+            if self._last_p is not None:
+                same = np.all(p == self._last_p, axis=1)
+                self._still = np.where(same, self._still + 1, 0)
+            self._last_p, self._last_t = p.copy(), t
+        load = np.asarray(obs.motor_load_n, dtype=float)
+        self._dead = [
+            f for f in c.fingers if self._still[f] >= c.dead_frames and load[f] >= c.dead_load_n
+        ]
 
     def check(self, obs: HandObservation) -> Verdict | None:
         c = self.config
@@ -88,13 +128,39 @@ class HandGuard:
         if not ok.any():
             return Verdict("no valid sensor on the grasping fingers", latch=False)
         self._held = None  # good sensing: the next fault tightens again
+        self._watch_fingers(obs, p)
         return None
 
     def outgoing(self, obs: HandObservation, action: Action) -> Action:
         cmd = action.command
-        if cmd is not None and cmd.motor_position_rad is not None:
-            self._targets = np.asarray(cmd.motor_position_rad, dtype=float)
-        return action
+        if cmd is None or cmd.motor_position_rad is None:
+            return action
+        targets = np.asarray(cmd.motor_position_rad, dtype=float)
+        if not self._dead:
+            self._floor = None  # every finger senses again: the controller's grip as it is
+            self._targets = targets
+            return action
+        events = action.events
+        if self._floor is None:  # a finger just died: hold or tighten from here, never loosen
+            c, f = self.config, list(self.config.fingers)
+            base = targets if self._targets is None else np.maximum(targets, self._targets)
+            self._floor = np.clip(base.copy(), 0.0, MOTOR_MAX_RAD)
+            self._floor[f] = np.maximum(
+                np.minimum(self._floor[f] + c.tighten_rad, c.max_motor_rad), self._floor[f]
+            )
+            dead = ", ".join(str(d) for d in self._dead)
+            reason = (
+                f"{SUPERVISOR_PREFIX}finger {dead} dead (no reading changed for "
+                f"{c.dead_frames} frames under load): hold or tighten, no loosening"
+            )
+            events = (*events, Fault(float(obs.time_s), reason))
+        f = list(self.config.fingers)
+        self._targets = targets.copy()
+        self._targets[f] = np.maximum(targets[f], self._floor[f])
+        command = dataclasses.replace(
+            cmd, motor_position_rad=tuple(float(x) for x in self._targets)
+        )
+        return Action(command, events)
 
     def safe_action(self, obs: HandObservation, fault: Fault, latched: bool) -> Action:
         """Hold the last targets, closed once by ``tighten_rad`` on the grasping fingers."""
