@@ -349,3 +349,49 @@ def test_the_hand_suite_takes_the_best_detector_of_a_hold_run_or_refuses_it(tmp_
         summary(best, value)
         with pytest.raises(ConfigError, match=match):
             learned_loop(tmp_path)
+
+
+class _Loosening:
+    """A hold loop that only ever loosens (0.01 rad per period)."""
+
+    name = "loosening"
+
+    def reset(self, *args):
+        self.x = 1.0
+
+    def step(self, obs):
+        self.x -= 0.01
+        return Action(HandCommand(motor_position_rad=(self.x, 0.0, self.x)))
+
+    def diagnostics(self):
+        return None
+
+
+def test_a_dead_grasping_finger_under_load_stops_the_loosening_until_it_senses_again():
+    rng = np.random.default_rng(3)
+    cfg = HandGuardConfig(tighten_rad=0.1, dead_frames=25)
+    sup = Supervisor(_Loosening(), HandGuard(cfg), SupervisorConfig(stale_frames=50))
+    sup.reset()
+
+    def obs(k, dead, t=None, load=10.0):
+        p = rng.uniform(10.0, 40.0, (3, 9))
+        if dead:
+            p[2] = 0.0
+        return _hand_obs(0.004 * k if t is None else t, pressure=p, load=np.full(3, load))
+
+    out = [sup.step(obs(k, dead=k >= 10)) for k in range(40)]
+    events = [(k, e.reason) for k, a in enumerate(out) for e in a.events]
+    # still from frame 11 on: dead after 25 such frames, one Fault, then no loosening
+    assert events == [(35, SUPERVISOR_PREFIX + "finger 2 dead (no reading changed for 25 "
+                       "frames under load): hold or tighten, no loosening")]  # fmt: skip
+    grip = [a.command.motor_position_rad[0] for a in out]
+    assert grip[34] == pytest.approx(1.0 - 0.35) and grip[35] == pytest.approx(grip[34] + 0.1)
+    assert grip[35:] == pytest.approx([grip[35]] * 5)  # held while the controller loosens
+    repeated = sup.step(obs(40, dead=True, t=0.004 * 39))  # a repeated time stamp
+    assert repeated.command.motor_position_rad[0] == pytest.approx(grip[35])
+    back = sup.step(obs(41, dead=False))
+    assert back.command.motor_position_rad[0] == pytest.approx(1.0 - 0.42)  # the loop's own
+    # unloaded (the motor does not press): zero readings are no sign of a dead finger
+    free = Supervisor(_Loosening(), HandGuard(cfg), SupervisorConfig())
+    free.reset()
+    assert not [e for k in range(40) for e in free.step(obs(k, dead=True, load=0.5)).events]
