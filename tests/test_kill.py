@@ -30,6 +30,7 @@ from slipkit.hand.objects import DEFAULT_HAND_OBJECTS
 from slipkit.pivot.experiments.evaluation import PivotEvalConfig
 from slipkit.pivot.experiments.faults import PivotFaultsConfig
 from slipkit.suites import FaultSuiteConfig
+from test_resume import _tiny_hold
 
 pytestmark = [
     pytest.mark.kill,
@@ -127,26 +128,6 @@ def _summary(run: Path) -> dict:
     return doc
 
 
-def _hold_config(path: Path) -> Path:
-    """A tiny hold evaluation: one object and orientation, two fixed squeezes and a
-    tightening, one closed-loop trial per method."""
-    import dataclasses
-
-    import slipkit.hand.experiments.tasks  # noqa: F401  (registers the hand's tasks)
-    from slipkit.core.registry import build_config, config_document, get_task
-    from slipkit.core.runs import write_json
-
-    spec = get_task("evaluate", "hold")
-    sphere = next(o for o in DEFAULT_HAND_OBJECTS if o.shape == "sphere")
-    cfg = dataclasses.replace(
-        build_config(spec, quick=True, overrides={}),
-        protocol="objects", objects=(sphere,), rolls_deg=(0.0,), trials=1, motion="lift",
-        levels_rad=(0.0, 0.3), squeeze_levels_rad=(), mlp_epochs=20, videos=False,
-    )  # fmt: skip
-    write_json(path, config_document(spec, cfg))
-    return path
-
-
 def _kill_loop(tmp_path: Path, task: str, cfg: Path, summaries, kills_wanted: int) -> str:
     """Start, SIGKILL and resume ``evaluate --task task --config cfg`` until
     ``kills_wanted`` kills; every state checked after each kill, the final results
@@ -233,5 +214,5 @@ def test_sigkill_at_random_points_then_resume_gives_the_same_results(tmp_path, s
 
 
 def test_sigkill_of_a_hold_evaluation_then_resume_gives_the_same_results(tmp_path):
-    cfg = _hold_config(tmp_path / "hold.json")
+    cfg = _tiny_hold(tmp_path)
     print(_kill_loop(tmp_path, "hold", cfg, _summary, HOLD_KILLS))
