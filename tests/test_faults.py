@@ -2,6 +2,7 @@
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -289,3 +290,108 @@ def test_new_drops_count_only_the_trials_the_fault_free_run_kept():
     s = case_summary(faulty, none)
     assert (s["drops"], s["new_drops"], s["exceptions"], s["fault_trials"]) == (2, 1, 1, 2)
     assert s["within_5_deg"] == 0.5 and case_summary(none)["new_drops"] == 0
+
+
+def test_a_drop_without_a_fault_is_diagnosed_holdable_and_unseen_by_the_supervisor(tmp_path):
+    """The hand's one fault-free drop (issue 14): the paper's threshold detector with the
+    paper's grip lets the box slide out at roll 0 (fingers down); the same grasp holds at a
+    fixed squeeze, and with the true slip driving the same grip rule; the supervisor sees
+    no fault (every reading valid, the pressure still there while the box slides)."""
+    import json
+
+    from slipkit.core.executor import ExecutorConfig
+    from slipkit.core.faults import FaultCase
+    from slipkit.hand.experiments.faults import HandFaultsConfig, evaluate_hand_faults
+    from slipkit.hand.objects import DEFAULT_HAND_OBJECTS
+
+    box = tuple(o for o in DEFAULT_HAND_OBJECTS if o.name == "box")
+    cfg = HandFaultsConfig(
+        objects=box, rolls_deg=(0.0,), trials=1, detectors=("threshold",), grips=("paper",),
+        cases=(FaultCase("none"),),
+    )  # fmt: skip
+    summary = evaluate_hand_faults(cfg, tmp_path, ExecutorConfig(kind="serial"))
+    assert summary["none"]["threshold+paper"]["drops"] == 1
+    (d,) = json.loads((tmp_path / "faults_summary.json").read_text())["fault_free_drops"]
+    assert (d["object_name"], d["roll"], d["seed"], d["faults"]) == ("box", 0.0, 7, [])
+    assert d["oracle_paper_held"] is True
+    least = d["least_holding_squeeze_rad"]
+    assert least is not None and least > d["supervisor_tighten_rad"]  # one tightening is short
+    assert d["alarm_frames"] < 0.1 * d["sliding_frames"]  # the detector called it on few periods
+    assert d["pressure_counts_sliding"] > 0.5 * d["pressure_counts_still"]  # contact kept
+    assert "### Drops without a fault" in (tmp_path / "faults_table.md").read_text()
+
+
+def test_the_hand_suite_takes_the_best_detector_of_a_hold_run_or_refuses_it(tmp_path):
+    import json
+    import shutil
+
+    from slipkit.hand.experiments.faults import HandFaultsConfig, _specs, learned_loop
+
+    trained = Path(__file__).parents[1] / "docs" / "hold_evaluation" / "general"
+    shutil.copy(trained / "mlp-motor_detector.json", tmp_path)
+
+    def summary(best, threshold):
+        doc = {"best_detector": best, "thresholds": {best: threshold}}
+        (tmp_path / "summary.json").write_text(json.dumps(doc))
+
+    summary("mlp-motor", 2.5)
+    name, threshold, model = learned_loop(tmp_path)
+    assert (name, threshold, model.feature_set) == ("mlp-motor", 2.5, "motor")
+    cfg = HandFaultsConfig(rolls_deg=(90.0,), trials=1, learned_from=str(tmp_path))
+    methods = [s.method for s in _specs(cfg)]
+    assert methods[:3] == ["threshold+paper", "pattern+minforce", "mlp-motor+minforce"]
+    for best, value, match in (
+        ("mlp-motor", float("nan"), r"thresholds\['mlp-motor'\] = nan is not finite"),
+        ("mlp-motor", "low", "is not a number"),
+        ("energy", 1.0, "best_detector = 'energy' is not one of"),
+        ("mlp", 1.0, "mlp_detector.json"),
+    ):
+        summary(best, value)
+        with pytest.raises(ConfigError, match=match):
+            learned_loop(tmp_path)
+
+
+class _Loosening:
+    """A hold loop that only ever loosens (0.01 rad per period)."""
+
+    name = "loosening"
+
+    def reset(self, *args):
+        self.x = 1.0
+
+    def step(self, obs):
+        self.x -= 0.01
+        return Action(HandCommand(motor_position_rad=(self.x, 0.0, self.x)))
+
+    def diagnostics(self):
+        return None
+
+
+def test_a_dead_grasping_finger_under_load_stops_the_loosening_until_it_senses_again():
+    rng = np.random.default_rng(3)
+    cfg = HandGuardConfig(tighten_rad=0.1, dead_frames=25)
+    sup = Supervisor(_Loosening(), HandGuard(cfg), SupervisorConfig(stale_frames=50))
+    sup.reset()
+
+    def obs(k, dead, t=None, load=10.0):
+        p = rng.uniform(10.0, 40.0, (3, 9))
+        if dead:
+            p[2] = 0.0
+        return _hand_obs(0.004 * k if t is None else t, pressure=p, load=np.full(3, load))
+
+    out = [sup.step(obs(k, dead=k >= 10)) for k in range(40)]
+    events = [(k, e.reason) for k, a in enumerate(out) for e in a.events]
+    # still from frame 11 on: dead after 25 such frames, one Fault, then no loosening
+    assert events == [(35, SUPERVISOR_PREFIX + "finger 2 dead (no reading changed for 25 "
+                       "frames under load): hold or tighten, no loosening")]  # fmt: skip
+    grip = [a.command.motor_position_rad[0] for a in out]
+    assert grip[34] == pytest.approx(1.0 - 0.35) and grip[35] == pytest.approx(grip[34] + 0.1)
+    assert grip[35:] == pytest.approx([grip[35]] * 5)  # held while the controller loosens
+    repeated = sup.step(obs(40, dead=True, t=0.004 * 39))  # a repeated time stamp
+    assert repeated.command.motor_position_rad[0] == pytest.approx(grip[35])
+    back = sup.step(obs(41, dead=False))
+    assert back.command.motor_position_rad[0] == pytest.approx(1.0 - 0.42)  # the loop's own
+    # unloaded (the motor does not press): zero readings are no sign of a dead finger
+    free = Supervisor(_Loosening(), HandGuard(cfg), SupervisorConfig())
+    free.reset()
+    assert not [e for k in range(40) for e in free.step(obs(k, dead=True, load=0.5)).events]
