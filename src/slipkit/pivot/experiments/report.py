@@ -312,8 +312,10 @@ def _transport_section(r: MainReportInputs) -> str:
     t, c = r.transport, r.transport.config
     return f"""## 3. Dynamic transport
 
-The arm carries the bar {c.distance_m[0]:g}-{c.distance_m[1]:g} m
-with {c.accel_m_s2[0]:g}-{c.accel_m_s2[1]:g} m/s^2 while it slips
+The arm carries the object ({t.trials} trials; controller `{c.controller}`, whose protocol
+never loosens while the arm accelerates)
+{c.distance_m[0]:g}-{c.distance_m[1]:g} m with {c.accel_m_s2[0]:g}-{c.accel_m_s2[1]:g} m/s^2
+while it slips
 from near vertical ({START_DEG:g} deg) to horizontal; success = within +-{c.success_tol_deg:g} deg of
 90 deg and not dropped: **{t.success_rate:.0%}** of {t.trials} (paper: {t.paper_success_rate:.0%});
 median |error| {t.median_abs_error_deg:.1f} deg, drops {t.drops}.
