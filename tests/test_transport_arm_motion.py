@@ -11,6 +11,7 @@ import pytest
 from slipkit.core.config import ConfigError
 from slipkit.pivot.control.arm_motion import ArmMotion, ArmMotionConfig
 from slipkit.pivot.control.baselines import ReactiveClose
+from slipkit.pivot.control.drop_guard import DropGuardConfig
 from slipkit.pivot.control.protocol import PivotProtocol
 from slipkit.pivot.distribution import evaluation_objects
 from slipkit.pivot.experiments.episode import EndRules, TrialSpec, run_episode, trial_world
@@ -118,7 +119,14 @@ def _transport_trial(gate: bool, spec: TrialSpec):
     """One transport trial of the reactive controller, with or without the arm-motion hold;
     returns the result and, per frame, (|reported TCP accel|, commanded grip; -1: none yet)."""
     world_cfg = PivotWorldConfig()
-    controller = _Recorded(PivotProtocol(arm_motion=ArmMotionConfig(enabled=gate)))
+    # the reactive controller makes no corrections, so a drop-guard re-close ends its trial:
+    # a guard that re-closes only on a fast slide in every frame of three and at 4 mm keeps
+    # this test about the arm-motion hold (the default guard catches the heavy bar's 3 mm
+    # slide after the arm stopped, and only a corrective controller turns it on from there)
+    guard = DropGuardConfig(min_frames_over=3, max_slide_mm=4.0)
+    controller = _Recorded(
+        PivotProtocol(arm_motion=ArmMotionConfig(enabled=gate), drop_guard=guard)
+    )
     frames = []
 
     def on_frame(obs, truth, diag):
