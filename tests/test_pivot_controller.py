@@ -345,6 +345,32 @@ def test_corrective_lands_closer_than_a_single_stage():
     assert max(errs_two) < 2 * CorrectiveConfig().tolerance_deg
 
 
+class LowModel(TouchModel):
+    """A model that predicts the object 40 deg lower than touch sees it, and at rest."""
+
+    def predict(self, x):
+        a = super().predict(x)[0] - 40.0
+        return np.full(20, a, dtype=np.float32)
+
+
+def test_touch_backstop_stops_stage_one_when_the_model_predicts_low():
+    # the model's trajectory never reaches the aim: without the backstop stage 1 lets the
+    # bar swing until max_slip_s; with it, touch re-closes at the aim (at a low target,
+    # where the toy's loose grip has not yet sped the bar up past what the margin covers)
+    target = 40.0
+    with_backstop, _ = _toy_trial(
+        CorrectiveLookahead(LowModel(), _toy_fit(), CorrectiveConfig()), 0, target, steps=900
+    )
+    without, _ = _toy_trial(
+        CorrectiveLookahead(LowModel(), _toy_fit(), CorrectiveConfig(touch_backstop=False)),
+        0,
+        target,
+        steps=900,
+    )
+    assert abs(with_backstop - target) < 2 * CorrectiveConfig().tolerance_deg
+    assert without > target + 20.0
+
+
 def test_corrective_follows_touch_not_truth():
     # the touch estimate reads 4 deg high: a controller that follows touch (as it must)
     # stops about 4 deg short of the true target; truth is nowhere in its inputs

@@ -138,6 +138,12 @@ class CorrectiveConfig:
         doc="Update lead_s after each correction from what touch saw: (rest - estimate at "
         "the command) / speed at the command.",
     )
+    touch_backstop: bool = param(
+        True,
+        doc="Stage 1 re-closes when the touch estimate (median of smooth_frames frames) "
+        "reaches its aim even if the model's predicted trajectory does not: a model that "
+        "predicts an object low lets it swing past the target otherwise.",
+    )
     max_drop_risks: int = param(
         3,
         ge=1,
@@ -244,7 +250,19 @@ class CorrectiveLookahead(AdaptiveLookahead):
         c = self.config
         ahead_s = c.margin_steps * CONTROL_DT_S + self._extra_delay_s()
         self.target_deg = self.final_target_deg - max(c.margin_deg, ahead_s * max(speed, 0.0))
+        if c.touch_backstop and self._touch_past_aim(ahead_s):
+            return True  # touch says the object is past stage 1's aim, whatever the model says
         return self.crosses(v, speed)
+
+    def _touch_past_aim(self, ahead_s: float) -> bool:
+        """The median of the last ``smooth_frames`` touch estimates reached stage 1's aim,
+        with the margin from the touch-seen speed if that is the larger."""
+        now = [a for _, a in self._history[-self.config.smooth_frames :]]
+        if not now:
+            return False
+        touch_speed = max(self.touch_speed_deg_s(), 0.0)
+        aim = min(self.target_deg, self.final_target_deg - ahead_s * touch_speed)
+        return float(np.median(now)) >= aim
 
     def _correction_offset(self, rest_deg: float) -> float:
         """A correction's first grip offset (counts beyond the fingers' position): the grip
