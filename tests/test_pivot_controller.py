@@ -345,6 +345,31 @@ def test_corrective_lands_closer_than_a_single_stage():
     assert max(errs_two) < 2 * CorrectiveConfig().tolerance_deg
 
 
+def test_the_acceleration_lead_cuts_the_corrections_overshoot():
+    # a correction's object speeds up from rest as the grip lets go; the touch speed over
+    # the median window lags that, so without the acceleration term the re-close comes
+    # late more often (gravity turns one way: an overshoot is final)
+    finals = {}
+    for accel in (True, False):
+        finals[accel] = np.array(
+            [
+                _toy_trial(
+                    CorrectiveLookahead(
+                        TouchModel(), _toy_fit(), CorrectiveConfig(accel_lead=accel)
+                    ),
+                    seed,
+                    target,
+                )[0]
+                - target
+                for seed in range(4)
+                for target in (40.0, 60.0, 90.0, 120.0)
+            ]
+        )
+    assert finals[True].max() < finals[False].max() - 0.5
+    assert (finals[True] > 0).sum() < (finals[False] > 0).sum()
+    assert np.abs(finals[True]).max() < 2 * CorrectiveConfig().tolerance_deg
+
+
 class LowModel(TouchModel):
     """A model that predicts the object 40 deg lower than touch sees it, and at rest."""
 

@@ -138,6 +138,12 @@ class CorrectiveConfig:
         doc="Update lead_s after each correction from what touch saw: (rest - estimate at "
         "the command) / speed at the command.",
     )
+    accel_lead: bool = param(
+        True,
+        doc="A correction's re-close also looks ahead by half the touch-seen acceleration "
+        "times the lead squared (at most doubling it): the object speeds up as the grip "
+        "lets go, and the speed window lags.",
+    )
     touch_backstop: bool = param(
         True,
         doc="Stage 1 re-closes when the touch estimate (median of smooth_frames frames) "
@@ -279,15 +285,17 @@ class CorrectiveLookahead(AdaptiveLookahead):
         return max(offset + c.tighter_counts, self.slide_offset)
 
     def _smoothed(self, t: float) -> tuple[float, float]:
-        """(estimate, speed) from touch, robust to single-frame jumps of the estimate: the
-        median of the last ``smooth_frames`` frames, and the speed between that and the
-        same median ``speed_window_s`` earlier."""
+        """(estimate, speed) from touch at time ``t`` (the latest frame at or before it),
+        robust to single-frame jumps of the estimate: the median of the last
+        ``smooth_frames`` frames, and the speed between that and the same median
+        ``speed_window_s`` earlier."""
         n = self.config.smooth_frames
         w = self.config.speed_window_s
-        now = [a for _, a in self._history[-n:]]
+        upto = [(tt, a) for tt, a in self._history if tt <= t + 1e-9]
+        now = [a for _, a in upto[-n:]]
         est = float(np.median(now)) if now else self.estimate_deg
-        then = [a for tt, a in self._history if tt <= t - w + 1e-9][-n:]
-        if len(then) < 1 or len(self._history) < 2:
+        then = [a for tt, a in upto if tt <= t - w + 1e-9][-n:]
+        if len(then) < 1 or len(upto) < 2:
             return est, 0.0
         # both medians lag by the same (n - 1) / 2 frames
         return est, (est - float(np.median(then))) / w
@@ -373,7 +381,16 @@ class CorrectiveLookahead(AdaptiveLookahead):
         c = self.config
         est, speed = self._smoothed(t)
         speed = max(speed, 0.0)
-        reach = est + speed * self._lead(est) >= self.final_target_deg
+        lead = self._lead(est)
+        ahead = speed * lead
+        if c.accel_lead:
+            # the object speeds up as the grip lets go: the speed the median window sees
+            # lags, so add half the touch-seen acceleration times the lead squared (at
+            # most doubling the look-ahead)
+            _, before = self._smoothed(t - c.speed_window_s)
+            accel = max((speed - max(before, 0.0)) / c.speed_window_s, 0.0)
+            ahead += min(0.5 * accel * lead * lead, ahead)
+        reach = est + ahead >= self.final_target_deg
         # the guard from one turn window after the correction's opening on: the grip's own
         # step is what the dynamic channels feel first
         settled = t - self._t_phase > self.protocol.turn_window_s

@@ -156,11 +156,12 @@ class UnseenConfig:
 
     objects: int = param(40, ge=0, le=10000, doc="Objects drawn (0: no unseen-object benchmark).")
     seed: int = param(
-        5 * TRAINING_SEED_LIMIT,
+        7 * TRAINING_SEED_LIMIT,
         ge=TRAINING_SEED_LIMIT,
         doc="The draw's seed: an evaluation seed (training seeds are below 10000). The "
-        "controllers were developed on the draws of seeds 10000-40000 (their trials were "
-        "read; 40000 was an earlier report's); 50000 was first run for the reported numbers.",
+        "controllers were developed on the draws of seeds 10000-60000 (their trials were "
+        "read; 40000 and 50000 were earlier reports', 60000 a new-user check); 70000 was "
+        "first run for the reported numbers.",
     )
     trials_per_object: int = param(1, ge=1, le=100, doc="Trials (random targets) per object.")
     stress_scales: tuple[float, ...] = param(
