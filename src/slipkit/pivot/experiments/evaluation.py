@@ -160,8 +160,9 @@ class UnseenConfig:
         ge=TRAINING_SEED_LIMIT,
         doc="The draw's seed: an evaluation seed (training seeds are below 10000). The "
         "controllers were developed on the draws of seeds 10000-60000 (their trials were "
-        "read; 40000 and 50000 were earlier reports', 60000 a new-user check); 70000 was "
-        "first run for the reported numbers.",
+        "read; 40000 and 50000 were earlier reports', 60000 a new-user check); 70000 "
+        "steered no development step (its first 20 objects were carried once in a "
+        "new-user transport check) and gives the reported numbers.",
     )
     trials_per_object: int = param(1, ge=1, le=100, doc="Trials (random targets) per object.")
     stress_scales: tuple[float, ...] = param(
