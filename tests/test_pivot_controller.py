@@ -35,6 +35,7 @@ from slipkit.pivot.control.protocol import (
     PivotProtocol,
     Reclosed,
     SlipDetected,
+    ToolTurned,
 )
 
 
@@ -261,6 +262,7 @@ class ToyPivot:
         self.latency = rng.uniform(0.005, 0.02)
         self.mu_r, self.g_torque, self.inertia = 0.2, 1.0, 0.06  # N m / N, N m, kg m^2
         self.bias = bias_deg
+        self.ee, self.ee_target = 10.0, 10.0  # the end-effector angle a and its set point
         self.pending, self.t = [], 0.0
         self.seen = [self._image()]
 
@@ -268,15 +270,24 @@ class ToyPivot:
         return max(self.k * (self.ref - self.contact), 0.0)
 
     def _image(self):
-        return stripe_image(self.theta + self.bias - 10.0, min(5.0 * self._force(), 200.0) + 5.0)
+        return stripe_image(self.theta + self.bias - self.ee, min(5.0 * self._force(), 200.0) + 5.0)
 
     def obs(self):
-        return _Obs(round(self.t, 5), self.seen[0], self.contact)
+        o = _Obs(round(self.t, 5), self.seen[0], self.contact)
+        o.ee_angle_deg = self.ee
+        return o
 
-    def step(self, cmd):
+    def step(self, cmd, ee_deg=None):
         if cmd is not None:
             self.pending.append((self.t + self.latency, cmd))
+        if ee_deg is not None:
+            self.ee_target = ee_deg
         for _ in range(10):  # 1 ms sub-steps
+            # the wrist (180 deg/s at most): a bar at rest in the grip turns with it
+            turn = float(np.clip(self.ee_target - self.ee, -0.18, 0.18))
+            self.ee += turn
+            if self.omega <= 1e-9:
+                self.theta += turn
             while self.pending and self.pending[0][0] <= self.t + 1e-12:
                 self.target = self.pending.pop(0)[1]
             d = self.target - self.ref
@@ -297,8 +308,14 @@ def _toy_trial(controller, seed, target, bias_deg=0.0, steps=700):
     plant = ToyPivot(np.random.default_rng(seed), bias_deg)
     controller.reset(target, initial_deg=10.0, open_position=201)
     for _ in range(steps):
-        plant.step(controller.step(plant.obs()).command)
+        a = controller.step(plant.obs())
+        turned = [e.ee_angle_deg for e in a.events if isinstance(e, ToolTurned)]
+        plant.step(a.command, turned[-1] if turned else None)
     return plant.theta, controller
+
+
+#: the corrective controller's slip control alone (no wrist recovery)
+SLIP_ONLY = {"wrist_recovery": False}
 
 
 def _toy_fit():
@@ -313,12 +330,52 @@ def test_corrective_never_corrects_after_an_overshoot():
     # no look-ahead, no margin: stage 1 re-closes as the bar reaches the target and the
     # braking (latency + finger travel + deceleration) carries it past
     fit = dataclasses.replace(_toy_fit(), intercept_steps=0.0)
-    cfg = CorrectiveConfig(margin_deg=0.0, margin_steps=0.0)
+    cfg = CorrectiveConfig(margin_deg=0.0, margin_steps=0.0, **SLIP_ONLY)
     c = CorrectiveLookahead(TouchModel(), fit, cfg)
     final, c = _toy_trial(c, 0, 90.0)
     d = c.diagnostics()
     assert final > 90.0 + 2.0 and d.rest_estimates_deg[0] > 90.0
-    assert d.corrections == 0 and d.phase == "done"
+    assert d.corrections == 0 and d.phase == "done" and d.wrist_turns == 0
+
+
+def test_the_wrist_recovery_turns_an_overshoot_back_and_holds_the_grip():
+    # the same overshoot: slip control cannot turn the bar back (gravity turns one way);
+    # the wrist does, by what touch says the bar is past, with the grip closed
+    fit = dataclasses.replace(_toy_fit(), intercept_steps=0.0)
+    cfg = CorrectiveConfig(margin_deg=0.0, margin_steps=0.0)
+    plant = ToyPivot(np.random.default_rng(0), 0.0)
+    c = CorrectiveLookahead(TouchModel(), fit, cfg)
+    c.reset(90.0, initial_deg=10.0, open_position=201)
+    events, grips, theta_at_turn = [], [], None
+    for _ in range(900):
+        a = c.step(plant.obs())
+        events.extend(a.events)
+        turned = [e.ee_angle_deg for e in a.events if isinstance(e, ToolTurned)]
+        if turned:
+            grips.append(a.command)
+            theta_at_turn = plant.theta if theta_at_turn is None else theta_at_turn
+        plant.step(a.command, turned[-1] if turned else None)
+    d = c.diagnostics()
+    assert theta_at_turn > 90.0 + 2.0  # where slip control ended
+    assert d.wrist_turns >= 1 and d.wrist_turn_deg < -2.0 and plant.ee < 10.0 - 2.0
+    assert abs(plant.theta - 90.0) <= cfg.wrist_tolerance_deg
+    assert set(grips) == {PivotProtocol().close_position}  # closed all through the turn
+    set_points = [e.ee_angle_deg for e in events if isinstance(e, ToolTurned)]
+    steps = np.abs(np.diff(set_points))
+    assert steps.max() <= cfg.wrist_speed_deg_s * 0.01 + 1e-9  # the set point's speed
+    assert d.phase == "done" and type(events[-1]) is Done
+
+
+def test_the_wrist_recovery_stays_within_its_budget():
+    # stage 1 aims 30 deg short and no slip correction follows: the turn is capped at
+    # max_wrist_deg, and once that is spent there is no second turn
+    fit = dataclasses.replace(_toy_fit(), intercept_steps=0.0)
+    cfg = CorrectiveConfig(max_wrist_deg=15.0, max_corrections=0, margin_deg=30.0)
+    final, c = _toy_trial(CorrectiveLookahead(TouchModel(), fit, cfg), 0, 120.0, steps=900)
+    d = c.diagnostics()
+    assert final < 120.0 - 10.0
+    assert d.wrist_turns == 1 and d.wrist_turn_deg == pytest.approx(15.0)
+    assert d.phase == "done"
 
 
 def test_corrective_lands_closer_than_a_single_stage():
@@ -327,7 +384,7 @@ def test_corrective_lands_closer_than_a_single_stage():
         for target in (60.0, 120.0):
             one, _ = _toy_trial(AdaptiveLookahead(TouchModel(), _toy_fit()), seed, target)
             two, c = _toy_trial(
-                CorrectiveLookahead(TouchModel(), _toy_fit(), CorrectiveConfig()),
+                CorrectiveLookahead(TouchModel(), _toy_fit(), CorrectiveConfig(**SLIP_ONLY)),
                 seed,
                 target,
             )
@@ -355,7 +412,7 @@ def test_the_acceleration_lead_cuts_the_corrections_overshoot():
             [
                 _toy_trial(
                     CorrectiveLookahead(
-                        TouchModel(), _toy_fit(), CorrectiveConfig(accel_lead=accel)
+                        TouchModel(), _toy_fit(), CorrectiveConfig(accel_lead=accel, **SLIP_ONLY)
                     ),
                     seed,
                     target,
@@ -384,10 +441,15 @@ def test_touch_backstop_stops_stage_one_when_the_model_predicts_low():
     # where the toy's loose grip has not yet sped the bar up past what the margin covers)
     target = 40.0
     with_backstop, _ = _toy_trial(
-        CorrectiveLookahead(LowModel(), _toy_fit(), CorrectiveConfig()), 0, target, steps=900
+        CorrectiveLookahead(LowModel(), _toy_fit(), CorrectiveConfig(**SLIP_ONLY)),
+        0,
+        target,
+        steps=900,
     )
     without, _ = _toy_trial(
-        CorrectiveLookahead(LowModel(), _toy_fit(), CorrectiveConfig(touch_backstop=False)),
+        CorrectiveLookahead(
+            LowModel(), _toy_fit(), CorrectiveConfig(touch_backstop=False, **SLIP_ONLY)
+        ),
         0,
         target,
         steps=900,
@@ -400,7 +462,7 @@ def test_corrective_follows_touch_not_truth():
     # the touch estimate reads 4 deg high: a controller that follows touch (as it must)
     # stops about 4 deg short of the true target; truth is nowhere in its inputs
     final, c = _toy_trial(
-        CorrectiveLookahead(TouchModel(), _toy_fit(), CorrectiveConfig()),
+        CorrectiveLookahead(TouchModel(), _toy_fit(), CorrectiveConfig(**SLIP_ONLY)),
         1,
         100.0,
         bias_deg=4.0,
@@ -444,7 +506,7 @@ def test_model_reclose_carries_the_prediction_at_the_command():
 
 
 def test_corrective_is_done_only_after_its_corrections():
-    c = CorrectiveLookahead(TouchModel(), _toy_fit(), CorrectiveConfig())
+    c = CorrectiveLookahead(TouchModel(), _toy_fit(), CorrectiveConfig(**SLIP_ONLY))
     plant = ToyPivot(np.random.default_rng(0), 0.0)
     c.reset(120.0, initial_deg=10.0, open_position=201)
     events = []

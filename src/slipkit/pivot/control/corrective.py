@@ -28,6 +28,7 @@ from slipkit.pivot.control.protocol import (
     Loosened,
     PivotDiagnostics,
     PivotProtocol,
+    ToolTurned,
 )
 from slipkit.pivot.interface import CLOSING_MAX, CONTROL_DT_S
 
@@ -175,6 +176,40 @@ class CorrectiveConfig:
         "corrections.",
     )
 
+    wrist_recovery: bool = param(
+        True,
+        doc="When slip control has ended (no further correction) and the touch estimate at "
+        "rest is more than wrist_tolerance_deg off the target, short or past, the grip stays "
+        "closed and the end-effector turns about the grasp axis by the difference: the held "
+        "object turns with it, and the target is the object's angle to the floor (the "
+        "paper's frame). Gravity turns the object one way only; the wrist turns both ways.",
+    )
+    wrist_tolerance_deg: float = param(
+        2.0,
+        unit="deg",
+        gt=0.0,
+        le=30.0,
+        doc="The wrist turns only when |target - touch estimate at rest| exceeds this.",
+    )
+    max_wrist_deg: float = param(
+        60.0,
+        unit="deg",
+        ge=0.0,
+        le=180.0,
+        doc="The wrist recovery turns the end-effector at most this far in total.",
+    )
+    max_wrist_turns: int = param(
+        2, ge=0, le=10, doc="Wrist turns at most (each followed by a new rest estimate)."
+    )
+    wrist_speed_deg_s: float = param(
+        30.0,
+        unit="deg/s",
+        gt=0.0,
+        le=180.0,
+        doc="The wrist turn's set point moves at this speed (a slow turn: the closed grip "
+        "holds the object against the turn's inertia).",
+    )
+
     def __post_init__(self) -> None:
         validate(self)
         if self.max_settle_s < self.min_settle_s:
@@ -227,6 +262,10 @@ class CorrectiveLookahead(AdaptiveLookahead):
         self._t_phase = math.nan
         self._grip = self.open_position
         self.initial_deg = float(initial_deg)
+        self.wrist_turns = 0
+        self.wrist_turn_deg = 0.0
+        self._ee_deg = math.nan  # the end-effector angle of the last observation
+        self._wrist: tuple[float, float, float] | None = None  # (t0, from, to) of a turn
 
     def diagnostics(self) -> PivotDiagnostics:
         base = super().diagnostics()
@@ -236,6 +275,8 @@ class CorrectiveLookahead(AdaptiveLookahead):
                 "corrections": self.corrections,
                 "rest_estimates_deg": tuple(self.rest_estimates_deg),
                 "correction_log": tuple(self.correction_log),
+                "wrist_turns": self.wrist_turns,
+                "wrist_turn_deg": self.wrist_turn_deg,
             }
         )
 
@@ -300,6 +341,13 @@ class CorrectiveLookahead(AdaptiveLookahead):
         # both medians lag by the same (n - 1) / 2 frames
         return est, (est - float(np.median(then))) / w
 
+    def _window_turn_deg(self) -> float:
+        """Turn of the touch estimate over the last turn window (medians of five frames at
+        both ends). Unlike the protocol's search, never from the hold: stage 1 may have
+        re-closed (the drop guard) before its search saw the slip start."""
+        r = self._recent
+        return float(np.median([a for _, a in r[-5:]]) - np.median([a for _, a in r[:5]]))
+
     def _at_rest(self, t: float) -> bool:
         w = self.config.settle_window_s
         past = [a for tt, a in self._history if tt >= t - w - 1e-9]
@@ -310,6 +358,7 @@ class CorrectiveLookahead(AdaptiveLookahead):
         )
 
     def step(self, obs) -> Action[int]:
+        self._ee_deg = float(obs.ee_angle_deg)
         if self.phase in ("hold", "slip"):
             return self._stage_one(obs)
         self.sense(obs)
@@ -322,6 +371,8 @@ class CorrectiveLookahead(AdaptiveLookahead):
             return self._settle(t)
         if self.phase == "correct":
             return self._correct(t)
+        if self.phase == "wrist":
+            return self._turn_wrist(t)
         return Action()
 
     def _stage_one(self, obs) -> Action[int]:
@@ -359,7 +410,8 @@ class CorrectiveLookahead(AdaptiveLookahead):
         if self.correction_log and c.adapt_lead:
             self._adapt_lead(rest)
         if (
-            self.final_target_deg - rest > c.tolerance_deg
+            self.wrist_turns == 0  # slip corrections only before the wrist has turned
+            and self.final_target_deg - rest > c.tolerance_deg
             and self.corrections < c.max_corrections
             and not self.drop_guard.spent
             and self.drop_risks < c.max_drop_risks
@@ -374,8 +426,44 @@ class CorrectiveLookahead(AdaptiveLookahead):
             self._grip = min(self._loosened_position(), CLOSING_MAX - 1)
             self._turning = False
             return Action(self._grip, (CorrectionStarted(t, self._grip, rest),))
+        turn = self._wrist_turn(rest)
+        if turn != 0.0:
+            self.wrist_turns += 1
+            self.wrist_turn_deg += turn
+            self.phase, self._t_phase = "wrist", t
+            self._wrist = (t, self._ee_deg, self._ee_deg + turn)
+            return self._turn_wrist(t)
         self.phase = "done"
         return Action(None, (Done(t),))
+
+    def _wrist_turn(self, rest: float) -> float:
+        """The wrist recovery's next turn (deg, 0: none): the target minus the rest
+        estimate, within what is left of ``max_wrist_deg``."""
+        c = self.config
+        error = self.final_target_deg - rest
+        if (
+            not c.wrist_recovery
+            or abs(error) <= c.wrist_tolerance_deg
+            or self.wrist_turns >= c.max_wrist_turns
+            or not math.isfinite(self._ee_deg)
+        ):
+            return 0.0
+        left = c.max_wrist_deg - abs(self.wrist_turn_deg)
+        return float(np.clip(error, -left, left)) if left > 0.0 else 0.0
+
+    def _turn_wrist(self, t: float) -> Action[int]:
+        """Move the end-effector's set point towards the turn's goal at ``wrist_speed_deg_s``,
+        the grip closed; settle (and decide again) once the measured angle is there."""
+        t0, start, goal = self._wrist
+        step = self.config.wrist_speed_deg_s * (t - t0)
+        point = goal if abs(goal - start) <= step else start + math.copysign(step, goal - start)
+        events = (ToolTurned(t, point),)
+        arrived = point == goal and abs(self._ee_deg - goal) <= 0.5
+        # an arm that does not follow: decide from where it is a second after the set point
+        late = t - t0 > abs(goal - start) / self.config.wrist_speed_deg_s + 1.0
+        if arrived or late:
+            self.phase, self._t_phase = "settle", t
+        return Action(self.protocol.close_position, events)
 
     def _correct(self, t: float) -> Action[int]:
         c = self.config
@@ -412,7 +500,7 @@ class CorrectiveLookahead(AdaptiveLookahead):
         # the protocol's loosening: while touch sees no turn the grip offset decays
         # exponentially; when the turn restarts it steps back by the backoff
         p = self.protocol
-        turning = t - self._t_phase > p.turn_window_s and self._turned_deg() >= c.restart_deg
+        turning = t - self._t_phase > p.turn_window_s and self._window_turn_deg() >= c.restart_deg
         if turning and not self._turning:
             self._offset *= math.exp(p.backoff_s / c.loosen_time_constant_s)
         elif not turning and self.arm_motion.steady(t):  # hook: arm_motion

@@ -14,7 +14,7 @@ only touch and the finger encoder. A recording protocol (the demonstrations) may
 set the opening (``open_position``). :meth:`PivotController.step` returns a :class:`~slipkit.core.control.Action`
 whose command is the gripper closing value (or None: unchanged) and whose events say
 what happened: :class:`Opened`, :class:`Loosened`, :class:`Reclosed`,
-:class:`CorrectionStarted`, :class:`~slipkit.core.control.Done`, and
+:class:`CorrectionStarted`, :class:`ToolTurned`, :class:`~slipkit.core.control.Done`, and
 :class:`~slipkit.core.control.Fault` when a controller cannot act normally (the model
 controllers on a non-finite prediction: they re-close, the safe action).
 :meth:`PivotController.diagnostics` returns a :class:`PivotDiagnostics` for the record.
@@ -50,6 +50,7 @@ __all__ = [
     "DropRisk",
     "Reclosed",
     "CorrectionStarted",
+    "ToolTurned",
     "CorrectionRecord",
     "PivotDiagnostics",
     "PivotController",
@@ -116,6 +117,15 @@ class CorrectionStarted(Event):
 
 
 @dataclass(frozen=True)
+class ToolTurned(Event):
+    """The wrist recovery: with the grip closed, the end-effector turns about the grasp axis
+    towards ``ee_angle_deg`` (this frame's set point of the turn), and the held object with
+    it, in the frame of the target (the angle to the floor)."""
+
+    ee_angle_deg: float
+
+
+@dataclass(frozen=True)
 class CorrectionRecord:
     """What touch saw at a correction's re-close command."""
 
@@ -140,6 +150,9 @@ class PivotDiagnostics:
     corrections: int = 0
     rest_estimates_deg: tuple[float, ...] = ()
     correction_log: tuple[CorrectionRecord, ...] = ()
+    #: wrist recoveries started, and the end-effector turn they asked for in total (deg)
+    wrist_turns: int = 0
+    wrist_turn_deg: float = 0.0
     #: the drop guard's first reason to re-close ("" = it never fired)
     drop_risk: str = ""
 

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from slipkit.core.control import Action, Done, Fault, first_event
-from slipkit.pivot.control.protocol import Opened, PivotController, Reclosed
+from slipkit.pivot.control.protocol import Opened, PivotController, Reclosed, ToolTurned
 from slipkit.pivot.control.supervisor import PivotGuardConfig, supervised
 from slipkit.pivot.interface import (
     CLOSING_MAX,
@@ -138,6 +138,12 @@ class TrialResult:
     fault: str = ""
     #: the drop guard's first reason to re-close ("" = it never fired)
     drop_risk: str = ""
+    #: the true angle when slip control ended: where the wrist recovery started, or the
+    #: final angle without one (what the controller gave without the wrist)
+    slip_final_deg: float = math.nan
+    #: wrist recoveries, and the end-effector turn they asked for in total (deg)
+    wrist_turns: int = 0
+    wrist_turn_deg: float = 0.0
     #: (time s, true angle deg, touch estimate deg, dropped) per frame, if asked for
     trace: tuple[tuple[float, float, float, float], ...] = field(default=(), repr=False)
 
@@ -210,6 +216,8 @@ class _Progress:
     fault: str = ""
     #: the closing value held after a fault, sent again every frame
     safe_close: int | None = None
+    #: the true angle when the wrist recovery started (None: it never did)
+    slip_final_deg: float | None = None
 
     def read(self, action: Action, t: float, rest_s: float) -> int | None:
         """Take in one action's events; the command to send (the safe close on a fault)."""
@@ -275,6 +283,11 @@ def run_episode(
         kwargs: dict[str, Any] = {}
         if command is not None:
             kwargs.update(grip_position=int(command), grip_speed=CLOSING_MAX)
+        turned = [e for e in action.events if isinstance(e, ToolTurned)]
+        if turned:  # the wrist recovery: the end-effector's set point
+            kwargs["ee_angle_deg"] = turned[-1].ee_angle_deg
+            if run.slip_final_deg is None:
+                run.slip_final_deg = truth.angle_deg
         if move_to is not None and action.has(Opened):
             kwargs["ee_position_m"] = move_to  # the transport starts with the opening
         obs = world.step(PivotCommand(**kwargs) if kwargs else None)
@@ -309,5 +322,8 @@ def _result(world, controller, spec, obs, run: _Progress, truncated, keep_trace)
         time_to_rest_s=_time_to_rest(run.rows, d.t_close),
         fault=run.fault,
         drop_risk=d.drop_risk,
+        slip_final_deg=truth.angle_deg if run.slip_final_deg is None else run.slip_final_deg,
+        wrist_turns=d.wrist_turns,
+        wrist_turn_deg=d.wrist_turn_deg,
         trace=tuple(run.rows) if keep_trace else (),
     )

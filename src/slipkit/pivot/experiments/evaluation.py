@@ -763,6 +763,12 @@ class _TransportRow:
     def __init__(self, row: dict) -> None:
         self.dropped = bool(row["dropped"])
         self.error_deg = float(row["error_deg"])
+        # the error where slip control ended, before any wrist recovery
+        slip_end = row.get("slip_final_deg")
+        self.slip_error_deg = (
+            self.error_deg if slip_end is None else self.error_deg + slip_end - row["final_deg"]
+        )
+        self.wrist_turned = int(row.get("wrist_turns", 0)) > 0
 
 
 def evaluate_transport(
@@ -815,11 +821,18 @@ def evaluate_transport(
         paper_success_rate=PAPER.transport_success,
         median_abs_error_deg=float(np.median(err)) if len(err) else math.nan,
         drops=int(sum(r.dropped for r, _ in results)),
+        slip_success_rate=float(
+            np.mean(
+                [not r.dropped and abs(r.slip_error_deg) <= cfg.success_tol_deg for r, _ in results]
+            )
+        ),
+        wrist_share=float(np.mean([r.wrist_turned for r, _ in results])),
     )
     write_json(out / "transport_summary.json", summary.to_json())
     progress(
         f"[transport] success {summary.success_rate:.0%} of {summary.trials} (paper: "
         f"{PAPER.transport_success:.0%}); median |error| {summary.median_abs_error_deg:.1f} deg, "
-        f"drops {summary.drops}"
+        f"drops {summary.drops}; slip control alone {summary.slip_success_rate:.0%}, wrist "
+        f"recovery in {summary.wrist_share:.0%}"
     )
     return summary

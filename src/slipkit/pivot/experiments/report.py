@@ -135,6 +135,10 @@ def _cell(o: MethodSummary) -> str:
     return f"{o.within_5_deg:.0%} / {o.within_10_deg:.0%} ({o.drops} drops)"
 
 
+def _slip_cell(o: MethodSummary) -> str:
+    return f"{o.slip_within_5_deg:.0%} / {o.slip_within_10_deg:.0%} (wrist: {o.wrist_share:.0%})"
+
+
 def _condition_label(r: MainReportInputs, name: str) -> str:
     u = r.config.unseen
     lo, hi = r.config.evaluation.random_targets_deg
@@ -155,13 +159,20 @@ def _headline(r: MainReportInputs) -> str:
         n for n in sets if not n.startswith("unseen")
     ]
     paper = f"{PAPER.within_5_deg:.0%} / {PAPER.within_10_deg:.0%}"
-    rows = [["paper (real UR5 + Robotiq, one object family)", paper, "-", "-", "-"]]
+    rows = [["paper (real UR5 + Robotiq, one object family)", paper, "-", "-", "-", "-"]]
     rows += [
-        [_condition_label(r, name)] + [_cell(sets[name][m].overall) for m, _ in _HEADLINE_METHODS]
+        [_condition_label(r, name)]
+        + [_cell(sets[name][m].overall) for m, _ in _HEADLINE_METHODS]
+        + [_slip_cell(sets[name]["model_corrective"].overall)]
         for name in order
     ]
     table = markdown_table(
-        ["within +-5 / +-10 deg (drops)", *(label for _, label in _HEADLINE_METHODS)], rows
+        [
+            "within +-5 / +-10 deg (drops)",
+            *(label for _, label in _HEADLINE_METHODS),
+            "corrective: slip control alone, before the wrist recovery (share of trials the wrist turned)",
+        ],
+        rows,
     )
     figures = "\n".join(
         f"![final error against the target, objects {n.replace('_', ' ')}](evaluation/{n}_errors.png)"
@@ -301,11 +312,22 @@ which the drop guard caught a slide) and re-closes when the touch estimate (medi
 max(sin(angle), 0.3) plus the loop delay measured online beyond {c.reference_delay_s:g} s,
 updated from each correction); at most {c.max_corrections} corrections, none after an
 overshoot, none when stage 1 neither turned nor slid, none after
-{c.max_drop_risks} drop-guard re-closes. In range: {co.within_5_deg:.0%} within
+{c.max_drop_risks} drop-guard re-closes. Then the wrist recovery{_wrist_words(c)} In range: {co.within_5_deg:.0%} within
 +-5 deg, {co.within_10_deg:.0%} within +-10 deg (bundled set), {co.mean_corrections:.2f} corrections per trial on average
 ({co.corrected_share:.0%} of trials corrected), {co.drops} drops, median {co.median_open_to_rest_s:.2f} s from
 the opening to rest (adaptive: {ad.median_open_to_rest_s:.2f} s).
 {tail}"""
+
+
+def _wrist_words(c) -> str:
+    if not c.wrist_recovery:
+        return " is off."
+    return f""": when the touch estimate at rest is more than
+{c.wrist_tolerance_deg:g} deg off the target (short, or past it: gravity turns one way only), the
+grip stays closed and the end-effector turns about the grasp axis by the difference at
+{c.wrist_speed_deg_s:g} deg/s (at most {c.max_wrist_turns} turns, {c.max_wrist_deg:g} deg in
+all), the object with it: the target is its angle to the floor, the paper's frame. The
+headline's last column scores the same trials where slip control ended."""
 
 
 def _transport_section(r: MainReportInputs) -> str:
@@ -318,7 +340,8 @@ never loosens while the arm accelerates)
 while it slips
 from near vertical ({START_DEG:g} deg) to horizontal; success = within +-{c.success_tol_deg:g} deg of
 90 deg and not dropped: **{t.success_rate:.0%}** of {t.trials} (paper: {t.paper_success_rate:.0%});
-median |error| {t.median_abs_error_deg:.1f} deg, drops {t.drops}.
+median |error| {t.median_abs_error_deg:.1f} deg, drops {t.drops}. Slip control alone, scored
+before the wrist recovery: {t.slip_success_rate:.0%} (the wrist turned in {t.wrist_share:.0%}).
 """
 
 

@@ -91,10 +91,23 @@ class MethodSummary:
     median_open_to_rest_s: float
     mean_corrections: float
     corrected_share: float
+    #: the same trials scored where slip control ended, before any wrist recovery (what
+    #: the controller gives without the end-effector turn; drops count as misses)
+    slip_within_5_deg: float = math.nan
+    slip_within_10_deg: float = math.nan
+    #: share of trials the wrist recovery turned, and their median |turn| (deg)
+    wrist_share: float = 0.0
+    median_wrist_turn_deg: float = math.nan
 
 
 def _median(x: np.ndarray) -> float:
     return float(np.median(x)) if len(x) else math.nan
+
+
+def _slip_error(r: TrialResult) -> float:
+    """|error| where slip control ended (the final one when that was not recorded)."""
+    end = r.slip_final_deg if math.isfinite(r.slip_final_deg) else r.final_deg
+    return abs(r.error_deg + end - r.final_deg)
 
 
 def summarise(results: list[TrialResult]) -> MethodSummary:
@@ -104,6 +117,8 @@ def summarise(results: list[TrialResult]) -> MethodSummary:
     rest = np.array([r.time_to_rest_s for r in kept])
     open_rest = np.array([r.closed_at_s + r.time_to_rest_s for r in kept])
     corr = np.array([r.corrections for r in results])
+    slip = np.array([_slip_error(r) if not r.dropped else 1e9 for r in results])
+    turns = np.array([abs(r.wrist_turn_deg) for r in results if r.wrist_turns > 0])
     return MethodSummary(
         trials=len(results),
         mean_abs_error_deg=float(finite.mean()) if len(finite) else math.nan,
@@ -117,6 +132,10 @@ def summarise(results: list[TrialResult]) -> MethodSummary:
         median_open_to_rest_s=_median(open_rest),
         mean_corrections=float(np.mean(corr)) if len(corr) else 0.0,
         corrected_share=float(np.mean(corr > 0)) if len(corr) else 0.0,
+        slip_within_5_deg=float(np.mean(slip <= 5.0)) if len(slip) else math.nan,
+        slip_within_10_deg=float(np.mean(slip <= 10.0)) if len(slip) else math.nan,
+        wrist_share=float(np.mean([r.wrist_turns > 0 for r in results])) if results else 0.0,
+        median_wrist_turn_deg=_median(turns),
     )
 
 
@@ -171,6 +190,10 @@ class TransportSummary:
     paper_success_rate: float
     median_abs_error_deg: float
     drops: int
+    #: success scored where slip control ended, before any wrist recovery
+    slip_success_rate: float = math.nan
+    #: share of trials the wrist recovery turned
+    wrist_share: float = 0.0
 
     def to_json(self) -> dict[str, Any]:
         return {**dataclasses.asdict(self), "config": to_dict(self.config)}
