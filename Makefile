@@ -33,10 +33,12 @@ demo: $(STAMP)
 	$(VENV)/bin/slipkit demo
 
 # The whole suite, the LeRobot round trip included (SLIPKIT_LEROBOT_PYTHON: there the test
-# fails instead of skipping when LeRobot's environment is missing).
+# fails instead of skipping when LeRobot's environment is missing), on both cores: one
+# worker per core, each test file on one worker (its module fixtures are built once).
+PYTEST_WORKERS ?= 2
 test: $(STAMP) $(LEROBOT_STAMP)
 	$(VENV)/bin/lint-imports
-	SLIPKIT_LEROBOT_PYTHON=$(LEROBOT_VENV)/bin/python $(PY) -m pytest
+	SLIPKIT_LEROBOT_PYTHON=$(LEROBOT_VENV)/bin/python $(PY) -m pytest -n $(PYTEST_WORKERS) --dist loadfile --durations=15
 
 # The LeRobot round trip alone, against the real LeRobot in its own environment.
 test-lerobot: $(STAMP) $(LEROBOT_STAMP)

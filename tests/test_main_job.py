@@ -98,7 +98,7 @@ def test_every_method_ran_on_the_same_trials(quick_run):
     calibration = {o["name"] for o in cfg["calibration_objects"]}
     unseen = {r["object"] for r in rows if r["object_set"] == "unseen"}
     assert len(unseen) == 8 and not unseen & calibration
-    assert all(name.startswith("s70000_") for name in unseen)
+    assert all(name.startswith("s80000_") for name in unseen)
     # the same draws (object, target, seed) at both noise and latency scales
     pairs = {
         s: sorted((r["object"], r["target_deg"], r["seed"]) for r in rows if r["object_set"] == s)

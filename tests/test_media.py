@@ -120,7 +120,7 @@ def test_view_replays_an_unseen_benchmark_trial_in_its_condition(tmp_path):
     tasks, names = unseen_tasks(cfg.world, cfg.evaluation, cfg.unseen, (REACTIVE,), "", rules)
     assert names == ["unseen", "unseen_x2"]
     world, spec = tasks[-1][0], tasks[-1][1]
-    assert spec.object_set == "unseen_x2" and spec.object.name.startswith("s70000_")
+    assert spec.object_set == "unseen_x2" and spec.object.name.startswith("s80000_")
     assert world.tactile.noise_kpa == 2 * cfg.world.tactile.noise_kpa
     result = run_episode(trial_world(world, spec), REACTIVE.build(), spec, rules)
     (run / "trials.jsonl").write_text(

@@ -412,7 +412,11 @@ def test_the_acceleration_lead_cuts_the_corrections_overshoot():
             [
                 _toy_trial(
                     CorrectiveLookahead(
-                        TouchModel(), _toy_fit(), CorrectiveConfig(accel_lead=accel, **SLIP_ONLY)
+                        TouchModel(),
+                        _toy_fit(),
+                        CorrectiveConfig(
+                            accel_lead=accel, max_correction_speed_deg_s=1000.0, **SLIP_ONLY
+                        ),
                     ),
                     seed,
                     target,
@@ -425,6 +429,32 @@ def test_the_acceleration_lead_cuts_the_corrections_overshoot():
     assert finals[True].max() < finals[False].max() - 0.5
     assert (finals[True] > 0).sum() < (finals[False] > 0).sum()
     assert np.abs(finals[True]).max() < 2 * CorrectiveConfig().tolerance_deg
+
+
+def _correction_speeds(cfg, seed, target):
+    """The bar's true speed (deg/s) in every control period a correction is under way."""
+    plant = ToyPivot(np.random.default_rng(seed), 0.0)
+    c = CorrectiveLookahead(TouchModel(), _toy_fit(), cfg)
+    c.reset(target, initial_deg=10.0, open_position=201)
+    speeds = []
+    for _ in range(900):
+        plant.step(c.step(plant.obs()).command)
+        if c.phase == "correct":
+            speeds.append(math.degrees(plant.omega))
+    return speeds
+
+
+def test_the_governor_tightens_a_correction_that_turns_too_fast():
+    # stage 1 stops far short (a 60 deg margin): the correction turns the bar a long way and
+    # speeds up as the gravity torque grows; the governor holds it near its speed limit
+    slow = dict(SLIP_ONLY, margin_deg=60.0, max_correction_speed_deg_s=30.0)
+    for seed in range(2):
+        free = _correction_speeds(
+            CorrectiveConfig(**dict(slow, max_correction_speed_deg_s=1000.0)), seed, 140.0
+        )
+        governed = _correction_speeds(CorrectiveConfig(**slow), seed, 140.0)
+        assert max(free) > 60.0, max(free)
+        assert max(governed) < 0.75 * max(free), (max(governed), max(free))
 
 
 class LowModel(TouchModel):

@@ -2,6 +2,7 @@
 does not loosen the grip while the arm accelerates (``slipkit.pivot.control.arm_motion``)."""
 
 import dataclasses
+import json
 import math
 from types import SimpleNamespace
 
@@ -224,3 +225,30 @@ def test_evaluate_transport_flags_choose_the_carried_objects(tmp_path):
     assert [o.name for o in mine.carried()] == ["rod"]
     with pytest.raises(ConfigError, match="unseen.objects"):
         build_config(spec, overrides={"unseen_objects": 0})
+
+
+def test_the_transport_summary_leaves_out_what_the_closed_grip_cannot_hold(tmp_path):
+    # a finished run (every row logged, so no trial runs): the row of an object the closed
+    # gripper cannot hold at 90 deg is reported apart; the others count, scored both where
+    # slip control ended and after the wrist recovery
+    from slipkit.pivot.experiments.evaluation import PivotEvalConfig, evaluate_transport
+    from slipkit.pivot.objects import bundled_sets
+
+    rows = [
+        {"key": "0", "dropped": False, "error_deg": 2.0, "final_deg": 92.0, "success": True,
+         "feasible": True, "slip_final_deg": 99.0, "wrist_turns": 1},
+        {"key": "1", "dropped": False, "error_deg": -4.0, "final_deg": 86.0, "success": True,
+         "feasible": True, "slip_final_deg": 86.0, "wrist_turns": 0},
+        {"key": "2", "dropped": False, "error_deg": 28.0, "final_deg": 118.0, "success": False,
+         "feasible": False, "slip_final_deg": 108.0, "wrist_turns": 2},
+    ]  # fmt: skip
+    (tmp_path / "transport_trials.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    cfg = dataclasses.replace(TransportConfig(), trials=3, success_tol_deg=5.0)
+    objects = bundled_sets()[0].objects
+    s = evaluate_transport(
+        PivotWorldConfig(), cfg, PivotEvalConfig(), "unused.onnx", None, objects, tmp_path,
+        progress=lambda _: None,
+    )  # fmt: skip
+    assert (s.trials, s.infeasible, s.drops) == (2, 1, 0)
+    assert s.success_rate == 1.0 and s.slip_success_rate == 0.5 and s.wrist_share == 0.5
+    assert s.median_abs_error_deg == pytest.approx(3.0)

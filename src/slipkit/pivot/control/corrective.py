@@ -7,8 +7,13 @@ small lead when touch says the target is reached; up to ``max_corrections`` time
 after an overshoot (gravity turns one way only), never when stage 1 neither turned nor slid
 (it is stuck at the gripper's least grip), never below the grip a slide was caught at (times
 the protocol's ``slide_margin``), and never once the drop guard's slide budget for the trial is spent or it
-re-closed ``max_drop_risks`` times (each correction is a new phase of the guard). Everything it reads is touch and the
-finger encoder. Measured lead times and residuals are in the docs, not here.
+re-closed ``max_drop_risks`` times (each correction is a new phase of the guard). A
+correction's grip tightens while the touch speed exceeds ``max_correction_speed_deg_s`` (the
+governor). When slip control has ended more than ``wrist_tolerance_deg`` off the target
+(short, or past it), the wrist recovery turns the end-effector by the difference with the
+grip closed (:class:`~slipkit.pivot.control.protocol.ToolTurned`). Everything it reads is
+touch, the finger encoder and the end-effector's own angle. Measured lead times and
+residuals are in the docs, not here.
 """
 
 from __future__ import annotations
@@ -176,6 +181,19 @@ class CorrectiveConfig:
         "corrections.",
     )
 
+    max_correction_speed_deg_s: float = param(
+        45.0,
+        unit="deg/s",
+        gt=0.0,
+        le=1000.0,
+        doc="A correction's governor: while the touch speed exceeds this, the grip offset "
+        "grows by exp(dt / governor_time_constant_s) per control period. A long correction "
+        "speeds up as gravity's torque grows with the angle, and a fast turn at a light "
+        "grip is where an object starts to slide out faster than the drop guard sees.",
+    )
+    governor_time_constant_s: float = param(
+        0.1, unit="s", gt=0.0, le=10.0, doc="How fast the governor tightens (see above)."
+    )
     wrist_recovery: bool = param(
         True,
         doc="When slip control has ended (no further correction) and the touch estimate at "
@@ -426,7 +444,9 @@ class CorrectiveLookahead(AdaptiveLookahead):
             self._grip = min(self._loosened_position(), CLOSING_MAX - 1)
             self._turning = False
             return Action(self._grip, (CorrectionStarted(t, self._grip, rest),))
-        turn = self._wrist_turn(rest)
+        # the wrist only once the object rests in the closed grip (one that still creeps
+        # there cannot be set by turning the tool)
+        turn = self._wrist_turn(rest) if self._at_rest(t) else 0.0
         if turn != 0.0:
             self.wrist_turns += 1
             self.wrist_turn_deg += turn
@@ -505,6 +525,8 @@ class CorrectiveLookahead(AdaptiveLookahead):
             self._offset *= math.exp(p.backoff_s / c.loosen_time_constant_s)
         elif not turning and self.arm_motion.steady(t):  # hook: arm_motion
             self._offset *= math.exp(-CONTROL_DT_S / c.loosen_time_constant_s)
+        if speed > c.max_correction_speed_deg_s:  # the governor
+            self._offset *= math.exp(CONTROL_DT_S / c.governor_time_constant_s)
         self._offset = max(self._offset, self.slide_offset)
         self._turning = turning
         grip = self._loosened_position()

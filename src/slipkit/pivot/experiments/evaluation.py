@@ -156,13 +156,12 @@ class UnseenConfig:
 
     objects: int = param(40, ge=0, le=10000, doc="Objects drawn (0: no unseen-object benchmark).")
     seed: int = param(
-        7 * TRAINING_SEED_LIMIT,
+        8 * TRAINING_SEED_LIMIT,
         ge=TRAINING_SEED_LIMIT,
         doc="The draw's seed: an evaluation seed (training seeds are below 10000). The "
-        "controllers were developed on the draws of seeds 10000-60000 (their trials were "
-        "read; 40000 and 50000 were earlier reports', 60000 a new-user check); 70000 "
-        "steered no development step (its first 20 objects were carried once in a "
-        "new-user transport check) and gives the reported numbers.",
+        "controllers were developed on the draws of seeds 10000-70000 (their trials were "
+        "read; 40000-70000 were earlier reports' or new-user checks); 80000 steered no "
+        "development step and gives the reported numbers.",
     )
     trials_per_object: int = param(1, ge=1, le=100, doc="Trials (random targets) per object.")
     stress_scales: tuple[float, ...] = param(
@@ -808,15 +807,26 @@ def evaluate_transport(
             success = (not r.dropped) and abs(r.error_deg) <= cfg.success_tol_deg
             row = {"key": str(todo[j]), **r.record(), "accel_m_s2": rec.spec.arm_accel_m_s2}
             row.update(distance_m=rec.spec.move_distance_m, success=success)
+            # infeasible: the fully closed gripper cannot hold the object at 90 deg
+            row.update(
+                object=rec.spec.object.name,
+                feasible=holdable(rec.spec.object, world_cfg, 90.0).holdable,
+            )
             for key in ("v_at_close", "t_close", "time_to_rest_s"):
                 row.pop(key)
             log.append(row)
             rows[todo[j]] = row
-    results = [(_TransportRow(rows[k]), rows[k]["success"]) for k in sorted(rows)]
+    # trials the closed gripper cannot hold at 90 deg are reported apart, never counted
+    results = [
+        (_TransportRow(rows[k]), rows[k]["success"])
+        for k in sorted(rows)
+        if rows[k].get("feasible", True)
+    ]
     err = np.array([abs(r.error_deg) for r, _ in results if not r.dropped])
     summary = TransportSummary(
         config=cfg,
         trials=len(results),
+        infeasible=len(rows) - len(results),
         success_rate=float(np.mean([ok for _, ok in results])),
         paper_success_rate=PAPER.transport_success,
         median_abs_error_deg=float(np.median(err)) if len(err) else math.nan,
@@ -830,7 +840,8 @@ def evaluate_transport(
     )
     write_json(out / "transport_summary.json", summary.to_json())
     progress(
-        f"[transport] success {summary.success_rate:.0%} of {summary.trials} (paper: "
+        f"[transport] success {summary.success_rate:.0%} of {summary.trials} feasible trials "
+        f"({summary.infeasible} infeasible left out; paper: "
         f"{PAPER.transport_success:.0%}); median |error| {summary.median_abs_error_deg:.1f} deg, "
         f"drops {summary.drops}; slip control alone {summary.slip_success_rate:.0%}, wrist "
         f"recovery in {summary.wrist_share:.0%}"

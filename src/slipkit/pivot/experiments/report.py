@@ -312,7 +312,9 @@ which the drop guard caught a slide) and re-closes when the touch estimate (medi
 max(sin(angle), 0.3) plus the loop delay measured online beyond {c.reference_delay_s:g} s,
 updated from each correction); at most {c.max_corrections} corrections, none after an
 overshoot, none when stage 1 neither turned nor slid, none after
-{c.max_drop_risks} drop-guard re-closes. Then the wrist recovery{_wrist_words(c)} In range: {co.within_5_deg:.0%} within
+{c.max_drop_risks} drop-guard re-closes; while a correction turns faster than
+{c.max_correction_speed_deg_s:g} deg/s its grip tightens (by exp(dt / {c.governor_time_constant_s:g} s) per
+period). Then the wrist recovery{_wrist_words(c)} In range: {co.within_5_deg:.0%} within
 +-5 deg, {co.within_10_deg:.0%} within +-10 deg (bundled set), {co.mean_corrections:.2f} corrections per trial on average
 ({co.corrected_share:.0%} of trials corrected), {co.drops} drops, median {co.median_open_to_rest_s:.2f} s from
 the opening to rest (adaptive: {ad.median_open_to_rest_s:.2f} s).
@@ -330,6 +332,12 @@ all), the object with it: the target is its angle to the floor, the paper's fram
 headline's last column scores the same trials where slip control ended."""
 
 
+def _left_out(n: int) -> str:
+    if not n:
+        return ""
+    return f" ({n} left out: the closed gripper cannot hold their object at 90 deg)"
+
+
 def _transport_section(r: MainReportInputs) -> str:
     t, c = r.transport, r.transport.config
     return f"""## 3. Dynamic transport
@@ -339,7 +347,7 @@ never loosens while the arm accelerates)
 {c.distance_m[0]:g}-{c.distance_m[1]:g} m with {c.accel_m_s2[0]:g}-{c.accel_m_s2[1]:g} m/s^2
 while it slips
 from near vertical ({START_DEG:g} deg) to horizontal; success = within +-{c.success_tol_deg:g} deg of
-90 deg and not dropped: **{t.success_rate:.0%}** of {t.trials} (paper: {t.paper_success_rate:.0%});
+90 deg and not dropped: **{t.success_rate:.0%}** of {t.trials}{_left_out(t.infeasible)} (paper: {t.paper_success_rate:.0%});
 median |error| {t.median_abs_error_deg:.1f} deg, drops {t.drops}. Slip control alone, scored
 before the wrist recovery: {t.slip_success_rate:.0%} (the wrist turned in {t.wrist_share:.0%}).
 """

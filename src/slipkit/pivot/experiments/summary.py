@@ -194,6 +194,8 @@ class TransportSummary:
     slip_success_rate: float = math.nan
     #: share of trials the wrist recovery turned
     wrist_share: float = 0.0
+    #: trials left out: the fully closed gripper cannot hold their object at 90 deg
+    infeasible: int = 0
 
     def to_json(self) -> dict[str, Any]:
         return {**dataclasses.asdict(self), "config": to_dict(self.config)}
