@@ -108,8 +108,17 @@ class RigidityProbeConfig:
         unit="rad/s",
         ge=0.0,
         le=50.0,
-        doc="A grasp the estimate leaves undecided is squeezed again from touch at this "
-        "slower speed (more samples); 0 = never.",
+        doc="A grasp the estimate leaves undecided or uncertain (second_squeeze_stderr_mm_n) "
+        "is squeezed again from touch at this slower speed (more samples over the same "
+        "force range); 0 = never.",
+    )
+    second_squeeze_stderr_mm_n: float = param(
+        0.02,
+        unit="mm/N",
+        gt=0.0,
+        le=10.0,
+        doc="Squeeze a second time when the first squeeze's compliance has a standard error "
+        "above this (a short or narrow squeeze: the encoders' noise dominates it).",
     )
 
     def __post_init__(self) -> None:
@@ -140,6 +149,8 @@ class GraspRecord:
     #: step 3 samples: (load (fingers,), proximal angle (fingers,), proximal pressures
     #: (fingers, N_PROXIMAL))
     squeeze: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list)
+    #: the first squeeze's samples when the grasp was squeezed a second time
+    first_squeeze: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list)
 
     @property
     def load_change_n(self) -> np.ndarray:
@@ -149,16 +160,17 @@ class GraspRecord:
             )
         return np.asarray(self.final_load_n, float) - np.asarray(self.initial_load_n, float)
 
-    def arrays(self) -> dict[str, np.ndarray]:
+    def arrays(self, first: bool = False) -> dict[str, np.ndarray]:
         """The squeeze samples as arrays: load (n, fingers), angle (n, fingers), pressure
-        (n, fingers, N_PROXIMAL)."""
-        if not self.squeeze:
+        (n, fingers, N_PROXIMAL); ``first``: the first squeeze's of a re-squeezed grasp."""
+        samples = self.first_squeeze if first else self.squeeze
+        if not samples:
             return {
                 "load": np.zeros((0, N_FINGERS)),
                 "angle": np.zeros((0, N_FINGERS)),
                 "pressure": np.zeros((0, N_FINGERS, N_PROXIMAL)),
             }
-        load, angle, pres = zip(*self.squeeze, strict=True)
+        load, angle, pres = zip(*samples, strict=True)
         return {
             "load": np.asarray(load, float),
             "angle": np.asarray(angle, float),
@@ -273,10 +285,15 @@ class RigidityProbe:
             self._wait = 0.0
             self._phase = "settle_" + self._phase
 
-    def _undecided(self) -> bool:
-        if self.estimator is None or self.config.second_squeeze_speed_rad_s <= 0.0:
+    def _squeeze_again(self) -> bool:
+        """The first squeeze left the estimate undecided or uncertain."""
+        cfg = self.config
+        if self.estimator is None or cfg.second_squeeze_speed_rad_s <= 0.0:
             return False
-        return not math.isfinite(self.estimator.estimate(self._record).compliance_mm_n)
+        est = self.estimator.estimate(self._record)
+        if not math.isfinite(est.compliance_mm_n):
+            return True
+        return not est.stderr_mm_n <= cfg.second_squeeze_stderr_mm_n
 
     def _settle(self, obs: HandObservation) -> None:
         cfg, rec = self.config, self._record
@@ -295,12 +312,12 @@ class RigidityProbe:
             for k in cfg.fingers:
                 rec.firm_reached.setdefault(k, True)
             self._phase = "done"
-            if self._undecided():  # release to the touch grip, then squeeze again slower
+            if self._squeeze_again():  # release to the touch grip, then squeeze again slower
                 rec.second_squeeze = True
                 self._targets = rec.touch_targets_rad.copy()
                 self._wait, self._phase = 0.0, "release"
         elif self._phase == "release":
-            rec.squeeze.clear()
+            rec.first_squeeze, rec.squeeze = rec.squeeze, []
             self._phase = "squeeze2"
             self._reached = {k: False for k in cfg.fingers}
         else:  # settle_squeeze2
@@ -408,10 +425,36 @@ class StiffnessEstimate:
     stiffness_n_mm: float
     samples: int
     force_range_n: float
+    #: the compliance's standard error from the fit's residuals (NaN: no estimate)
+    stderr_mm_n: float = math.nan
+
+
+def _nan_estimate(samples: int, span: float = 0.0) -> StiffnessEstimate:
+    return StiffnessEstimate(math.nan, math.nan, samples, span)
+
+
+def _combined(first: StiffnessEstimate, last: StiffnessEstimate) -> StiffnessEstimate:
+    """Two squeezes' estimates weighted by their inverse variance (one where the other
+    gives none)."""
+    if not math.isfinite(first.compliance_mm_n):
+        return last
+    if not math.isfinite(last.compliance_mm_n):
+        return first
+    w = [1.0 / max(e.stderr_mm_n, 1e-9) ** 2 for e in (first, last)]
+    c = (w[0] * first.compliance_mm_n + w[1] * last.compliance_mm_n) / (w[0] + w[1])
+    return StiffnessEstimate(
+        c,
+        1.0 / c if c > 0.0 else math.inf,
+        first.samples + last.samples,
+        max(first.force_range_n, last.force_range_n),
+        1.0 / math.sqrt(w[0] + w[1]),
+    )
 
 
 class StiffnessEstimator:
-    """Object compliance between the fingers from one :class:`GraspRecord` (see module)."""
+    """Object compliance between the fingers from one :class:`GraspRecord` (see module),
+    with its standard error; of a grasp squeezed twice, both squeezes' estimates weighted
+    by their inverse variance."""
 
     def __init__(
         self,
@@ -419,20 +462,30 @@ class StiffnessEstimator:
         fingers: tuple[int, ...] = GRASP_FINGERS,
         curl_margin: float = 0.9,
         min_pressure: float = 3.0,
+        unseen_pressure: float = 3.0,
+        max_imbalance: float = 0.3,
     ) -> None:
         self.finger = finger or FingerModel()
         self.fingers = fingers
         self.curl_margin = curl_margin
         self.min_pressure = min_pressure
+        self.unseen_pressure = unseen_pressure
+        self.max_imbalance = max_imbalance
 
     def estimate(self, record: GraspRecord) -> StiffnessEstimate:
-        a = record.arrays()
+        last = self.fit(record.arrays(), record.touch_rules)
+        if not record.first_squeeze:
+            return last
+        return _combined(self.fit(record.arrays(first=True), record.touch_rules), last)
+
+    def fit(self, a: dict[str, np.ndarray], touch_rules: dict[int, str]) -> StiffnessEstimate:
+        """One squeeze's estimate from its samples (:meth:`GraspRecord.arrays`)."""
         f = list(self.fingers)
         load, angle, pres = a["load"][:, f], a["angle"][:, f], a["pressure"][:, f]
         fm = self.finger
         r = fm.pulley_radius_mm * 1e-3
         if len(load) < 3:
-            return StiffnessEstimate(math.nan, math.nan, len(load), 0.0)
+            return _nan_estimate(len(load))
         if np.isnan(angle).all():
             raise ConfigError(
                 "StiffnessEstimator needs proximal_angle_rad in the observations (proximal "
@@ -442,25 +495,40 @@ class StiffnessEstimator:
         xs = np.asarray(fm.sensor_x_mm, float)
         total = pres.sum(axis=2)
         along_mm = (pres * xs).sum(axis=2) / np.maximum(total, 1e-9)
-        unseen = np.array([record.touch_rules.get(k) == "load" for k in f])
+        # a contact no sensor sees: touched by the load rule, or (a sensor's noise fired
+        # the pressure rule) one whose pressure stays below unseen_pressure most of the squeeze
+        unseen = np.array([touch_rules.get(k) == "load" for k in f])
+        unseen |= np.median(total, axis=0) < self.unseen_pressure
         along_mm[:, unseen] = fm.proximal_length_mm
         ok = np.all((total >= self.min_pressure) | unseen[None, :], axis=1)
         ok &= np.all(load * r < self.curl_margin * fm.distal_curl_torque_nm, axis=1)
         if ok.sum() < 3:
-            return StiffnessEstimate(math.nan, math.nan, int(ok.sum()), 0.0)
+            return _nan_estimate(int(ok.sum()))
         d_m = np.median(along_mm[ok], axis=0) * 1e-3  # contact lever per finger
-        force = (load[ok] * r - fm.proximal_spring_nm_rad * angle[ok]) / d_m  # N per finger
+        force = (load * r - fm.proximal_spring_nm_rad * angle) / d_m  # N per finger
+        # a free object carries the same force to both fingers; where they part, something
+        # else (the palm, the table) takes the difference and the closing is not compression
+        spread = np.ptp(force, axis=1) / np.maximum(np.abs(force.mean(axis=1)), 1e-9)
+        ok &= spread <= self.max_imbalance
+        n = int(ok.sum())
+        if n < 3:
+            return _nan_estimate(n)
+        force = force[ok]
         squeeze_n = force.mean(axis=1)
         closing_mm = (angle[ok] * d_m * 1e3).sum(axis=1)  # both links' travel at the contact
         span = float(squeeze_n.max() - squeeze_n.min())
         if span < 0.2:
-            return StiffnessEstimate(math.nan, math.nan, int(ok.sum()), span)
+            return _nan_estimate(n, span)
         # compliance = d(closing)/d(force); least squares of closing on force (force is the
         # cleaner signal, the encoder noise sits in the closing)
         fc = squeeze_n - squeeze_n.mean()
-        slope = float(np.sum(fc * (closing_mm - closing_mm.mean())) / np.sum(fc * fc))
+        cc = closing_mm - closing_mm.mean()
+        sxx = float(np.sum(fc * fc))
+        slope = float(np.sum(fc * cc) / sxx)
+        resid = cc - slope * fc
+        se = math.sqrt(float(np.sum(resid * resid)) / max(n - 2, 1) / sxx)
         stiffness = 1.0 / slope if slope > 0.0 else math.inf
-        return StiffnessEstimate(slope, stiffness, int(ok.sum()), span)
+        return StiffnessEstimate(slope, stiffness, n, span, se)
 
 
 @dataclass
