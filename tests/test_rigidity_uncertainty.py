@@ -91,6 +91,12 @@ def test_closing_where_one_finger_stops_carrying_force_is_not_compression():
     # the samples past a 30% force difference are left out; those before it still carry
     # some of the turn
     assert abs(balanced.compliance_mm_n) < min(0.08, 0.5 * blind.compliance_mm_n)
+    # an offset between the fingers' forces (finger 2's return spring stiffer than the
+    # model's: 0.02 N m less tendon torque reaches its contact) is no parting: every
+    # sample stays
+    offset = [(np.where(np.arange(3) == 2, ld - 0.02 / _R, ld), an, pr) for ld, an, pr in rigid]
+    kept = StiffnessEstimator().estimate(GraspRecord(squeeze=offset))
+    assert kept.samples == 50 and abs(kept.compliance_mm_n) < 0.01
 
 
 def test_a_pressure_touch_whose_contact_no_sensor_sees_uses_the_link_end():

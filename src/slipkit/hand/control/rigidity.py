@@ -23,7 +23,11 @@ sharp-edged rigid object blocks the proximal links while the distal links curl, 
 compliance stays near zero however far the motors turn. Only samples before the distal
 links start to curl (tendon torque below the distal spring's preload) are used, where the
 proximal force balance holds. Summing the two fingers' closing cancels a sideways shift
-of the object. Pure numpy, importable without MuJoCo: it runs on a real hand with
+of the object. Where the two fingers' force rises part (one finger stops, the other
+pushes on and turns the object against the palm: a shallow grasp of a brick), the samples
+are left out. A squeeze whose estimate is undecided or has a large standard error (a
+short squeeze: few samples over a narrow force range) is repeated, slower, and the two
+estimates are weighted by their inverse variance. Pure numpy, importable without MuJoCo: it runs on a real hand with
 proximal encoders (the Reflex hand has them) unchanged.
 """
 
@@ -113,7 +117,7 @@ class RigidityProbeConfig:
         "force range); 0 = never.",
     )
     second_squeeze_stderr_mm_n: float = param(
-        0.02,
+        0.06,
         unit="mm/N",
         gt=0.0,
         le=10.0,
@@ -429,6 +433,10 @@ class StiffnessEstimate:
     stderr_mm_n: float = math.nan
 
 
+#: below this mean force rise (N) since the squeeze's start the fingers' rises are not compared
+_MIN_RISE_N = 0.5
+
+
 def _nan_estimate(samples: int, span: float = 0.0) -> StiffnessEstimate:
     return StiffnessEstimate(math.nan, math.nan, samples, span)
 
@@ -453,8 +461,14 @@ def _combined(first: StiffnessEstimate, last: StiffnessEstimate) -> StiffnessEst
 
 class StiffnessEstimator:
     """Object compliance between the fingers from one :class:`GraspRecord` (see module),
-    with its standard error; of a grasp squeezed twice, both squeezes' estimates weighted
-    by their inverse variance."""
+    with its standard error (from the fit's residuals); of a grasp squeezed twice, both
+    squeezes' estimates weighted by their inverse variance.
+
+    ``min_pressure``: a sample's least pressure sum on a seen link; ``unseen_pressure``: a
+    pressure-touched finger whose median pressure sum stays below it is treated as one no
+    sensor sees (lever: the link's length); ``max_imbalance``: samples where the two
+    fingers' force rises since the squeeze's start differ by more than this share of their
+    mean are left out (both contacts seen only)."""
 
     def __init__(
         self,
@@ -508,8 +522,14 @@ class StiffnessEstimator:
         force = (load * r - fm.proximal_spring_nm_rad * angle) / d_m  # N per finger
         # a free object carries the same force to both fingers; where they part, something
         # else (the palm, the table) takes the difference and the closing is not compression
-        spread = np.ptp(force, axis=1) / np.maximum(np.abs(force.mean(axis=1)), 1e-9)
-        ok &= spread <= self.max_imbalance
+        # (compared as the rise since the first usable sample: an offset between the
+        # fingers' forces, such as a return spring's torque the model misjudges, cancels)
+        rise = force - force[int(np.argmax(ok))]
+        mean_rise = np.abs(rise.mean(axis=1))
+        spread = np.ptp(rise, axis=1) / np.maximum(mean_rise, 1e-9)
+        parted = (spread > self.max_imbalance) & (mean_rise >= _MIN_RISE_N)
+        if not unseen.any():  # an unseen contact's lever, hence its force scale, is a guess
+            ok &= ~parted
         n = int(ok.sum())
         if n < 3:
             return _nan_estimate(n)

@@ -235,6 +235,8 @@ class RigiditySummary:
     by_stiffness_band: dict | None = None
     touch: dict | None = None
     second_squeezes: int = 0
+    #: the probe's duration over the test grasps (simulated seconds): median, p90
+    probe_time_s: dict | None = None
     wall_time_s: float = 0.0
 
     def to_json(self) -> dict[str, Any]:
@@ -385,6 +387,12 @@ def _every_grasp(s: RigiditySummary, test_rows: list[dict], limit: dict) -> None
         "load_fallback_grasps": sum(1 for t in rules if "load" in t.values()),
     }
     s.second_squeezes = sum(1 for r in test_rows if r.get("second_squeeze"))
+    times = [r["probe_time_s"] for r in test_rows if r.get("probe_time_s") is not None]
+    if times:
+        s.probe_time_s = {
+            "median": float(np.median(times)),
+            "p90": float(np.quantile(times, 0.9)),
+        }
 
 
 def summarise(
@@ -553,7 +561,12 @@ def _every_grasp_section(s: RigiditySummary) -> str:
            if lim else "No sweep: the bands use the limit 1 / threshold. ")
         + f"Touch completed in {s.touch['completed']} of {s.touch['grasps']} test grasps "
         f"({s.touch['load_fallback_grasps']} with the load-and-encoder fallback on a finger); "
-        f"{s.second_squeezes} grasps were squeezed a second time (undecided after the first).\n\n"
+        f"{s.second_squeezes} grasps were squeezed a second time, slower (the first left the "
+        "compliance undecided, or its standard error above the probe's "
+        "second_squeeze_stderr_mm_n)"
+        + (f"; the probe took {num(s.probe_time_s['median'], '.2f')} s (median, p90 "
+           f"{num(s.probe_time_s['p90'], '.2f')} s)" if s.probe_time_s else "")
+        + ".\n\n"
     )  # fmt: skip
     bands = [b for b in _BANDS if any(b in v for v in s.by_stiffness_band.values())]
     header = ["classifier", "every grasp", "within the limit", *bands]

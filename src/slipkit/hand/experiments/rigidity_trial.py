@@ -123,6 +123,7 @@ def _probe_record(
         "touch_rules": {str(k): v for k, v in rec.touch_rules.items()},
         "second_squeeze": rec.second_squeeze,
         "compliance_mm_n": _finite(est.compliance_mm_n),
+        "compliance_stderr_mm_n": _finite(est.stderr_mm_n),
         "stiffness_estimate_n_mm": _finite(est.stiffness_n_mm),
         "estimate_samples": est.samples,
         "probe_compression_mm": compression_mm,
