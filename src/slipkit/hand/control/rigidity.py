@@ -27,8 +27,8 @@ of the object. Where the two fingers' force rises part (one finger stops, the ot
 pushes on and turns the object against the palm: a shallow grasp of a brick), the samples
 are left out. A squeeze whose estimate is undecided or has a large standard error (a
 short squeeze: few samples over a narrow force range) is repeated, slower, and the two
-estimates are weighted by their inverse variance. Pure numpy, importable without MuJoCo: it runs on a real hand with
-proximal encoders (the Reflex hand has them) unchanged.
+estimates are weighted by their inverse variance. Pure numpy, importable without MuJoCo:
+it runs on a real hand with proximal encoders (the Reflex hand has them) unchanged.
 """
 
 from __future__ import annotations
@@ -196,9 +196,11 @@ class RigidityProbe:
 
     Beyond the paper: touch falls back on the motor load and encoder where no sensor sees
     the contact (:class:`~.touch.StallWatch`; such a finger squeezes to ``firm_load_n``),
-    and a grasp whose compliance ``estimator`` cannot estimate is released to its touch
-    grip and squeezed again, slower (``second_squeeze_speed_rad_s``): the estimate then
-    comes from the second squeeze; the paper's load change stays the first squeeze's."""
+    and a grasp whose compliance ``estimator`` cannot estimate, or estimates with a
+    standard error above ``second_squeeze_stderr_mm_n``, is released to its touch grip and
+    squeezed again, slower (``second_squeeze_speed_rad_s``): the estimate then weighs both
+    squeezes (:class:`StiffnessEstimator`); the paper's load change stays the first
+    squeeze's."""
 
     name = "rigidity-probe"
 
