@@ -63,6 +63,18 @@ def test_evaluate_objects_file_calibrates_on_training_draws(tmp_path):
     assert cfg.unseen.objects == 0  # the user's objects replace the unseen-object benchmark
 
 
+def test_no_videos_turns_the_pivot_videos_off(capsys):
+    # the flag is shared with the hold task (a yes/no there); the pivot's field counts videos
+    spec = get_task("evaluate", "pivot")
+    assert build_config(spec, overrides={"videos": False}).evaluation.videos == 0
+    assert build_config(spec, overrides={"videos": True}).evaluation.videos == 1
+    from slipkit.cli import main
+
+    assert main(["evaluate", "--task", "pivot", "--no-videos"]) == 2
+    err = capsys.readouterr().err
+    assert "--model" in err and "videos" not in err  # only the missing model is refused
+
+
 def test_train_flags_map_onto_the_sub_configs():
     spec = get_task("train", "pivot")
     cfg = build_config(

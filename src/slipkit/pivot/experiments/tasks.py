@@ -387,6 +387,13 @@ def _objects(cfg: PivotTaskConfig, path: str) -> PivotTaskConfig:
     )
 
 
+def _videos(cfg: PivotTaskConfig, value: bool) -> PivotTaskConfig:
+    """Trial videos (--no-videos: none; how many per method: evaluation.videos in --config)."""
+    if value:
+        return cfg
+    return dataclasses.replace(cfg, evaluation=dataclasses.replace(cfg.evaluation, videos=0))
+
+
 @task(
     "pivot",
     config=PivotTaskConfig,
@@ -401,7 +408,7 @@ def _objects(cfg: PivotTaskConfig, path: str) -> PivotTaskConfig:
         "seed": "evaluation.seed",
         "model": "model",
         "data": "data",
-        "videos": "evaluation.videos",
+        "videos": _videos,
         "rerun": "evaluation.rerun",
     },
     viewer=lambda run, trial, show=True: view_pivot_trial(run, trial, show),
