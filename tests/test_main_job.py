@@ -141,7 +141,11 @@ def test_corrective_corrects_only_short_of_the_target_and_lands_closer(quick_run
         # more than the tolerance: never after an overshoot
         rests = r["rest_estimates_deg"]
         if not r["dropped"] and not r.get("truncated"):
-            assert len(rests) == r["corrections"] + 1  # every stop was judged at rest
+            # every stop was judged at rest: stage 1's, each correction's, each wrist turn's
+            assert len(rests) == r["corrections"] + 1 + r["wrist_turns"]
+            # the wrist turns only once slip control is over, at most max_wrist_deg in all
+            assert r["wrist_turns"] <= cfg["max_wrist_turns"]
+            assert abs(r["wrist_turn_deg"]) <= cfg["max_wrist_deg"] + 1e-9
         for rest in rests[: r["corrections"]]:
             assert r["target_deg"] - rest > cfg["tolerance_deg"]
     # physically (the true angle): the corrections bring the bar nearer the target than
