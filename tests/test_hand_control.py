@@ -10,7 +10,9 @@ from slipkit.hand.control.grip import MinimalForceStabiliser, PaperGrip, Stabili
 from slipkit.hand.control.hold import HoldController
 from slipkit.hand.control.slip_detection import (
     FFTDetector,
+    LearnedDetector,
     LogisticModel,
+    MotionGateConfig,
     PatternDetector,
     ThresholdConfig,
     ThresholdDetector,
@@ -165,6 +167,47 @@ def test_mlp_detector_learns_what_a_linear_model_cannot_and_round_trips(tmp_path
     back = LogisticModel.from_json(mlp.to_json(tmp_path / "mlp.json"))
     assert np.allclose(back.logit(x[:50]), mlp.logit(x[:50]))
     assert make_detector("mlp", model=back).update(np.zeros((3, 9))) in (True, False)
+
+
+def _constant_motor_model(logit: float) -> LogisticModel:
+    """A motor-set model whose log-odds of slip is ``logit`` whatever it sees."""
+    from slipkit.hand.control.slip_detection import learned_feature_names
+
+    names = learned_feature_names(4, "motor")
+    n = len(names)
+    return LogisticModel(
+        np.zeros(n), np.ones(n), np.zeros(n), logit, 0.0, 4, names, None, None, "motor"
+    )
+
+
+def _gated_calls(gate: MotionGateConfig, moving: bool, acc_m_s2: float, n: int = 40) -> list[bool]:
+    """The calls of a detector whose evidence is a constant 1.5 log-odds over threshold 0,
+    the arm still or moving on a parabola of acceleration ``acc_m_s2`` along y."""
+    det = LearnedDetector(_constant_motor_model(1.5), gate)
+    calls = []
+    for k in range(n):
+        t = k * 0.004
+        arm = np.array([0.0, 0.5 * acc_m_s2 * t * t, 0.0]) if moving else np.zeros(3)
+        det.observe_context(np.zeros(3), moving, arm)
+        calls.append(det.update(np.full((3, 9), 10.0), np.zeros(3)))
+    return calls
+
+
+def test_motion_gate_raises_the_threshold_by_what_the_arm_motion_can_explain():
+    """Evidence 1.5 over threshold 0: called after the 3 confirming samples with the arm
+    still; with the arm moving a margin of 1 still lets it through, a margin of 2 does not;
+    a gain of 0.5 per m/s^2 holds it back at 4 m/s^2 (gate 2) but not at 2 m/s^2 (gate 1);
+    4 extra confirming samples delay the call by 4 samples. A still arm is never gated."""
+    still = _gated_calls(MotionGateConfig(margin=2.0), moving=False, acc_m_s2=0.0)
+    assert still.index(True) == 2 and all(still[2:])
+    assert any(_gated_calls(MotionGateConfig(margin=1.0), True, 0.0))
+    assert not any(_gated_calls(MotionGateConfig(margin=2.0), True, 0.0))
+    assert not any(_gated_calls(MotionGateConfig(acc_gain=0.5), True, 4.0)[3:])
+    assert all(_gated_calls(MotionGateConfig(acc_gain=0.5), True, 2.0)[4:])
+    late = _gated_calls(MotionGateConfig(extra_confirm_samples=4), True, 0.0)
+    assert late.index(True) == 6
+    with pytest.raises(ConfigError, match="margin"):
+        MotionGateConfig(margin=-1.0)
 
 
 def _obs(pressure, t=0.0):

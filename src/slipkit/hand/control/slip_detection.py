@@ -47,6 +47,7 @@ __all__ = [
     "ThresholdConfig",
     "FFTConfig",
     "PatternConfig",
+    "MotionGateConfig",
     "SlipDetector",
     "ThresholdDetector",
     "FFTDetector",
@@ -129,6 +130,34 @@ class PatternConfig:
         GRASP_FINGERS, ge=0, le=N_FINGERS - 1, doc="Fingers whose sensors are used."
     )
     use_distal: bool = param(False, doc="Use the (unreliable) distal sensors too.")
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+@dataclass(frozen=True)
+class MotionGateConfig:
+    """The learned motor detector's gate while the arm moves (the robot's own state): a
+    call then needs the evidence to exceed the threshold by what the arm's motion can
+    explain, a margin plus a share of the arm's recent acceleration."""
+
+    margin: float = param(
+        0.0, ge=0.0, le=100.0, doc="Added to the threshold while the arm moves (log-odds)."
+    )
+    acc_gain: float = param(
+        0.0,
+        unit="1/(m/s^2)",
+        ge=0.0,
+        le=100.0,
+        doc="Added to the threshold while the arm moves, per m/s^2 of the largest arm "
+        "acceleration over the last window_s.",
+    )
+    window_s: float = param(
+        0.1, unit="s", ge=0.0, le=2.0, doc="The window of the arm-acceleration envelope."
+    )
+    extra_confirm_samples: int = param(
+        0, ge=0, le=50, doc="Confirming samples added while the arm moves."
+    )
 
     def __post_init__(self) -> None:
         validate(self)
@@ -468,6 +497,8 @@ class LearnedFeatures:
         self._positions: collections.deque = collections.deque(maxlen=2)
         self._arm: collections.deque = collections.deque(maxlen=3)
         self._acc: collections.deque = collections.deque(maxlen=4)
+        #: the size of the arm's latest acceleration, m/s^2 (the motion gate reads it)
+        self.arm_acc_m_s2 = 0.0
 
     def arm_features(self, arm_position_m, moving: bool) -> np.ndarray:
         """The arm's acceleration (world x, y, z, size; units of 10 m/s^2, from the second
@@ -485,6 +516,7 @@ class LearnedFeatures:
             a = self._arm
             acc = (a[2] - 2.0 * a[1] + a[0]) / (self.dt_s**2 * 10.0)
         self._acc.append(acc)
+        self.arm_acc_m_s2 = 10.0 * float(np.linalg.norm(acc))
         jerk = float(np.linalg.norm(acc - self._acc[0]))
         return np.array([*acc, float(np.linalg.norm(acc)), jerk, 1.0 if moving else 0.0])
 
@@ -547,13 +579,17 @@ class LearnedFeatures:
 
 
 class LearnedDetector(SlipDetector):
+    """A learned model's log-odds of slip, confirmed over ``confirm_samples``; the motor
+    set's detector also gates its calls while the arm moves (:class:`MotionGateConfig`)."""
+
     name = "learned"
     confirm_samples = 3
 
-    def __init__(self, model: LogisticModel) -> None:
+    def __init__(self, model: LogisticModel, gate: MotionGateConfig | None = None) -> None:
         super().__init__()
         self.model = model
         self.threshold = model.threshold
+        self.gate = gate or MotionGateConfig()
         self._features = LearnedFeatures(model.history, feature_set=model.feature_set)
         self._context: tuple = (None, False, None)
         self.reset()
@@ -563,6 +599,11 @@ class LearnedDetector(SlipDetector):
         self._recent.clear()
         self.score = 0.0
         self._context = (None, False, None)
+        n = max(1, int(round(self.gate.window_s / CONTROL_DT_S)))
+        self._env: collections.deque = collections.deque(maxlen=n)
+        self._raw: collections.deque = collections.deque(
+            maxlen=self.confirm_samples + self.gate.extra_confirm_samples
+        )
 
     def observe_context(self, motor_position_rad, arm_moving: bool, arm_position_m=None) -> None:
         self._context = (motor_position_rad, bool(arm_moving), arm_position_m)
@@ -571,6 +612,27 @@ class LearnedDetector(SlipDetector):
         position, moving, arm = self._context
         x = self._features.update(pressure, tightening, motor_load_n, position, moving, arm)
         return float(self.model.logit(x[None, :])[0])
+
+    def motion_gate(self) -> float:
+        """What the threshold is raised by now (0 with the arm still, or without the motor
+        feature set, which has no arm channels)."""
+        g = self.gate
+        if not self._context[1] or self.model.feature_set != "motor":
+            return 0.0
+        return g.margin + g.acc_gain * (max(self._env) if self._env else 0.0)
+
+    def update(self, pressure, motor_load_n=None, tightening: bool = False) -> bool:
+        """One sample: the score (the raw evidence's minimum over ``confirm_samples``) above
+        the threshold, and while the arm moves above the raised threshold for
+        ``confirm_samples`` + ``extra_confirm_samples`` samples."""
+        called = super().update(pressure, motor_load_n, tightening)
+        self._env.append(self._features.arm_acc_m_s2)
+        self._raw.append(self._recent[-1])
+        if not (self._context[1] and self.model.feature_set == "motor"):
+            return called
+        n = self.confirm_samples + self.gate.extra_confirm_samples
+        recent = list(self._raw)[-n:]
+        return len(recent) == n and min(recent) > self.threshold + self.motion_gate()
 
 
 #: The hand-made detectors, by name, and the learned ones (a trained model each): the one
@@ -595,7 +657,7 @@ def make_detector(
     elif name in LEARNED_DETECTORS:
         if model is None:
             raise ConfigError(f"detector {name!r} needs a trained model (slipkit.hand.learn)")
-        det = LearnedDetector(model)
+        det = LearnedDetector(model, config if isinstance(config, MotionGateConfig) else None)
         det.name = name
     else:
         raise ConfigError(f"detector {name!r} is not known; allowed: {', '.join(DETECTOR_NAMES)}")
