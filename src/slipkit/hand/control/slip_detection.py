@@ -628,11 +628,11 @@ class LearnedDetector(SlipDetector):
         called = super().update(pressure, motor_load_n, tightening)
         self._env.append(self._features.arm_acc_m_s2)
         self._raw.append(self._recent[-1])
-        if not (self._context[1] and self.model.feature_set == "motor"):
-            return called
-        n = self.confirm_samples + self.gate.extra_confirm_samples
-        recent = list(self._raw)[-n:]
-        return len(recent) == n and min(recent) > self.threshold + self.motion_gate()
+        if self._context[1] and self.model.feature_set == "motor":
+            n = self.confirm_samples + self.gate.extra_confirm_samples
+            recent = list(self._raw)[-n:]
+            called = len(recent) == n and min(recent) > self.threshold + self.motion_gate()
+        return called
 
 
 #: The hand-made detectors, by name, and the learned ones (a trained model each): the one

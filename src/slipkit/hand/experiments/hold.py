@@ -48,6 +48,7 @@ from slipkit.hand.control.slip_detection import (
     DETECTOR_NAMES,
     LEARNED_DETECTORS,
     LogisticModel,
+    MotionGateConfig,
 )
 from slipkit.hand.distribution import (
     HandDistribution,
@@ -183,6 +184,12 @@ class HoldConfig:
     )
     motion: str = param(
         "carry", choices=tuple(MOTIONS), doc="The arm motion of given objects: carry, lift, shake."
+    )
+    motion_gate: MotionGateConfig = param(
+        MotionGateConfig(),
+        doc="The learned motor detector's gate while the arm moves (a margin over its "
+        "threshold; off by default: on validation draws a margin of 1 halved the motion "
+        "false alarms and lost holds, see docs/hold_evaluation/general/NOTES.md).",
     )
     motion_false_alarms_per_min: float = param(
         0.0,
@@ -395,6 +402,7 @@ def _closed_specs(cfg: HoldConfig, cal: _Calibration) -> list[ClosedLoopSpec]:
                         method=f"{det}+{grip}",
                         threshold=cal.thresholds.get(det),
                         model=cal.models.get(det),
+                        gate=cfg.motion_gate,
                         mass_spread=cfg.mass_spread,
                         depth_jitter_mm=cfg.depth_jitter_mm,
                         record=record,

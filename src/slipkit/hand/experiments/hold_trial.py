@@ -23,7 +23,13 @@ from slipkit.core.faults import FaultSpec
 from slipkit.hand.control.events import SlipDetected, Tightened, Touched
 from slipkit.hand.control.grip import make_grip
 from slipkit.hand.control.hold import HoldController, HoldDiagnostics
-from slipkit.hand.control.slip_detection import LogisticModel, SlipDetector, make_detector
+from slipkit.hand.control.slip_detection import (
+    LEARNED_DETECTORS,
+    LogisticModel,
+    MotionGateConfig,
+    SlipDetector,
+    make_detector,
+)
 from slipkit.hand.control.supervisor import HandGuardConfig, supervised
 from slipkit.hand.control.touch import TouchCloser, TouchConfig
 from slipkit.hand.experiments.episode import (
@@ -158,6 +164,8 @@ class ClosedLoopSpec(HoldTrialSpec):
     method: str = ""
     threshold: float | None = None
     model: LogisticModel | None = None
+    #: the learned motor detector's gate while the arm moves (None: the default, off)
+    gate: MotionGateConfig | None = None
 
     kind: ClassVar[str] = "closed"
 
@@ -295,7 +303,8 @@ def _closed_loop(spec: ClosedLoopSpec, targets, dt: float) -> HoldController:
     if spec.detector == ORACLE:
         ctrl: HoldController = OracleHold(grip, dt)
     else:
-        detector = make_detector(spec.detector, model=spec.model, threshold=spec.threshold)
+        gate = spec.gate if spec.detector in LEARNED_DETECTORS else None
+        detector = make_detector(spec.detector, gate, model=spec.model, threshold=spec.threshold)
         ctrl = HoldController(detector, grip, dt)
     ctrl.reset(targets)
     return ctrl
