@@ -208,6 +208,8 @@ def test_motion_gate_raises_the_threshold_by_what_the_arm_motion_can_explain():
     assert late.index(True) == 6
     with pytest.raises(ConfigError, match="margin"):
         MotionGateConfig(margin=-1.0)
+    built = make_detector("mlp-motor", MotionGateConfig(margin=2.0), _constant_motor_model(1.5))
+    assert built.gate.margin == 2.0 and built.threshold == 0.0
 
 
 def _obs(pressure, t=0.0):

@@ -188,8 +188,8 @@ class HoldConfig:
     motion_gate: MotionGateConfig = param(
         MotionGateConfig(),
         doc="The learned motor detector's gate while the arm moves (a margin over its "
-        "threshold; off by default: on validation draws a margin of 1 halved the motion "
-        "false alarms and lost holds, see docs/hold_evaluation/general/NOTES.md).",
+        "threshold; off by default: what it trades on validation draws is in "
+        "docs/hold_evaluation/general/NOTES.md).",
     )
     motion_false_alarms_per_min: float = param(
         0.0,
