@@ -104,6 +104,11 @@ def _median(x: np.ndarray) -> float:
     return float(np.median(x)) if len(x) else math.nan
 
 
+def _share(mask: np.ndarray) -> float:
+    """The share of true values (NaN for none: a method that did not run on a set)."""
+    return float(np.mean(mask)) if len(mask) else math.nan
+
+
 def _slip_error(r: TrialResult) -> float:
     """|error| where slip control ended (the final one when that was not recorded)."""
     end = r.slip_final_deg if math.isfinite(r.slip_final_deg) else r.final_deg
@@ -124,16 +129,16 @@ def summarise(results: list[TrialResult]) -> MethodSummary:
         mean_abs_error_deg=float(finite.mean()) if len(finite) else math.nan,
         median_abs_error_deg=_median(err),
         p90_abs_error_deg=float(np.percentile(err, 90)) if len(err) else math.nan,
-        within_5_deg=float(np.mean(err <= 5.0)),
-        within_10_deg=float(np.mean(err <= 10.0)),
+        within_5_deg=_share(err <= 5.0),
+        within_10_deg=_share(err <= 10.0),
         drops=int(sum(r.dropped for r in results)),
         truncated=int(sum(r.truncated for r in results)),
         median_time_to_rest_s=_median(rest),
         median_open_to_rest_s=_median(open_rest),
         mean_corrections=float(np.mean(corr)) if len(corr) else 0.0,
         corrected_share=float(np.mean(corr > 0)) if len(corr) else 0.0,
-        slip_within_5_deg=float(np.mean(slip <= 5.0)) if len(slip) else math.nan,
-        slip_within_10_deg=float(np.mean(slip <= 10.0)) if len(slip) else math.nan,
+        slip_within_5_deg=_share(slip <= 5.0),
+        slip_within_10_deg=_share(slip <= 10.0),
         wrist_share=float(np.mean([r.wrist_turns > 0 for r in results])) if results else 0.0,
         median_wrist_turn_deg=_median(turns),
     )
