@@ -9,7 +9,7 @@ import pytest
 from slipkit.core.control import Action, Done, Fault
 from slipkit.pivot.control.baselines import ReactiveClose
 from slipkit.pivot.control.lookahead import FixedLookahead
-from slipkit.pivot.control.protocol import Opened, PivotDiagnostics, Reclosed
+from slipkit.pivot.control.protocol import Opened, PivotDiagnostics, Reclosed, ToolTurned
 from slipkit.pivot.experiments.episode import (
     EndRules,
     TrialResult,
@@ -150,3 +150,46 @@ def test_a_bare_fault_closes_fully_and_the_controller_is_not_stepped_again():
     assert c.last_seen_s == 0.4  # the runner holds the safe close after the fault
     assert frames[-1][0].time_s == pytest.approx(0.9, abs=0.011)  # 0.5 s after the fault
     assert frames[-1][0].grip_closing > frames[0][0].grip_closing  # closed harder than the hold
+
+
+class WristScript:
+    """Holds closed, re-closes at 0.3 s, then turns the tool by ``turn`` deg at 30 deg/s
+    (ToolTurned set points every frame from 0.5 s), says Done 0.5 s after the turn."""
+
+    name = "wrist_script"
+
+    def __init__(self, turn):
+        self.turn = turn
+
+    def reset(self, target_deg, initial_deg, open_position):
+        self.start = initial_deg
+        self.t_close = math.nan
+
+    def step(self, obs):
+        t = round(obs.time_s, 6)
+        if t == 0.3:
+            self.t_close = t
+            return Action(255, (Reclosed(t, 255, 10.0),))
+        if t >= 0.5:
+            point = self.start + math.copysign(min(30.0 * (t - 0.5), abs(self.turn)), self.turn)
+            done = t >= 0.5 + abs(self.turn) / 30.0 + 0.5
+            events = (ToolTurned(t, point), Done(t)) if done else (ToolTurned(t, point),)
+            return Action(255, events)
+        return Action()
+
+    def diagnostics(self):
+        return PivotDiagnostics("x", 10.0, 0.0, self.t_close, 10.0, 0, math.nan)
+
+
+@pytest.mark.parametrize("turn", [25.0, -8.0])
+def test_the_runner_turns_the_tool_and_the_closed_grip_turns_the_bar_with_it(turn):
+    # the wrist recovery's path: ToolTurned events -> PivotCommand.ee_angle_deg; the bar
+    # held by the fully closed gripper turns with the tool (no slip in the grip)
+    spec = dataclasses.replace(_spec(), open_force_n=None, initial_deg=10.0)
+    world = trial_world(PivotWorldConfig(), spec)
+    r = run_episode(world, WristScript(turn), spec, EndRules(rest_s=0.3), keep_trace=True)
+    assert not r.dropped and not r.truncated
+    assert world.ee_angle_deg == pytest.approx(10.0 + turn, abs=0.2)
+    assert r.final_deg - r.slip_final_deg == pytest.approx(turn, abs=1.0)
+    # where the wrist started: the bar at rest near its start, the tool not yet turned
+    assert abs(r.slip_final_deg - 10.0) < 3.0
