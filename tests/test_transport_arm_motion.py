@@ -252,3 +252,21 @@ def test_the_transport_summary_leaves_out_what_the_closed_grip_cannot_hold(tmp_p
     assert (s.trials, s.infeasible, s.drops) == (2, 1, 0)
     assert s.success_rate == 1.0 and s.slip_success_rate == 0.5 and s.wrist_share == 0.5
     assert s.median_abs_error_deg == pytest.approx(3.0)
+
+
+def test_a_transport_of_only_unholdable_objects_says_so(tmp_path):
+    from slipkit.pivot.experiments.evaluation import PivotEvalConfig, evaluate_transport
+    from slipkit.pivot.objects import bundled_sets
+
+    row = {"key": "0", "dropped": True, "error_deg": 90.0, "final_deg": 180.0,
+           "success": False, "feasible": False}  # fmt: skip
+    (tmp_path / "transport_trials.jsonl").write_text(json.dumps(row) + "\n")
+    said = []
+    s = evaluate_transport(
+        PivotWorldConfig(), dataclasses.replace(TransportConfig(), trials=1), PivotEvalConfig(),
+        "unused.onnx", None, bundled_sets()[0].objects, tmp_path, progress=said.append,
+    )  # fmt: skip
+    assert (s.trials, s.infeasible, s.drops) == (0, 1, 0) and math.isnan(s.success_rate)
+    assert "no trial counts" in said[-1] and "nan" not in said[-1]
+    doc = json.loads((tmp_path / "transport_summary.json").read_text())
+    assert doc["success_rate"] is None  # valid JSON: null, not NaN

@@ -770,6 +770,11 @@ class _TransportRow:
         self.wrist_turned = int(row.get("wrist_turns", 0)) > 0
 
 
+def _rate(flags: list[bool]) -> float:
+    """The share of true flags (NaN when no trial counts: every object infeasible)."""
+    return float(np.mean(flags)) if flags else math.nan
+
+
 def evaluate_transport(
     world_cfg,
     cfg: TransportConfig,
@@ -827,18 +832,22 @@ def evaluate_transport(
         config=cfg,
         trials=len(results),
         infeasible=len(rows) - len(results),
-        success_rate=float(np.mean([ok for _, ok in results])),
+        success_rate=_rate([ok for _, ok in results]),
         paper_success_rate=PAPER.transport_success,
         median_abs_error_deg=float(np.median(err)) if len(err) else math.nan,
         drops=int(sum(r.dropped for r, _ in results)),
-        slip_success_rate=float(
-            np.mean(
-                [not r.dropped and abs(r.slip_error_deg) <= cfg.success_tol_deg for r, _ in results]
-            )
+        slip_success_rate=_rate(
+            [not r.dropped and abs(r.slip_error_deg) <= cfg.success_tol_deg for r, _ in results]
         ),
-        wrist_share=float(np.mean([r.wrist_turned for r, _ in results])),
+        wrist_share=_rate([r.wrist_turned for r, _ in results]),
     )
     write_json(out / "transport_summary.json", summary.to_json())
+    if not results:
+        progress(
+            f"[transport] no trial counts: the closed gripper holds none of the carried "
+            f"objects at 90 deg ({summary.infeasible} trials left out)"
+        )
+        return summary
     progress(
         f"[transport] success {summary.success_rate:.0%} of {summary.trials} feasible trials "
         f"({summary.infeasible} infeasible left out; paper: "
