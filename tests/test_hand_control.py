@@ -147,6 +147,11 @@ def test_stabiliser_relaxes_until_slip_returns_then_keeps_that_grip_plus_a_margi
     for _ in range(200):
         fast.update(False, 0.004, arm_moving=True)
     assert fast.targets[0] == pytest.approx(0.3 + 84 * 0.024)
+    # waiting to relax is a grip change (Tightened) but no step: the detector's efference
+    # copy says "no step", as the recordings it learned from do
+    assert fast.tightening and not fast.stepping
+    fast.update(True, 0.004, arm_moving=True)
+    assert fast.stepping
     for _ in range(30 + 450):
         fast.update(False, 0.004)
     assert fast.targets[0] == pytest.approx(0.3)
@@ -154,6 +159,29 @@ def test_stabiliser_relaxes_until_slip_returns_then_keeps_that_grip_plus_a_margi
     before = fast.targets.copy()
     fast.update(True, 0.004, motor_load_n=np.array([150.0, 0.0, 20.0]))
     assert fast.targets[0] == before[0] and fast.targets[2] == pytest.approx(before[2] + 0.024)
+
+
+def test_stabiliser_feed_forward_raises_the_grip_while_the_arm_moves_and_gives_it_back():
+    """Margin 0.2 rad at 2.5 rad/s while the arm moves (80 ms to put on), given back at
+    0.5 rad/s once it is still (0.4 s); a slip with the arm still keeps what is on."""
+    cfg = StabiliserConfig(motion_margin_rad=0.2, motion_ramp_rad_s=2.5, relax_rate_rad_s=0.5)
+    stab = MinimalForceStabiliser(cfg)
+    stab.reset(np.array([0.3, 0.0, 0.3]))
+    out = [stab.update(False, 0.004, arm_moving=True)[0] for _ in range(30)]
+    assert out[9] == pytest.approx(0.3 + 10 * 0.01) and out[-1] == pytest.approx(0.5)
+    assert stab.targets[0] == pytest.approx(0.3)  # the rule's own target is unchanged
+    assert stab.stepping is False and stab.tightening is False  # on, no longer changing
+    held = [stab.update(False, 0.004)[0] for _ in range(50)]
+    assert held[-1] == pytest.approx(0.5 - 50 * 0.002) and stab.stepping
+    assert stab.update(True, 0.004)[0] == pytest.approx(0.4 + 0.024)  # slip: folded in
+    later = [stab.update(False, 0.004)[0] for _ in range(600)]
+    assert later[-1] == pytest.approx(0.3)  # relaxed back to the floor, no margin left
+    heavy = MinimalForceStabiliser(StabiliserConfig(motion_margin_share=0.5))
+    heavy.reset(np.array([0.3, 0.0, 0.3]))
+    for _ in range(25):  # a caught slip: +0.6 rad above touch
+        heavy.update(True, 0.004)
+    moved = [heavy.update(False, 0.004, arm_moving=True)[0] for _ in range(100)]
+    assert moved[-1] == pytest.approx(0.9 + 0.5 * 0.6)
 
 
 def test_mlp_detector_learns_what_a_linear_model_cannot_and_round_trips(tmp_path):

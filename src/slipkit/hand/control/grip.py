@@ -10,8 +10,10 @@
   detection and motor delays cause).
 
 Both act on motor position targets of the grasping fingers (the hand's only input) and
-report whether they are changing the grip (``tightening``), which a detector may use to
-discount pressure changes the controller causes itself; :class:`~.hold.HoldController`
+report whether they are in a grip change (``tightening``: the Tightened events) and whether
+their last command changed the grip (``stepping``), which a detector is given to discount
+pressure changes the controller causes itself (the recordings' tightening flag means the
+same: a grip step in that period); :class:`~.hold.HoldController`
 pairs one with a slip detector. :data:`GRIPS` names them (the one place).
 
 * :class:`LoadGrip` / :class:`RigidityAwareGrip`: close to a motor load and hold it, a
@@ -77,6 +79,11 @@ class PaperGrip:
     def reset(self, targets: np.ndarray) -> None:
         self.targets = np.asarray(targets, float).copy()
         self.tightening = False
+
+    @property
+    def stepping(self) -> bool:
+        """Whether the last command changed the grip (the detector's efference copy)."""
+        return self.tightening
 
     def update(
         self, slip: bool, dt_s: float, arm_moving: bool = False, motor_load_n=None
@@ -160,6 +167,30 @@ class StabiliserConfig:
         doc="Relax only while the arm is still (its own state): a slip under the arm's "
         "inertial loads says nothing about the grip the object needs at rest.",
     )
+    motion_margin_rad: float = param(
+        0.0,
+        unit="rad",
+        ge=0.0,
+        le=2.0,
+        doc="Feed-forward while the arm moves (its own state): the grip is raised by this "
+        "much above the rule's target, as people raise their grip before they move an "
+        "object (the arm's accelerations add to the load the rest grip was found for); "
+        "given back once the arm is still. 0 = off.",
+    )
+    motion_margin_share: float = param(
+        0.0,
+        ge=0.0,
+        le=5.0,
+        doc="The feed-forward also adds this share of the rule's squeeze above the touch "
+        "grip (a heavier object, found to need more squeeze, gets more margin).",
+    )
+    motion_ramp_rad_s: float = param(
+        2.5,
+        unit="rad/s",
+        gt=0.0,
+        le=50.0,
+        doc="How fast the feed-forward margin is put on (it is given back at relax_rate_rad_s).",
+    )
     max_motor_rad: float = param(6.0, unit="rad", gt=0.0, le=10.0, doc="Motor position limit.")
     fingers: tuple[int, ...] = param(
         GRASP_FINGERS, ge=0, le=N_FINGERS - 1, doc="The grasping fingers."
@@ -197,6 +228,9 @@ class MinimalForceStabiliser:
         self._quiet_s = 0.0
         self._probe: np.ndarray | None = None  # the grip where slip returned while relaxing
         self._probe_s = 0.0
+        self._ff = 0.0  # the feed-forward margin on now, rad
+        self._last_out = self.targets.copy()
+        self.stepping = False
 
     def update(
         self, slip: bool, dt_s: float, arm_moving: bool = False, motor_load_n=None
@@ -241,8 +275,35 @@ class MinimalForceStabiliser:
             self.targets[f] = np.maximum(self.floor[f], self.targets[f] - step)
             if np.all(self.targets[f] <= self.floor[f] + 1e-12):
                 self._state = "hold"
-        self.tightening = self._state in ("tighten", "relax")
-        return self.targets.copy()
+        ff_changed = self._feed_forward(slip, dt_s, arm_moving)
+        self.tightening = self._state in ("tighten", "relax") or ff_changed
+        out = self.targets.copy()
+        out[f] = np.minimum(cfg.max_motor_rad, out[f] + self._ff)
+        self.stepping = bool(np.any(np.abs(out[f] - self._last_out[f]) > 1e-12))
+        self._last_out = out.copy()
+        return out
+
+    def _feed_forward(self, slip: bool, dt_s: float, arm_moving: bool) -> bool:
+        """Put the motion margin on while the arm moves, give it back once it is still; a
+        slip with the arm still folds what is left of it into the rule's target (the grip
+        does not drop under a slip). True while the margin changes."""
+        cfg = self.config
+        f = list(cfg.fingers)
+        if cfg.motion_margin_rad <= 0.0 and cfg.motion_margin_share <= 0.0 and self._ff == 0.0:
+            return False
+        before = self._ff
+        if slip and not arm_moving and self._ff > 0.0:
+            self.targets[f] = np.minimum(cfg.max_motor_rad, self.targets[f] + self._ff)
+            self._ff = 0.0
+            return True
+        if arm_moving:
+            squeeze = float(np.max(self.targets[f] - self._touch[f]))
+            goal = cfg.motion_margin_rad + cfg.motion_margin_share * max(0.0, squeeze)
+            if goal > self._ff:
+                self._ff = min(goal, self._ff + cfg.motion_ramp_rad_s * dt_s)
+        elif self._ff > 0.0:
+            self._ff = max(0.0, self._ff - cfg.relax_rate_rad_s * dt_s)
+        return self._ff != before
 
 
 #: The grip rules after touch, by name (the one place their names live).

@@ -2,7 +2,8 @@
 
 A :class:`HoldController` pairs a slip detector (:mod:`.slip_detection`) with a grip rule
 (:mod:`.grip`): each control period the detector sees the observation and the grip rule's
-own tightening flag (an efference copy), the grip rule reacts to the call. The action
+own efference copy (whether its last command changed the grip: ``stepping``), the grip
+rule reacts to the call. The action
 carries :class:`~.events.SlipDetected` while slip is called and :class:`~.events.Tightened`
 while the grip changes; invalid readings (NaN, saturated) are held at their last valid
 value (:class:`~.health.PressureHealth`); :meth:`HoldController.diagnostics` gives the detector's score.
@@ -61,7 +62,10 @@ class HoldController:
         self.detector.observe_context(
             obs.motor_position_rad, bool(obs.arm_moving), obs.arm_position_m
         )
-        self._slip = bool(self.detector.update(pressure, load, self.grip.tightening))
+        # the efference copy: did the last command change the grip (as in the recordings
+        # the detectors learn from; not the rule's state, which stays "tightening" while it
+        # waits to relax)
+        self._slip = bool(self.detector.update(pressure, load, self.grip.stepping))
         self._targets = self.grip.update(self._slip, self.dt_s, bool(obs.arm_moving), load)
         events: list = []
         if self._slip:
