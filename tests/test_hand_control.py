@@ -176,6 +176,10 @@ def test_stabiliser_feed_forward_raises_the_grip_while_the_arm_moves_and_gives_i
     assert stab.update(True, 0.004)[0] == pytest.approx(0.4 + 0.024)  # slip: folded in
     later = [stab.update(False, 0.004)[0] for _ in range(600)]
     assert later[-1] == pytest.approx(0.3)  # relaxed back to the floor, no margin left
+    burst = MinimalForceStabiliser(StabiliserConfig(min_tighten_s=0.012))
+    burst.reset(np.array([0.3, 0.0, 0.3]))
+    steps = [burst.update(s, 0.004)[0] for s in (True, False, False, False, True, False)]
+    assert np.allclose(np.diff([0.3, *steps]), [0.024, 0.024, 0.024, 0, 0.024, 0.024])
     heavy = MinimalForceStabiliser(StabiliserConfig(motion_margin_share=0.5))
     heavy.reset(np.array([0.3, 0.0, 0.3]))
     for _ in range(25):  # a caught slip: +0.6 rad above touch

@@ -69,6 +69,20 @@ def test_slip_prevention_holds_the_cylinder_that_a_touch_grip_loses():
     assert held["peak_grip_n"] > 2 * lost["touch_grip_n"]
 
 
+def test_a_closed_loops_grip_config_reaches_its_stabiliser():
+    from slipkit.hand.control.grip import StabiliserConfig
+    from slipkit.hand.experiments.hold_trial import _closed_loop
+
+    obj = DEFAULT_HAND_OBJECTS[0]
+    cfg = StabiliserConfig(min_tighten_s=0.02, motion_margin_rad=0.1)
+    spec = ClosedLoopSpec(
+        obj, obj.name, 90.0, "gravity", 1, detector="threshold", grip="minforce",
+        method="threshold+minforce", grip_config=cfg,
+    )  # fmt: skip
+    assert _closed_loop(spec, np.zeros(3), DT).grip.config == cfg
+    assert HoldConfig(stabiliser=cfg).stabiliser.min_tighten_s == 0.02
+
+
 def test_miniature_hold_run_writes_trials_report_and_plots(tmp_path):
     cfg = HoldConfig(
         rolls_deg=(90.0,),

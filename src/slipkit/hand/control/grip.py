@@ -167,6 +167,15 @@ class StabiliserConfig:
         doc="Relax only while the arm is still (its own state): a slip under the arm's "
         "inertial loads says nothing about the grip the object needs at rest.",
     )
+    min_tighten_s: float = param(
+        0.0,
+        unit="s",
+        ge=0.0,
+        le=1.0,
+        doc="Each call tightens for at least this long (0 = only while called): a slip "
+        "call that flickers, its evidence dipping after each of the grip's own steps, "
+        "still gets the full tightening rate.",
+    )
     motion_margin_rad: float = param(
         0.0,
         unit="rad",
@@ -229,6 +238,7 @@ class MinimalForceStabiliser:
         self._probe: np.ndarray | None = None  # the grip where slip returned while relaxing
         self._probe_s = 0.0
         self._ff = 0.0  # the feed-forward margin on now, rad
+        self._burst_s = 0.0  # what is left of the last call's least tightening, s
         self._last_out = self.targets.copy()
         self.stepping = False
 
@@ -255,12 +265,11 @@ class MinimalForceStabiliser:
                     )
                     self._probe = None
             self._state = "tighten"
-            step = np.full(len(f), cfg.tighten_rate_rad_s * dt_s)
-            if motor_load_n is not None:
-                load = np.nan_to_num(np.asarray(motor_load_n, float)[f], nan=0.0)
-                step[load >= cfg.saturated_load_n] = 0.0
-            self.targets[f] = np.minimum(cfg.max_motor_rad, self.targets[f] + step)
-            self._quiet_s = 0.0
+            self._step_up(dt_s, motor_load_n)
+            self._burst_s = cfg.min_tighten_s - dt_s
+        elif self._burst_s > 1e-12:  # a call's tightening goes on for min_tighten_s
+            self._burst_s -= dt_s
+            self._step_up(dt_s, motor_load_n)
         elif self._state == "tighten":
             self._probe = None
             self._quiet_s += dt_s
@@ -282,6 +291,17 @@ class MinimalForceStabiliser:
         self.stepping = bool(np.any(np.abs(out[f] - self._last_out[f]) > 1e-12))
         self._last_out = out.copy()
         return out
+
+    def _step_up(self, dt_s: float, motor_load_n) -> None:
+        """One period of tightening, except on fingers at their motor's load limit."""
+        cfg = self.config
+        f = list(cfg.fingers)
+        step = np.full(len(f), cfg.tighten_rate_rad_s * dt_s)
+        if motor_load_n is not None:
+            load = np.nan_to_num(np.asarray(motor_load_n, float)[f], nan=0.0)
+            step[load >= cfg.saturated_load_n] = 0.0
+        self.targets[f] = np.minimum(cfg.max_motor_rad, self.targets[f] + step)
+        self._quiet_s = 0.0
 
     def _feed_forward(self, slip: bool, dt_s: float, arm_moving: bool) -> bool:
         """Put the motion margin on while the arm moves, give it back once it is still; a

@@ -43,7 +43,7 @@ from slipkit.core.config import ConfigError, param, to_dict, validate
 from slipkit.core.executor import ExecutorConfig, make_executor
 from slipkit.core.render import check_rerun_file, media_or_warning
 from slipkit.core.runs import read_run_config
-from slipkit.hand.control.grip import GRIP_NAMES
+from slipkit.hand.control.grip import GRIP_NAMES, StabiliserConfig
 from slipkit.hand.control.slip_detection import (
     DETECTOR_NAMES,
     LEARNED_DETECTORS,
@@ -190,6 +190,11 @@ class HoldConfig:
         doc="The learned motor detector's gate while the arm moves (a margin over its "
         "threshold; off by default: what it trades on validation draws is in "
         "docs/hold_evaluation/general/NOTES.md).",
+    )
+    stabiliser: StabiliserConfig = param(
+        StabiliserConfig(),
+        doc="The minimal-force stabiliser of the best detector's closed loops (rates, "
+        "relaxing, the least tightening per call, the feed-forward margin in arm motion).",
     )
     motion_false_alarms_per_min: float = param(
         0.0,
@@ -403,6 +408,7 @@ def _closed_specs(cfg: HoldConfig, cal: _Calibration) -> list[ClosedLoopSpec]:
                         threshold=cal.thresholds.get(det),
                         model=cal.models.get(det),
                         gate=cfg.motion_gate,
+                        grip_config=cfg.stabiliser if grip == _MINFORCE_GRIP else None,
                         mass_spread=cfg.mass_spread,
                         depth_jitter_mm=cfg.depth_jitter_mm,
                         record=record,

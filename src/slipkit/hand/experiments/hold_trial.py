@@ -21,7 +21,7 @@ from slipkit.core.config import ConfigError
 from slipkit.core.control import Action
 from slipkit.core.faults import FaultSpec
 from slipkit.hand.control.events import SlipDetected, Tightened, Touched
-from slipkit.hand.control.grip import make_grip
+from slipkit.hand.control.grip import PaperGripConfig, StabiliserConfig, make_grip
 from slipkit.hand.control.hold import HoldController, HoldDiagnostics
 from slipkit.hand.control.slip_detection import (
     LEARNED_DETECTORS,
@@ -166,6 +166,8 @@ class ClosedLoopSpec(HoldTrialSpec):
     model: LogisticModel | None = None
     #: the learned motor detector's gate while the arm moves (None: the default, off)
     gate: MotionGateConfig | None = None
+    #: the grip rule's configuration (None: its defaults)
+    grip_config: StabiliserConfig | PaperGripConfig | None = None
 
     kind: ClassVar[str] = "closed"
 
@@ -299,7 +301,7 @@ class _FixedSqueeze:
 
 def _closed_loop(spec: ClosedLoopSpec, targets, dt: float) -> HoldController:
     """The trial's hold controller, started from the touch grip ``targets``."""
-    grip = make_grip(spec.grip)
+    grip = make_grip(spec.grip, spec.grip_config)
     if spec.detector == ORACLE:
         ctrl: HoldController = OracleHold(grip, dt)
     else:
