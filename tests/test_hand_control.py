@@ -117,7 +117,7 @@ def test_paper_grip_tightens_while_slipping_and_never_loosens():
 def test_stabiliser_relaxes_until_slip_returns_then_keeps_that_grip_plus_a_margin():
     """Caught slip: +6 rad/s; quiet: relax at 0.5 rad/s down to the touch grip; slip again
     while relaxing: the floor becomes that grip + 0.05 rad, and the grip settles there."""
-    stab = MinimalForceStabiliser(StabiliserConfig(relax_gain_per_s=0.0))
+    stab = MinimalForceStabiliser(StabiliserConfig(relax_gain_per_s=0.0, min_tighten_s=0.0))
     stab.reset(np.array([0.3, 0.0, 0.3]))
     for _ in range(25):  # 100 ms of slip at 6 rad/s: +0.6 rad
         stab.update(True, 0.004)
@@ -140,7 +140,7 @@ def test_stabiliser_relaxes_until_slip_returns_then_keeps_that_grip_plus_a_margi
         stab.update(False, 0.004)
     assert stab.targets[0] == pytest.approx(0.85) and stab.targets[2] == pytest.approx(0.85)
     # while the arm moves it waits; the default relaxes 2 rad in under 1.8 s (0.5 rad/s: 4 s)
-    fast = MinimalForceStabiliser()
+    fast = MinimalForceStabiliser(StabiliserConfig(min_tighten_s=0.0))  # the default relaxing
     fast.reset(np.array([0.3, 0.0, 0.3]))
     for _ in range(84):  # +2 rad
         fast.update(True, 0.004)
@@ -164,7 +164,9 @@ def test_stabiliser_relaxes_until_slip_returns_then_keeps_that_grip_plus_a_margi
 def test_stabiliser_feed_forward_raises_the_grip_while_the_arm_moves_and_gives_it_back():
     """Margin 0.2 rad at 2.5 rad/s while the arm moves (80 ms to put on), given back at
     0.5 rad/s once it is still (0.4 s); a slip with the arm still keeps what is on."""
-    cfg = StabiliserConfig(motion_margin_rad=0.2, motion_ramp_rad_s=2.5, relax_rate_rad_s=0.5)
+    cfg = StabiliserConfig(
+        motion_margin_rad=0.2, motion_ramp_rad_s=2.5, relax_rate_rad_s=0.5, min_tighten_s=0.0
+    )
     stab = MinimalForceStabiliser(cfg)
     stab.reset(np.array([0.3, 0.0, 0.3]))
     out = [stab.update(False, 0.004, arm_moving=True)[0] for _ in range(30)]
@@ -180,7 +182,7 @@ def test_stabiliser_feed_forward_raises_the_grip_while_the_arm_moves_and_gives_i
     burst.reset(np.array([0.3, 0.0, 0.3]))
     steps = [burst.update(s, 0.004)[0] for s in (True, False, False, False, True, False)]
     assert np.allclose(np.diff([0.3, *steps]), [0.024, 0.024, 0.024, 0, 0.024, 0.024])
-    heavy = MinimalForceStabiliser(StabiliserConfig(motion_margin_share=0.5))
+    heavy = MinimalForceStabiliser(StabiliserConfig(motion_margin_share=0.5, min_tighten_s=0.0))
     heavy.reset(np.array([0.3, 0.0, 0.3]))
     for _ in range(25):  # a caught slip: +0.6 rad above touch
         heavy.update(True, 0.004)

@@ -168,13 +168,13 @@ class StabiliserConfig:
         "inertial loads says nothing about the grip the object needs at rest.",
     )
     min_tighten_s: float = param(
-        0.0,
+        0.008,
         unit="s",
         ge=0.0,
         le=1.0,
-        doc="Each call tightens for at least this long (0 = only while called): a slip "
-        "call that flickers, its evidence dipping after each of the grip's own steps, "
-        "still gets the full tightening rate.",
+        doc="Each call tightens for at least this long (0 = only while called; 0.008 = the "
+        "call's period and the next): a slip call that flickers, its evidence dipping "
+        "after each of the grip's own steps, still gets most of the tightening rate.",
     )
     motion_margin_rad: float = param(
         0.0,
