@@ -108,7 +108,16 @@ class RigidityConfig:
         le=5000.0,
         doc="Detection-limit sweep: Young's moduli of a deformable cylinder, sphere and box.",
     )
-    sweep_grasps: int = param(3, ge=0, le=100, doc="Grasps per shape and modulus in the sweep.")
+    sweep_grasps: int = param(
+        9,
+        ge=0,
+        le=100,
+        doc="Grasps per shape and modulus in the sweep (each with its own seed: depth, "
+        "sensor gains; the same seeds at every modulus). Near the limit the share called "
+        "deformable rests on a few grasps whose geometry reads them high or low at every "
+        "modulus, so 3 grasps move a limit by a grid step (docs/rigidity_evaluation/"
+        "general/NOTES.md).",
+    )
     seed: int = param(0, ge=0, le=2**31 - 1, doc="Base seed.")
     probe: RigidityProbeConfig = param(RigidityProbeConfig())
     calibration_objects: tuple[HandObjectSpec, ...] = param(
