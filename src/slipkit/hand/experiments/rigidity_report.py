@@ -395,6 +395,29 @@ def _every_grasp(s: RigiditySummary, test_rows: list[dict], limit: dict) -> None
         }
 
 
+#: the sweep's grasps per modulus before session 8 (the limit from them is reported too)
+_FEW_SWEEP_GRASPS = 3
+
+
+def _fewer_grasps(cal: RigidityCalibration, test_rows: list[dict], sweep_rows: list[dict]):
+    """The limits measured on the sweep's first :data:`_FEW_SWEEP_GRASPS` grasps per shape
+    and modulus (its seeds are the same at every modulus) and the stiffness classifier's
+    accuracy within them: how far fewer grasps move the limit (None: the sweep has no more
+    grasps than that)."""
+    seeds = sorted({r["seed"] for r in sweep_rows})
+    if len(seeds) <= _FEW_SWEEP_GRASPS:
+        return None
+    few = [r for r in sweep_rows if r["seed"] in seeds[:_FEW_SWEEP_GRASPS]]
+    per = detection_limit(_sweep(cal, few), cal)["per_shape_n_mm"]
+    limits = {**per, "": 1.0 / cal.compliance_threshold_mm_n}
+    within = [r for r in test_rows if _band(r, limits) != "beyond the limit"]
+    return {
+        "grasps_per_modulus": _FEW_SWEEP_GRASPS,
+        "per_shape_n_mm": per,
+        "stiffness_within_limit": confusion(within, "stiffness_deformable"),
+    }
+
+
 def summarise(
     cal: RigidityCalibration,
     test_rows: list[dict],
@@ -421,6 +444,8 @@ def summarise(
     lim = s.detection_limit or {}
     limits = {**(lim.get("per_shape_n_mm") or {}), "": 1.0 / cal.compliance_threshold_mm_n}
     _every_grasp(s, test_rows, limits)
+    if s.detection_limit is not None:
+        s.detection_limit["fewer_grasps"] = _fewer_grasps(cal, test_rows, sweep_rows or [])
     soft = [r for r in rows if r["deformable"] and r["compliance_mm_n"]]
     if soft:
         s.stiffness_estimate = _stiffness_estimate(soft)
@@ -537,6 +562,10 @@ def _accuracy(s: RigiditySummary) -> str:
 _TARGET_ACCURACY = 0.97
 
 
+def _met(c: dict) -> bool:
+    return bool(c["n"]) and c["accuracy"] >= _TARGET_ACCURACY
+
+
 def _pct(c: dict) -> str:
     return f"{pct(c['accuracy'])} ({c['n']})" if c["n"] else "- (0)"
 
@@ -585,8 +614,20 @@ def _every_grasp_section(s: RigiditySummary) -> str:
         f"\n\nDone-when (rigid vs deformable >= {pct(_TARGET_ACCURACY)} with undecided and "
         f"touch failures as errors, objects within a factor 2 of the limit included): the "
         f"stiffness classifier reaches {_pct(w)} within the limit: "
-        + ("met." if w["n"] and w["accuracy"] >= _TARGET_ACCURACY else "NOT met.")
+        + ("met." if _met(w) else "NOT met.")
     )
+    few = lim.get("fewer_grasps")
+    if few:
+        per_few = ", ".join(
+            f"{sh} {num(v, '.1f')} N/mm" if v is not None else f"{sh} beyond the sweep"
+            for sh, v in few["per_shape_n_mm"].items()
+        )
+        verdict += (
+            f" The same test grasps against the limits of the sweep's first "
+            f"{few['grasps_per_modulus']} grasps per modulus ({per_few}): "
+            f"{_pct(few['stiffness_within_limit'])} within them: "
+            + ("met." if _met(few["stiffness_within_limit"]) else "NOT met.")
+        )
     return head + markdown_table(header, rows) + verdict
 
 
