@@ -182,6 +182,13 @@ def test_stabiliser_feed_forward_raises_the_grip_while_the_arm_moves_and_gives_i
     burst.reset(np.array([0.3, 0.0, 0.3]))
     steps = [burst.update(s, 0.004)[0] for s in (True, False, False, False, True, False)]
     assert np.allclose(np.diff([0.3, *steps]), [0.024, 0.024, 0.024, 0, 0.024, 0.024])
+    moving_only = MinimalForceStabiliser(
+        StabiliserConfig(min_tighten_s=0.012, min_tighten_in_motion=True)
+    )
+    moving_only.reset(np.array([0.3, 0.0, 0.3]))
+    still = [moving_only.update(s, 0.004)[0] for s in (True, False, False)]
+    moving = [moving_only.update(s, 0.004, arm_moving=True)[0] for s in (True, False, False)]
+    assert np.allclose(np.diff([0.3, *still, *moving]), [0.024, 0, 0, 0.024, 0.024, 0.024])
     heavy = MinimalForceStabiliser(StabiliserConfig(motion_margin_share=0.5, min_tighten_s=0.0))
     heavy.reset(np.array([0.3, 0.0, 0.3]))
     for _ in range(25):  # a caught slip: +0.6 rad above touch

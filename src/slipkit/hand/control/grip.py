@@ -176,6 +176,11 @@ class StabiliserConfig:
         "call's period and the next): a slip call that flickers, its evidence dipping "
         "after each of the grip's own steps, still gets most of the tightening rate.",
     )
+    min_tighten_in_motion: bool = param(
+        False,
+        doc="The least tightening per call only while the arm moves (with the arm still, "
+        "where the grip relaxes to the least that holds, a call tightens only while called).",
+    )
     motion_margin_rad: float = param(
         0.0,
         unit="rad",
@@ -266,7 +271,8 @@ class MinimalForceStabiliser:
                     self._probe = None
             self._state = "tighten"
             self._step_up(dt_s, motor_load_n)
-            self._burst_s = cfg.min_tighten_s - dt_s
+            burst = cfg.min_tighten_s if (arm_moving or not cfg.min_tighten_in_motion) else 0.0
+            self._burst_s = burst - dt_s
         elif self._burst_s > 1e-12:  # a call's tightening goes on for min_tighten_s
             self._burst_s -= dt_s
             self._step_up(dt_s, motor_load_n)
