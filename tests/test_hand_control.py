@@ -253,9 +253,9 @@ def test_motion_gate_raises_the_threshold_by_what_the_arm_motion_can_explain():
     assert built.gate.margin == 2.0 and built.threshold == 0.0
 
 
-def _obs(pressure, t=0.0):
+def _obs(pressure, t=0.0, arm_moving=False):
     z = np.zeros(3)
-    return HandObservation(t, pressure, z, z, 0.0, z, 0.0, False, True)
+    return HandObservation(t, pressure, z, z, 0.0, z, 0.0, arm_moving, True)
 
 
 def test_hold_controller_reports_slip_and_tightening_as_events():
@@ -275,3 +275,54 @@ def test_hold_controller_reports_slip_and_tightening_as_events():
     assert action.has(Tightened)
     assert action.command.motor_position_rad == pytest.approx((0.32, 0.0, 0.32))
     assert ctrl.diagnostics().slip and ctrl.diagnostics().score == pytest.approx(6.0)
+
+
+def test_a_slip_while_relaxing_retreats_to_the_grip_that_held():
+    """relax_retreat: a one-sample call while relaxing climbs back, at 6 rad/s, to the grip
+    the relaxing started from (0.9 rad), also after the call ends; without it the grip
+    gains only that call's period (0.024 rad)."""
+    end = {}
+    for retreat in (False, True):
+        stab = MinimalForceStabiliser(
+            StabiliserConfig(relax_gain_per_s=0.0, min_tighten_s=0.0, relax_retreat=retreat)
+        )
+        stab.reset(np.array([0.3, 0.0, 0.3]))
+        for _ in range(25):  # a caught slip: +0.6 rad, to 0.9 rad
+            stab.update(True, 0.004)
+        for _ in range(30 + 100):  # settle 0.12 s, then relax 0.4 s at 0.5 rad/s: -0.2 rad
+            stab.update(False, 0.004)
+        assert stab.relaxing and stab.targets[0] == pytest.approx(0.7)
+        stab.update(True, 0.004)  # the slip the relaxing started
+        out = [stab.update(False, 0.004)[0] for _ in range(10)]
+        end[retreat] = out
+    assert end[False][-1] == pytest.approx(0.7 + 0.024)
+    climb = np.diff([0.7 + 0.024, *end[True]])
+    assert end[True][-1] == pytest.approx(0.9)  # back where it held, no further
+    assert np.all(climb <= 0.024 + 1e-12) and np.all(climb >= 0.0)
+
+
+def test_relaxing_lowers_the_detectors_bar_for_a_call_with_the_arm_still():
+    """relax_threshold_scale 0.5: while the rule relaxes (arm still) a 4-count jump (T = 6)
+    is called; the same jump while holding, or while relaxing waits for the arm, is not."""
+
+    def jump_called(stab, moving):
+        ctrl = HoldController(make_detector("threshold", threshold=6.0), stab)
+        ctrl._targets = stab.targets.copy()
+        base = np.array([10.0, 20, 30, 20, 10])
+        ctrl.detector.reset()
+        ctrl.step(_obs(_frames(base, base), 0.0, moving))
+        jump = base.copy()
+        jump[2] += 4
+        return ctrl.step(_obs(_frames(jump, base), 0.004, moving)).has(SlipDetected)
+
+    cfg = StabiliserConfig(relax_gain_per_s=0.0, min_tighten_s=0.0, relax_threshold_scale=0.5)
+    stab = MinimalForceStabiliser(cfg)
+    stab.reset(np.array([0.3, 0.0, 0.3]))
+    assert not jump_called(stab, False)  # holding at the floor: the detector's own bar
+    for _ in range(25):
+        stab.update(True, 0.004)
+    for _ in range(35):  # settled and relaxing
+        stab.update(False, 0.004)
+    assert stab.relaxing and stab.call_threshold(6.0) == pytest.approx(3.0)
+    assert not jump_called(stab, True)  # the arm moves: relaxing waits, the full bar
+    assert jump_called(stab, False)

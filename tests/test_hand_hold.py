@@ -5,12 +5,13 @@ import json
 import numpy as np
 import pytest
 
+from slipkit.core.config import ConfigError
 from slipkit.core.executor import ExecutorConfig
 from slipkit.core.registry import config_document, get_task
 from slipkit.core.runs import write_json
 from slipkit.hand.experiments import tasks  # noqa: F401  (registers the hand's tasks)
 from slipkit.hand.experiments.hold import HoldConfig, report_from_run, run_hold
-from slipkit.hand.experiments.hold_metrics import roc_curve, trial_metrics
+from slipkit.hand.experiments.hold_metrics import roc_curve, training_negatives, trial_metrics
 from slipkit.hand.experiments.hold_trial import ClosedLoopSpec, run_trial
 from slipkit.hand.objects import DEFAULT_HAND_OBJECTS
 
@@ -35,6 +36,30 @@ def test_metrics_latency_and_false_alarms():
     m = trial_metrics(rec, DT, dropped=False)
     assert m.n_events == 1 and m.latencies_ms == [pytest.approx(20.0)]
     assert m.false_alarms_steady == 1 and m.false_alarms_motion == 0
+
+
+def test_training_negatives_take_the_wobble_the_quiet_samples_leave_out():
+    """A slip at samples 200-229 (50 mm/s, 3 mm) and a wobble at 3 mm/s (below the 5 mm/s
+    slip label, above the 1.5 mm/s creep) at samples 500-599 while the arm moves:
+    ``quiet`` leaves the wobble out, ``unlabelled`` takes it, and in both cases leaves out
+    the slip and the 100 ms (25 samples) around it; ``unlabelled-in-motion`` only while the
+    arm moves."""
+    rec = _rec(800)
+    rec["label"][200:230] = 1
+    rec["speed"][200:230] = 50.0
+    rec["slip_mm"][200:] = 3.0
+    rec["speed"][500:600] = 3.0
+    rec["moving"][540:] = 1.0
+    quiet = training_negatives(rec, "quiet")
+    every = training_negatives(rec, "unlabelled")
+    moving = training_negatives(rec, "unlabelled-in-motion")
+    assert not quiet[500:600].any() and every[500:600].all()
+    assert moving[540:600].all() and not moving[500:540].any()
+    for neg in (quiet, every, moving):
+        assert not neg[175:255].any()
+    assert every[265] and not quiet[265] and quiet[400]  # quiet: 200 ms after a slip
+    with pytest.raises(ConfigError, match="train_negatives"):
+        training_negatives(rec, "all")
 
 
 def test_roc_auc_perfect_and_chance():

@@ -205,6 +205,20 @@ class StabiliserConfig:
         le=50.0,
         doc="How fast the feed-forward margin is put on (it is given back at relax_rate_rad_s).",
     )
+    relax_threshold_scale: float = param(
+        0.6,
+        gt=0.0,
+        le=1.0,
+        doc="While relaxing, a slip call needs only this share of the detector's (positive) "
+        "threshold: a slip the relaxing starts is caught earlier, before it runs away "
+        "(1 = the detector's own threshold). A call the relaxing's own pressure drop "
+        "causes tightens a little; the floor rises only once a call is confirmed.",
+    )
+    relax_retreat: bool = param(
+        True,
+        doc="A slip called while relaxing tightens back to the grip the relaxing started "
+        "from (the last grip that held), at the tightening rate, even once the call ends.",
+    )
     max_motor_rad: float = param(6.0, unit="rad", gt=0.0, le=10.0, doc="Motor position limit.")
     fingers: tuple[int, ...] = param(
         GRASP_FINGERS, ge=0, le=N_FINGERS - 1, doc="The grasping fingers."
@@ -244,8 +258,22 @@ class MinimalForceStabiliser:
         self._probe_s = 0.0
         self._ff = 0.0  # the feed-forward margin on now, rad
         self._burst_s = 0.0  # what is left of the last call's least tightening, s
+        self._held = self.targets.copy()  # the grip a relaxing started from (it held)
+        self._retreat: np.ndarray | None = None  # the grip a retreat climbs back to
         self._last_out = self.targets.copy()
         self.stepping = False
+
+    @property
+    def relaxing(self) -> bool:
+        """Whether the rule is relaxing the grip now (the arm still)."""
+        return self._state == "relax"
+
+    def call_threshold(self, threshold: float) -> float:
+        """The threshold a slip call needs now: lowered while relaxing
+        (``relax_threshold_scale``)."""
+        if self.relaxing and threshold > 0.0:
+            return threshold * self.config.relax_threshold_scale
+        return threshold
 
     def update(
         self, slip: bool, dt_s: float, arm_moving: bool = False, motor_load_n=None
@@ -260,6 +288,8 @@ class MinimalForceStabiliser:
         if slip:
             if self._state == "relax" and not wait:  # relaxed too far? (once it lasts)
                 self._probe, self._probe_s = self.targets[f].copy(), 0.0
+                if cfg.relax_retreat:
+                    self._retreat = self._held[f].copy()
             elif self._state == "hold" and cfg.reprobe:  # the load changed: probe afresh
                 self.floor[f] = self._touch[f]
             if self._probe is not None:
@@ -276,11 +306,18 @@ class MinimalForceStabiliser:
         elif self._burst_s > 1e-12:  # a call's tightening goes on for min_tighten_s
             self._burst_s -= dt_s
             self._step_up(dt_s, motor_load_n)
+        elif self._retreat is not None:  # back up to the grip that held, no further
+            before = self.targets[f].copy()
+            self._step_up(dt_s, motor_load_n)
+            self.targets[f] = np.maximum(before, np.minimum(self.targets[f], self._retreat))
+            if np.all((self.targets[f] >= self._retreat - 1e-12) | (self.targets[f] == before)):
+                self._retreat = None  # back where it held (or at the load limit)
         elif self._state == "tighten":
             self._probe = None
             self._quiet_s += dt_s
             if self._quiet_s >= cfg.settle_s:
                 self._state = "relax" if cfg.relax_rate_rad_s > 0.0 else "hold"
+                self._held = self.targets.copy()
         elif self._state == "relax" and not wait:
             excess = np.maximum(0.0, self.targets[f] - self.floor[f])
             rate = np.minimum(

@@ -59,6 +59,7 @@ from slipkit.hand.distribution import (
 from slipkit.hand.experiments.hold_dataset import write_recordings
 from slipkit.hand.experiments.hold_media import write_hold_videos
 from slipkit.hand.experiments.hold_metrics import (
+    NEGATIVES,
     calibrate_detector,
     quiet_mask,
     roc_curve,
@@ -195,6 +196,15 @@ class HoldConfig:
         StabiliserConfig(),
         doc="The minimal-force stabiliser of the best detector's closed loops (rates, "
         "relaxing, the least tightening per call, the feed-forward margin in arm motion).",
+    )
+    train_negatives: str = param(
+        "quiet",
+        choices=NEGATIVES,
+        doc="The learned detectors' training negatives: quiet (samples 100 ms from slip and "
+        "40 ms from creep), unlabelled (also what the slip label leaves out away from slips, "
+        "e.g. an object wobbling under a shake: fewer calls in motion, later ones on slips) "
+        "or unlabelled-in-motion (those only while the arm moves). Measured in "
+        "docs/hold_evaluation/general/NOTES.md.",
     )
     motion_false_alarms_per_min: float = param(
         0.0,
@@ -359,7 +369,10 @@ def _calibrate(cfg: HoldConfig, recordings: list[dict], run_dir: Path) -> _Calib
     dt = CONTROL_DT_S
     train = [r["trace"] for r in recordings if r["split"] == "train"]
     test = [r["trace"] for r in recordings if r["split"] == "test"]
-    models = {name: train_detector(train, name, cfg.mlp_epochs) for name in LEARNED_DETECTORS}
+    models = {
+        name: train_detector(train, name, cfg.mlp_epochs, cfg.train_negatives)
+        for name in LEARNED_DETECTORS
+    }
     for name, model in models.items():
         model.to_json(run_dir / f"{name}_detector.json")
     thresholds, roc = {}, {}

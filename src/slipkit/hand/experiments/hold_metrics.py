@@ -27,6 +27,8 @@ __all__ = [
     "roc_curve",
     "calibrate_detector",
     "train_detector",
+    "training_negatives",
+    "NEGATIVES",
 ]
 
 _QUIET_MARGIN_S = 0.1
@@ -248,9 +250,36 @@ def _fit(name: str, x: np.ndarray, y: np.ndarray, epochs: int) -> LogisticModel:
     return train_mlp(x, y, epochs=epochs, feature_set=fset)
 
 
-def train_detector(traces: list[dict], name: str, epochs: int = 300) -> LogisticModel:
+#: which samples train the learned detectors as negatives (:func:`training_negatives`)
+NEGATIVES = ("quiet", "unlabelled", "unlabelled-in-motion")
+
+
+def training_negatives(tr: dict, kind: str = "quiet", dt: float = 0.004) -> np.ndarray:
+    """A trace's negatives for training: ``quiet`` the quiet samples (:func:`quiet_mask`);
+    ``unlabelled`` also every sample the slip label does not mark, except within 100 ms of a
+    positive (an object wobbling in the hand under the arm's shake at 1.5-5 mm/s, which
+    the quiet samples leave out); ``unlabelled-in-motion`` those only while the arm moves."""
+    if kind not in NEGATIVES:
+        raise ConfigError(f"train_negatives = {kind!r}: allowed values are {', '.join(NEGATIVES)}")
+    quiet = quiet_mask(tr["label"], tr["speed"], dt)
+    if kind == "quiet":
+        return quiet
+    pos = slip_positives(tr["label"], tr["slip_mm"], dt)
+    near = np.zeros(len(pos), dtype=bool)
+    pad = int(round(_QUIET_MARGIN_S / dt))
+    for i in np.flatnonzero(pos):
+        near[max(0, i - pad) : i + pad + 1] = True
+    extra = (np.asarray(tr["label"]) < 0.5) & ~near
+    if kind == "unlabelled-in-motion":
+        extra &= np.asarray(tr["moving"]) > 0.5
+    return quiet | extra
+
+
+def train_detector(
+    traces: list[dict], name: str, epochs: int = 300, negatives: str = "quiet"
+) -> LogisticModel:
     """Learned detector ``name`` (one of :data:`LEARNED_DETECTORS`) trained on recordings'
-    slip and quiet samples."""
+    slip samples and their ``negatives`` (:func:`training_negatives`)."""
     xs, ys = [], []
     fset = _LEARNED_KINDS.get(name, ("", "pressure"))[1]
     for tr in traces:
@@ -263,9 +292,8 @@ def train_detector(traces: list[dict], name: str, epochs: int = 300) -> Logistic
             moving=tr.get("moving"),
             arm_positions=tr.get("arm_position"),
         )
-        q = quiet_mask(tr["label"], tr["speed"], 0.004)
         pos = slip_positives(tr["label"], tr["slip_mm"], 0.004)
-        keep = pos | q
+        keep = pos | training_negatives(tr, negatives)
         xs.append(x[keep])
         ys.append(pos[keep])
     x, y = np.concatenate(xs), np.concatenate(ys)
