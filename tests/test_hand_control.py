@@ -284,7 +284,9 @@ def test_a_slip_while_relaxing_retreats_to_the_grip_that_held():
     end = {}
     for retreat in (False, True):
         stab = MinimalForceStabiliser(
-            StabiliserConfig(relax_gain_per_s=0.0, min_tighten_s=0.0, relax_retreat=retreat)
+            StabiliserConfig(
+                relax_gain_per_s=0.0, min_tighten_s=0.0, relax_retreat="call" if retreat else "off"
+            )
         )
         stab.reset(np.array([0.3, 0.0, 0.3]))
         for _ in range(25):  # a caught slip: +0.6 rad, to 0.9 rad
@@ -299,6 +301,21 @@ def test_a_slip_while_relaxing_retreats_to_the_grip_that_held():
     climb = np.diff([0.7 + 0.024, *end[True]])
     assert end[True][-1] == pytest.approx(0.9)  # back where it held, no further
     assert np.all(climb <= 0.024 + 1e-12) and np.all(climb >= 0.0)
+    # "confirmed": a one-sample call does not retreat; a call lasting floor_confirm_s does
+    stab = MinimalForceStabiliser(
+        StabiliserConfig(relax_gain_per_s=0.0, min_tighten_s=0.0, relax_retreat="confirmed")
+    )
+    stab.reset(np.array([0.3, 0.0, 0.3]))
+    for slip in [True] * 25 + [False] * 130 + [True] + [False] * 10:
+        stab.update(slip, 0.004)
+    assert stab.targets[0] == pytest.approx(0.7 + 0.024)
+    for _ in range(20 + 130):  # settled (with the 10 quiet ones), relaxed on to 0.464 rad
+        stab.update(False, 0.004)
+    assert stab.targets[0] == pytest.approx(0.464)
+    for slip in [True] * 5 + [False] * 20:  # called 20 ms: the floor rises, then the retreat
+        stab.update(slip, 0.004)
+    assert stab.floor[0] == pytest.approx(0.464 + 0.05)
+    assert stab.targets[0] == pytest.approx(0.724)  # back to where this relaxing started
 
 
 def test_relaxing_lowers_the_detectors_bar_for_a_call_with_the_arm_still():

@@ -214,10 +214,12 @@ class StabiliserConfig:
         "(1 = the detector's own threshold). A call the relaxing's own pressure drop "
         "causes tightens a little; the floor rises only once a call is confirmed.",
     )
-    relax_retreat: bool = param(
-        True,
+    relax_retreat: str = param(
+        "call",
+        choices=("off", "call", "confirmed"),
         doc="A slip called while relaxing tightens back to the grip the relaxing started "
-        "from (the last grip that held), at the tightening rate, even once the call ends.",
+        "from (the last grip that held), at the tightening rate, even once the call ends: "
+        "on the call (call), once it has lasted floor_confirm_s (confirmed), or never (off).",
     )
     max_motor_rad: float = param(6.0, unit="rad", gt=0.0, le=10.0, doc="Motor position limit.")
     fingers: tuple[int, ...] = param(
@@ -288,7 +290,7 @@ class MinimalForceStabiliser:
         if slip:
             if self._state == "relax" and not wait:  # relaxed too far? (once it lasts)
                 self._probe, self._probe_s = self.targets[f].copy(), 0.0
-                if cfg.relax_retreat:
+                if cfg.relax_retreat == "call":
                     self._retreat = self._held[f].copy()
             elif self._state == "hold" and cfg.reprobe:  # the load changed: probe afresh
                 self.floor[f] = self._touch[f]
@@ -299,6 +301,8 @@ class MinimalForceStabiliser:
                         cfg.max_motor_rad, np.maximum(self.floor[f], self._probe + cfg.margin_rad)
                     )
                     self._probe = None
+                    if cfg.relax_retreat == "confirmed":
+                        self._retreat = self._held[f].copy()
             self._state = "tighten"
             self._step_up(dt_s, motor_load_n)
             burst = cfg.min_tighten_s if (arm_moving or not cfg.min_tighten_in_motion) else 0.0
