@@ -343,3 +343,38 @@ def test_relaxing_lowers_the_detectors_bar_for_a_call_with_the_arm_still():
     assert stab.relaxing and stab.call_threshold(6.0) == pytest.approx(3.0)
     assert not jump_called(stab, True)  # the arm moves: relaxing waits, the full bar
     assert jump_called(stab, False)
+
+
+def test_long_features_tell_a_slip_that_moves_on_from_a_wobble_that_comes_back(tmp_path):
+    """motor-long: over 100 ms (25 samples) a contact whose centroid walks 2 pitches along
+    the row travels ~2 pitches; one that swings out by 1 pitch and back travels ~0; the
+    finger's motor travel is read in centi-radians. A motor-long model round-trips and its
+    detector runs."""
+    from slipkit.hand.control.slip_detection import LearnedFeatures, learned_feature_names
+
+    def travel(offsets, motor_step=0.0):
+        feats = LearnedFeatures(4, feature_set="motor-long")
+        for k, off in enumerate(offsets):
+            p = np.zeros((3, 9))
+            for f in (0, 2):
+                p[f, :5] = 40.0 * np.exp(-0.5 * ((np.arange(5) - 1.0 - off) / 0.7) ** 2)
+            out = feats.update(p, False, np.full(3, 5.0), np.full(3, k * motor_step))
+        names = learned_feature_names(4, "motor-long")
+        return dict(zip(names, out, strict=True))
+
+    walk = travel(np.linspace(0.0, 2.0, 26))
+    wobble = travel(np.sin(np.linspace(0.0, 2 * np.pi, 26)), motor_step=0.001)
+    assert 1.7 < walk["centroid_travel.f0"] < 2.1 and 1.7 < walk["centroid_travel.f1"] < 2.1
+    assert abs(wobble["centroid_travel.f0"]) < 0.05
+    assert wobble["motor_travel.f1"] == pytest.approx(2.5)  # 25 x 0.001 rad
+    names = learned_feature_names(4, "motor-long")
+    n = len(names)
+    assert n == len(learned_feature_names(4, "motor")) + 6
+    model = LogisticModel(
+        np.zeros(n), np.ones(n), np.zeros(n), 0.5, 0.0, 4, names, None, None, "motor-long"
+    )
+    back = LogisticModel.from_json(model.to_json(tmp_path / "long.json"))
+    assert back.feature_set == "motor-long"
+    det = make_detector("mlp-motor", model=back)
+    calls = [det.update(np.full((3, 9), 10.0), np.zeros(3)) for _ in range(4)]
+    assert calls == [False, False, True, True]  # 0.5 log-odds over 0, confirmed over 3

@@ -62,6 +62,16 @@ def test_training_negatives_take_the_wobble_the_quiet_samples_leave_out():
         training_negatives(rec, "all")
 
 
+def test_the_motor_detectors_feature_set_and_negatives_are_checked():
+    from slipkit.hand.experiments.hold_metrics import train_detector
+
+    with pytest.raises(ConfigError, match="mlp_motor_features"):
+        train_detector([], "mlp-motor", motor_features="long")
+    for field, bad in (("mlp_motor_features", "long"), ("train_negatives", "all")):
+        with pytest.raises(ConfigError, match=field):
+            HoldConfig(**{field: bad})
+
+
 def test_roc_auc_perfect_and_chance():
     y = np.r_[np.ones(100), np.zeros(100)].astype(bool)
     assert roc_curve(np.r_[np.ones(100), np.zeros(100)], y)[2] == pytest.approx(1.0)

@@ -449,19 +449,31 @@ _MOTOR = ("motor_load_rate_1", "motor_load_rate_3", "log_motor_load", "motor_ste
 #: the arm's own motion (its replayed hand position): acceleration (world x, y, z and its
 #: size, in units of 10 m/s^2) and the change of the acceleration over 3 samples
 _ARM = ("arm_acc_x", "arm_acc_y", "arm_acc_z", "arm_acc", "arm_jerk", "arm_moving")
-FEATURE_SETS = ("pressure", "motor")
+#: the long set's additions, per grasping finger: the net travel over the last 100 ms of the
+#: pressure centroid (sensor pitches), of the finger's relative load and of its motor
+#: (centi-radians): a slip moves on, a wobble in the hand comes back
+_LONG = ("centroid_travel", "load_travel", "motor_travel")
+_LONG_SAMPLES = 25
+FEATURE_SETS = ("pressure", "motor", "motor-long")
+
+
+def _uses_motor(feature_set: str) -> bool:
+    return feature_set in ("motor", "motor-long")
 
 
 def _n_learned_features(history: int, feature_set: str = "pressure") -> int:
-    extra = 2 * len(_MOTOR) + len(_ARM) if feature_set == "motor" else 0
+    extra = 2 * len(_MOTOR) + len(_ARM) if _uses_motor(feature_set) else 0
+    extra += 2 * len(_LONG) if feature_set == "motor-long" else 0
     return 2 * len(_PER_FINGER) * history + 3 + extra
 
 
 def learned_feature_names(history: int, feature_set: str = "pressure") -> tuple[str, ...]:
     names = [f"{n}.f{f}[t-{k}]" for k in range(history) for f in (0, 1) for n in _PER_FINGER]
     names += ["log_load", "max_abs_diff", "tightening"]
-    if feature_set == "motor":
+    if _uses_motor(feature_set):
         names += [f"{n}.f{f}" for f in (0, 1) for n in _MOTOR] + list(_ARM)
+    if feature_set == "motor-long":
+        names += [f"{n}.f{f}" for f in (0, 1) for n in _LONG]
     return tuple(names)
 
 
@@ -497,6 +509,7 @@ class LearnedFeatures:
         self._positions: collections.deque = collections.deque(maxlen=2)
         self._arm: collections.deque = collections.deque(maxlen=3)
         self._acc: collections.deque = collections.deque(maxlen=4)
+        self._long: collections.deque = collections.deque(maxlen=_LONG_SAMPLES + 1)
         #: the size of the arm's latest acceleration, m/s^2 (the motion gate reads it)
         self.arm_acc_m_s2 = 0.0
 
@@ -571,11 +584,28 @@ class LearnedFeatures:
         self._win.appendleft(base.ravel())
         ctx = [math.log1p(float(p.sum())), diff, 1.0 if tightening else 0.0]
         out = [np.concatenate(list(self._win)), ctx]
-        if self.feature_set == "motor":
+        if _uses_motor(self.feature_set):
             out.append(
                 self.motor_features(motor_load_n, motor_position_rad, moving, arm_position_m)
             )
+        if self.feature_set == "motor-long":
+            out.append(self.long_features(p, motor_position_rad))
         return np.concatenate(out)
+
+    def long_features(self, p: np.ndarray, motor_position_rad) -> np.ndarray:
+        """Per grasping finger, over the last 100 ms (fewer samples at the start): the net
+        travel of the pressure centroid (sensor pitches), the relative change of the
+        finger's load, and the motor's travel (centi-radians); missing positions as still."""
+        s0 = p.sum(axis=1)
+        centroid = (p @ np.arange(p.shape[1])) / (s0 + self.floor)
+        pos = np.zeros(len(self.fingers))
+        if motor_position_rad is not None:
+            pos = np.nan_to_num(np.asarray(motor_position_rad, float)[self.fingers])
+        self._long.append((centroid, s0, pos))
+        c_old, s_old, pos_old = self._long[0]
+        return np.column_stack(
+            [centroid - c_old, (s0 - s_old) / (s_old + self.floor), 100 * (pos - pos_old)]
+        ).ravel()
 
 
 class LearnedDetector(SlipDetector):
@@ -617,7 +647,7 @@ class LearnedDetector(SlipDetector):
         """What the threshold is raised by now (0 with the arm still, or without the motor
         feature set, which has no arm channels)."""
         g = self.gate
-        if not self._context[1] or self.model.feature_set != "motor":
+        if not self._context[1] or not _uses_motor(self.model.feature_set):
             return 0.0
         return g.margin + g.acc_gain * (max(self._env) if self._env else 0.0)
 
@@ -628,7 +658,7 @@ class LearnedDetector(SlipDetector):
         called = super().update(pressure, motor_load_n, tightening)
         self._env.append(self._features.arm_acc_m_s2)
         self._raw.append(self._recent[-1])
-        if self._context[1] and self.model.feature_set == "motor":
+        if self._context[1] and _uses_motor(self.model.feature_set):
             n = self.confirm_samples + self.gate.extra_confirm_samples
             recent = list(self._raw)[-n:]
             called = len(recent) == n and min(recent) > self.threshold + self.motion_gate()

@@ -59,6 +59,7 @@ from slipkit.hand.distribution import (
 from slipkit.hand.experiments.hold_dataset import write_recordings
 from slipkit.hand.experiments.hold_media import write_hold_videos
 from slipkit.hand.experiments.hold_metrics import (
+    MOTOR_FEATURE_SETS,
     NEGATIVES,
     calibrate_detector,
     quiet_mask,
@@ -196,6 +197,15 @@ class HoldConfig:
         StabiliserConfig(),
         doc="The minimal-force stabiliser of the best detector's closed loops (rates, "
         "relaxing, the least tightening per call, the feed-forward margin in arm motion).",
+    )
+    mlp_motor_features: str = param(
+        "motor",
+        choices=MOTOR_FEATURE_SETS,
+        doc="The features of the learned motor detector (mlp-motor): motor (the pressure "
+        "features over 16 ms, each grasping finger's motor load and position, the arm's "
+        "motion) or motor-long (also each finger's net travel over 100 ms of its pressure "
+        "centroid, load and motor: a slip moves on, a wobble comes back). Measured in "
+        "docs/hold_evaluation/general/NOTES.md.",
     )
     train_negatives: str = param(
         "quiet",
@@ -370,7 +380,9 @@ def _calibrate(cfg: HoldConfig, recordings: list[dict], run_dir: Path) -> _Calib
     train = [r["trace"] for r in recordings if r["split"] == "train"]
     test = [r["trace"] for r in recordings if r["split"] == "test"]
     models = {
-        name: train_detector(train, name, cfg.mlp_epochs, cfg.train_negatives)
+        name: train_detector(
+            train, name, cfg.mlp_epochs, cfg.train_negatives, cfg.mlp_motor_features
+        )
         for name in LEARNED_DETECTORS
     }
     for name, model in models.items():

@@ -29,6 +29,7 @@ __all__ = [
     "train_detector",
     "training_negatives",
     "NEGATIVES",
+    "MOTOR_FEATURE_SETS",
 ]
 
 _QUIET_MARGIN_S = 0.1
@@ -238,13 +239,32 @@ _LEARNED_KINDS = dict(
 )
 
 
-def _fit(name: str, x: np.ndarray, y: np.ndarray, epochs: int) -> LogisticModel:
-    """Fit learned detector ``name`` (:data:`LEARNED_DETECTORS`: the logistic model, the mlp
-    on pressure features, the mlp on pressure and motor features; mlps for ``epochs``)."""
+#: the feature sets the motor detector (``mlp-motor``) can be trained on
+MOTOR_FEATURE_SETS = ("motor", "motor-long")
+
+
+def _feature_set(name: str, motor_features: str = "motor") -> str:
+    """The feature set learned detector ``name`` trains on (the motor detector's: one of
+    :data:`MOTOR_FEATURE_SETS`)."""
     if name not in _LEARNED_KINDS:
         known = ", ".join(LEARNED_DETECTORS)
         raise ConfigError(f"detector {name!r} is not learned; learned: {known}")
-    kind, fset = _LEARNED_KINDS[name]
+    fset = _LEARNED_KINDS[name][1]
+    if fset != "motor":
+        return fset
+    if motor_features not in MOTOR_FEATURE_SETS:
+        raise ConfigError(
+            f"mlp_motor_features = {motor_features!r}: allowed values are "
+            + ", ".join(MOTOR_FEATURE_SETS)
+        )
+    return motor_features
+
+
+def _fit(name: str, x: np.ndarray, y: np.ndarray, epochs: int, fset: str) -> LogisticModel:
+    """Fit learned detector ``name`` (:data:`LEARNED_DETECTORS`: the logistic model, the mlp
+    on pressure features, the mlp on pressure and motor features; mlps for ``epochs``) on
+    features of set ``fset``."""
+    kind = _LEARNED_KINDS[name][0]
     if kind == "logistic":
         return train_logistic(x, y, feature_set=fset)
     return train_mlp(x, y, epochs=epochs, feature_set=fset)
@@ -276,12 +296,17 @@ def training_negatives(tr: dict, kind: str = "quiet", dt: float = 0.004) -> np.n
 
 
 def train_detector(
-    traces: list[dict], name: str, epochs: int = 300, negatives: str = "quiet"
+    traces: list[dict],
+    name: str,
+    epochs: int = 300,
+    negatives: str = "quiet",
+    motor_features: str = "motor",
 ) -> LogisticModel:
     """Learned detector ``name`` (one of :data:`LEARNED_DETECTORS`) trained on recordings'
-    slip samples and their ``negatives`` (:func:`training_negatives`)."""
+    slip samples and their ``negatives`` (:func:`training_negatives`); the motor detector on
+    feature set ``motor_features`` (:data:`MOTOR_FEATURE_SETS`)."""
     xs, ys = [], []
-    fset = _LEARNED_KINDS.get(name, ("", "pressure"))[1]
+    fset = _feature_set(name, motor_features)
     for tr in traces:
         x = learned_features_of_trace(
             tr["pressure"].astype(float),
@@ -299,4 +324,4 @@ def train_detector(
     x, y = np.concatenate(xs), np.concatenate(ys)
     if len(np.unique(y)) < 2:
         raise ConfigError("the recordings hold no slip (or no quiet) samples to train on")
-    return _fit(name, x, y, epochs)
+    return _fit(name, x, y, epochs, fset)
