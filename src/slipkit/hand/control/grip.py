@@ -237,7 +237,10 @@ class MinimalForceStabiliser:
     first the touch grip. If slip returns while relaxing and lasts ``floor_confirm_s``, the
     grip there was not enough: the floor rises to it plus ``margin_rad``, the grip
     tightens again and later relaxes to the new floor. A new slip while holding (the load
-    changed) lowers the floor to the touch grip again (``reprobe``). The grip ends near the
+    changed) lowers the floor to the touch grip again (``reprobe``). A slip called while
+    relaxing also sends the grip back to where that relaxing started (``relax_retreat``), and
+    while relaxing a call needs only ``relax_threshold_scale`` of the detector's threshold
+    (:meth:`call_threshold`, applied by the hold controller). The grip ends near the
     least that holds the object against the current load."""
 
     name = "minforce"

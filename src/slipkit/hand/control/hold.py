@@ -3,7 +3,8 @@
 A :class:`HoldController` pairs a slip detector (:mod:`.slip_detection`) with a grip rule
 (:mod:`.grip`): each control period the detector sees the observation and the grip rule's
 own efference copy (whether its last command changed the grip: ``stepping``), the grip
-rule reacts to the call. The action
+rule reacts to the call; while a rule with ``relaxing`` relaxes (the arm still), its own
+:meth:`call_threshold` (lower) decides the call. The action
 carries :class:`~.events.SlipDetected` while slip is called and :class:`~.events.Tightened`
 while the grip changes; invalid readings (NaN, saturated) are held at their last valid
 value (:class:`~.health.PressureHealth`); :meth:`HoldController.diagnostics` gives the detector's score.
