@@ -318,6 +318,34 @@ def test_a_slip_while_relaxing_retreats_to_the_grip_that_held():
     assert stab.targets[0] == pytest.approx(0.724)  # back to where this relaxing started
 
 
+def test_a_retreat_window_goes_back_only_that_far():
+    """retreat_window_s 0.1: a call after 0.4 s of relaxing at 0.5 rad/s (0.9 -> 0.7 rad)
+    climbs back to the grip 0.1 s before the call (0.75 rad), not to 0.9; a call in a
+    relaxing younger than the window goes back to where it started."""
+    cfg = StabiliserConfig(
+        relax_gain_per_s=0.0, min_tighten_s=0.0, relax_retreat="call", retreat_window_s=0.1
+    )
+    stab = MinimalForceStabiliser(cfg)
+    stab.reset(np.array([0.3, 0.0, 0.3]))
+    for slip in [True] * 25 + [False] * 130:  # caught at 0.9 rad, settled, relaxed to 0.7
+        stab.update(slip, 0.004)
+    assert stab.relaxing and stab.targets[0] == pytest.approx(0.7)
+    stab.update(True, 0.004)
+    for _ in range(10):
+        stab.update(False, 0.004)
+    assert stab.targets[0] == pytest.approx(0.75)  # 25 periods of 0.002 rad back
+    assert stab.targets[2] == pytest.approx(0.75)
+    while not stab.relaxing:  # settled again
+        stab.update(False, 0.004)
+    for _ in range(20):  # 20 periods into the new relaxing (0.08 s, younger than 0.1 s)
+        stab.update(False, 0.004)
+    assert stab.relaxing and stab.targets[0] == pytest.approx(0.71)
+    stab.update(True, 0.004)
+    for _ in range(10):
+        stab.update(False, 0.004)
+    assert stab.targets[0] == pytest.approx(0.75)  # where this (young) relaxing started
+
+
 def test_relaxing_lowers_the_detectors_bar_for_a_call_with_the_arm_still():
     """relax_threshold_scale 0.5: while the rule relaxes (arm still) a 4-count jump (T = 6)
     is called; the same jump while holding, or while relaxing waits for the arm, is not."""

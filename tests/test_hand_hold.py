@@ -134,8 +134,9 @@ def test_miniature_hold_run_writes_trials_report_and_plots(tmp_path):
     write_json(run / "config.json", config_document(get_task("evaluate", "hold"), cfg))
     run_hold(cfg, run, ExecutorConfig(kind="serial"))
     lines = (run / "trials.jsonl").read_text().splitlines()
-    # 3 levels + 1 tightening recording, 2 squeeze-out recordings, 9 methods (oracle, low T)
-    assert len(lines) == 4 + 2 + 9
+    # 3 levels + 1 tightening recording, 2 squeeze-out recordings, 10 methods (the oracle
+    # with either grip, low T)
+    assert len(lines) == 4 + 2 + 10
 
     def no_nan(token):
         raise AssertionError(f"summary.json holds a bare {token}")
@@ -146,14 +147,19 @@ def test_miniature_hold_run_writes_trials_report_and_plots(tmp_path):
     assert set(summary["methods"]) >= {"threshold+paper", "fft+paper", "pattern+paper"}
     # the best learned detector (scikit-learn) with the minimal-force stabiliser holds where
     # the oracle reaction does (the oracle sees the truth through the safety supervisor)
-    (best,) = [m for m in summary["methods"] if m.endswith("+minforce")]
+    (best,) = [
+        m for m in summary["methods"] if m.endswith("+minforce") and not m.startswith("oracle")
+    ]
     oracle = summary["methods"]["oracle+paper"]["held_share_all"]
     assert summary["methods"][best]["held_share_all"] == oracle > 0
+    # the stabiliser's bound: the same stabiliser on the true slip label holds them too
+    assert summary["methods"]["oracle+minforce"]["held_share_all"] == oracle
     report = (run / "report.md").read_text()
     assert "nan" not in report  # a set without boxes: '-', not 'nan%'
     assert (
         "Side by side" in report
         and "Done-when" in report
+        and "The stabiliser's bound (oracle+minforce" in report
         and "rigid sphere held further out" in report
     )
     for png in ("roc.png", "slip_per_object.png"):

@@ -221,6 +221,16 @@ class StabiliserConfig:
         "from (the last grip that held), at the tightening rate, even once the call ends: "
         "on the call (call), once it has lasted floor_confirm_s (confirmed), or never (off).",
     )
+    retreat_window_s: float = param(
+        0.0,
+        unit="s",
+        ge=0.0,
+        le=5.0,
+        doc="How far a retreat goes back: to the grip this long before the call (the "
+        "relaxing's own targets; a grip the object held at), or, if the relaxing is younger, "
+        "to where it started (0 = always where the relaxing started: one late call undoes "
+        "the whole relaxing).",
+    )
     max_motor_rad: float = param(6.0, unit="rad", gt=0.0, le=10.0, doc="Motor position limit.")
     fingers: tuple[int, ...] = param(
         GRASP_FINGERS, ge=0, le=N_FINGERS - 1, doc="The grasping fingers."
@@ -265,6 +275,7 @@ class MinimalForceStabiliser:
         self._burst_s = 0.0  # what is left of the last call's least tightening, s
         self._held = self.targets.copy()  # the grip a relaxing started from (it held)
         self._retreat: np.ndarray | None = None  # the grip a retreat climbs back to
+        self._relaxed: list[np.ndarray] = []  # this relaxing's targets, one per period
         self._last_out = self.targets.copy()
         self.stepping = False
 
@@ -294,7 +305,7 @@ class MinimalForceStabiliser:
             if self._state == "relax" and not wait:  # relaxed too far? (once it lasts)
                 self._probe, self._probe_s = self.targets[f].copy(), 0.0
                 if cfg.relax_retreat == "call":
-                    self._retreat = self._held[f].copy()
+                    self._retreat = self._retreat_target(dt_s)
             elif self._state == "hold" and cfg.reprobe:  # the load changed: probe afresh
                 self.floor[f] = self._touch[f]
             if self._probe is not None:
@@ -305,7 +316,7 @@ class MinimalForceStabiliser:
                     )
                     self._probe = None
                     if cfg.relax_retreat == "confirmed":
-                        self._retreat = self._held[f].copy()
+                        self._retreat = self._retreat_target(dt_s)
             self._state = "tighten"
             self._step_up(dt_s, motor_load_n)
             burst = cfg.min_tighten_s if (arm_moving or not cfg.min_tighten_in_motion) else 0.0
@@ -325,6 +336,7 @@ class MinimalForceStabiliser:
             if self._quiet_s >= cfg.settle_s:
                 self._state = "relax" if cfg.relax_rate_rad_s > 0.0 else "hold"
                 self._held = self.targets.copy()
+                self._relaxed = []
         elif self._state == "relax" and not wait:
             excess = np.maximum(0.0, self.targets[f] - self.floor[f])
             rate = np.minimum(
@@ -332,6 +344,9 @@ class MinimalForceStabiliser:
             )
             step = rate * dt_s
             self.targets[f] = np.maximum(self.floor[f], self.targets[f] - step)
+            if cfg.retreat_window_s > 0.0:  # this relaxing's grips, the last window of them
+                self._relaxed.append(self.targets[f].copy())
+                del self._relaxed[: -(int(round(cfg.retreat_window_s / dt_s)) + 1)]
             if np.all(self.targets[f] <= self.floor[f] + 1e-12):
                 self._state = "hold"
         ff_changed = self._feed_forward(slip, dt_s, arm_moving)
@@ -341,6 +356,15 @@ class MinimalForceStabiliser:
         self.stepping = bool(np.any(np.abs(out[f] - self._last_out[f]) > 1e-12))
         self._last_out = out.copy()
         return out
+
+    def _retreat_target(self, dt_s: float) -> np.ndarray:
+        """The grip a retreat climbs back to: ``retreat_window_s`` before the call, or where
+        this relaxing started (``_held``) if it is younger or the window is 0."""
+        cfg = self.config
+        n = int(round(cfg.retreat_window_s / dt_s))
+        if cfg.retreat_window_s > 0.0 and len(self._relaxed) > n:
+            return self._relaxed[-(n + 1)].copy()
+        return self._held[list(cfg.fingers)].copy()
 
     def _step_up(self, dt_s: float, motor_load_n) -> None:
         """One period of tightening, except on fingers at their motor's load limit."""

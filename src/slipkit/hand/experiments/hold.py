@@ -15,7 +15,9 @@ Protocol, per condition (object x hand orientation x disturbance):
 3. **Closed loop**: every detector with the paper's grip rule (tighten while slip is
    detected), the best detector (by ROC AUC on the test recordings) with the minimal-force
    stabiliser, and an *oracle* (the true slip label, no delay) with the paper's rule: what
-   the hand's motors can reach at all when reacting from a touch grip; N trials per condition, each with its own seed (sensor gains,
+   the hand's motors can reach at all when reacting from a touch grip (the trials it holds
+   are the "reachable" ones), and with the stabiliser: the stabiliser's own bound, its
+   final grip with perfect slip detection; N trials per condition, each with its own seed (sensor gains,
    noise, faults), object mass (+-15%) and grasp depth (+-5.5 mm, half a sensor pitch, so
    contacts fall on and between sensors).
 
@@ -410,10 +412,12 @@ def _calibrate(cfg: HoldConfig, recordings: list[dict], run_dir: Path) -> _Calib
 
 
 def _closed_specs(cfg: HoldConfig, cal: _Calibration) -> list[ClosedLoopSpec]:
-    """Every detector with the paper's grip, the best with the stabiliser, the oracle, and
-    the paper's detector at a fixed low T."""
+    """Every detector with the paper's grip, the best with the stabiliser, the oracle with
+    either (with the paper's grip it decides which trials are reachable; with the stabiliser
+    it is the stabiliser's own bound: what its relaxing reaches when slip is known at once),
+    and the paper's detector at a fixed low T."""
     methods = [(d, _PAPER_GRIP) for d in DETECTOR_NAMES]
-    methods += [(cal.best, _MINFORCE_GRIP), (ORACLE, _PAPER_GRIP)]
+    methods += [(cal.best, _MINFORCE_GRIP), (ORACLE, _PAPER_GRIP), (ORACLE, _MINFORCE_GRIP)]
     low_t = f"threshold(T={cfg.paper_threshold_counts:g})"
     methods.append((low_t, _PAPER_GRIP))
     cal.thresholds[low_t] = cfg.paper_threshold_counts

@@ -42,6 +42,10 @@ _HELD_TARGET = 0.95
 _LATENCY_TARGET_MS = 30.0
 #: the table order: the paper's detector, at the fixed low T, the others, the oracle
 _METHOD_ORDER = (DETECTOR_NAMES[0], f"{DETECTOR_NAMES[0]}(", *DETECTOR_NAMES[1:], ORACLE)
+#: the oracle reaction whose held trials are the reachable ones (the paper's tightening)
+REACHABLE_METHOD = f"{ORACLE}+paper"
+#: the stabiliser driven by the oracle: the stabiliser's bound
+STABILISER_BOUND = f"{ORACLE}+minforce"
 
 
 @dataclass
@@ -230,7 +234,7 @@ def summarise_run(data: HoldRunData) -> HoldSummary:
     methods = sorted({r["method"] for r in closed}, key=_method_order)
     by_method = {m: [r for r in closed if r["method"] == m] for m in methods}
     reachable = {
-        (_key(r), r["seed"]) for r in closed if r["method"].startswith(ORACLE) and r["held"]
+        (_key(r), r["seed"]) for r in closed if r["method"] == REACHABLE_METHOD and r["held"]
     }
     mn = data.minimum
     group = "shape" if data.protocol == "general" else "object_name"
@@ -650,7 +654,23 @@ def _general_done_when(s: HoldSummary) -> str:
            "these trials are evaluation draws or the user's objects. " if s.protocol == "general"
            else "Protocol objects: trained and evaluated on the same objects (optimistic). ")
         + touch + "\n\n" + "\n".join(_general_line(m, s.methods[m]) for m in methods)
+        + _bound_line(s)
     )  # fmt: skip
+
+
+def _bound_line(s: HoldSummary) -> str:
+    """The stabiliser's own bound: the same stabiliser driven by the true slip label."""
+    v = s.methods.get(STABILISER_BOUND)
+    if v is None:
+        return ""
+    return (
+        f"\n\nThe stabiliser's bound ({STABILISER_BOUND}: the same stabiliser driven by the "
+        f"true slip label, no delay; a bound, not a method): held "
+        f"{pct(v.held_share_reachable)} of the {v.reachable_trials} oracle-held trials, final "
+        f"grip {num(v.median_final_over_min_held, '.2f')}x the least holding grip (target <= "
+        f"{_GENERAL_FINAL_RATIO:g}). What the learned method's final grip has above it comes "
+        "from its calls; what this has above the target, from the stabiliser itself."
+    )
 
 
 def _done_when(s: HoldSummary) -> str:
