@@ -299,7 +299,7 @@ def test_an_interrupted_hold_evaluation_resumes_to_the_same_results(tmp_path, ca
     assert main([*args, "--executor", "serial", "--out", str(tmp_path / "b")]) == 130
     part = next((tmp_path / "b").iterdir())
     assert not (part / "calibration.json").exists() and len(list((part / "traces").iterdir())) == 2
-    # resumed, and interrupted again during the closed loop (4 of 9 done)
+    # resumed, and interrupted again during the closed loop (4 of 10 done)
     finished.update(n=0, stop=5)
     capsys.readouterr()
     assert main(["evaluate", "--resume", str(part), "--executor", "serial"]) == 130
@@ -309,15 +309,15 @@ def test_an_interrupted_hold_evaluation_resumes_to_the_same_results(tmp_path, ca
     finished.update(n=0, stop=-1)
     assert main(["evaluate", "--resume", str(part), "--executor", "serial"]) == 0
     out = capsys.readouterr().out
-    assert "calibration read from" in out and "closed loop: 4/9 trials already done" in out
+    assert "calibration read from" in out and "closed loop: 4/10 trials already done" in out
     assert summary(part) == summary(full)
     assert not list((part / "traces").glob("recordings-*"))  # removed once calibrated
     lines = (part / "trials.jsonl").read_text().splitlines()
     keys = [_strict(line)["key"] for line in lines]
-    assert len(keys) == len(set(keys)) == 12  # 3 recordings and 9 closed loops, each once
+    assert len(keys) == len(set(keys)) == 13  # 3 recordings and 10 closed loops, each once
     # resumed once more with everything finished: nothing runs, the same results
     assert main(["evaluate", "--resume", str(part), "--executor", "serial"]) == 0
-    assert "closed loop: 9/9 trials already done" in capsys.readouterr().out
+    assert "closed loop: 10/10 trials already done" in capsys.readouterr().out
     assert (part / "trials.jsonl").read_text().splitlines() == lines
     assert summary(part) == summary(full)
     for p in [*part.rglob("*.json"), *full.rglob("*.json")]:
