@@ -33,9 +33,15 @@ def test_metrics_latency_and_false_alarms():
     rec["slip_mm"][200:] = 3.0
     rec["det"][205:210] = 1  # 5 samples = 20 ms after the onset
     rec["det"][400] = 1  # far from any slip, arm at rest: a false alarm in a steady hold
+    rec["tight"][300:310] = 1
+    rec["det"][305] = 1  # far from any slip, in a grip change: no false alarm
+    rec["speed"][450:470] = 3.0
+    rec["det"][460] = 1  # far from any slip, in creep: no false alarm
     m = trial_metrics(rec, DT, dropped=False)
     assert m.n_events == 1 and m.latencies_ms == [pytest.approx(20.0)]
     assert m.false_alarms_steady == 1 and m.false_alarms_motion == 0
+    # the diagnostic counts every call no labelled slip is near, whatever the grip does
+    assert m.calls_without_slip == 3
 
 
 def test_training_negatives_take_the_wobble_the_quiet_samples_leave_out():

@@ -23,6 +23,7 @@ __all__ = [
     "quiet_mask",
     "grip_change_mask",
     "slip_positives",
+    "calls_without_slip",
     "trial_metrics",
     "roc_curve",
     "calibrate_detector",
@@ -114,6 +115,21 @@ class HoldMetrics:
     final_grip_n: float
     median_grip_n: float
     duration_s: float
+    #: a diagnostic, not a target: calls (rising edges) at least 100 ms before and 200 ms
+    #: after any labelled slip sample, grip changes, creep and wobble included: what the
+    #: grip rule acted on with nothing slipping (false alarms leave those windows out)
+    calls_without_slip: int = 0
+
+
+def calls_without_slip(label: np.ndarray, det: np.ndarray, dt: float) -> int:
+    """Rising edges of the call ``det`` on samples no labelled slip is near (100 ms before it,
+    200 ms after it, as in :func:`quiet_mask`), whatever the grip, the creep or the arm do."""
+    far = np.ones(len(label), dtype=bool)
+    pad = int(round(_QUIET_MARGIN_S / dt))
+    for i in np.flatnonzero(np.asarray(label) > 0.5):
+        far[max(0, i - pad) : i + 2 * pad + 1] = False
+    rising = np.flatnonzero(np.diff(np.concatenate([[0.0], np.asarray(det, float)])) > 0.5)
+    return int(far[rising].sum())
 
 
 def trial_metrics(
@@ -156,6 +172,7 @@ def trial_metrics(
         final_grip_n=float(np.median(rec["grip"][-25:])) if len(rec["grip"]) else 0.0,
         median_grip_n=float(np.median(rec["grip"])) if len(rec["grip"]) else 0.0,
         duration_s=len(label) * dt,
+        calls_without_slip=calls_without_slip(label, det, dt),
     )
 
 

@@ -109,6 +109,9 @@ class MethodSummary:
     median_peak_grip_n: float
     median_peak_over_min: float
     median_final_over_min_held: float
+    #: a diagnostic: calls far from any labelled slip per minute of hold (grip changes, creep
+    #: and wobble included; NaN when the trials predate it)
+    calls_without_slip_per_min: float = math.nan
 
 
 def summarise(rows: list[dict], minimum: dict, reachable: set | None = None) -> MethodSummary:
@@ -151,7 +154,15 @@ def summarise(rows: list[dict], minimum: dict, reachable: set | None = None) -> 
         median_peak_grip_n=_med([r["peak_grip_n"] for r in rows]),
         median_peak_over_min=_med(ratios),
         median_final_over_min_held=_med(final_ratios),
+        calls_without_slip_per_min=_per_min(rows, "calls_without_slip"),
     )
+
+
+def _per_min(rows: list[dict], key: str) -> float:
+    """``key`` summed over the rows that have it, per minute of their holds."""
+    have = [r for r in rows if r.get(key) is not None and r.get("duration_s")]
+    minutes = sum(r["duration_s"] for r in have) / 60
+    return sum(r[key] for r in have) / minutes if minutes > 0 else math.nan
 
 
 @dataclass
@@ -634,7 +645,11 @@ def _general_line(m: str, v: MethodSummary) -> str:
     ]
     met = sum(ok for ok, _ in checks)
     body = "; ".join(f"{text} {'met' if ok else 'NOT met'}" for ok, text in checks)
-    return f"- {m} ({met}/{len(checks)} met): {body}."
+    diag = (
+        f" Diagnostic: {num(v.calls_without_slip_per_min, '.1f')} calls per minute of hold far "
+        "from any labelled slip (grip changes, creep and wobble included)."
+    )
+    return f"- {m} ({met}/{len(checks)} met): {body}.{diag}"
 
 
 def _general_done_when(s: HoldSummary) -> str:
