@@ -140,7 +140,9 @@ def test_stabiliser_relaxes_until_slip_returns_then_keeps_that_grip_plus_a_margi
         stab.update(False, 0.004)
     assert stab.targets[0] == pytest.approx(0.85) and stab.targets[2] == pytest.approx(0.85)
     # while the arm moves it waits; the default relaxes 2 rad in under 1.8 s (0.5 rad/s: 4 s)
-    fast = MinimalForceStabiliser(StabiliserConfig(min_tighten_s=0.0))  # the default relaxing
+    fast = MinimalForceStabiliser(  # the default relaxing (no squeeze cap: 2 rad past touch)
+        StabiliserConfig(min_tighten_s=0.0, max_squeeze_rad=0.0)
+    )
     fast.reset(np.array([0.3, 0.0, 0.3]))
     for _ in range(84):  # +2 rad
         fast.update(True, 0.004)
@@ -344,6 +346,63 @@ def test_a_retreat_window_goes_back_only_that_far():
     for _ in range(10):
         stab.update(False, 0.004)
     assert stab.targets[0] == pytest.approx(0.75)  # where this (young) relaxing started
+
+
+def test_max_squeeze_caps_the_tightening_past_the_touch_grip():
+    """max_squeeze_rad 0.5 from a 0.3 rad touch grip: 1 s of slip calls (6 rad/s) stops at
+    0.8 rad on each grasping finger, not at the motor's 6 rad; the relaxing then goes on
+    from there and the retreat after a call comes back to the cap, no further; without the
+    cap the same calls run to the motor limit."""
+    cfg = StabiliserConfig(max_squeeze_rad=0.5, squeeze_lift_s=0.0, relax_gain_per_s=0.0)
+    stab = MinimalForceStabiliser(cfg)
+    stab.reset(np.array([0.3, 0.0, 0.3]))
+    for _ in range(250):
+        stab.update(True, 0.004)
+    assert stab.targets[0] == pytest.approx(0.8) and stab.targets[2] == pytest.approx(0.8)
+    assert stab.targets[1] == 0.0  # not a grasping finger
+    while not stab.relaxing:
+        stab.update(False, 0.004)
+    for _ in range(50):  # 0.2 s at 0.5 rad/s: 0.1 rad down
+        stab.update(False, 0.004)
+    assert stab.targets[0] == pytest.approx(0.7)
+    stab.update(True, 0.004)
+    for _ in range(100):
+        stab.update(False, 0.004)
+    assert stab.targets[0] <= 0.8 + 1e-12
+    free = MinimalForceStabiliser(StabiliserConfig(max_squeeze_rad=0.0))
+    free.reset(np.array([0.3, 0.0, 0.3]))
+    for _ in range(250):
+        free.update(True, 0.004)
+    assert free.targets[0] == pytest.approx(6.0)
+
+
+def test_a_slip_called_on_at_the_squeeze_cap_lifts_it():
+    """max_squeeze_rad 0.5, squeeze_lift_s 0.02 from a 0.3 rad touch grip: a call that goes
+    on at the 0.8 rad cap for 5 periods lifts the cap to 1.3 rad and the grip follows (and
+    lifts it again if it goes on there); a
+    call that breaks every other period at the cap never lifts it; once relaxed below
+    0.8 rad the cap is back at 0.8."""
+    cfg = StabiliserConfig(max_squeeze_rad=0.5, squeeze_lift_s=0.02, min_tighten_s=0.0)
+    flicker = MinimalForceStabiliser(cfg)
+    flicker.reset(np.array([0.3, 0.0, 0.3]))
+    for k in range(400):
+        flicker.update(k % 2 == 0, 0.004)
+    assert flicker.targets[0] == pytest.approx(0.8)
+    stab = MinimalForceStabiliser(cfg)
+    stab.reset(np.array([0.3, 0.0, 0.3]))
+    for _ in range(24):  # 21 periods of 0.024 rad reach the cap, 4 periods called at it
+        stab.update(True, 0.004)
+    assert stab.targets[0] == pytest.approx(0.8)  # not lifted yet
+    for _ in range(25):  # lifted at the 5th period at the cap; 21 periods up to 1.3 rad
+        stab.update(True, 0.004)
+    assert stab.targets[0] == pytest.approx(1.3) and stab.targets[2] == pytest.approx(1.3)
+    while stab.targets[0] >= 0.8 - 1e-9:  # settle and relax below the first cap
+        stab.update(False, 0.004)
+    low = stab.targets[0]
+    n = int(np.ceil((0.8 - low) / 0.024)) + 3  # up to the cap, then 4 periods at it
+    for _ in range(n):
+        stab.update(True, 0.004)
+    assert stab.targets[0] == pytest.approx(0.8)  # the first cap is back
 
 
 def test_relaxing_lowers_the_detectors_bar_for_a_call_with_the_arm_still():

@@ -231,6 +231,25 @@ class StabiliserConfig:
         "to where it started (0 = always where the relaxing started: one late call undoes "
         "the whole relaxing).",
     )
+    max_squeeze_rad: float = param(
+        1.2,
+        unit="rad",
+        ge=0.0,
+        le=10.0,
+        doc="The rule tightens no further than this past the touch grip (0 = no cap but "
+        "the motor's limit): the detectors' recordings squeeze at most 1 rad past touch, "
+        "beyond it their calls on a still object climbed the grip to the motor's limit, "
+        "and some objects are pushed out by a harder squeeze. See squeeze_lift_s.",
+    )
+    squeeze_lift_s: float = param(
+        0.05,
+        unit="s",
+        ge=0.0,
+        le=5.0,
+        doc="A slip called this long without a break with a finger at the max_squeeze_rad "
+        "cap lifts the cap by max_squeeze_rad (a heavier object than the cap was set for); "
+        "it comes back once the grip has relaxed below the first cap (0 = never lifted).",
+    )
     max_motor_rad: float = param(6.0, unit="rad", gt=0.0, le=10.0, doc="Motor position limit.")
     fingers: tuple[int, ...] = param(
         GRASP_FINGERS, ge=0, le=N_FINGERS - 1, doc="The grasping fingers."
@@ -277,6 +296,8 @@ class MinimalForceStabiliser:
         self._retreat: np.ndarray | None = None  # the grip a retreat climbs back to
         self._relaxed: list[np.ndarray] = []  # this relaxing's targets, one per period
         self._last_out = self.targets.copy()
+        self._lift = 0.0  # how far the max_squeeze_rad cap has been lifted, rad
+        self._at_cap_s = 0.0  # how long slip has been called at the cap, s
         self.stepping = False
 
     @property
@@ -301,6 +322,8 @@ class MinimalForceStabiliser:
         cfg = self.config
         f = list(cfg.fingers)
         wait = cfg.still_to_relax and arm_moving
+        if not slip:
+            self._at_cap_s = 0.0  # a break in the call
         if slip:
             if self._state == "relax" and not wait:  # relaxed too far? (once it lasts)
                 self._probe, self._probe_s = self.targets[f].copy(), 0.0
@@ -319,6 +342,7 @@ class MinimalForceStabiliser:
                         self._retreat = self._retreat_target(dt_s)
             self._state = "tighten"
             self._step_up(dt_s, motor_load_n)
+            self._lift_cap(dt_s)
             burst = cfg.min_tighten_s if (arm_moving or not cfg.min_tighten_in_motion) else 0.0
             self._burst_s = burst - dt_s
         elif self._burst_s > 1e-12:  # a call's tightening goes on for min_tighten_s
@@ -349,6 +373,10 @@ class MinimalForceStabiliser:
                 del self._relaxed[: -(int(round(cfg.retreat_window_s / dt_s)) + 1)]
             if np.all(self.targets[f] <= self.floor[f] + 1e-12):
                 self._state = "hold"
+            if self._lift > 0.0 and np.all(
+                self.targets[f] < self._touch[f] + cfg.max_squeeze_rad - 1e-12
+            ):
+                self._lift = 0.0
         ff_changed = self._feed_forward(slip, dt_s, arm_moving)
         self.tightening = self._state in ("tighten", "relax") or ff_changed
         out = self.targets.copy()
@@ -366,15 +394,34 @@ class MinimalForceStabiliser:
             return self._relaxed[-(n + 1)].copy()
         return self._held[list(cfg.fingers)].copy()
 
+    def _lift_cap(self, dt_s: float) -> None:
+        """A slip called at the squeeze cap without a break for ``squeeze_lift_s`` lifts it."""
+        cfg = self.config
+        if cfg.max_squeeze_rad <= 0.0 or cfg.squeeze_lift_s <= 0.0:
+            return
+        f = list(cfg.fingers)
+        cap = self._touch[f] + cfg.max_squeeze_rad + self._lift
+        if np.any(self.targets[f] >= cap - 1e-9):
+            self._at_cap_s += dt_s
+            if self._at_cap_s >= cfg.squeeze_lift_s - 1e-12:
+                self._lift += cfg.max_squeeze_rad
+                self._at_cap_s = 0.0
+        else:
+            self._at_cap_s = 0.0
+
     def _step_up(self, dt_s: float, motor_load_n) -> None:
-        """One period of tightening, except on fingers at their motor's load limit."""
+        """One period of tightening, except on fingers at their motor's load limit (or at
+        ``max_squeeze_rad`` past the touch grip)."""
         cfg = self.config
         f = list(cfg.fingers)
         step = np.full(len(f), cfg.tighten_rate_rad_s * dt_s)
         if motor_load_n is not None:
             load = np.nan_to_num(np.asarray(motor_load_n, float)[f], nan=0.0)
             step[load >= cfg.saturated_load_n] = 0.0
-        self.targets[f] = np.minimum(cfg.max_motor_rad, self.targets[f] + step)
+        top = np.full(len(f), cfg.max_motor_rad)
+        if cfg.max_squeeze_rad > 0.0:
+            top = np.minimum(top, self._touch[f] + cfg.max_squeeze_rad + self._lift)
+        self.targets[f] = np.maximum(self.targets[f], np.minimum(top, self.targets[f] + step))
         self._quiet_s = 0.0
 
     def _feed_forward(self, slip: bool, dt_s: float, arm_moving: bool) -> bool:
