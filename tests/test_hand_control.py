@@ -403,6 +403,15 @@ def test_a_slip_called_on_at_the_squeeze_cap_lifts_it():
     for _ in range(n):
         stab.update(True, 0.004)
     assert stab.targets[0] == pytest.approx(0.8)  # the first cap is back
+    finer = MinimalForceStabiliser(
+        StabiliserConfig(
+            max_squeeze_rad=0.5, squeeze_lift_s=0.02, squeeze_lift_rad=0.25, min_tighten_s=0.0
+        )
+    )
+    finer.reset(np.array([0.3, 0.0, 0.3]))
+    for _ in range(25 + 11 + 4):  # lifted once by 0.25 rad: 11 periods up to 1.05, 4 at it
+        finer.update(True, 0.004)
+    assert finer.targets[0] == pytest.approx(1.05)
 
 
 def test_relaxing_lowers_the_detectors_bar_for_a_call_with_the_arm_still():

@@ -247,8 +247,16 @@ class StabiliserConfig:
         ge=0.0,
         le=5.0,
         doc="A slip called this long without a break with a finger at the max_squeeze_rad "
-        "cap lifts the cap by max_squeeze_rad (a heavier object than the cap was set for); "
+        "cap lifts the cap by squeeze_lift_rad (a heavier object than the cap was set for); "
         "it comes back once the grip has relaxed below the first cap (0 = never lifted).",
+    )
+    squeeze_lift_rad: float = param(
+        0.0,
+        unit="rad",
+        ge=0.0,
+        le=10.0,
+        doc="How far each lift of the squeeze cap raises it (see squeeze_lift_s; 0 = by "
+        "max_squeeze_rad).",
     )
     max_motor_rad: float = param(6.0, unit="rad", gt=0.0, le=10.0, doc="Motor position limit.")
     fingers: tuple[int, ...] = param(
@@ -404,7 +412,7 @@ class MinimalForceStabiliser:
         if np.any(self.targets[f] >= cap - 1e-9):
             self._at_cap_s += dt_s
             if self._at_cap_s >= cfg.squeeze_lift_s - 1e-12:
-                self._lift += cfg.max_squeeze_rad
+                self._lift += cfg.squeeze_lift_rad or cfg.max_squeeze_rad
                 self._at_cap_s = 0.0
         else:
             self._at_cap_s = 0.0
