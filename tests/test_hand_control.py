@@ -379,9 +379,9 @@ def test_max_squeeze_caps_the_tightening_past_the_touch_grip():
 def test_a_slip_called_on_at_the_squeeze_cap_lifts_it():
     """max_squeeze_rad 0.5, squeeze_lift_s 0.02 from a 0.3 rad touch grip: a call that goes
     on at the 0.8 rad cap for 5 periods lifts the cap to 1.3 rad and the grip follows (and
-    lifts it again if it goes on there); a
-    call that breaks every other period at the cap never lifts it; once relaxed below
-    0.8 rad the cap is back at 0.8."""
+    lifts it again if it goes on there); a call that breaks every other period at the cap
+    never lifts it; once relaxed below 0.8 rad the cap is back at 0.8; squeeze_lift_rad
+    0.25 lifts it by 0.25 rad instead."""
     cfg = StabiliserConfig(max_squeeze_rad=0.5, squeeze_lift_s=0.02, min_tighten_s=0.0)
     flicker = MinimalForceStabiliser(cfg)
     flicker.reset(np.array([0.3, 0.0, 0.3]))

@@ -277,8 +277,10 @@ class MinimalForceStabiliser:
     changed) lowers the floor to the touch grip again (``reprobe``). A slip called while
     relaxing also sends the grip back to where that relaxing started (``relax_retreat``), and
     while relaxing a call needs only ``relax_threshold_scale`` of the detector's threshold
-    (:meth:`call_threshold`, applied by the hold controller). The grip ends near the
-    least that holds the object against the current load."""
+    (:meth:`call_threshold`, applied by the hold controller). The rule tightens no further
+    than ``max_squeeze_rad`` past the touch grip unless a slip is called on at that cap for
+    ``squeeze_lift_s`` (:meth:`_lift_cap`). The grip ends near the least that holds the
+    object against the current load."""
 
     name = "minforce"
 
