@@ -215,3 +215,31 @@ def test_task_configs_round_trip_through_config_json(tmp_path):
     assert hold.protocol == "general" and (hold.train_scenarios, hold.eval_scenarios) == (6, 4)
     rig = build_config(get_task("evaluate", "rigidity"), quick=True)
     assert rig.protocol == "general" and (rig.calibration_draws, rig.test_draws) == (8, 6)
+
+
+def test_the_squeeze_caps_lift_keeps_a_heavy_object_that_the_cap_alone_loses():
+    """The stabiliser driven by the true slip label (no detector to train), on a heavy,
+    slippery cylinder from outside the training distribution (masses 0.3-1.5 kg, friction
+    0.3-0.8; seed 8000, condition 46): capped at 1.2 rad past touch with no lift it is lost
+    (its peak grip stays near the cap's); with the default lift (a slip called on at the cap
+    for 50 ms) it is held, at more than twice that peak grip."""
+    from slipkit.hand.control.grip import StabiliserConfig
+    from slipkit.hand.distribution import HandDistribution, sample_scenarios
+    from slipkit.hand.experiments.hold import _scenario_fields
+
+    heavy = HandDistribution(mass_kg=(0.3, 1.5), friction=(0.3, 0.8))
+    sc = sample_scenarios(64, 8000, heavy)[46]
+    assert sc.object.shape == "cylinder" and sc.object.mass_kg > 0.3
+
+    def trial(cfg):
+        spec = ClosedLoopSpec(
+            **_scenario_fields(HoldConfig(), sc), seed=100_000, detector="oracle",
+            grip="minforce", method="oracle+minforce", mass_spread=0.15,
+            depth_jitter_mm=5.5, grip_config=cfg,
+        )  # fmt: skip
+        return run_trial(spec).metrics
+
+    capped = trial(StabiliserConfig(squeeze_lift_s=0.0))
+    lifted = trial(StabiliserConfig())
+    assert not capped.held
+    assert lifted.held and lifted.peak_grip_n > 2.0 * capped.peak_grip_n
