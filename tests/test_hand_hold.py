@@ -1,5 +1,6 @@
 """The hold evaluation: metrics, ROC, one closed loop, and a miniature run."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -243,3 +244,49 @@ def test_the_squeeze_caps_lift_keeps_a_heavy_object_that_the_cap_alone_loses():
     lifted = trial(StabiliserConfig())
     assert not capped.held
     assert lifted.held and lifted.peak_grip_n > 2.0 * capped.peak_grip_n
+
+
+def test_the_least_holding_grip_is_measured_on_each_trials_own_grasp():
+    """Protocol general: every closed-loop trial's reference recordings (one per fixed level)
+    share its seed, so the object's mass (mass spread), grasp depth (jitter) and touch are
+    that trial's own, and its final grip is compared with the least grip that held that
+    very grasp, not the nominal object's."""
+    from slipkit.hand.experiments.hold import _closed_specs, _recording_specs
+    from slipkit.hand.experiments.hold_report import minimum_table, summarise
+
+    cfg = HoldConfig(train_scenarios=2, eval_scenarios=2, trials=2, levels_rad=(0.0, 0.3))
+    assert cfg.general and cfg.mass_spread > 0 and cfg.depth_jitter_mm > 0
+    ref = [s for s in _recording_specs(cfg) if s.split == "eval"]
+    assert len(ref) == cfg.eval_scenarios * cfg.trials * len(cfg.levels_rad)
+
+    class _Cal:
+        thresholds, models, best = {}, {}, "mlp"
+
+    loop_seeds = {(s.object_name, s.seed) for s in _closed_specs(cfg, _Cal())}
+    assert {(s.object_name, s.seed) for s in ref} == loop_seeds
+    assert all(s.mass_spread == cfg.mass_spread and s.depth_jitter_mm > 0 for s in ref)
+    # one of them, run: the same object and grasp as the closed-loop trial of that seed
+    spec = ref[-1]
+    rec = run_trial(spec).record()
+    loop = run_trial(
+        ClosedLoopSpec(
+            **{k: getattr(spec, k) for k in ("object", "object_name", "roll", "disturbance")},
+            **{k: getattr(spec, k) for k in ("pull", "motion", "mass_spread", "depth_jitter_mm")},
+            seed=spec.seed,
+            detector="oracle",
+            grip="minforce",
+            method="oracle+minforce",
+        )
+    ).record()
+    nominal = run_trial(dataclasses.replace(spec, mass_spread=0.0, depth_jitter_mm=0.0)).record()
+    assert rec["mass_kg"] == loop["mass_kg"] != nominal["mass_kg"]
+    assert rec["grasp_depth_mm"] == loop["grasp_depth_mm"] != nominal["grasp_depth_mm"]
+    assert rec["touch_grip_n"] == pytest.approx(loop["touch_grip_n"], rel=1e-9)
+    # the summary takes each trial's own entry of the table kept per condition and seed
+    held = {**rec, "held": True}
+    twice = {**held, "seed": 7, "median_grip_n": 2 * rec["median_grip_n"]}
+    table = minimum_table([held, twice], cfg.held_slip_mm, by_seed=True)
+    assert len(table) == 2
+    row = {**loop, "held": True, "final_grip_n": 3 * rec["median_grip_n"]}
+    assert summarise([row], table).median_final_over_min_held == pytest.approx(3.0)
+    assert summarise([{**row, "seed": 7}], table).median_final_over_min_held == pytest.approx(1.5)

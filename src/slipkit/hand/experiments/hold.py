@@ -329,18 +329,27 @@ def _recording_specs(cfg: HoldConfig) -> list[RecordingSpec]:
                     split="train" if (i % 2 == 0) else "test",
                 )
             )
-    if cfg.general:
+    if cfg.general:  # each closed-loop trial's own object and grasp (mass, depth, gains)
         for sc in cfg.evaluation_conditions():
-            for i, lv in enumerate(cfg.levels_rad):
-                specs.append(
-                    RecordingSpec(
-                        **_scenario_fields(cfg, sc),
-                        seed=cfg.seed + 1000 * i + 17,
-                        level=lv,
-                        split="eval",
+            for trial in range(cfg.trials):
+                for lv in cfg.levels_rad:
+                    specs.append(
+                        RecordingSpec(
+                            **_scenario_fields(cfg, sc),
+                            seed=_trial_seed(cfg, trial),
+                            level=lv,
+                            split="eval",
+                            mass_spread=cfg.mass_spread,
+                            depth_jitter_mm=cfg.depth_jitter_mm,
+                        )
                     )
-                )
     return specs
+
+
+def _trial_seed(cfg: HoldConfig, trial: int) -> int:
+    """The seed of closed-loop trial ``trial`` of a condition (its object's mass, grasp
+    depth and sensor gains), shared with that trial's least-holding-grip recordings."""
+    return cfg.seed + 100_000 + trial
 
 
 def _squeeze_specs(cfg: HoldConfig) -> list[RecordingSpec]:
@@ -430,7 +439,7 @@ def _closed_specs(cfg: HoldConfig, cal: _Calibration) -> list[ClosedLoopSpec]:
                 specs.append(
                     ClosedLoopSpec(
                         **_scenario_fields(cfg, sc),
-                        seed=cfg.seed + 100_000 + trial,
+                        seed=_trial_seed(cfg, trial),
                         detector=det.split("(")[0],
                         grip=grip,
                         method=f"{det}+{grip}",
@@ -479,7 +488,7 @@ def _stages(cfg: HoldConfig, run_dir: Path, ex, runlog: HoldRunLog, data: HoldRu
     if saved is None:
         write_recordings(run_dir / "recordings", training, {"hold": to_dict(cfg)})  # LeRobot v3
     reference = [r for r in recs if r["split"] == "eval"] if cfg.general else recs
-    data.minimum = minimum_table(reference, cfg.held_slip_mm)
+    data.minimum = minimum_table(reference, cfg.held_slip_mm, by_seed=cfg.general)
     if saved is None:
         saved = runlog.save_calibration(_calibrate(cfg, training, run_dir))
     else:

@@ -85,6 +85,12 @@ def _key(r: dict) -> str:
     return f"{r['object_name']}|{r['roll']}|{r['disturbance']}"
 
 
+def _need(r: dict, minimum: dict) -> dict:
+    """The least-holding-grip entry of trial ``r``: its own grasp's (condition and seed)
+    where the table has one, else its condition's."""
+    return minimum.get(f"{_key(r)}|{r.get('seed')}") or minimum.get(_key(r), {})
+
+
 @dataclass
 class MethodSummary:
     """Headline numbers of one group of closed-loop trials."""
@@ -118,7 +124,7 @@ def summarise(rows: list[dict], minimum: dict, reachable: set | None = None) -> 
     """Headline numbers of one group of closed-loop trials. ``reachable``: the (condition,
     seed) pairs in which the oracle-driven reaction held the object."""
     rows = [r for r in rows if not r.get("touch_failed")]
-    holdable = [r for r in rows if minimum.get(_key(r), {}).get("holdable")]
+    holdable = [r for r in rows if _need(r, minimum).get("holdable")]
     reach = [r for r in rows if reachable is not None and (_key(r), r["seed"]) in reachable]
     lat = [x for r in rows for x in r["latencies_ms"]]
     found = [x for x in lat if not math.isnan(x)]
@@ -126,7 +132,7 @@ def summarise(rows: list[dict], minimum: dict, reachable: set | None = None) -> 
     motion_s = sum(r["motion_s"] for r in rows)
     ratios, final_ratios = [], []
     for r in holdable:
-        need = minimum[_key(r)]["min_grip_n"]
+        need = _need(r, minimum)["min_grip_n"]
         if need:
             ratios.append(r["peak_grip_n"] / need)
             if r["held"]:
@@ -308,13 +314,15 @@ def _condition(r: dict) -> tuple:
     return (r["object_name"], r["roll"], r["disturbance"])
 
 
-def minimum_table(recs: list[dict], held_slip_mm: float) -> dict[str, dict]:
-    """Per condition: the least fixed squeeze (and its grip force) that held the object."""
+def minimum_table(recs: list[dict], held_slip_mm: float, by_seed: bool = False) -> dict[str, dict]:
+    """Per condition: the least fixed squeeze (and its grip force) that held the object;
+    ``by_seed``: per condition and seed (one grasp of one object: the recordings of each
+    level share the seed of the closed-loop trial they are the reference of)."""
     table: dict[str, dict] = {}
     by: dict[tuple, list[dict]] = {}
     for r in recs:
         if not r.get("ramp"):
-            by.setdefault(_condition(r), []).append(r)
+            by.setdefault(_condition(r) + ((r["seed"],) if by_seed else ()), []).append(r)
     for cond, rows in by.items():
         rows.sort(key=lambda r: r["level"])
         kept = [r for r in rows if r["held"]]
@@ -465,8 +473,9 @@ def _side_by_side(s: HoldSummary) -> str:
         "reacting from a touch grip, can physically catch the object there. Latency: from the "
         f"true slip onset (object speed in the hand > {label:g} mm/s) to the first alarm. Peak "
         "/ minimum: the trial's peak grip force over the least fixed grip force that held the "
-        "object in that condition; final: the grip force at the end of a held trial over the "
-        "same minimum.\n\n"
+        "object in that condition (protocol general: in that trial's own grasp, the same "
+        "seed, mass and grasp depth); final: the grip force at the end of a held trial over "
+        "the same minimum.\n\n"
         + markdown_table(_SIDE_HEADER, [_side_row(m, v) for m, v in s.methods.items()])
     )
 
@@ -552,15 +561,16 @@ def _squeeze_by_level(minimum: dict) -> str:
     levels = sorted({lv for v in minimum.values() for lv in v["slip_by_level_mm"]}, key=float)
     rows = []
     for key, v in sorted(minimum.items()):
-        o, r, d = key.split("|")
+        o, r, d, *seed = key.split("|")
         slips = [v["slip_by_level_mm"].get(lv) for lv in levels]
         held = [v["held_by_level"].get(lv) for lv in levels]
         cells = [
             ("lost" if h is False else num(x)) if x is not None else "-"
             for x, h in zip(slips, held, strict=True)
         ]
-        rows.append([o, f"{float(r):g}", d, *cells, _grows(v, levels, slips)])
-    header = ["object", "roll", "disturbance", *(f"{lv} rad" for lv in levels)]
+        rows.append([o, f"{float(r):g}", d, *seed, *cells, _grows(v, levels, slips)])
+    header = ["object", "roll", "disturbance", *_seed_column(minimum)]
+    header += [f"{lv} rad" for lv in levels]
     return (
         "Recordings: the largest slip (mm) under each fixed squeeze. A row whose slip grows "
         "again at the larger squezes is an object that tightening pushes out rather than "
@@ -593,12 +603,13 @@ def _between_section(s: HoldSummary) -> str:
 def _minimum_section(minimum: dict) -> str:
     rows = []
     for key, v in sorted(minimum.items()):
-        o, r, d = key.split("|")
+        o, r, d, *seed = key.split("|")
         rows.append(
             [
                 o,
                 f"{float(r):g}",
                 d,
+                *seed,
                 "yes" if v["holdable"] else "no",
                 num(v["min_level_rad"], ".2f"),
                 num(v["min_grip_n"], ".2f"),
@@ -608,11 +619,17 @@ def _minimum_section(minimum: dict) -> str:
         "object",
         "roll",
         "disturbance",
+        *_seed_column(minimum),
         "holdable",
         "least squeeze rad",
         "its grip force N",
     )
     return "## Minimum grip per condition (recordings)\n\n" + markdown_table(header, rows)
+
+
+def _seed_column(minimum: dict) -> list[str]:
+    """The trial-seed column of a table per condition and seed (none per condition)."""
+    return ["trial seed"] if any(k.count("|") == 3 for k in minimum) else []
 
 
 #: issue 13's targets on unseen objects and disturbances
