@@ -474,3 +474,40 @@ def test_long_features_tell_a_slip_that_moves_on_from_a_wobble_that_comes_back(t
     det = make_detector("mlp-motor", model=back)
     calls = [det.update(np.full((3, 9), 10.0), np.zeros(3)) for _ in range(4)]
     assert calls == [False, False, True, True]  # 0.5 log-odds over 0, confirmed over 3
+
+
+def test_stepped_relaxing_listens_after_each_step_and_retreats_one_step():
+    """relax_mode "steps": after a caught slip (0.3 -> 0.9 rad) and the settle time, the grip
+    steps down by a quarter of its excess above the floor (0.6 -> 0.15 rad, to 0.75 rad) at
+    2 rad/s, then holds still 60 ms; the relaxing's lower bar applies only 20 ms into a
+    pause. A call in the second pause goes back to the grip that held through the first
+    (0.75 rad), not to where the relaxing started (0.9 rad)."""
+    cfg = StabiliserConfig(relax_mode="steps", min_tighten_s=0.0)
+    stab = MinimalForceStabiliser(cfg)
+    stab.reset(np.array([0.3, 0.0, 0.3]))
+    for _ in range(25):
+        stab.update(True, 0.004)
+    for _ in range(30):  # settle 0.12 s
+        stab.update(False, 0.004)
+    assert stab.relaxing
+    outs, listening = [], []
+    for _ in range(19 + 14):  # the first step (0.15 rad at 0.008 rad per period), its pause
+        outs.append(stab.update(False, 0.004)[0])
+        listening.append(stab.listening)
+    steps = -np.diff([0.9, *outs])
+    assert np.all(steps <= 0.008 + 1e-12)
+    assert outs[18] == pytest.approx(0.75) and outs[-1] == pytest.approx(0.75)
+    assert not any(listening[:19])  # stepping: the detector's own bar
+    assert not any(listening[19:23]) and all(listening[23:])  # 20 ms into the pause
+    assert stab.call_threshold(3.0) == pytest.approx(3.0 * cfg.relax_threshold_scale)
+    stab.update(False, 0.004)  # 60 ms: the second step starts (0.45 rad excess: 0.1125)
+    assert stab.targets[0] < 0.75 and stab.call_threshold(3.0) == 3.0
+    while stab._step_goal is not None:  # noqa: SLF001 - to the step's end
+        stab.update(False, 0.004)
+    assert stab.targets[0] == pytest.approx(0.75 - 0.1125)
+    for _ in range(6):
+        stab.update(False, 0.004)
+    stab.update(True, 0.004)  # a slip the step started, called in its pause
+    for _ in range(20):
+        stab.update(False, 0.004)
+    assert stab.targets[0] == pytest.approx(0.75)  # back one step, to the grip that held

@@ -258,6 +258,37 @@ class StabiliserConfig:
         doc="How far each lift of the squeeze cap raises it (see squeeze_lift_s; 0 = by "
         "max_squeeze_rad).",
     )
+    relax_mode: str = param(
+        "ramp",
+        choices=("ramp", "steps"),
+        doc="How the grip relaxes: a continuous ramp (ramp), or steps with a listening "
+        "pause after each (steps): the grip steps down by relax_step_share of its excess "
+        "above the floor (at least relax_step_rad) at relax_max_rad_s, then holds still for "
+        "relax_pause_s; a grip that held through its pause is the one a retreat goes back "
+        "to, and the relaxing's lower bar (relax_threshold_scale) applies only in the "
+        "pauses, relax_dead_s after the step ended (the step's own pressure drop is judged "
+        "at the detector's own bar).",
+    )
+    relax_step_share: float = param(
+        0.25,
+        gt=0.0,
+        le=1.0,
+        doc="steps: each step gives back this share of the grip's excess above the floor.",
+    )
+    relax_step_rad: float = param(
+        0.05, unit="rad", gt=0.0, le=2.0, doc="steps: the least step (motor travel)."
+    )
+    relax_pause_s: float = param(
+        0.06, unit="s", ge=0.0, le=2.0, doc="steps: the listening pause after each step."
+    )
+    relax_dead_s: float = param(
+        0.02,
+        unit="s",
+        ge=0.0,
+        le=2.0,
+        doc="steps: the start of each pause where the relaxing's lower bar does not apply "
+        "yet (the step's own pressure drop settling).",
+    )
     max_motor_rad: float = param(6.0, unit="rad", gt=0.0, le=10.0, doc="Motor position limit.")
     fingers: tuple[int, ...] = param(
         GRASP_FINGERS, ge=0, le=N_FINGERS - 1, doc="The grasping fingers."
@@ -308,6 +339,8 @@ class MinimalForceStabiliser:
         self._last_out = self.targets.copy()
         self._lift = 0.0  # how far the max_squeeze_rad cap has been lifted, rad
         self._at_cap_s = 0.0  # how long slip has been called at the cap, s
+        self._step_goal: np.ndarray | None = None  # steps: the grip this step goes down to
+        self._pause_s = 0.0  # steps: how long this listening pause has lasted, s
         self.stepping = False
 
     @property
@@ -315,10 +348,20 @@ class MinimalForceStabiliser:
         """Whether the rule is relaxing the grip now (the arm still)."""
         return self._state == "relax"
 
+    @property
+    def listening(self) -> bool:
+        """Whether a slip call needs only the relaxing's lower bar now: while relaxing
+        (ramp), or in a listening pause past ``relax_dead_s`` (steps)."""
+        if not self.relaxing:
+            return False
+        if self.config.relax_mode == "ramp":
+            return True
+        return self._step_goal is None and self._pause_s >= self.config.relax_dead_s - 1e-12
+
     def call_threshold(self, threshold: float) -> float:
-        """The threshold a slip call needs now: lowered while relaxing
+        """The threshold a slip call needs now: lowered while :attr:`listening`
         (``relax_threshold_scale``)."""
-        if self.relaxing and threshold > 0.0:
+        if self.listening and threshold > 0.0:
             return threshold * self.config.relax_threshold_scale
         return threshold
 
@@ -371,6 +414,9 @@ class MinimalForceStabiliser:
                 self._state = "relax" if cfg.relax_rate_rad_s > 0.0 else "hold"
                 self._held = self.targets.copy()
                 self._relaxed = []
+                self._step_goal, self._pause_s = None, cfg.relax_pause_s  # step at once
+        elif self._state == "relax" and not wait and cfg.relax_mode == "steps":
+            self._relax_steps(dt_s)
         elif self._state == "relax" and not wait:
             excess = np.maximum(0.0, self.targets[f] - self.floor[f])
             rate = np.minimum(
@@ -394,6 +440,31 @@ class MinimalForceStabiliser:
         self.stepping = bool(np.any(np.abs(out[f] - self._last_out[f]) > 1e-12))
         self._last_out = out.copy()
         return out
+
+    def _relax_steps(self, dt_s: float) -> None:
+        """One period of the stepped relaxing: go down to the step's goal at
+        ``relax_max_rad_s``, then listen for ``relax_pause_s``; a grip that held through its
+        pause is where a retreat goes back to (``_held``), and the next step starts."""
+        cfg = self.config
+        f = list(cfg.fingers)
+        if self._step_goal is None:
+            self._pause_s += dt_s
+            if self._pause_s < cfg.relax_pause_s - 1e-12:
+                return
+            self._held = self.targets.copy()  # it held through the pause
+            if np.all(self.targets[f] <= self.floor[f] + 1e-12):
+                self._state = "hold"
+                return
+            excess = np.maximum(0.0, self.targets[f] - self.floor[f])
+            step = np.maximum(cfg.relax_step_rad, cfg.relax_step_share * excess)
+            self._step_goal = np.maximum(self.floor[f], self.targets[f] - step)
+        self.targets[f] = np.maximum(self._step_goal, self.targets[f] - cfg.relax_max_rad_s * dt_s)
+        if np.all(self.targets[f] <= self._step_goal + 1e-12):
+            self._step_goal, self._pause_s = None, 0.0
+        if self._lift > 0.0 and np.all(
+            self.targets[f] < self._touch[f] + cfg.max_squeeze_rad - 1e-12
+        ):
+            self._lift = 0.0
 
     def _retreat_target(self, dt_s: float) -> np.ndarray:
         """The grip a retreat climbs back to: ``retreat_window_s`` before the call, or where

@@ -67,7 +67,8 @@ class HoldController:
         # the detectors learn from; not the rule's state, which stays "tightening" while it
         # waits to relax)
         self._slip = bool(self.detector.update(pressure, load, self.grip.stepping))
-        if not self._slip and getattr(self.grip, "relaxing", False) and not obs.arm_moving:
+        listening = getattr(self.grip, "listening", getattr(self.grip, "relaxing", False))
+        if not self._slip and listening and not obs.arm_moving:
             # relaxing with the arm still: the rule's own (lower) bar for a call
             bar = self.grip.call_threshold(float(self.detector.threshold))
             self._slip = float(self.detector.score) > bar
