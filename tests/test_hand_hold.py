@@ -141,9 +141,10 @@ def test_miniature_hold_run_writes_trials_report_and_plots(tmp_path):
     write_json(run / "config.json", config_document(get_task("evaluate", "hold"), cfg))
     run_hold(cfg, run, ExecutorConfig(kind="serial"))
     lines = (run / "trials.jsonl").read_text().splitlines()
-    # 3 levels + 1 tightening recording, 2 squeeze-out recordings, 10 methods (the oracle
-    # with either grip, low T)
-    assert len(lines) == 4 + 2 + 10
+    # 3 levels + 1 tightening recording, 2 squeeze-out recordings, the 3 levels on the
+    # closed-loop trial's own grasp (its least holding grip), 10 methods (the oracle with
+    # either grip, low T)
+    assert len(lines) == 4 + 2 + 3 + 10
 
     def no_nan(token):
         raise AssertionError(f"summary.json holds a bare {token}")
@@ -247,7 +248,7 @@ def test_the_squeeze_caps_lift_keeps_a_heavy_object_that_the_cap_alone_loses():
 
 
 def test_the_least_holding_grip_is_measured_on_each_trials_own_grasp():
-    """Protocol general: every closed-loop trial's reference recordings (one per fixed level)
+    """Every closed-loop trial's reference recordings (one per fixed level)
     share its seed, so the object's mass (mass spread), grasp depth (jitter) and touch are
     that trial's own, and its final grip is compared with the least grip that held that
     very grasp, not the nominal object's."""

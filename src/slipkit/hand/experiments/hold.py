@@ -6,10 +6,12 @@ Protocol, per condition (object x hand orientation x disturbance):
    motor travel, replay the arm's movement file (lift, hold, carry, hold; with the pull
    disturbance a force ramp on the object during the last hold). One recording per squeeze
    level, plus one in which the grip is tightened during the hold (so detectors meet the
-   pressure changes a tightening causes). These give (a) the least squeeze, and grip force,
-   that holds the object (the "minimum needed"; a condition no fixed grip holds is one the
-   hand cannot physically hold), (b) labelled slip windows for ROC curves, and (c) the
-   training data of the learned detector (alternate squeeze levels: train / test).
+   pressure changes a tightening causes). These give (a) labelled slip windows for ROC
+   curves and (b) the training data of the learned detector (alternate squeeze levels:
+   train / test). The same levels on each closed-loop trial's own grasp (its seed, mass
+   and grasp depth) give the least squeeze, and grip force, that holds that object there
+   (the "minimum needed"; a grasp no fixed grip holds is one the hand cannot physically
+   hold).
 2. **Thresholds** of every detector are calibrated on the training recordings: the lowest
    value that raises no alarm on any quiet (non-slip) sample there.
 3. **Closed loop**: every detector with the paper's grip rule (tighten while slip is
@@ -306,8 +308,9 @@ def _scenario_fields(cfg: HoldConfig, sc: HandScenario) -> dict:
 def _recording_specs(cfg: HoldConfig) -> list[RecordingSpec]:
     """Per training condition: one recording per fixed squeeze level, plus one that
     tightens (alternately split train / test); protocol general adds recordings with the
-    closed loops' own grip changes (:data:`~.hold_trial.RAMPS`) and the evaluation
-    conditions' fixed levels (split ``eval``: the least holding grip, never trained on)."""
+    closed loops' own grip changes (:data:`~.hold_trial.RAMPS`). Every protocol adds each
+    closed-loop trial's fixed levels on its own grasp (split ``eval``, the trial's seed,
+    mass spread and depth jitter: its least holding grip, never trained on)."""
     specs = []
     variants = [(lv, False, "slow") for lv in cfg.levels_rad] + [(0.05, True, "slow")]
     if cfg.general:  # the closed loops' own grip changes, met in training, at light and firm grips
@@ -329,20 +332,19 @@ def _recording_specs(cfg: HoldConfig) -> list[RecordingSpec]:
                     split="train" if (i % 2 == 0) else "test",
                 )
             )
-    if cfg.general:  # each closed-loop trial's own object and grasp (mass, depth, gains)
-        for sc in cfg.evaluation_conditions():
-            for trial in range(cfg.trials):
-                for lv in cfg.levels_rad:
-                    specs.append(
-                        RecordingSpec(
-                            **_scenario_fields(cfg, sc),
-                            seed=_trial_seed(cfg, trial),
-                            level=lv,
-                            split="eval",
-                            mass_spread=cfg.mass_spread,
-                            depth_jitter_mm=cfg.depth_jitter_mm,
-                        )
+    for sc in cfg.evaluation_conditions():  # each closed-loop trial's own object and grasp
+        for trial in range(cfg.trials):
+            for lv in cfg.levels_rad:
+                specs.append(
+                    RecordingSpec(
+                        **_scenario_fields(cfg, sc),
+                        seed=_trial_seed(cfg, trial),
+                        level=lv,
+                        split="eval",
+                        mass_spread=cfg.mass_spread,
+                        depth_jitter_mm=cfg.depth_jitter_mm,
                     )
+                )
     return specs
 
 
@@ -487,8 +489,8 @@ def _stages(cfg: HoldConfig, run_dir: Path, ex, runlog: HoldRunLog, data: HoldRu
     training = [r for r in recs if r["split"] in ("train", "test")]
     if saved is None:
         write_recordings(run_dir / "recordings", training, {"hold": to_dict(cfg)})  # LeRobot v3
-    reference = [r for r in recs if r["split"] == "eval"] if cfg.general else recs
-    data.minimum = minimum_table(reference, cfg.held_slip_mm, by_seed=cfg.general)
+    reference = [r for r in recs if r["split"] == "eval"]
+    data.minimum = minimum_table(reference, cfg.held_slip_mm, by_seed=True)
     if saved is None:
         saved = runlog.save_calibration(_calibrate(cfg, training, run_dir))
     else:

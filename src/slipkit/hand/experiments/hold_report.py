@@ -467,15 +467,15 @@ def _side_by_side(s: HoldSummary) -> str:
     label = HandWorldConfig().slip_label_mm_s
     return (
         "## Side by side\n\n"
-        "'Holdable': some fixed grip in the recordings held the object in that condition. "
+        "'Holdable': some fixed grip in the recordings held the object in that trial's own "
+        "grasp. "
         "'Reachable': the same trial (condition and seed) was held by the oracle reaction, the "
         "true slip label without delay driving the paper's tightening: the hand's motors, "
         "reacting from a touch grip, can physically catch the object there. Latency: from the "
         f"true slip onset (object speed in the hand > {label:g} mm/s) to the first alarm. Peak "
         "/ minimum: the trial's peak grip force over the least fixed grip force that held the "
-        "object in that condition (protocol general: in that trial's own grasp, the same "
-        "seed, mass and grasp depth); final: the grip force at the end of a held trial over "
-        "the same minimum.\n\n"
+        "object in that trial's own grasp (the same seed, mass and grasp depth); final: the "
+        "grip force at the end of a held trial over the same minimum.\n\n"
         + markdown_table(_SIDE_HEADER, [_side_row(m, v) for m, v in s.methods.items()])
     )
 
