@@ -429,10 +429,7 @@ class MinimalForceStabiliser:
                 del self._relaxed[: -(int(round(cfg.retreat_window_s / dt_s)) + 1)]
             if np.all(self.targets[f] <= self.floor[f] + 1e-12):
                 self._state = "hold"
-            if self._lift > 0.0 and np.all(
-                self.targets[f] < self._touch[f] + cfg.max_squeeze_rad - 1e-12
-            ):
-                self._lift = 0.0
+            self._lower_cap()
         ff_changed = self._feed_forward(slip, dt_s, arm_moving)
         self.tightening = self._state in ("tighten", "relax") or ff_changed
         out = self.targets.copy()
@@ -461,8 +458,13 @@ class MinimalForceStabiliser:
         self.targets[f] = np.maximum(self._step_goal, self.targets[f] - cfg.relax_max_rad_s * dt_s)
         if np.all(self.targets[f] <= self._step_goal + 1e-12):
             self._step_goal, self._pause_s = None, 0.0
+        self._lower_cap()
+
+    def _lower_cap(self) -> None:
+        """A lifted squeeze cap comes back once the grip has relaxed below the first cap."""
+        f = list(self.config.fingers)
         if self._lift > 0.0 and np.all(
-            self.targets[f] < self._touch[f] + cfg.max_squeeze_rad - 1e-12
+            self.targets[f] < self._touch[f] + self.config.max_squeeze_rad - 1e-12
         ):
             self._lift = 0.0
 
