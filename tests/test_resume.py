@@ -253,7 +253,8 @@ def test_an_interrupted_rigidity_evaluation_resumes_to_the_same_results(tmp_path
 
 def _tiny_hold(tmp_path: Path) -> Path:
     """A hold evaluation small enough for a test: one object and orientation, two fixed
-    squeezes and a tightening (the recordings), one trial per closed-loop method."""
+    squeezes and a tightening (the recordings; the two squeezes again on the closed-loop
+    trial's own grasp), one trial per closed-loop method."""
     import dataclasses
 
     import slipkit.hand.experiments.tasks  # noqa: F401  (registers the hand's tasks)
@@ -295,15 +296,17 @@ def test_an_interrupted_hold_evaluation_resumes_to_the_same_results(tmp_path, ca
         return row
 
     monkeypatch.setattr(HoldRunLog, "_keep", interrupted)
-    # during the recordings (2 of 3 done): no calibration yet
+    # during the recordings (2 of 5 done: 2 levels, a tightening, the 2 levels on the
+    # closed-loop trial's own grasp): no calibration yet
     assert main([*args, "--executor", "serial", "--out", str(tmp_path / "b")]) == 130
     part = next((tmp_path / "b").iterdir())
     assert not (part / "calibration.json").exists() and len(list((part / "traces").iterdir())) == 2
-    # resumed, and interrupted again during the closed loop (4 of 10 done)
-    finished.update(n=0, stop=5)
+    # resumed, and interrupted again during the closed loop (the 3 recordings left, then 4
+    # of 10 closed loops done)
+    finished.update(n=0, stop=7)
     capsys.readouterr()
     assert main(["evaluate", "--resume", str(part), "--executor", "serial"]) == 130
-    assert "recordings: 2/3 trials already done" in capsys.readouterr().out
+    assert "recordings: 2/5 trials already done" in capsys.readouterr().out
     with (part / "trials.jsonl").open("a") as fh:
         fh.write('{"key": "closed/4", "kind": "clo')  # and killed in the middle of a line
     finished.update(n=0, stop=-1)
@@ -314,7 +317,7 @@ def test_an_interrupted_hold_evaluation_resumes_to_the_same_results(tmp_path, ca
     assert not list((part / "traces").glob("recordings-*"))  # removed once calibrated
     lines = (part / "trials.jsonl").read_text().splitlines()
     keys = [_strict(line)["key"] for line in lines]
-    assert len(keys) == len(set(keys)) == 13  # 3 recordings and 10 closed loops, each once
+    assert len(keys) == len(set(keys)) == 15  # 5 recordings and 10 closed loops, each once
     # resumed once more with everything finished: nothing runs, the same results
     assert main(["evaluate", "--resume", str(part), "--executor", "serial"]) == 0
     assert "closed loop: 10/10 trials already done" in capsys.readouterr().out
