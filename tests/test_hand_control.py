@@ -414,6 +414,46 @@ def test_a_slip_called_on_at_the_squeeze_cap_lifts_it():
     assert finer.targets[0] == pytest.approx(1.05)
 
 
+def test_cap_at_rest_takes_a_lifted_cap_back_once_the_arm_stops():
+    """cap_at_rest, max_squeeze_rad 0.5, squeeze_lift_s 0.02 from a 0.3 rad touch grip: a
+    call that goes on while the arm moves lifts the cap and the grip climbs to 1.3 rad. Once
+    the arm is still, calls that flicker every other period neither tighten it nor send it
+    anywhere (the default: they keep it at 1.3 rad or above); quiet for settle_s (30
+    periods), it comes down at come_down_rad_s (0.008 rad a period) to the first cap, 0.8
+    rad, and relaxes on from there. A call at rest that goes on for 5 periods lifts the cap
+    again and the rule tightens once more."""
+    base = dict(max_squeeze_rad=0.5, squeeze_lift_s=0.02, min_tighten_s=0.0)
+    rest_cfg = StabiliserConfig(**base, cap_at_rest=True, come_down_rad_s=2.0)
+    rest, kept, again = (
+        MinimalForceStabiliser(c) for c in (rest_cfg, StabiliserConfig(**base), rest_cfg)
+    )
+    for stab in (rest, kept, again):
+        stab.reset(np.array([0.3, 0.0, 0.3]))
+        for _ in range(49):  # up to the cap, lifted, up to 1.3 rad, with the arm moving
+            stab.update(True, 0.004, arm_moving=True)
+        assert stab.targets[0] == pytest.approx(1.3)
+    for k in range(100):  # the arm still, flickering calls
+        rest.update(k % 2 == 0, 0.004)
+        kept.update(k % 2 == 0, 0.004)
+    assert rest.targets[0] == pytest.approx(1.3) and kept.targets[0] >= 1.3
+    assert np.all(rest.floor[[0, 2]] <= 0.8 + 1e-12)
+    for _ in range(58):  # quiet (the last flicker was quiet): settled after 29, 30 steps down
+        rest.update(False, 0.004)
+    assert rest.targets[0] == pytest.approx(1.3 - 30 * 0.008)
+    for _ in range(33):  # 63 steps: at the first cap, no further
+        rest.update(False, 0.004)
+    assert rest.targets[0] == pytest.approx(0.8) and rest.targets[2] == pytest.approx(0.8)
+    for _ in range(2):  # relaxing from the cap on
+        rest.update(False, 0.004)
+    assert rest.relaxing and rest.targets[0] < 0.8
+    for _ in range(4):  # called at rest for 4 periods: paused, not lifted
+        again.update(True, 0.004)
+    assert again.targets[0] == pytest.approx(1.3)
+    for _ in range(12):  # lifted at the 5th (back to 1.3 rad), and again 5 periods later
+        again.update(True, 0.004)
+    assert again.targets[0] > 1.3 + 0.02
+
+
 def test_relaxing_lowers_the_detectors_bar_for_a_call_with_the_arm_still():
     """relax_threshold_scale 0.5: while the rule relaxes (arm still) a 4-count jump (T = 6)
     is called; the same jump while holding, or while relaxing waits for the arm, is not."""

@@ -258,6 +258,22 @@ class StabiliserConfig:
         doc="How far each lift of the squeeze cap raises it (see squeeze_lift_s; 0 = by "
         "max_squeeze_rad).",
     )
+    cap_at_rest: bool = param(
+        False,
+        doc="Once the arm stops, a lifted squeeze cap comes back to max_squeeze_rad (the lift "
+        "met the motion's loads): a grip above it comes down to it at come_down_rad_s, a "
+        "call there pauses that (until quiet for settle_s) but does not tighten, and neither "
+        "a retreat nor a raised floor goes above the cap; a slip called at the cap with the "
+        "arm still for squeeze_lift_s lifts it again (False: the cap comes back only once "
+        "the grip has relaxed below it).",
+    )
+    come_down_rad_s: float = param(
+        2.0,
+        unit="rad/s",
+        gt=0.0,
+        le=50.0,
+        doc="cap_at_rest: how fast a grip above the cap relaxes to it once the arm is still.",
+    )
     relax_mode: str = param(
         "ramp",
         choices=("ramp", "steps"),
@@ -338,6 +354,7 @@ class MinimalForceStabiliser:
         self._relaxed: list[np.ndarray] = []  # this relaxing's targets, one per period
         self._last_out = self.targets.copy()
         self._lift = 0.0  # how far the max_squeeze_rad cap has been lifted, rad
+        self._moved = False  # whether the arm moved in the last period (cap_at_rest)
         self._at_cap_s = 0.0  # how long slip has been called at the cap, s
         self._step_goal: np.ndarray | None = None  # steps: the grip this step goes down to
         self._pause_s = 0.0  # steps: how long this listening pause has lasted, s
@@ -375,9 +392,14 @@ class MinimalForceStabiliser:
         cfg = self.config
         f = list(cfg.fingers)
         wait = cfg.still_to_relax and arm_moving
+        if cfg.cap_at_rest and self._moved and not arm_moving:
+            self._lift, self._at_cap_s = 0.0, 0.0  # the arm stopped: back to the first cap
+        self._moved = bool(arm_moving)
         if not slip:
             self._at_cap_s = 0.0  # a break in the call
-        if slip:
+        if cfg.cap_at_rest and not arm_moving and np.any(self.targets[f] > self._ceiling() + 1e-9):
+            self._come_down(slip, dt_s)
+        elif slip:
             if self._state == "relax" and not wait:  # relaxed too far? (once it lasts)
                 self._probe, self._probe_s = self.targets[f].copy(), 0.0
                 if cfg.relax_retreat == "call":
@@ -388,7 +410,8 @@ class MinimalForceStabiliser:
                 self._probe_s += dt_s
                 if self._probe_s >= cfg.floor_confirm_s - 1e-12:  # this grip does not hold
                     self.floor[f] = np.minimum(
-                        cfg.max_motor_rad, np.maximum(self.floor[f], self._probe + cfg.margin_rad)
+                        self._ceiling(),
+                        np.maximum(self.floor[f], self._probe + cfg.margin_rad),
                     )
                     self._probe = None
                     if cfg.relax_retreat == "confirmed":
@@ -468,14 +491,47 @@ class MinimalForceStabiliser:
         ):
             self._lift = 0.0
 
+    def _come_down(self, slip: bool, dt_s: float) -> None:
+        """``cap_at_rest``: above the squeeze cap with the arm still, the grip relaxes to the
+        cap at ``come_down_rad_s``. A call there (beyond the squeeze the detector's
+        recordings know) does not tighten it and sends it back nowhere: it pauses the coming
+        down until the call has been quiet for ``settle_s``; a call that lasts
+        ``squeeze_lift_s`` lifts the cap again, and the rule is back to its own course."""
+        cfg = self.config
+        f = list(cfg.fingers)
+        if slip:
+            self._lift_cap(dt_s)
+            self._quiet_s = 0.0
+        else:
+            self._quiet_s += dt_s
+        top = self._ceiling()
+        if self._quiet_s >= cfg.settle_s - 1e-12:  # a call pauses it until quiet again
+            step = cfg.come_down_rad_s * dt_s
+            self.targets[f] = np.minimum(self.targets[f], np.maximum(top, self.targets[f] - step))
+        self.floor[f] = np.minimum(self.floor[f], top)
+        self._state, self._burst_s = "tighten", 0.0
+        self._probe = self._retreat = None
+
+    def _ceiling(self) -> np.ndarray:
+        """The highest floor (and, with ``cap_at_rest``, retreat): the squeeze cap as lifted
+        now, or the motor's limit."""
+        cfg = self.config
+        f = list(cfg.fingers)
+        top = np.full(len(f), cfg.max_motor_rad)
+        if cfg.cap_at_rest and cfg.max_squeeze_rad > 0.0:
+            top = np.minimum(top, self._touch[f] + cfg.max_squeeze_rad + self._lift)
+        return top
+
     def _retreat_target(self, dt_s: float) -> np.ndarray:
         """The grip a retreat climbs back to: ``retreat_window_s`` before the call, or where
         this relaxing started (``_held``) if it is younger or the window is 0."""
         cfg = self.config
         n = int(round(cfg.retreat_window_s / dt_s))
         if cfg.retreat_window_s > 0.0 and len(self._relaxed) > n:
-            return self._relaxed[-(n + 1)].copy()
-        return self._held[list(cfg.fingers)].copy()
+            goal = self._relaxed[-(n + 1)].copy()
+        else:
+            goal = self._held[list(cfg.fingers)].copy()
+        return np.minimum(goal, self._ceiling())
 
     def _lift_cap(self, dt_s: float) -> None:
         """A slip called at the squeeze cap without a break for ``squeeze_lift_s`` lifts it."""
