@@ -259,13 +259,13 @@ class StabiliserConfig:
         "max_squeeze_rad).",
     )
     cap_at_rest: bool = param(
-        False,
+        True,
         doc="Once the arm stops, a lifted squeeze cap comes back to max_squeeze_rad (the lift "
         "met the motion's loads): a grip above it comes down to it at come_down_rad_s, a "
         "call there pauses that (until quiet for settle_s) but does not tighten, and neither "
         "a retreat nor a raised floor goes above the cap; a slip called at the cap with the "
-        "arm still for squeeze_lift_s lifts it again (False: the cap comes back only once "
-        "the grip has relaxed below it).",
+        "arm still for squeeze_lift_s lifts it again (False, the earlier runs: the cap comes "
+        "back only once the grip has relaxed below it).",
     )
     come_down_rad_s: float = param(
         2.0,
@@ -326,8 +326,9 @@ class MinimalForceStabiliser:
     while relaxing a call needs only ``relax_threshold_scale`` of the detector's threshold
     (:meth:`call_threshold`, applied by the hold controller). The rule tightens no further
     than ``max_squeeze_rad`` past the touch grip unless a slip is called on at that cap for
-    ``squeeze_lift_s`` (:meth:`_lift_cap`). The grip ends near the least that holds the
-    object against the current load."""
+    ``squeeze_lift_s`` (:meth:`_lift_cap`); with ``cap_at_rest`` such a lift ends when the arm
+    stops and the grip comes down to the cap (:meth:`_come_down`). The grip ends near the
+    least that holds the object against the current load."""
 
     name = "minforce"
 
