@@ -454,6 +454,99 @@ def test_cap_at_rest_takes_a_lifted_cap_back_once_the_arm_stops():
     assert again.targets[0] > 1.3 + 0.02
 
 
+def _at_rest_cap(**kw):
+    """A stabiliser at a 0.3 rad touch grip, cap 0.5 rad past it (at 0.8 rad), least
+    tightening 0, the given options."""
+    cfg = dict(max_squeeze_rad=0.5, squeeze_lift_s=0.02, min_tighten_s=0.0)
+    stab = MinimalForceStabiliser(StabiliserConfig(**{**cfg, **kw}))
+    stab.reset(np.array([0.3, 0.0, 0.3]))
+    return stab
+
+
+def test_rest_lift_s_makes_a_lift_at_rest_wait_for_a_longer_call():
+    """A call goes on from the touch grip: 21 periods (6 rad/s) up to the 0.8 rad cap. With
+    the arm still, squeeze_lift_s (5 periods) lifts it by period 30; rest_lift_s 0.06 (15
+    periods) keeps it at 0.8 rad until about period 36; with the arm moving rest_lift_s
+    does not apply."""
+    default, late, moving = (
+        _at_rest_cap(),
+        _at_rest_cap(rest_lift_s=0.06),
+        _at_rest_cap(rest_lift_s=0.06),
+    )
+    for _ in range(30):
+        default.update(True, 0.004)
+        late.update(True, 0.004)
+        moving.update(True, 0.004, arm_moving=True)
+    assert default.targets[0] > 0.8 + 0.02 and moving.targets[0] > 0.8 + 0.02
+    assert late.targets[0] == pytest.approx(0.8)
+    for _ in range(10):
+        late.update(True, 0.004)
+    assert late.targets[0] > 0.8 + 0.02
+
+
+def test_come_down_pause_false_brings_a_lifted_grip_down_through_calls():
+    """Lifted in motion to 1.3 rad (as in the cap_at_rest test); at rest, calls that flicker
+    every other period keep the default's grip at 1.3 rad (they pause the coming down),
+    while with come_down_pause off it comes down at 0.008 rad a period to the 0.8 rad cap
+    (63 periods) and stays there (the calls cannot tighten past the cap)."""
+    paused, through = _at_rest_cap(), _at_rest_cap(come_down_pause=False)
+    for stab in (paused, through):
+        for _ in range(49):
+            stab.update(True, 0.004, arm_moving=True)
+        assert stab.targets[0] == pytest.approx(1.3)
+    for k in range(40):
+        paused.update(k % 2 == 0, 0.004)
+        through.update(k % 2 == 0, 0.004)
+    assert paused.targets[0] == pytest.approx(1.3)
+    assert through.targets[0] == pytest.approx(1.3 - 40 * 0.008)
+    for k in range(60):
+        through.update(k % 2 == 0, 0.004)
+    assert through.targets[0] == pytest.approx(0.8) and through.targets[2] == pytest.approx(0.8)
+
+
+def test_rest_squeeze_rad_is_the_cap_once_the_arm_is_still():
+    """rest_squeeze_rad 0.2, no lift: a call in motion tightens to the 0.8 rad cap; once the
+    arm is still the grip comes down to 0.5 rad (touch + 0.2) under calls that go on and
+    goes no higher; when the arm moves again the calls tighten it back to 0.8 rad."""
+    stab = _at_rest_cap(rest_squeeze_rad=0.2, come_down_pause=False, squeeze_lift_s=0.0)
+    for _ in range(30):
+        stab.update(True, 0.004, arm_moving=True)
+    assert stab.targets[0] == pytest.approx(0.8)
+    for _ in range(50):
+        stab.update(True, 0.004)
+    assert stab.targets[0] == pytest.approx(0.5) and stab.targets[2] == pytest.approx(0.5)
+    for _ in range(20):
+        stab.update(True, 0.004, arm_moving=True)
+    assert stab.targets[0] == pytest.approx(0.8)
+
+
+def test_cap_probe_lowers_a_cap_that_short_calls_neither_stop_nor_lift():
+    """cap_probe_s 0.02 (5 short calls), cap_probe_burst_s 0.01, steps of 0.1 rad down to
+    0.2 rad past touch. At the 0.8 rad cap with the arm still, one-period calls every other
+    period lower the cap step by step and the grip comes down to 0.5 rad; a call that goes
+    on for squeeze_lift_s (5 periods) there raises the cap back a step (0.6 rad) and ends
+    the lowering: the short calls after it tighten to 0.6 rad and no lower. Three-period
+    calls (a load that needs the grip) never lower it."""
+    kw = dict(cap_probe_s=0.02, cap_probe_burst_s=0.01, cap_probe_rad=0.1)
+    kw.update(cap_probe_min_rad=0.2, come_down_pause=False)
+    short, long_ = _at_rest_cap(**kw), _at_rest_cap(**kw)
+    for stab in (short, long_):
+        for _ in range(21):
+            stab.update(True, 0.004)
+        assert stab.targets[0] == pytest.approx(0.8)
+    for k in range(100):
+        short.update(k % 2 == 0, 0.004)
+        long_.update(k % 4 != 3, 0.004)
+    assert short.targets[0] == pytest.approx(0.5) and short.targets[2] == pytest.approx(0.5)
+    assert long_.targets[0] == pytest.approx(0.8)
+    for _ in range(8):  # sustained: raised back to 0.6 at the 5th period, tightening to it
+        short.update(True, 0.004)
+    assert 0.5 < short.targets[0] <= 0.6 + 1e-12
+    for k in range(100):
+        short.update(k % 2 == 0, 0.004)
+    assert short.targets[0] == pytest.approx(0.6)
+
+
 def test_relaxing_lowers_the_detectors_bar_for_a_call_with_the_arm_still():
     """relax_threshold_scale 0.5: while the rule relaxes (arm still) a 4-count jump (T = 6)
     is called; the same jump while holding, or while relaxing waits for the arm, is not."""

@@ -262,10 +262,58 @@ class StabiliserConfig:
         True,
         doc="Once the arm stops, a lifted squeeze cap comes back to max_squeeze_rad (the lift "
         "met the motion's loads): a grip above it comes down to it at come_down_rad_s, a "
-        "call there pauses that (until quiet for settle_s) but does not tighten, and neither "
+        "call there pauses that (until quiet for settle_s; come_down_pause) but does not "
+        "tighten, and neither "
         "a retreat nor a raised floor goes above the cap; a slip called at the cap with the "
         "arm still for squeeze_lift_s lifts it again (False, the earlier runs: the cap comes "
         "back only once the grip has relaxed below it).",
+    )
+    rest_lift_s: float = param(
+        0.0,
+        unit="s",
+        ge=0.0,
+        le=5.0,
+        doc="cap_at_rest: with the arm still, a lift of the squeeze cap needs a call this "
+        "long without a break (0 = squeeze_lift_s, as in arm motion).",
+    )
+    rest_squeeze_rad: float = param(
+        0.0,
+        unit="rad",
+        ge=0.0,
+        le=10.0,
+        doc="cap_at_rest: the squeeze cap with the arm still (0 = max_squeeze_rad): a harder "
+        "squeeze pushes some objects out of the hand, and at rest no inertial load asks "
+        "for it.",
+    )
+    cap_probe_s: float = param(
+        0.0,
+        unit="s",
+        ge=0.0,
+        le=5.0,
+        doc="cap_at_rest: slip called this long in all (with breaks) at the squeeze cap with "
+        "the arm still, without lifting it, lowers the cap by cap_probe_rad: tightening "
+        "there did not stop the calls, and a harder squeeze pushes some objects out; a "
+        "sustained call at a lowered cap (the lift's) raises it back a step and ends the "
+        "lowering until the arm moves again (0 = off).",
+    )
+    cap_probe_burst_s: float = param(
+        0.0,
+        unit="s",
+        ge=0.0,
+        le=1.0,
+        doc="cap_probe_s counts only calls shorter than this (a longer one starts the count "
+        "afresh: a load that needs the grip calls on; 0 = every call counts).",
+    )
+    cap_probe_rad: float = param(
+        0.2, unit="rad", gt=0.0, le=5.0, doc="cap_probe_s: each lowering of the cap."
+    )
+    cap_probe_min_rad: float = param(
+        0.3, unit="rad", ge=0.0, le=5.0, doc="cap_probe_s: the lowest cap past the touch grip."
+    )
+    come_down_pause: bool = param(
+        True,
+        doc="cap_at_rest: a slip call pauses the coming down to the cap until quiet for "
+        "settle_s (False: the grip comes down to the cap whatever is called).",
     )
     come_down_rad_s: float = param(
         2.0,
@@ -356,6 +404,10 @@ class MinimalForceStabiliser:
         self._last_out = self.targets.copy()
         self._lift = 0.0  # how far the max_squeeze_rad cap has been lifted, rad
         self._moved = False  # whether the arm moved in the last period (cap_at_rest)
+        self._drop = 0.0  # how far the cap is lowered at rest now (cap_probe_s), rad
+        self._drop_locked = False  # a lowered cap was raised back: no more lowering
+        self._cap_calls_s = 0.0  # slip called at the cap at rest since the last lowering, s
+        self._burst_now_s = 0.0  # how long the call now has lasted at the cap, s
         self._at_cap_s = 0.0  # how long slip has been called at the cap, s
         self._step_goal: np.ndarray | None = None  # steps: the grip this step goes down to
         self._pause_s = 0.0  # steps: how long this listening pause has lasted, s
@@ -396,6 +448,7 @@ class MinimalForceStabiliser:
         if cfg.cap_at_rest and self._moved and not arm_moving:
             self._lift, self._at_cap_s = 0.0, 0.0  # the arm stopped: back to the first cap
         self._moved = bool(arm_moving)
+        self._probe_cap(slip, dt_s)
         if not slip:
             self._at_cap_s = 0.0  # a break in the call
         if cfg.cap_at_rest and not arm_moving and np.any(self.targets[f] > self._ceiling() + 1e-9):
@@ -419,7 +472,7 @@ class MinimalForceStabiliser:
                         self._retreat = self._retreat_target(dt_s)
             self._state = "tighten"
             self._step_up(dt_s, motor_load_n)
-            self._lift_cap(dt_s)
+            self._lift_cap(dt_s, arm_moving)
             burst = cfg.min_tighten_s if (arm_moving or not cfg.min_tighten_in_motion) else 0.0
             self._burst_s = burst - dt_s
         elif self._burst_s > 1e-12:  # a call's tightening goes on for min_tighten_s
@@ -487,9 +540,7 @@ class MinimalForceStabiliser:
     def _lower_cap(self) -> None:
         """A lifted squeeze cap comes back once the grip has relaxed below the first cap."""
         f = list(self.config.fingers)
-        if self._lift > 0.0 and np.all(
-            self.targets[f] < self._touch[f] + self.config.max_squeeze_rad - 1e-12
-        ):
+        if self._lift > 0.0 and np.all(self.targets[f] < self._touch[f] + self._squeeze() - 1e-12):
             self._lift = 0.0
 
     def _come_down(self, slip: bool, dt_s: float) -> None:
@@ -501,12 +552,12 @@ class MinimalForceStabiliser:
         cfg = self.config
         f = list(cfg.fingers)
         if slip:
-            self._lift_cap(dt_s)
+            self._lift_cap(dt_s, False)
             self._quiet_s = 0.0
         else:
             self._quiet_s += dt_s
         top = self._ceiling()
-        if self._quiet_s >= cfg.settle_s - 1e-12:  # a call pauses it until quiet again
+        if not cfg.come_down_pause or self._quiet_s >= cfg.settle_s - 1e-12:
             step = cfg.come_down_rad_s * dt_s
             self.targets[f] = np.minimum(self.targets[f], np.maximum(top, self.targets[f] - step))
         self.floor[f] = np.minimum(self.floor[f], top)
@@ -520,8 +571,44 @@ class MinimalForceStabiliser:
         f = list(cfg.fingers)
         top = np.full(len(f), cfg.max_motor_rad)
         if cfg.cap_at_rest and cfg.max_squeeze_rad > 0.0:
-            top = np.minimum(top, self._touch[f] + cfg.max_squeeze_rad + self._lift)
+            top = np.minimum(top, self._touch[f] + self._squeeze() + self._lift)
         return top
+
+    def _probe_cap(self, slip: bool, dt_s: float) -> None:
+        """``cap_probe_s``: calls at the cap with the arm still that neither stop nor lift
+        it lower the cap a step (see the parameter)."""
+        cfg = self.config
+        if self._moved or not cfg.cap_at_rest or cfg.cap_probe_s <= 0.0:
+            self._drop, self._drop_locked, self._cap_calls_s = 0.0, False, 0.0
+            return
+        f = list(cfg.fingers)
+        at_cap = np.any(self.targets[f] >= self._ceiling() - 1e-9)
+        if self._drop_locked or not at_cap:
+            self._burst_now_s = 0.0
+            return
+        if slip:
+            self._burst_now_s += dt_s
+            if cfg.cap_probe_burst_s > 0.0:
+                if self._burst_now_s >= cfg.cap_probe_burst_s - 1e-12:
+                    self._cap_calls_s = 0.0  # a long call: a load that needs the grip
+                return
+            self._cap_calls_s += dt_s
+        else:
+            if cfg.cap_probe_burst_s > 0.0 and 0.0 < self._burst_now_s < cfg.cap_probe_burst_s:
+                self._cap_calls_s += self._burst_now_s  # a short call ended: count it
+            self._burst_now_s = 0.0
+        if self._cap_calls_s >= cfg.cap_probe_s - 1e-12:
+            base = cfg.rest_squeeze_rad or cfg.max_squeeze_rad
+            self._drop = min(self._drop + cfg.cap_probe_rad, max(0.0, base - cfg.cap_probe_min_rad))
+            self._cap_calls_s = 0.0
+
+    def _squeeze(self) -> float:
+        """The squeeze cap now, before any lift: ``rest_squeeze_rad`` with the arm still
+        (``cap_at_rest``), else ``max_squeeze_rad``."""
+        cfg = self.config
+        if cfg.cap_at_rest and not self._moved:
+            return (cfg.rest_squeeze_rad or cfg.max_squeeze_rad) - self._drop
+        return cfg.max_squeeze_rad
 
     def _retreat_target(self, dt_s: float) -> np.ndarray:
         """The grip a retreat climbs back to: ``retreat_window_s`` before the call, or where
@@ -534,17 +621,25 @@ class MinimalForceStabiliser:
             goal = self._held[list(cfg.fingers)].copy()
         return np.minimum(goal, self._ceiling())
 
-    def _lift_cap(self, dt_s: float) -> None:
-        """A slip called at the squeeze cap without a break for ``squeeze_lift_s`` lifts it."""
+    def _lift_cap(self, dt_s: float, arm_moving: bool) -> None:
+        """A slip called at the squeeze cap without a break for ``squeeze_lift_s`` lifts it
+        (with ``cap_at_rest`` and the arm still: for ``rest_lift_s``, if set)."""
         cfg = self.config
         if cfg.max_squeeze_rad <= 0.0 or cfg.squeeze_lift_s <= 0.0:
             return
+        need = cfg.squeeze_lift_s
+        if cfg.cap_at_rest and not arm_moving and cfg.rest_lift_s > 0.0:
+            need = cfg.rest_lift_s
         f = list(cfg.fingers)
-        cap = self._touch[f] + cfg.max_squeeze_rad + self._lift
+        cap = self._touch[f] + self._squeeze() + self._lift
         if np.any(self.targets[f] >= cap - 1e-9):
             self._at_cap_s += dt_s
-            if self._at_cap_s >= cfg.squeeze_lift_s - 1e-12:
-                self._lift += cfg.squeeze_lift_rad or cfg.max_squeeze_rad
+            if self._at_cap_s >= need - 1e-12:
+                if self._drop > 0.0:  # a lowered cap: back up a step, no more lowering
+                    self._drop = max(0.0, self._drop - cfg.cap_probe_rad)
+                    self._drop_locked = True
+                else:
+                    self._lift += cfg.squeeze_lift_rad or cfg.max_squeeze_rad
                 self._at_cap_s = 0.0
         else:
             self._at_cap_s = 0.0
@@ -560,7 +655,7 @@ class MinimalForceStabiliser:
             step[load >= cfg.saturated_load_n] = 0.0
         top = np.full(len(f), cfg.max_motor_rad)
         if cfg.max_squeeze_rad > 0.0:
-            top = np.minimum(top, self._touch[f] + cfg.max_squeeze_rad + self._lift)
+            top = np.minimum(top, self._touch[f] + self._squeeze() + self._lift)
         self.targets[f] = np.maximum(self.targets[f], np.minimum(top, self.targets[f] + step))
         self._quiet_s = 0.0
 
